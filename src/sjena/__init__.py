@@ -1,0 +1,62 @@
+"""sjena: real-time normal mapping and shadow mapping in Python, headless, measured.
+
+    >>> import sjena
+    >>> img = sjena.render("shadows", size=(640, 480))            # (480, 640, 3) uint8
+    >>> vis = sjena.render("shadows", size=(640, 480), aov="visibility")  # float32 (480, 640)
+
+For many frames keep a :class:`Renderer`: it holds the context, programs and GPU buffers.
+"""
+
+from __future__ import annotations
+
+from .errors import GPUError, InputError, OutputError, SjenaError
+from .render.renderer import AOV, FrameStats, Renderer, RenderSettings
+from .render.shadow_mapping import ShadowFilter, ShadowSettings
+from .scene import (
+    Camera,
+    ColorSpace,
+    Material,
+    Mesh,
+    Node,
+    NormalMapConvention,
+    Scene,
+    SpotLight,
+    Texture,
+)
+
+__version__ = "0.1.0"
+
+_default_renderer: Renderer | None = None
+
+
+def default_renderer() -> Renderer:
+    """A process-wide headless renderer, created on first use."""
+    global _default_renderer
+    if _default_renderer is None:
+        _default_renderer = Renderer()
+    return _default_renderer
+
+
+def load_scene(name_or_scene: str | Scene) -> Scene:
+    """A built-in scene by name (see ``sjena scenes``), or the scene itself."""
+    if isinstance(name_or_scene, Scene):
+        return name_or_scene
+    from .scene.builtin import load
+
+    return load(name_or_scene)
+
+
+def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",
+           normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0):
+    """Render a scene (or a built-in scene's name) to a numpy array; see :meth:`Renderer.render`."""
+    return default_renderer().render(load_scene(scene), size=size, aov=aov,
+                                     normal_mapping=normal_mapping, shadows=shadows,
+                                     aov_light=aov_light)
+
+
+__all__ = [
+    "AOV", "Camera", "ColorSpace", "FrameStats", "GPUError", "InputError", "Material", "Mesh",
+    "Node", "NormalMapConvention", "OutputError", "RenderSettings", "Renderer", "Scene",
+    "ShadowFilter", "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer",
+    "load_scene", "render",
+]

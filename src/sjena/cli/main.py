@@ -1,0 +1,232 @@
+"""The ``sjena`` command line. Every user error prints one line on stderr and exits with 2."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import click
+
+from ..errors import InputError, SjenaError
+
+EXIT_USAGE = 2
+AOV_CHOICES = ["color", "visibility", "normal", "depth"]
+FILTER_CHOICES = ["hard", "pcf"]
+
+
+def _parse_size(value: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--size: expected WIDTHxHEIGHT such as 1920x1080, got {value!r}"
+                         ) from None
+    if not (1 <= w <= 16384 and 1 <= h <= 16384):
+        raise InputError(f"--size: each side must be 1..16384, got {value!r}")
+    return w, h
+
+
+def _renderer(device: int | None):
+    from ..render.renderer import Renderer
+
+    return Renderer(device_index=device)
+
+
+def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None):
+    """Apply the command line's shadow options to every light of ``scene``."""
+    changes = {}
+    if shadow_map_size is not None:
+        changes["map_size"] = shadow_map_size
+    if shadow_filter is not None:
+        changes["filter"] = shadow_filter
+    if pcf_radius is not None:
+        changes["pcf_radius"] = pcf_radius
+    if changes:
+        for light in scene.lights:
+            light.shadow = dataclasses.replace(light.shadow, **changes)
+    return scene
+
+
+def _load(name: str):
+    from .. import load_scene
+
+    return load_scene(name)
+
+
+size_option = click.option("--size", default="1280x720", show_default=True,
+                           help="Image size WIDTHxHEIGHT in pixels.")
+device_option = click.option("--device", type=int, default=None,
+                             help="EGL device index (default: $SJENA_EGL_DEVICE or 0).")
+shadow_options = [
+    click.option("--shadow-map-size", type=int, default=None,
+                 help="Shadow-map side in texels for every light (default 2048)."),
+    click.option("--shadow-filter", type=click.Choice(FILTER_CHOICES), default=None,
+                 help="Shadow filter for every light (default pcf)."),
+    click.option("--pcf-radius", type=int, default=None,
+                 help="PCF kernel radius in texels, 0..8 (default 1)."),
+]
+
+
+def _with(options):
+    def deco(f):
+        for o in reversed(options):
+            f = o(f)
+        return f
+    return deco
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="sjena")
+def cli():
+    """sjena: normal mapping and shadow mapping, headless on EGL."""
+
+
+@cli.command()
+@click.argument("scene")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="Output file: .png or .npy.")
+@size_option
+@click.option("--no-normal-map", is_flag=True, help="Turn normal mapping off.")
+@click.option("--no-shadows", is_flag=True, help="Turn shadow mapping off.")
+@_with(shadow_options)
+@click.option("--aov", type=click.Choice(AOV_CHOICES), default="color", show_default=True,
+              help="What to write: lit colour, light visibility, world normal, view depth (m).")
+@device_option
+def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shadow_filter,
+           pcf_radius, aov, device):
+    """Render SCENE (a built-in name, see `sjena scenes`) to OUTPUT."""
+    from ..render.output import check_output_path, save
+
+    w, h = _parse_size(size)
+    out = check_output_path(output)
+    sc = _configure(_load(scene), shadow_map_size, shadow_filter, pcf_radius)
+    img = _renderer(device).render(sc, (w, h), aov=aov, normal_mapping=not no_normal_map,
+                                   shadows=not no_shadows)
+    save(out, img, aov, far=sc.camera.far)
+    click.echo(f"wrote {out} ({w}x{h} {aov})")
+
+
+@cli.command()
+@click.argument("scene")
+@click.option("--toggle", type=click.Choice(["normal-map", "shadows"]), required=True,
+              help="The technique shown off (left) and on (right).")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="Output .png.")
+@size_option
+@_with(shadow_options)
+@device_option
+def compare(scene, toggle, output, size, shadow_map_size, shadow_filter, pcf_radius, device):
+    """Render SCENE with a technique off and on, side by side, labelled."""
+    from ..render.output import check_output_path, save
+
+    w, h = _parse_size(size)
+    out = check_output_path(output)
+    if out.suffix.lower() != ".png":
+        raise InputError(f"{out}: compare writes a picture; give a .png name")
+    sc = _configure(_load(scene), shadow_map_size, shadow_filter, pcf_radius)
+    figure = _compare(_renderer(device), sc, toggle, (w, h))
+    save(out, figure, "color")
+    click.echo(f"wrote {out}")
+
+
+def _compare(renderer, scene, toggle, size, singles=None):
+    from ..render.figures import side_by_side
+
+    key = "normal_mapping" if toggle == "normal-map" else "shadows"
+    label = "normal mapping" if toggle == "normal-map" else "shadow mapping"
+    off = renderer.render(scene, size, **{key: False})
+    on = renderer.render(scene, size, **{key: True})
+    if singles is not None:
+        singles.extend([off, on])
+    return side_by_side([off, on], [f"{label} off", f"{label} on"])
+
+
+@cli.command()
+def scenes():
+    """List the built-in scenes."""
+    from ..scene.builtin import BUILTIN
+
+    for name, (_, description) in sorted(BUILTIN.items()):
+        click.echo(f"{name:10s} {description}")
+
+
+@cli.command()
+@device_option
+@click.option("--devices", "list_devices", is_flag=True, help="Also list EGL devices.")
+def info(device, list_devices):
+    """Renderer, GL version, EGL device and the limits that matter."""
+    from ..gpu.context import create_context, egl_devices, gpu_info
+
+    ctx = create_context(device)
+    gi = gpu_info(ctx)
+    rows = [("renderer", gi.renderer), ("vendor", gi.vendor), ("GL version", gi.version),
+            ("EGL device", gi.device_index), ("max texture size", gi.max_texture_size),
+            ("max samples", gi.max_samples), ("max shadow-map size", gi.max_shadow_map_size),
+            ("max array layers", gi.max_array_layers),
+            ("max uniform block", f"{gi.max_uniform_block_size} bytes")]
+    for k, v in rows:
+        click.echo(f"{k:20s} {v}")
+    if list_devices:
+        devs = egl_devices() or []
+        click.echo(f"{'EGL devices':20s} {len(devs)}")
+        for d in devs:
+            kind = "software" if "EGL_MESA_device_software" in d.get("extensions", "") else "GPU"
+            click.echo(f"  [{d['index']}] {kind} {d.get('drm_device') or ''}".rstrip())
+
+
+@cli.command()
+@click.option("-o", "--output", "out_dir", default="out", show_default=True,
+              type=click.Path(file_okay=False), help="Folder for the figures.")
+@size_option
+@device_option
+def demo(out_dir, size, device):
+    """Render the demo figures: cubes without|with normal mapping, shadows without|with shadows."""
+    from tqdm import tqdm
+
+    from ..render.output import save
+
+    w, h = _parse_size(size)
+    folder = Path(out_dir)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise SjenaError(f"{folder}: cannot create output folder ({e.strerror})") from None
+    r = _renderer(device)
+    jobs = [("cubes", "normal-map", "normal_map"), ("shadows", "shadows", "shadows")]
+    for scene_name, toggle, stem in tqdm(jobs, desc="demo", unit="figure"):
+        singles: list = []
+        figure = _compare(r, _load(scene_name), toggle, (w, h), singles)
+        save(folder / f"{scene_name}_{stem}_compare.png", figure)
+        save(folder / f"{scene_name}_{stem}_off.png", singles[0])
+        save(folder / f"{scene_name}_{stem}_on.png", singles[1])
+    for p in sorted(folder.glob("*.png")):
+        click.echo(f"wrote {p}")
+
+
+def main(argv=None) -> int:
+    """Entry point: runs the click group, turning every user error into one line and exit 2."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    if not args:  # bare `sjena`: help, not an error
+        args = ["--help"]
+    try:
+        rc = cli.main(args=args, prog_name="sjena", standalone_mode=False)
+    except click.UsageError as e:
+        hint = f" (see `{e.ctx.command_path} --help`)" if e.ctx else ""
+        click.echo(f"sjena: error: {e.format_message()}{hint}", err=True)
+        return EXIT_USAGE
+    except click.Abort:
+        click.echo("sjena: interrupted", err=True)
+        return 130
+    except SjenaError as e:
+        click.echo(f"sjena: error: {e}", err=True)
+        return EXIT_USAGE
+    except click.exceptions.Exit as e:
+        return e.exit_code
+    except KeyboardInterrupt:
+        click.echo("sjena: interrupted", err=True)
+        return 130
+    return rc if isinstance(rc, int) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

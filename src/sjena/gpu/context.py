@@ -1,0 +1,149 @@
+"""OpenGL context creation: headless EGL by default.
+
+On a CPU-only machine EGL gives Mesa's llvmpipe; on a GPU machine the vendor's EGL driver. With
+several GPUs, the EGL device is picked by index (``device_index`` argument, else the
+``SJENA_EGL_DEVICE`` environment variable, else glcontext's own ``GLCONTEXT_DEVICE_INDEX``, else 0).
+EGL's device order is the driver's, not CUDA's: ``sjena info --devices`` lists it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+from dataclasses import dataclass
+
+import moderngl
+
+from ..errors import GPUError, InputError
+
+#: OpenGL version this renderer needs (moderngl's encoding: 330 = 3.3 core).
+REQUIRED_GL = 330
+ENV_DEVICE = "SJENA_EGL_DEVICE"
+
+DEBIAN_PACKAGES = "libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri"
+NO_DRIVER_HINT = (
+    f"install Mesa's EGL (Debian/Ubuntu: apt-get install {DEBIAN_PACKAGES}) or a GPU driver with "
+    "EGL; with an NVIDIA driver whose EGL vendor file is not found, set "
+    "__EGL_VENDOR_LIBRARY_FILENAMES to its 10_nvidia.json"
+)
+
+
+def _resolve_device_index(device_index: int | None) -> int | None:
+    if device_index is not None:
+        value, origin = device_index, "device_index"
+    elif os.environ.get(ENV_DEVICE, "").strip():
+        value, origin = os.environ[ENV_DEVICE].strip(), ENV_DEVICE
+    else:
+        return None  # glcontext then reads GLCONTEXT_DEVICE_INDEX itself, default 0
+    try:
+        index = int(value)
+    except ValueError:
+        raise InputError(f"{origin}: expected a non-negative integer, got {value!r}") from None
+    if index < 0:
+        raise InputError(f"{origin}: expected a non-negative integer, got {index}")
+    return index
+
+
+def create_context(device_index: int | None = None, backend: str = "egl") -> moderngl.Context:
+    """A standalone (headless) OpenGL 3.3+ core context, or :class:`GPUError` saying why not."""
+    index = _resolve_device_index(device_index)
+    kwargs = {"standalone": True, "require": REQUIRED_GL}
+    if backend:
+        kwargs["backend"] = backend
+    if index is not None:
+        kwargs["device_index"] = index
+    try:
+        ctx = moderngl.create_context(**kwargs)
+    except Exception as e:  # glcontext raises bare Exception/ValueError with terse texts
+        reason = " ".join(str(e).split()) or type(e).__name__
+        count = egl_device_count()
+        where = f"EGL device {index if index is not None else 0}"
+        if count is not None and index is not None and index >= count:
+            raise GPUError(f"{where} does not exist: EGL reports {count} device(s) "
+                           f"(0..{count - 1}); pick one with --device or {ENV_DEVICE}") from None
+        raise GPUError(f"no usable OpenGL {REQUIRED_GL // 100}.{REQUIRED_GL % 100 // 10} driver: "
+                       f"tried {backend or 'default'} backend on {where} ({reason}); "
+                       f"{NO_DRIVER_HINT}") from None
+    ctx.extra = {"device_index": index if index is not None else
+                 int(os.environ.get("GLCONTEXT_DEVICE_INDEX", "0") or 0), "backend": backend}
+    return ctx
+
+
+@dataclass(frozen=True)
+class GPUInfo:
+    renderer: str
+    vendor: str
+    version: str
+    device_index: int
+    max_texture_size: int
+    max_samples: int
+    max_shadow_map_size: int
+    max_array_layers: int
+    max_uniform_block_size: int
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def gpu_info(ctx: moderngl.Context) -> GPUInfo:
+    i = ctx.info
+    max_tex = int(i["GL_MAX_TEXTURE_SIZE"])
+    # A shadow map is a depth texture attached to a framebuffer and drawn with a viewport of its
+    # size, so all three limits apply.
+    max_shadow = min(max_tex, int(i["GL_MAX_RENDERBUFFER_SIZE"]),
+                     *map(int, i["GL_MAX_VIEWPORT_DIMS"]),
+                     int(i.get("GL_MAX_FRAMEBUFFER_WIDTH", max_tex)))
+    return GPUInfo(
+        renderer=i["GL_RENDERER"], vendor=i["GL_VENDOR"], version=i["GL_VERSION"],
+        device_index=(ctx.extra or {}).get("device_index", 0),
+        max_texture_size=max_tex, max_samples=int(i["GL_MAX_SAMPLES"]),
+        max_shadow_map_size=max_shadow, max_array_layers=int(i["GL_MAX_ARRAY_TEXTURE_LAYERS"]),
+        max_uniform_block_size=int(i["GL_MAX_UNIFORM_BLOCK_SIZE"]),
+    )
+
+
+def egl_devices() -> list[dict] | None:
+    """EGL devices in EGL's own order, via EGL_EXT_device_enumeration; None if EGL is missing.
+
+    glcontext picks among exactly these by index. Each entry has ``index`` and, where the driver
+    exposes EGL_EXT_device_query strings, ``extensions`` and ``drm_device`` (the /dev/dri node).
+    """
+    name = ctypes.util.find_library("EGL") or "libEGL.so.1"
+    try:
+        egl = ctypes.CDLL(name)
+    except OSError:
+        return None
+    get_proc = egl.eglGetProcAddress
+    get_proc.restype = ctypes.c_void_p
+    get_proc.argtypes = [ctypes.c_char_p]
+    addr = get_proc(b"eglQueryDevicesEXT")
+    if not addr:
+        return None
+    query_devices = ctypes.CFUNCTYPE(ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_void_p),
+                                     ctypes.POINTER(ctypes.c_int))(addr)
+    n = ctypes.c_int(0)
+    if not query_devices(0, None, ctypes.byref(n)):
+        return None
+    devices = (ctypes.c_void_p * max(n.value, 1))()
+    query_devices(n.value, devices, ctypes.byref(n))
+    addr = get_proc(b"eglQueryDeviceStringEXT")
+    query_string = (ctypes.CFUNCTYPE(ctypes.c_char_p, ctypes.c_void_p, ctypes.c_int)(addr)
+                    if addr else None)
+    egl_extensions, egl_drm_device_file = 0x3055, 0x3233
+    out = []
+    for k in range(n.value):
+        entry = {"index": k}
+        if query_string is not None:
+            ext = query_string(devices[k], egl_extensions)
+            entry["extensions"] = ext.decode() if ext else ""
+            if "EGL_EXT_device_drm" in entry["extensions"].split():
+                drm = query_string(devices[k], egl_drm_device_file)
+                entry["drm_device"] = drm.decode() if drm else None
+        out.append(entry)
+    return out
+
+
+def egl_device_count() -> int | None:
+    d = egl_devices()
+    return None if d is None else len(d)

@@ -1,0 +1,408 @@
+"""The scene model: meshes, textures, materials, lights, cameras and nodes.
+
+Units are metres and radians-free degrees where an angle is user-facing. Colours are linear RGB
+(lighting happens in linear space); textures say their own colour space. Every constructor
+validates its input and raises :class:`~sjena.errors.InputError` naming the field.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..render.shadow_mapping import ShadowSettings
+from . import transforms as tf
+
+
+def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=False):
+    if value is None:
+        if allow_none:
+            return None
+        raise InputError(f"{name}: required, got None")
+    try:
+        a = np.ascontiguousarray(value, dtype=dtype)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{name}: expected a numeric array, got {type(value).__name__}") from e
+    if a.ndim != 1 + len(shape_tail) or a.shape[1:] != shape_tail:
+        want = "(N, " + ", ".join(map(str, shape_tail)) + ")"
+        raise InputError(f"{name}: expected shape {want}, got {a.shape}")
+    if a.dtype.kind == "f" and not np.isfinite(a).all():
+        raise InputError(f"{name}: contains NaN or infinity")
+    return a
+
+
+def _vec(name: str, value, n: int = 3, lo: float | None = None) -> tuple[float, ...]:
+    try:
+        a = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected {n} numbers, got {value!r}") from None
+    if a.size == 1 and n > 1:
+        a = np.repeat(a, n)
+    if a.size != n:
+        raise InputError(f"{name}: expected {n} numbers, got {a.size}")
+    if not np.isfinite(a).all():
+        raise InputError(f"{name}: contains NaN or infinity")
+    if lo is not None and (a < lo).any():
+        raise InputError(f"{name}: expected values >= {lo}, got {tuple(a)}")
+    return tuple(float(x) for x in a)
+
+
+def _number(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise InputError(f"{name}: expected a number, got {value!r}")
+    v = float(value)
+    bad = not math.isfinite(v)
+    bad |= lo is not None and (v <= lo if lo_open else v < lo)
+    bad |= hi is not None and (v >= hi if hi_open else v > hi)
+    if bad:
+        lb = "(" if lo_open else "["
+        hb = ")" if hi_open else "]"
+        raise InputError(f"{name}: expected a number in {lb}{lo}, {hi}{hb}, got {value!r}")
+    return v
+
+
+@dataclass(eq=False)
+class Mesh:
+    """Indexed triangle mesh in object space.
+
+    ``tangents`` holds the tangent in xyz and the bitangent handedness (+1 or -1) in w, as glTF and
+    MikkTSpace store it: ``bitangent = w * cross(normal, tangent)``. Left ``None``, tangents are
+    generated from the uvs (:func:`sjena.geometry.tangents.generate_tangents`).
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray
+    indices: np.ndarray
+    tangents: np.ndarray | None = None
+    name: str = "mesh"
+
+    def __post_init__(self) -> None:
+        n = self.name
+        self.positions = _array(f"{n}.positions", self.positions, (3,), np.float32)
+        count = len(self.positions)
+        self.normals = _array(f"{n}.normals", self.normals, (3,), np.float32)
+        self.uvs = _array(f"{n}.uvs", self.uvs, (2,), np.float32)
+        for attr in ("normals", "uvs"):
+            if len(getattr(self, attr)) != count:
+                raise InputError(
+                    f"{n}.{attr}: expected {count} rows (one per position), "
+                    f"got {len(getattr(self, attr))}"
+                )
+        idx = np.asarray(self.indices)
+        if idx.dtype.kind not in "iu":
+            raise InputError(f"{n}.indices: expected integers, got dtype {idx.dtype}")
+        idx = _array(f"{n}.indices", idx.reshape(-1, 3) if idx.ndim == 1 and idx.size % 3 == 0
+                     else idx, (3,), np.int64)
+        if idx.size and (idx.min() < 0 or idx.max() >= count):
+            raise InputError(f"{n}.indices: values must lie in [0, {count}), "
+                             f"got [{idx.min()}, {idx.max()}]")
+        self.indices = idx.astype(np.uint32)
+        if self.tangents is None:
+            from ..geometry.tangents import generate_tangents
+
+            self.tangents = generate_tangents(self.positions, self.normals, self.uvs,
+                                              self.indices)
+        self.tangents = _array(f"{n}.tangents", self.tangents, (4,), np.float32)
+        if len(self.tangents) != count:
+            raise InputError(f"{n}.tangents: expected {count} rows, got {len(self.tangents)}")
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.indices)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.positions.min(axis=0).astype(np.float64), self.positions.max(axis=0).astype(
+            np.float64)
+
+
+class ColorSpace(enum.Enum):
+    SRGB = "srgb"  #: colour maps: decoded to linear by the sampler before filtering
+    LINEAR = "linear"  #: data maps (normal maps, heights): read as stored
+
+
+class Wrap(enum.Enum):
+    REPEAT = "repeat"
+    CLAMP = "clamp"
+
+
+@dataclass(eq=False)
+class Texture:
+    """An image for the GPU: (H, W) or (H, W, C) uint8, C in 1..4, row 0 at the top (v = 1)."""
+
+    data: np.ndarray
+    color_space: ColorSpace = ColorSpace.SRGB
+    wrap: Wrap = Wrap.REPEAT
+    mipmaps: bool = True
+    anisotropy: float = 16.0
+    name: str = "texture"
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.data)
+        if d.ndim == 2:
+            d = d[:, :, None]
+        if d.ndim != 3 or not 1 <= d.shape[2] <= 4 or d.shape[0] < 1 or d.shape[1] < 1:
+            raise InputError(f"{self.name}: expected an (H, W) or (H, W, 1..4) image, "
+                             f"got shape {np.asarray(self.data).shape}")
+        if d.dtype != np.uint8:
+            raise InputError(f"{self.name}: expected uint8 pixels, got {d.dtype}")
+        self.data = np.ascontiguousarray(d)
+        self.color_space = ColorSpace(self.color_space)
+        self.wrap = Wrap(self.wrap)
+        self.anisotropy = _number(f"{self.name}.anisotropy", self.anisotropy, 1.0, 16.0)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.data.shape[1], self.data.shape[0]
+
+
+class NormalMapConvention(enum.Enum):
+    """Which way the green channel points. OpenGL (+Y up, glTF, Blender) or DirectX (-Y)."""
+
+    GL = "gl"
+    DX = "dx"
+
+
+@dataclass(eq=False)
+class Material:
+    """Blinn-Phong material, as the seed's shader: ``Ma*La + Md*Ld*max(n.l, 0) + Ms*Ls*spec``.
+
+    Attributes:
+        ambient, diffuse, specular: linear RGB reflectances in [0, 1] (multiplied by the colour
+            map, except specular).
+        shininess: Blinn-Phong exponent, > 0.
+        color_map: sRGB colour texture, or None for white.
+        normal_map: linear tangent-space normal map (RGB = XYZ remapped to [0, 1]), or None.
+        normal_map_strength: scales the map's tangent-plane tilt, in [0, 4]; 0 is flat, 1 as
+            stored.
+        normal_map_convention: green channel OpenGL (+Y, default) or DirectX (-Y).
+        uv_scale: texture coordinates are multiplied by this before sampling, > 0.
+    """
+
+    ambient: tuple = (1.0, 1.0, 1.0)
+    diffuse: tuple = (0.8, 0.8, 0.8)
+    specular: tuple = (0.2, 0.2, 0.2)
+    shininess: float = 32.0
+    color_map: Texture | None = None
+    normal_map: Texture | None = None
+    normal_map_strength: float = 1.0
+    normal_map_convention: NormalMapConvention = NormalMapConvention.GL
+    uv_scale: tuple = (1.0, 1.0)
+    name: str = "material"
+
+    def __post_init__(self) -> None:
+        n = self.name
+        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0)
+        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0)
+        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0)
+        self.shininess = _number(f"{n}.shininess", self.shininess, 0.0, 1e4, lo_open=True)
+        self.normal_map_strength = _number(f"{n}.normal_map_strength", self.normal_map_strength,
+                                           0.0, 4.0)
+        self.normal_map_convention = NormalMapConvention(self.normal_map_convention)
+        self.uv_scale = _vec(f"{n}.uv_scale", self.uv_scale, 2, 1e-6)
+        for attr in ("color_map", "normal_map"):
+            t = getattr(self, attr)
+            if t is not None and not isinstance(t, Texture):
+                raise InputError(f"{n}.{attr}: expected a Texture, got {type(t).__name__}")
+        if self.normal_map is not None and self.normal_map.color_space is not ColorSpace.LINEAR:
+            raise InputError(f"{n}.normal_map: normal maps hold vectors, not colours; give the "
+                             "Texture color_space='linear'")
+
+
+@dataclass(eq=False)
+class SpotLight:
+    """A spotlight with a smooth cone and an optional shadow map.
+
+    Attributes:
+        position: world position, metres.
+        direction: world direction the light points (normalised here).
+        inner_cone_deg: half-angle of full intensity, degrees, in [0, outer_cone_deg].
+        outer_cone_deg: half-angle beyond which only ambient light remains, degrees, in (0, 89].
+        ambient, diffuse, specular: linear RGB intensities La, Ld, Ls (>= 0).
+        casts_shadows: whether a shadow map is rendered for this light.
+        shadow: its :class:`ShadowSettings`.
+    """
+
+    position: tuple = (0.0, 5.0, 0.0)
+    direction: tuple = (0.0, -1.0, 0.0)
+    inner_cone_deg: float = 30.0
+    outer_cone_deg: float = 40.0
+    ambient: tuple = (0.08, 0.08, 0.08)
+    diffuse: tuple = (1.0, 1.0, 1.0)
+    specular: tuple = (1.0, 1.0, 1.0)
+    casts_shadows: bool = True
+    shadow: ShadowSettings = field(default_factory=ShadowSettings)
+    name: str = "light"
+
+    def __post_init__(self) -> None:
+        n = self.name
+        self.position = _vec(f"{n}.position", self.position)
+        d = np.asarray(_vec(f"{n}.direction", self.direction))
+        if np.linalg.norm(d) < 1e-9:
+            raise InputError(f"{n}.direction: must not be the zero vector")
+        self.direction = tuple(float(x) for x in d / np.linalg.norm(d))
+        self.outer_cone_deg = _number(f"{n}.outer_cone_deg", self.outer_cone_deg, 0.0, 89.0,
+                                      lo_open=True)
+        self.inner_cone_deg = _number(f"{n}.inner_cone_deg", self.inner_cone_deg, 0.0,
+                                      self.outer_cone_deg)
+        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0)
+        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0)
+        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0)
+        if not isinstance(self.shadow, ShadowSettings):
+            raise InputError(
+                f"{n}.shadow: expected ShadowSettings, got {type(self.shadow).__name__}")
+
+    @classmethod
+    def aimed(cls, position, target, **kw) -> SpotLight:
+        p = np.asarray(position, dtype=np.float64)
+        return cls(position=position, direction=np.asarray(target, dtype=np.float64) - p, **kw)
+
+    def view_from_world(self) -> np.ndarray:
+        p = np.asarray(self.position)
+        d = np.asarray(self.direction)
+        up = (0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0)
+        return tf.look_at(p, p + d, up)
+
+
+@dataclass(eq=False)
+class Camera:
+    """Perspective camera.
+
+    Attributes:
+        eye, target: world positions, metres; the camera looks from ``eye`` at ``target``.
+        up: world up hint. fov_y_deg: vertical field of view in (0, 180) degrees.
+        near, far: clip planes, metres, 0 < near < far.
+    """
+
+    eye: tuple = (0.0, 1.0, 5.0)
+    target: tuple = (0.0, 0.0, 0.0)
+    up: tuple = (0.0, 1.0, 0.0)
+    fov_y_deg: float = 45.0
+    near: float = 0.1
+    far: float = 100.0
+
+    def __post_init__(self) -> None:
+        self.eye = _vec("camera.eye", self.eye)
+        self.target = _vec("camera.target", self.target)
+        self.up = _vec("camera.up", self.up)
+        if np.linalg.norm(np.subtract(self.target, self.eye)) < 1e-9:
+            raise InputError("camera.target: must differ from camera.eye")
+        self.fov_y_deg = _number("camera.fov_y_deg", self.fov_y_deg, 0.0, 180.0, True, True)
+        self.near = _number("camera.near", self.near, 0.0, None, lo_open=True)
+        self.far = _number("camera.far", self.far, self.near, None, lo_open=True)
+
+    def view_from_world(self) -> np.ndarray:
+        return tf.look_at(self.eye, self.target, self.up)
+
+    def clip_from_view(self, aspect: float) -> np.ndarray:
+        return tf.perspective(self.fov_y_deg, aspect, self.near, self.far)
+
+    def clip_from_world(self, aspect: float) -> np.ndarray:
+        return self.clip_from_view(aspect) @ self.view_from_world()
+
+
+@dataclass(eq=False)
+class Node:
+    """A transform in the scene graph, optionally drawing ``mesh`` with ``material``.
+
+    ``transform`` is the node's ``parent_from_local`` 4x4 matrix. ``instances``, if given, is a
+    (K, 4, 4) array of ``local_from_instance`` matrices: the mesh is drawn K times, cheaply (no
+    Python object per copy). Many nodes sharing one mesh and material are also drawn with one
+    instanced draw call.
+    """
+
+    mesh: Mesh | None = None
+    material: Material | None = None
+    transform: np.ndarray = field(default_factory=lambda: np.eye(4))
+    children: list[Node] = field(default_factory=list)
+    casts_shadows: bool = True
+    instances: np.ndarray | None = None
+    name: str = "node"
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.transform, dtype=np.float64)
+        if t.shape != (4, 4) or not np.isfinite(t).all():
+            raise InputError(f"{self.name}.transform: expected a finite 4x4 matrix, got shape "
+                             f"{t.shape}")
+        if abs(np.linalg.det(t[:3, :3])) < 1e-12:
+            raise InputError(f"{self.name}.transform: is singular (zero scale?)")
+        self.transform = t
+        if self.instances is not None:
+            inst = np.asarray(self.instances, dtype=np.float64)
+            if inst.ndim != 3 or inst.shape[1:] != (4, 4) or not np.isfinite(inst).all():
+                raise InputError(f"{self.name}.instances: expected a finite (K, 4, 4) array, got "
+                                 f"shape {inst.shape}")
+            if (np.abs(np.linalg.det(inst[:, :3, :3])) < 1e-12).any():
+                raise InputError(f"{self.name}.instances: contains a singular matrix")
+            self.instances = inst
+        if self.mesh is not None and self.material is None:
+            self.material = Material()
+
+    def add(self, child: Node) -> Node:
+        self.children.append(child)
+        return child
+
+
+@dataclass(frozen=True)
+class DrawItem:
+    """A mesh drawn with a material at one or more world transforms, (K, 4, 4)."""
+
+    mesh: Mesh
+    material: Material
+    world_from_object: np.ndarray
+    casts_shadows: bool
+    node: Node
+
+
+@dataclass(eq=False)
+class Scene:
+    """Nodes, lights and a camera. ``background`` is linear RGB."""
+
+    nodes: list[Node] = field(default_factory=list)
+    lights: list[SpotLight] = field(default_factory=list)
+    camera: Camera = field(default_factory=Camera)
+    background: tuple = (0.02, 0.02, 0.025)
+    name: str = "scene"
+
+    def __post_init__(self) -> None:
+        self.background = _vec("scene.background", self.background, 3, 0.0)
+
+    def add(self, node: Node) -> Node:
+        self.nodes.append(node)
+        return node
+
+    def draw_items(self) -> list[DrawItem]:
+        """Flatten the node hierarchy into world-space draw items."""
+        out: list[DrawItem] = []
+
+        def walk(node: Node, parent: np.ndarray) -> None:
+            world = parent @ node.transform
+            if node.mesh is not None:
+                mats = world[None] if node.instances is None else world @ node.instances
+                out.append(DrawItem(node.mesh, node.material, mats, node.casts_shadows, node))
+            for c in node.children:
+                walk(c, world)
+
+        for n in self.nodes:
+            walk(n, np.eye(4))
+        return out
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds of everything drawn."""
+        lo = np.full(3, np.inf)
+        hi = np.full(3, -np.inf)
+        for item in self.draw_items():
+            a, b = item.mesh.bounds()
+            corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1])
+                                for z in (a[2], b[2])])
+            m = item.world_from_object
+            w = np.einsum("kij,nj->kni", m[:, :3, :3], corners) + m[:, None, :3, 3]
+            lo = np.minimum(lo, w.reshape(-1, 3).min(axis=0))
+            hi = np.maximum(hi, w.reshape(-1, 3).max(axis=0))
+        if not np.isfinite(lo).all():
+            raise InputError(f"scene {self.name!r} has nothing to draw")
+        return lo, hi

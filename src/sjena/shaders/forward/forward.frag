@@ -1,0 +1,85 @@
+#version 330 core
+// Scene pass fragment stage: normal mapping, Blinn-Phong per spotlight, shadow lookup, AOVs.
+// Defines: MAX_LIGHTS, SHADOW_FILTER (+ its enum values), OUTPUT (+ values), NORMAL_MAPPING,
+// SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows).
+#include "../common/frame.glsl"
+#include "../common/lights.glsl"
+#include "../common/color.glsl"
+#include "../common/blinn_phong.glsl"
+#include "../normal_mapping/normal_mapping.glsl"
+#include "../shadow_mapping/shadow_mapping.glsl"
+
+in vec3 v_position_ws;
+in vec3 v_normal_ws;
+in vec4 v_tangent_ws;
+in vec2 v_uv;
+
+uniform vec3 u_ambient;           // Ma
+uniform vec3 u_diffuse;           // Md
+uniform vec3 u_specular;          // Ms
+uniform float u_shininess;
+uniform bool u_has_color_map;
+uniform sampler2D u_color_map;    // sRGB internal format: texels arrive linear
+uniform bool u_has_normal_map;
+uniform sampler2D u_normal_map;   // linear
+uniform float u_normal_map_strength;
+uniform float u_normal_map_green_sign;
+
+out vec4 f_out;
+
+vec3 shading_normal_ws(vec3 normal_ws) {
+#if NORMAL_MAPPING
+    if (u_has_normal_map) {
+        vec3 n_ts = decode_normal_ts(texture(u_normal_map, v_uv).rgb, u_normal_map_strength,
+                                     u_normal_map_green_sign);
+        return perturb_normal_ws(normal_ws, v_tangent_ws, n_ts);
+    }
+#endif
+    return normal_ws;
+}
+
+float light_visibility(int i, vec3 normal_ws) {
+#if SHADOWS
+    if (u_lights[i].cone.z > 0.5) return shadow_visibility(i, v_position_ws, normal_ws);
+#endif
+    return 1.0;
+}
+
+void main() {
+    vec3 normal_ws = normalize(v_normal_ws);
+    vec3 n_ws = shading_normal_ws(normal_ws);
+
+#if OUTPUT == OUTPUT_VISIBILITY
+    f_out = vec4(vec3(AOV_LIGHT < u_light_count.x ? light_visibility(AOV_LIGHT, normal_ws)
+                                                  : 0.0), 1.0);
+#elif OUTPUT == OUTPUT_NORMAL
+    f_out = vec4(n_ws, 1.0);
+#elif OUTPUT == OUTPUT_DEPTH
+    f_out = vec4(vec3(-(u_view_from_world * vec4(v_position_ws, 1.0)).z), 1.0);
+#else
+    Surface s;
+    s.position_ws = v_position_ws;
+    s.normal_ws = n_ws;
+    s.view_dir_ws = normalize(u_camera_pos_ws.xyz - v_position_ws);
+    s.ambient = u_ambient;
+    s.diffuse = u_diffuse;
+    s.specular = u_specular;
+    s.shininess = u_shininess;
+
+    vec3 color = vec3(0.0);
+    for (int i = 0; i < MAX_LIGHTS; ++i) {
+        if (i >= u_light_count.x) break;
+        Light light = u_lights[i];
+        vec3 light_dir_ws = normalize(light.position_ws.xyz - v_position_ws);
+        // Smooth spotlight cone between the outer and inner half-angles; outside: ambient only.
+        float cos_angle = dot(-light_dir_ws, light.direction_ws.xyz);
+        float cone = smoothstep(light.cone.x, light.cone.y, cos_angle);
+        float lit = cone > 0.0 ? cone * light_visibility(i, normal_ws) : 0.0;
+        color += blinn_phong(s, light_dir_ws, light.ambient.rgb, light.diffuse.rgb,
+                             light.specular.rgb, lit);
+    }
+    // The seed multiplies the whole lit colour by the colour map; so do we.
+    if (u_has_color_map) color *= texture(u_color_map, v_uv).rgb;
+    f_out = vec4(srgb_from_linear(color), 1.0);
+#endif
+}
