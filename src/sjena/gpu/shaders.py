@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import enum
 import functools
+import posixpath
 import re
 from importlib import resources
 from pathlib import PurePosixPath
@@ -78,7 +79,8 @@ def _compose_cached(path: str, defines: tuple) -> tuple[str, tuple[str, ...]]:
         for lineno, line in enumerate(lines[first - 1:], start=first):
             m = _INCLUDE.match(line)
             if m:
-                target = str(PurePosixPath(p).parent / m.group(1))
+                # Normalised, so that "../common/x.glsl" and "x.glsl" from common/ are one file.
+                target = posixpath.normpath(str(PurePosixPath(p).parent / m.group(1)))
                 if not _root().joinpath(target).is_file():
                     target = m.group(1)
                 if target not in files:  # include guard: each file once

@@ -24,7 +24,13 @@ from ..gpu.shaders import ProgramCache, enum_defines
 from ..scene.model import Material, Mesh, Scene
 from . import normal_mapping
 from .lights import BLOCK_BYTES, MAX_LIGHTS, pack_lights
-from .shadow_mapping import LightShadowFrame, ShadowFilter, fit_spot_frustum, pack_atlas
+from .shadow_mapping import (
+    MAX_RECEIVER_SLOPE,
+    LightShadowFrame,
+    ShadowFilter,
+    fit_spot_frustum,
+    pack_atlas,
+)
 
 FRAME_BINDING = 0
 LIGHT_BINDING = 1
@@ -307,7 +313,7 @@ class Renderer:
                              f"version, got {sorted(f.name.lower() for f in filters)}")
         side, tiles = pack_atlas([scene.lights[i].shadow.map_size for i in shadowed], limit)
         atlas_fbo = self._ensure_atlas(side)
-        lo, hi = scene.bounds()
+        caster_points = scene.caster_corners()
         atlas_fbo.use()
         atlas_fbo.clear(depth=1.0)  # unrendered texels are "far": lit
         prog = self.programs.get("shadow_mapping/shadow_depth.vert",
@@ -317,8 +323,7 @@ class Renderer:
         frames: dict[int, LightShadowFrame] = {}
         for i, tile in zip(shadowed, tiles, strict=True):
             light = scene.lights[i]
-            view, proj, near, far, fov = fit_spot_frustum(light, lo, hi)
-            sf = frames[i] = LightShadowFrame(view, proj, near, far, fov, tile)
+            sf = frames[i] = fit_spot_frustum(light, caster_points, tile)
             x, y, s = tile
             ctx.viewport = (x, y, s, s)
             ctx.polygon_offset = (light.shadow.slope_scale, light.shadow.offset_units)
@@ -360,6 +365,7 @@ class Renderer:
             "NORMAL_MAPPING": settings.normal_mapping,
             "SHADOWS": bool(shadow_frames),
             "AOV_LIGHT": settings.aov_light,
+            "SHADOW_MAX_RECEIVER_SLOPE": MAX_RECEIVER_SLOPE,
             **enum_defines(ShadowFilter, "SHADOW_FILTER", shadow_filter),
             **enum_defines(AOV, "OUTPUT", settings.aov),
         }

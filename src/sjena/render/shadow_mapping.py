@@ -6,14 +6,17 @@ hardware comparison sampler (``sampler2DShadow``). Filters are named GLSL functi
 ``shaders/shadow_mapping/filters.glsl`` sharing one compare helper; the one used is chosen by the
 ``SHADOW_FILTER`` define generated from :class:`ShadowFilter`.
 
-Bias, three parts (see docs/shadow_mapping.md):
+Bias, four parts (see docs/shadow_mapping.md):
 
-* slope-scaled, applied in the depth pass by ``glPolygonOffset(slope_scale, constant_units)``;
+* slope-scaled, applied in the depth pass by ``glPolygonOffset(slope_scale, offset_units)``;
 * constant, in metres along the light ray, converted per fragment to window depth;
+* receiver-plane depth bias (Isidoro, "Shadow mapping: GPU-based tips and techniques", GDC 2006):
+  the receiver's depth is extrapolated along its own plane to every filter tap, so wide kernels do
+  not compare a surface with itself at the wrong depth;
 * normal offset: the receiver's position moved along its geometric normal by a number of shadow
   texels (the texel's world footprint at the receiver's distance), scaled by ``sin`` of the angle
-  between normal and light, which removes acne at grazing angles without peter-panning
-  (Holbert, "Normal offset shadows", GDC 2011).
+  between normal and light (Holbert, "Normal offset shadows", GDC 2011). Off by default: it moves
+  shadow edges, and the receiver-plane bias already removes acne on flat receivers.
 """
 
 from __future__ import annotations
@@ -25,6 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+
+#: Receiver-plane depth slopes are clamped to this many window-depth units per texel: beyond it
+#: the receiver is nearly edge-on to the light and extrapolating its plane over a kernel would
+#: push the reference depth past real occluders.
+MAX_RECEIVER_SLOPE = 0.01
 
 #: Shadow maps are square; sizes must lie in this range and be a power of two or a multiple of 64.
 MIN_SHADOW_MAP_SIZE = 16
@@ -63,7 +71,9 @@ class ShadowSettings:
         offset_units: ``glPolygonOffset`` units (in the depth buffer's smallest resolvable
             step), >= 0. Default 1.
         normal_offset_texels: receiver displacement along its normal, in shadow-map texels at the
-            receiver's distance, >= 0. Default 1.0.
+            receiver's distance, >= 0. Default 0: the receiver-plane depth bias already removes
+            acne on flat receivers, and any offset moves shadow edges (measured in
+            docs/shadow_mapping.md); raise it for curved receivers at grazing light.
         near_m: smallest near plane the light frustum is fitted with, metres, > 0. Default 0.05.
     """
 
@@ -73,7 +83,7 @@ class ShadowSettings:
     constant_bias_m: float = 0.002
     slope_scale: float = 1.5
     offset_units: float = 1.0
-    normal_offset_texels: float = 1.0
+    normal_offset_texels: float = 0.0
     near_m: float = 0.05
 
     def __post_init__(self) -> None:
@@ -98,44 +108,74 @@ class ShadowSettings:
 
 @dataclass(frozen=True)
 class LightShadowFrame:
-    """One light's shadow projection for a frame, fitted to the scene's bounds."""
+    """One light's shadow projection for a frame, fitted to the shadow casters."""
 
     view_from_world: np.ndarray
     clip_from_view: np.ndarray
     near: float
     far: float
-    fov_y_deg: float
-    tile: tuple[int, int, int]  # x, y, size in atlas texels
+    texel_per_metre: float  #: world size of one texel per metre of distance from the light
+    tile: tuple[int, int, int]  #: x, y, size in atlas texels
 
     @property
     def clip_from_world(self) -> np.ndarray:
         return self.clip_from_view @ self.view_from_world
 
-    @property
-    def texel_per_metre(self) -> float:
-        """World size of one texel per metre of distance from the light (m / m)."""
-        return 2.0 * math.tan(math.radians(self.fov_y_deg) / 2.0) / self.tile[2]
+
+def frustum(left: float, right: float, bottom: float, top: float, near: float, far: float
+            ) -> np.ndarray:
+    """Off-axis perspective (``glFrustum``); the extents are slopes (tangents) of the edges."""
+    m = np.zeros((4, 4))
+    m[0, 0] = 2.0 / (right - left)
+    m[0, 2] = (right + left) / (right - left)
+    m[1, 1] = 2.0 / (top - bottom)
+    m[1, 2] = (top + bottom) / (top - bottom)
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
 
 
-def fit_spot_frustum(light, scene_lo: np.ndarray, scene_hi: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
-    """Spot light projection covering its cone, with near/far fitted to the scene's bounds.
+def fit_spot_frustum(light, caster_points: np.ndarray, tile: tuple[int, int, int]
+                     ) -> LightShadowFrame:
+    """The spot light's projection, fitted to its casters.
 
-    A tight depth range spends the depth buffer's precision where the casters are. Returns
-    (view_from_world, clip_from_view, near, far, fov_y_deg).
+    The frustum is the light's cone (a square of half-angle ``outer_cone_deg``) cut down to the
+    angular bounds of ``caster_points`` (world points bounding every shadow caster, e.g. their
+    box corners), with a margin of a few texels for filter kernels; its depth range spans the
+    casters only. A receiver outside it is correctly lit or shadowed without a lookup: beside it
+    no caster is in the way (lit), beyond its far plane every texel with a caster occludes it
+    (the shader clamps the reference depth to 1). Fewer wasted texels mean sharper shadows.
     """
-    from ..scene import transforms as tf
-
     view = light.view_from_world()
-    corners = np.array([[x, y, z] for x in (scene_lo[0], scene_hi[0])
-                        for y in (scene_lo[1], scene_hi[1]) for z in (scene_lo[2], scene_hi[2])])
-    depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
-    far = float(depth.max()) * 1.001 + 1e-3
-    near = max(float(depth.min()) * 0.999, light.shadow.near_m)
-    if far <= near:  # the scene lies behind the light: nothing can cast, any range will do
-        far = near * 2.0
-    fov = 2.0 * light.outer_cone_deg
-    return view, tf.perspective(fov, 1.0, near, far), near, far, fov
+    cone = math.tan(math.radians(light.outer_cone_deg))
+    size = tile[2]
+    pts = np.asarray(caster_points, dtype=np.float64).reshape(-1, 3)
+    if len(pts):
+        v = pts @ view[:3, :3].T + view[:3, 3]
+        depth = -v[:, 2]
+        front = depth > light.shadow.near_m
+    if not len(pts) or not front.any():  # nothing can cast: any valid frustum will do
+        return LightShadowFrame(view, frustum(-cone, cone, -cone, cone, light.shadow.near_m,
+                                              light.shadow.near_m * 2), light.shadow.near_m,
+                                light.shadow.near_m * 2, 2 * cone / size, tile)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx = np.where(front, v[:, 0] / depth, np.sign(v[:, 0]) * np.inf)
+        sy = np.where(front, v[:, 1] / depth, np.sign(v[:, 1]) * np.inf)
+    left, right = max(np.nanmin(sx), -cone), min(np.nanmax(sx), cone)
+    bottom, top = max(np.nanmin(sy), -cone), min(np.nanmax(sy), cone)
+    if right <= left or top <= bottom:  # casters entirely outside the cone
+        left, right, bottom, top = -cone, cone, -cone, cone
+    # Margin: a PCF kernel reaching over the frustum's edge must still read "no caster".
+    margin = (light.shadow.pcf_radius + 2) / size
+    wx, wy = (right - left) * margin, (top - bottom) * margin
+    left, right = max(left - wx, -cone), min(right + wx, cone)
+    bottom, top = max(bottom - wy, -cone), min(top + wy, cone)
+    near = max(float(depth[front].min()) * 0.99, light.shadow.near_m)
+    far = max(float(depth.max()) * 1.01, near * 1.01)
+    texel = max(right - left, top - bottom) / size
+    return LightShadowFrame(view, frustum(left, right, bottom, top, near, far), near, far,
+                            texel, tile)
 
 
 def pack_atlas(sizes: list[int], max_size: int) -> tuple[int, list[tuple[int, int, int]]]:

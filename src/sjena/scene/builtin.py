@@ -33,7 +33,8 @@ def cubes() -> Scene:
     floor_color = checker(size=256, squares=8, color_a=(150, 150, 150), color_b=(90, 90, 90))
     floor = Node(plane((6.0, 6.0)), Material(diffuse=(0.7, 0.7, 0.7), specular=(0.05,) * 3,
                                              color_map=floor_color, uv_scale=(3.0, 3.0),
-                                             name="floor"), name="floor")
+                                             name="floor"), name="floor",
+                 casts_shadows=False)
     light = SpotLight.aimed((-2.2, 2.6, 2.4), (0.0, 0.4, 0.0), inner_cone_deg=30.0,
                             outer_cone_deg=45.0, ambient=(0.06, 0.06, 0.06),
                             diffuse=(1.0, 0.97, 0.92), specular=(0.8, 0.8, 0.8), name="key")
@@ -54,7 +55,10 @@ def shadows() -> Scene:
     ground_color = checker(size=512, squares=8, color_a=(200, 200, 200), color_b=(120, 120, 120))
     ground = Node(plane((20.0, 20.0)), Material(diffuse=(0.8, 0.8, 0.8), specular=(0.05,) * 3,
                                                 color_map=ground_color, uv_scale=(5.0, 5.0),
-                                                name="ground"), name="ground")
+                                                name="ground"), name="ground",
+                  # The lowest surface can shadow nothing; leaving it out of the depth pass
+                  # lets the light's frustum fit the real casters (4x fewer wasted texels).
+                  casts_shadows=False)
     unit = cube(1.0)
     bricks = _brick_material()
     nodes = [ground]

@@ -391,18 +391,26 @@ class Scene:
             walk(n, np.eye(4))
         return out
 
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """World-space axis-aligned bounds of everything drawn."""
-        lo = np.full(3, np.inf)
-        hi = np.full(3, -np.inf)
+    def corners(self, casters_only: bool = False) -> np.ndarray:
+        """World-space corners (N, 3) of every drawn instance's object-space bounding box."""
+        out = [np.zeros((0, 3))]
         for item in self.draw_items():
+            if casters_only and not item.casts_shadows:
+                continue
             a, b = item.mesh.bounds()
             corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1])
                                 for z in (a[2], b[2])])
             m = item.world_from_object
             w = np.einsum("kij,nj->kni", m[:, :3, :3], corners) + m[:, None, :3, 3]
-            lo = np.minimum(lo, w.reshape(-1, 3).min(axis=0))
-            hi = np.maximum(hi, w.reshape(-1, 3).max(axis=0))
-        if not np.isfinite(lo).all():
+            out.append(w.reshape(-1, 3))
+        return np.concatenate(out)
+
+    def caster_corners(self) -> np.ndarray:
+        return self.corners(casters_only=True)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds of everything drawn."""
+        c = self.corners()
+        if not len(c):
             raise InputError(f"scene {self.name!r} has nothing to draw")
-        return lo, hi
+        return c.min(axis=0), c.max(axis=0)

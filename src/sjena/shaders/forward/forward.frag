@@ -38,9 +38,10 @@ vec3 shading_normal_ws(vec3 normal_ws) {
     return normal_ws;
 }
 
-float light_visibility(int i, vec3 normal_ws) {
+float light_visibility(int i, vec3 normal_ws, vec3 dpdx_ws, vec3 dpdy_ws) {
 #if SHADOWS
-    if (u_lights[i].cone.z > 0.5) return shadow_visibility(i, v_position_ws, normal_ws);
+    if (u_lights[i].cone.z > 0.5)
+        return shadow_visibility(i, v_position_ws, normal_ws, dpdx_ws, dpdy_ws);
 #endif
     return 1.0;
 }
@@ -48,10 +49,13 @@ float light_visibility(int i, vec3 normal_ws) {
 void main() {
     vec3 normal_ws = normalize(v_normal_ws);
     vec3 n_ws = shading_normal_ws(normal_ws);
+    vec3 dpdx_ws = dFdx(v_position_ws);  // here, in uniform control flow
+    vec3 dpdy_ws = dFdy(v_position_ws);
 
 #if OUTPUT == OUTPUT_VISIBILITY
-    f_out = vec4(vec3(AOV_LIGHT < u_light_count.x ? light_visibility(AOV_LIGHT, normal_ws)
-                                                  : 0.0), 1.0);
+    float visibility = AOV_LIGHT < u_light_count.x
+        ? light_visibility(AOV_LIGHT, normal_ws, dpdx_ws, dpdy_ws) : 0.0;
+    f_out = vec4(vec3(visibility), 1.0);
 #elif OUTPUT == OUTPUT_NORMAL
     f_out = vec4(n_ws, 1.0);
 #elif OUTPUT == OUTPUT_DEPTH
@@ -74,7 +78,7 @@ void main() {
         // Smooth spotlight cone between the outer and inner half-angles; outside: ambient only.
         float cos_angle = dot(-light_dir_ws, light.direction_ws.xyz);
         float cone = smoothstep(light.cone.x, light.cone.y, cos_angle);
-        float lit = cone > 0.0 ? cone * light_visibility(i, normal_ws) : 0.0;
+        float lit = cone > 0.0 ? cone * light_visibility(i, normal_ws, dpdx_ws, dpdy_ws) : 0.0;
         color += blinn_phong(s, light_dir_ws, light.ambient.rgb, light.diffuse.rgb,
                              light.specular.rgb, lit);
     }

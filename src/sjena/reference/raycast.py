@@ -1,0 +1,720 @@
+"""Exact CPU ray-cast reference for shadows, the ground truth the GPU renderer is scored against.
+
+Conventions:
+
+* World space is the scene's (right-handed, +Y up, metres); matrices are sjena's column-vector
+  4x4s (:mod:`sjena.scene.transforms`).
+* Images are (H, W) arrays with row 0 at the TOP; pixel (r, c) samples the ray through its
+  centre, ``ndc_x = (c + 0.5) / W * 2 - 1``, ``ndc_y = 1 - (r + 0.5) / H * 2`` (OpenGL NDC).
+  Flattened ray arrays are row-major: ray ``r * W + c``.
+* Ray parameters ``t`` are in units of the given direction vector (``p = o + t * d``); with unit
+  directions (as :func:`pixel_rays` returns) ``t`` is a distance in metres.
+* Embree traverses in float32 (world-space triangles in float32, its default watertight
+  triangle test, ``robust`` scenes). Every hit is then refined in float64 against the same
+  triangle (Moller-Trumbore), so ``t``, positions, barycentrics and normals are float64-exact for
+  the float32 geometry: only *which* triangle is hit comes from float32 arithmetic.
+* The "object id" of a hit numbers every drawn object instance: draw items in
+  ``scene.draw_items()`` order, each contributing one id per row of its ``world_from_object``
+  (K, 4, 4) stack. Without instancing (K = 1 everywhere) it is the draw-item index. Background
+  (no hit) is -1. Instances get their own ids so that one instance occluding another of the same
+  mesh is still a silhouette for :func:`scored_mask`.
+
+Shadow truth (:func:`visibility`, :func:`soft_visibility`) honours ``DrawItem.casts_shadows``:
+items that do not cast shadows are visible to primary rays but are not occluders, as in the
+GPU's depth pass. ``SpotLight.casts_shadows`` is ignored: the reference says what the shadow
+*should* be. Metrics (:func:`scored_mask`, :func:`shadow_metrics`, :func:`penumbra_error`) are
+pure numpy.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..scene import transforms as tf
+from ..scene.model import Camera, Scene
+
+#: Rays per embree call / numpy post-processing batch; bounds temporary memory to ~100 MB.
+CHUNK_RAYS = 1 << 18
+
+#: Shadow-ray origin offset along the geometric normal, as a fraction of the scene's bounding
+#: box diagonal. Large enough to escape float32 self-intersection, small enough to be invisible.
+EPSILON_SCALE = 1e-4
+
+#: Shadow rays stop this fraction short of the light so a surface *at* the light cannot occlude.
+TFAR_SHRINK = 1e-6
+
+_F32_MAX = float(np.finfo(np.float32).max)
+
+
+def _for_chunks(fn, n: int) -> None:
+    """Call ``fn(slice)`` over ``CHUNK_RAYS``-sized slices of ``range(n)``, on a thread per core.
+
+    Embree queries are thread-safe once the scene is committed, and both embree and numpy
+    release the GIL, so chunks run concurrently; each writes only its own slice of the output.
+    """
+    slices = [slice(s, min(n, s + CHUNK_RAYS)) for s in range(0, n, CHUNK_RAYS)]
+    workers = min(len(slices), os.cpu_count() or 1)
+    if workers <= 1:
+        for sl in slices:
+            fn(sl)
+        return
+    with ThreadPoolExecutor(workers) as pool:
+        for _ in pool.map(fn, slices):  # iterate to re-raise worker exceptions
+            pass
+
+
+# --------------------------------------------------------------------------- validation helpers
+
+
+def _rays_arg(name: str, value, n: int | None = None) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a numeric (N, 3) array, "
+                         f"got {type(value).__name__}") from None
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise InputError(f"{name}: expected shape (N, 3), got {a.shape}")
+    if n is not None and len(a) != n:
+        raise InputError(f"{name}: expected {n} rows (one per origin), got {len(a)}")
+    if not np.isfinite(a).all():
+        raise InputError(f"{name}: contains NaN or infinity")
+    return a
+
+
+def _per_ray(name: str, value, n: int, allow_inf: bool) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number or an (N,) array, "
+                         f"got {type(value).__name__}") from None
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise InputError(f"{name}: expected a number or shape ({n},), got {a.shape}")
+    if np.isnan(a).any() or (not allow_inf and not np.isfinite(a).all()):
+        raise InputError(f"{name}: contains NaN" + ("" if allow_inf else " or infinity"))
+    if (a < 0).any():
+        raise InputError(f"{name}: must be >= 0, got min {a.min()}")
+    return a
+
+
+def _size_arg(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InputError(f"{name}: expected a positive integer, got {value!r}")
+    return int(value)
+
+
+def _image_arg(name: str, value, shape: tuple[int, int] | None = None, dtype=np.float64):
+    try:
+        a = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a numeric (H, W) array, "
+                         f"got {type(value).__name__}") from None
+    if a.ndim != 2:
+        raise InputError(f"{name}: expected an (H, W) array, got shape {a.shape}")
+    if shape is not None and a.shape != shape:
+        raise InputError(f"{name}: expected shape {shape} (as the first image), got {a.shape}")
+    return a
+
+
+def _mask_arg(name: str, value, shape: tuple[int, int]) -> np.ndarray:
+    a = np.asarray(value)
+    if a.dtype != np.bool_:
+        raise InputError(f"{name}: expected a bool array, got dtype {a.dtype}")
+    if a.shape != shape:
+        raise InputError(f"{name}: expected shape {shape}, got {a.shape}")
+    return a
+
+
+def _scene_arg(scene) -> Scene:
+    if not isinstance(scene, Scene):
+        raise InputError(f"scene: expected a sjena Scene, got {type(scene).__name__}")
+    return scene
+
+
+def _light_arg(scene: Scene, light_index):
+    n = len(scene.lights)
+    if isinstance(light_index, bool) or not isinstance(light_index, (int, np.integer)):
+        raise InputError(f"light_index: expected an integer, got {light_index!r}")
+    if not 0 <= light_index < n:
+        raise InputError(f"light_index: {light_index} out of range, scene {scene.name!r} has "
+                         f"{n} light(s)")
+    return scene.lights[int(light_index)]
+
+
+def _normalize(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n == 0, 1.0, n), n[..., 0]
+
+
+# --------------------------------------------------------------------------------- camera rays
+
+
+def pixel_rays(camera: Camera, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """One ray per pixel centre of a ``width`` x ``height`` image, row 0 at the top.
+
+    The ray through NDC ``(x, y)`` is found by unprojecting ``(x, y, -1)`` and ``(x, y, +1)``
+    through ``inv(camera.clip_from_world(width / height))`` (OpenGL depth range), in float64.
+
+    Returns:
+        ``(origins, dirs)``, each ``(H * W, 3)`` float32, row-major (ray ``r * W + c``); origins
+        are all the camera eye, dirs are unit vectors.
+    """
+    if not isinstance(camera, Camera):
+        raise InputError(f"camera: expected a sjena Camera, got {type(camera).__name__}")
+    w = _size_arg("width", width)
+    h = _size_arg("height", height)
+    inv = np.linalg.inv(camera.clip_from_world(w / h))
+    x = (np.arange(w) + 0.5) / w * 2.0 - 1.0
+    y = 1.0 - (np.arange(h) + 0.5) / h * 2.0
+    xx, yy = np.meshgrid(x, y)  # (H, W), row index = image row
+    ndc = np.stack([xx.ravel(), yy.ravel()], axis=1)
+    near = tf.transform_points(inv, np.column_stack([ndc, np.full(len(ndc), -1.0)]))
+    far = tf.transform_points(inv, np.column_stack([ndc, np.full(len(ndc), 1.0)]))
+    dirs, _ = _normalize(far - near)
+    origins = np.broadcast_to(np.asarray(camera.eye, dtype=np.float64), dirs.shape)
+    return np.ascontiguousarray(origins, dtype=np.float32), dirs.astype(np.float32)
+
+
+# ----------------------------------------------------------------------------------- ray scene
+
+
+@dataclass
+class Hits:
+    """Closest hits of N rays. All float arrays are float64.
+
+    Attributes:
+        t: (N,) ray parameter of the hit (``p = o + t * d``), ``inf`` on a miss.
+        hit: (N,) bool.
+        object_id: (N,) int32 object id (see the module docstring), -1 on a miss.
+        item_id: (N,) int32 draw-item index in ``scene.draw_items()``, -1 on a miss.
+        instance_id: (N,) int32 instance (row of the item's transform stack), -1 on a miss.
+        prim_id: (N,) int32 triangle index within that draw item's mesh, -1 on a miss.
+        barycentric: (N, 2) embree-style ``(u, v)``: ``p = (1-u-v) v0 + u v1 + v v2``; NaN on
+            a miss.
+        position_ws: (N, 3) world hit point ``o + t * d``, metres; NaN on a miss.
+        normal_geometric: (N, 3) unit face normal, flipped to face the ray origin
+            (``dot(n, d) <= 0``); NaN on a miss.
+        normal_shading: (N, 3) unit barycentric interpolation of the world-space vertex normals
+            (each transformed by the inverse transpose and normalised, as a vertex shader does);
+            not flipped, so it may face away on back faces. NaN on a miss.
+    """
+
+    t: np.ndarray
+    hit: np.ndarray
+    object_id: np.ndarray
+    item_id: np.ndarray
+    instance_id: np.ndarray
+    prim_id: np.ndarray
+    barycentric: np.ndarray
+    position_ws: np.ndarray
+    normal_geometric: np.ndarray
+    normal_shading: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int) -> Hits:
+        nan3 = np.full((n, 3), np.nan)
+        def none():
+            return np.full(n, -1, np.int32)
+
+        return cls(np.full(n, np.inf), np.zeros(n, bool), none(), none(), none(), none(),
+                   np.full((n, 2), np.nan), nan3, nan3.copy(), nan3.copy())
+
+
+class RayScene:
+    """All triangles of a :class:`~sjena.scene.model.Scene` in world space, in one embree scene.
+
+    Args:
+        scene: the scene; its ``draw_items()`` are flattened with their world transforms.
+        casters_only: keep only draw items with ``casts_shadows`` (the occluder set for shadow
+            rays). Object ids stay those of the full scene.
+
+    Attributes:
+        triangles: (T, 3, 3) float64 world vertices (of the float32 values embree traverses).
+        triangle_normals: (T, 3, 3) float64 unit world vertex normals.
+        triangle_object, triangle_item, triangle_instance: (T,) int32 object id, draw-item
+            index and instance index per triangle.
+        triangle_local: (T,) int32 triangle index within its mesh.
+        object_count: number of object ids in the full scene.
+        size: bounding-box diagonal of the triangles, metres (0 for an empty set).
+    """
+
+    def __init__(self, scene: Scene, casters_only: bool = False) -> None:
+        scene = _scene_arg(scene)
+        verts, norms, objs, items, insts, local = [], [], [], [], [], []
+        obj = 0
+        for i, item in enumerate(scene.draw_items()):
+            mats = np.asarray(item.world_from_object, dtype=np.float64).reshape(-1, 4, 4)
+            if (casters_only and not item.casts_shadows) or item.mesh.triangle_count == 0:
+                obj += len(mats)  # ids stay those of the full scene
+                continue
+            mesh = item.mesh
+            idx = mesh.indices.astype(np.int64)
+            for k, m in enumerate(mats):
+                # float32 is what the GPU (and embree) sees; refine hits against exactly these
+                p = tf.transform_points(m, mesh.positions).astype(np.float32).astype(np.float64)
+                n, _ = _normalize(mesh.normals.astype(np.float64) @ tf.normal_matrix(m).T)
+                verts.append(p[idx])
+                norms.append(n[idx])
+                objs.append(np.full(len(idx), obj, np.int32))
+                items.append(np.full(len(idx), i, np.int32))
+                insts.append(np.full(len(idx), k, np.int32))
+                local.append(np.arange(len(idx), dtype=np.int32))
+                obj += 1
+        self.object_count = obj
+
+        def cat(parts, shape, dtype):
+            return np.concatenate(parts) if parts else np.zeros(shape, dtype)
+
+        self.triangles = cat(verts, (0, 3, 3), np.float64)
+        self.triangle_normals = cat(norms, (0, 3, 3), np.float64)
+        self.triangle_object = cat(objs, 0, np.int32)
+        self.triangle_item = cat(items, 0, np.int32)
+        self.triangle_instance = cat(insts, 0, np.int32)
+        self.triangle_local = cat(local, 0, np.int32)
+        # per-triangle data for the float64 hit refinement
+        self._v0 = self.triangles[:, 0]
+        self._e1 = self.triangles[:, 1] - self._v0
+        self._e2 = self.triangles[:, 2] - self._v0
+        self._face_normal, _ = _normalize(np.cross(self._e1, self._e2))
+        self._embree = None
+        if len(self.triangles):
+            import embreex.mesh_construction as mc
+            import embreex.rtcore_scene as rs
+
+            # robust: watertight traversal so rays cannot slip between triangles sharing an edge
+            self._embree = rs.EmbreeScene(robust=True)
+            flat = self.triangles.reshape(-1, 3).astype(np.float32)
+            ids = np.arange(len(flat), dtype=np.int32).reshape(-1, 3)
+            self._mesh = mc.TriangleMesh(self._embree, flat, ids)  # keep a reference alive
+            # the binding commits lazily on the first query; do it now, before threads query
+            self._embree.run(np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32))
+            lo, hi = flat.min(axis=0), flat.max(axis=0)
+            self.size = float(np.linalg.norm(hi.astype(np.float64) - lo))
+        else:
+            self.size = 0.0
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.triangles)
+
+    # embree's Python binding always starts rays at tnear = 0 and writes the hit t into the dists
+    # array it is given, so tnear is applied by moving the origin and dists is always a fresh
+    # copy. A tfar of inf is passed as float32 max (embree wants finite-or-inf; max is safe).
+    @staticmethod
+    def _embree_rays(o, d, tnear, tfar):
+        o32 = np.ascontiguousarray(o + tnear[:, None] * d, dtype=np.float32)
+        d32 = np.ascontiguousarray(d, dtype=np.float32)
+        span = np.minimum(tfar - tnear, _F32_MAX).astype(np.float32)
+        return o32, d32, span
+
+    def intersect(self, origins, dirs, tnear=0.0, tfar=np.inf) -> Hits:
+        """Closest hit along each ray ``o + t d`` with ``tnear <= t <= tfar``.
+
+        Args:
+            origins, dirs: (N, 3) world-space rays; dirs need not be unit (t is in their units)
+                but must be non-zero.
+            tnear, tfar: numbers or (N,) arrays, ``0 <= tnear``, ``tfar`` may be inf.
+        """
+        o = _rays_arg("origins", origins)
+        d = _rays_arg("dirs", dirs, len(o))
+        n = len(o)
+        if n and not d.any(axis=1).all():
+            raise InputError("dirs: contains a zero vector")
+        tn = _per_ray("tnear", tnear, n, allow_inf=False)
+        tfr = _per_ray("tfar", tfar, n, allow_inf=True)
+        out = Hits.empty(n)
+        if self._embree is None:
+            return out
+        _for_chunks(lambda sl: self._intersect_chunk(o[sl], d[sl], tn[sl], tfr[sl], out, sl), n)
+        return out
+
+    def _intersect_chunk(self, o, d, tn, tfr, out: Hits, sl: slice) -> None:
+        o32, d32, span = self._embree_rays(o, d, tn, tfr)
+        keep = span >= 0  # tnear > tfar: an empty interval hits nothing
+        r = self._embree.run(o32, d32, dists=span, output=1)
+        hit = (r["geomID"] >= 0) & (r["primID"] >= 0) & keep
+        if not hit.any():
+            return
+        rows = np.flatnonzero(hit)
+        tri = r["primID"][rows].astype(np.int64)
+        ho, hd = o[rows], d[rows]
+        v0, e1, e2 = self._v0[tri], self._e1[tri], self._e2[tri]
+        # Moller-Trumbore in float64 on the triangle embree found: exact t and (u, v).
+        pvec = np.cross(hd, e2)
+        det = np.einsum("ij,ij->i", e1, pvec)
+        ok = np.abs(det) > 1e-300
+        inv = 1.0 / np.where(ok, det, 1.0)
+        tvec = ho - v0
+        qvec = np.cross(tvec, e1)
+        u = np.einsum("ij,ij->i", tvec, pvec) * inv
+        vv = np.einsum("ij,ij->i", hd, qvec) * inv
+        t = np.einsum("ij,ij->i", e2, qvec) * inv
+        # grazing rays (det ~ 0): fall back to embree's float32 answer
+        t = np.where(ok, t, r["tfar"][rows] + tn[rows])
+        u = np.where(ok, u, r["u"][rows])
+        vv = np.where(ok, vv, r["v"][rows])
+        ng = self._face_normal[tri]
+        ng = np.where((np.einsum("ij,ij->i", ng, hd) > 0)[:, None], -ng, ng)
+        # clamp to the triangle for interpolation: refinement can step ~1 ulp outside an edge
+        uc, vc = np.clip(u, 0.0, 1.0), np.clip(vv, 0.0, 1.0)
+        sc = np.maximum(uc + vc, 1.0)
+        uc, vc = uc / sc, vc / sc
+        nv = self.triangle_normals[tri]
+        ns = (1.0 - uc - vc)[:, None] * nv[:, 0] + uc[:, None] * nv[:, 1] + vc[:, None] * nv[:, 2]
+        ns, length = _normalize(ns)
+        ns = np.where((length < 1e-12)[:, None], ng, ns)  # opposing vertex normals: use the face
+
+        idx = np.arange(sl.start, sl.stop)[rows]
+        out.hit[idx] = True
+        out.t[idx] = t
+        out.object_id[idx] = self.triangle_object[tri]
+        out.item_id[idx] = self.triangle_item[tri]
+        out.instance_id[idx] = self.triangle_instance[tri]
+        out.prim_id[idx] = self.triangle_local[tri]
+        out.barycentric[idx] = np.column_stack([u, vv])
+        out.position_ws[idx] = ho + t[:, None] * hd
+        out.normal_geometric[idx] = ng
+        out.normal_shading[idx] = ns
+
+    def occluded(self, origins, dirs, tfar, tnear=0.0) -> np.ndarray:
+        """(N,) bool: whether anything lies on ``o + t d`` for ``tnear <= t <= tfar``.
+
+        ``tfar`` is in units of ``dirs`` (pass unit dirs and a distance in metres).
+        """
+        o = _rays_arg("origins", origins)
+        d = _rays_arg("dirs", dirs, len(o))
+        n = len(o)
+        if n and not d.any(axis=1).all():
+            raise InputError("dirs: contains a zero vector")
+        tn = _per_ray("tnear", tnear, n, allow_inf=False)
+        tfr = _per_ray("tfar", tfar, n, allow_inf=True)
+        out = np.zeros(n, bool)
+        if self._embree is None:
+            return out
+
+        def chunk(sl: slice) -> None:
+            o32, d32, span = self._embree_rays(o[sl], d[sl], tn[sl], tfr[sl])
+            # the binding returns 0 for an occluded ray and -1 for a free one
+            res = self._embree.run(o32, d32, dists=span, query="OCCLUDED")
+            out[sl] = (res != -1) & (span >= 0)
+
+        _for_chunks(chunk, n)
+        return out
+
+    def visible(self, points, normals, targets) -> np.ndarray:
+        """(N,) bool: whether each surface point sees its target point.
+
+        ``normals`` are the geometric normals of the points' faces on the side being shaded (as
+        :attr:`Hits.normal_geometric`, facing the viewer). A target behind that face is not
+        visible (the surface shadows itself); otherwise a shadow ray runs from the point, moved
+        ``EPSILON_SCALE * size`` along the normal, to ``TFAR_SHRINK`` short of the target.
+        """
+        p = _rays_arg("points", points)
+        ng = _rays_arg("normals", normals, len(p))
+        q = _rays_arg("targets", targets, len(p))
+        front = np.einsum("ij,ij->i", ng, q - p) > 0
+        out = np.zeros(len(p), bool)
+        if not front.any():
+            return out
+        eps = EPSILON_SCALE * max(self.size, 1e-6)
+        org = p[front] + eps * ng[front]
+        dirs, dist = _normalize(q[front] - org)
+        good = dist > 0
+        occ = np.ones(len(org), bool)
+        if good.any():
+            occ[good] = self.occluded(org[good], dirs[good], dist[good] * (1.0 - TFAR_SHRINK))
+        out[front] = ~occ
+        return out
+
+
+# ---------------------------------------------------------------------------------- visibility
+
+
+def _primary(scene: Scene, width: int, height: int):
+    """Camera hits, clipped to the camera's near and far planes as the rasteriser clips them."""
+    cam = scene.camera
+    o, d = pixel_rays(cam, width, height)
+    forward, _ = _normalize(np.subtract(cam.target, cam.eye))
+    # depth along the view axis is t * cos(angle to the axis): clip planes in t per ray
+    cos = d.astype(np.float64) @ forward
+    everything = RayScene(scene)
+    hits = everything.intersect(o, d, tnear=cam.near / cos, tfar=cam.far / cos)
+    if all(item.casts_shadows for item in scene.draw_items()):
+        casters = everything
+    else:
+        casters = RayScene(scene, casters_only=True)
+    # one epsilon for the whole scene, so casters-only sets offset like the full set
+    casters.size = everything.size
+    return hits, casters
+
+
+def visibility(scene: Scene, width: int, height: int, light_index: int = 0) -> dict:
+    """Hard-shadow truth for a point light at the spot light's position, per pixel.
+
+    Returns a dict of (H, W) arrays, row 0 at the top:
+        ``visibility`` float32: 1 where the visible surface point sees the light position
+        unoccluded, 0 where blocked, where the light is behind the point's geometric face (as
+        seen from the camera), or on background.
+        ``hit`` bool; ``object_id``, ``item_id`` int32 (-1 background); ``depth`` float32
+        distance from the eye, metres (inf background); ``position_ws`` (H, W, 3) float32
+        world point and ``normal_ws`` (H, W, 3) float32 unit shading normal (NaN background);
+        ``normal_geometric_ws`` (H, W, 3) float32 unit face normal facing the camera;
+        ``n_dot_l`` float32 shading normal . unit direction to the light (0 background);
+        ``in_cone`` bool: angle between the light's direction and light-to-point below
+        ``outer_cone_deg``.
+    """
+    scene = _scene_arg(scene)
+    w = _size_arg("width", width)
+    h = _size_arg("height", height)
+    light = _light_arg(scene, light_index)
+    hits, casters = _primary(scene, w, h)
+    lp = np.asarray(light.position, dtype=np.float64)
+    ld = np.asarray(light.direction, dtype=np.float64)
+    n = w * h
+    vis = np.zeros(n, np.float32)
+    ndl = np.zeros(n, np.float32)
+    cone = np.zeros(n, bool)
+    m = hits.hit
+    if m.any():
+        p = hits.position_ws[m]
+        vis[m] = casters.visible(p, hits.normal_geometric[m],
+                                 np.broadcast_to(lp, p.shape)).astype(np.float32)
+        to_light, dist = _normalize(lp - p)
+        ndl[m] = np.einsum("ij,ij->i", hits.normal_shading[m], to_light)
+        cos_angle = -(to_light @ ld)  # light-to-point is -to_light
+        cone[m] = (dist > 0) & (cos_angle > math.cos(math.radians(light.outer_cone_deg)))
+    return {
+        "visibility": vis.reshape(h, w),
+        "hit": m.reshape(h, w),
+        "object_id": hits.object_id.reshape(h, w),
+        "item_id": hits.item_id.reshape(h, w),
+        "depth": hits.t.astype(np.float32).reshape(h, w),
+        "position_ws": hits.position_ws.astype(np.float32).reshape(h, w, 3),
+        "normal_ws": hits.normal_shading.astype(np.float32).reshape(h, w, 3),
+        "normal_geometric_ws": hits.normal_geometric.astype(np.float32).reshape(h, w, 3),
+        "n_dot_l": ndl.reshape(h, w),
+        "in_cone": cone.reshape(h, w),
+    }
+
+
+def concentric_disc(uv: np.ndarray) -> np.ndarray:
+    """Shirley-Chiu concentric map of points in [0, 1)^2 to the unit disc (area-preserving)."""
+    a = 2.0 * uv[..., 0] - 1.0
+    b = 2.0 * uv[..., 1] - 1.0
+    first = np.abs(a) > np.abs(b)
+    r = np.where(first, a, b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi = np.where(first, (math.pi / 4) * (b / a), math.pi / 2 - (math.pi / 4) * (a / b))
+    phi = np.where((a == 0) & (b == 0), 0.0, phi)
+    return np.stack([r * np.cos(phi), r * np.sin(phi)], axis=-1)
+
+
+def stratified_disc(samples: int, rng: np.random.Generator, count: int) -> np.ndarray:
+    """(count, samples, 2) points on the unit disc, one jittered k x k grid (k^2 = samples) per
+    row, mapped by :func:`concentric_disc`."""
+    k = math.isqrt(samples)
+    i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+    cells = np.stack([i.ravel(), j.ravel()], axis=-1).astype(np.float64)
+    uv = (cells[None] + rng.random((count, samples, 2))) / k
+    return concentric_disc(uv)
+
+
+def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
+                    radius: float = 0.1, samples: int = 64, seed: int = 0) -> np.ndarray:
+    """Fraction of a disc area light visible from each pixel's surface point, (H, W) float32.
+
+    The disc is centred at the light's position, perpendicular to its direction, ``radius``
+    metres. Each hit pixel gets its own jittered ``sqrt(samples)`` x ``sqrt(samples)`` stratified
+    pattern on the disc (concentric mapping), drawn from ``numpy.random.default_rng(seed)`` in
+    pixel order, so results are deterministic per seed. The fraction is by disc area (no cosine
+    or distance weighting); a sample behind the point's geometric face counts as blocked, like
+    :func:`visibility`. Background is 0. ``samples`` must be a perfect square.
+    """
+    scene = _scene_arg(scene)
+    w = _size_arg("width", width)
+    h = _size_arg("height", height)
+    light = _light_arg(scene, light_index)
+    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.number)) or not (
+            math.isfinite(radius) and radius >= 0):
+        raise InputError(f"radius: expected a finite number >= 0 (metres), got {radius!r}")
+    samples = _size_arg("samples", samples)
+    if math.isqrt(samples) ** 2 != samples:
+        raise InputError(f"samples: must be a perfect square (k x k strata), got {samples}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise InputError(f"seed: expected an integer, got {seed!r}")
+    hits, casters = _primary(scene, w, h)
+    centre = np.asarray(light.position, dtype=np.float64)
+    axis = np.asarray(light.direction, dtype=np.float64)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1, _ = _normalize(np.cross(axis, helper))
+    t2 = np.cross(axis, t1)
+    rng = np.random.default_rng(int(seed))
+    out = np.zeros(w * h, np.float32)
+    rows = np.flatnonzero(hits.hit)
+    # several embree chunks per batch so the occlusion queries spread over the cores
+    per = max(1, 4 * CHUNK_RAYS // samples)
+    for s in range(0, len(rows), per):
+        r = rows[s:s + per]
+        disc = stratified_disc(samples, rng, len(r)) * radius  # (m, S, 2)
+        targets = centre + disc[..., :1] * t1 + disc[..., 1:] * t2  # (m, S, 3)
+        p = np.repeat(hits.position_ws[r], samples, axis=0)
+        ng = np.repeat(hits.normal_geometric[r], samples, axis=0)
+        seen = casters.visible(p, ng, targets.reshape(-1, 3)).reshape(len(r), samples)
+        out[r] = seen.mean(axis=1)
+    return out.reshape(h, w)
+
+
+# ------------------------------------------------------------------------------------- metrics
+
+
+def _ref_arrays(ref) -> dict:
+    if not isinstance(ref, dict):
+        raise InputError(f"ref: expected the dict visibility() returns, got {type(ref).__name__}")
+    need = ("hit", "object_id", "in_cone", "n_dot_l")
+    missing = [k for k in need if k not in ref]
+    if missing:
+        raise InputError(f"ref: missing keys {missing} (pass the dict visibility() returns)")
+    hit = np.asarray(ref["hit"])
+    if hit.ndim != 2:
+        raise InputError(f"ref['hit']: expected an (H, W) array, got shape {hit.shape}")
+    out = {}
+    for k in need:
+        a = np.asarray(ref[k])
+        if a.shape != hit.shape:
+            raise InputError(f"ref[{k!r}]: expected shape {hit.shape}, got {a.shape}")
+        out[k] = a
+    return out
+
+
+def silhouette_mask(object_id) -> np.ndarray:
+    """(H, W) bool: pixels whose 3x3 neighbourhood holds a different object id (background is
+    -1) or reaches outside the image."""
+    ids = np.asarray(object_id)
+    if ids.ndim != 2 or ids.dtype.kind not in "iu":
+        raise InputError(f"object_id: expected an (H, W) integer array, got shape {ids.shape} "
+                         f"dtype {ids.dtype}")
+    ids = ids.astype(np.int64)
+    # pad with an id no pixel has, so border pixels always count as near a silhouette
+    pad = np.pad(ids, 1, constant_values=ids.min(initial=0) - 2)
+    h, w = ids.shape
+    near = np.zeros(ids.shape, bool)
+    for dr in range(3):
+        for dc in range(3):
+            near |= pad[dr:dr + h, dc:dc + w] != ids
+    return near
+
+
+def scored_mask(ref: dict, n_dot_l_min: float = 0.1) -> np.ndarray:
+    """(H, W) bool: pixels where a shadow judgement is meaningful.
+
+    A pixel is scored when it hits geometry, lies inside the light's outer cone, has
+    ``n_dot_l > n_dot_l_min`` (lit side, away from the terminator where shading hides shadows),
+    and is not within one pixel of a silhouette (:func:`silhouette_mask`: a different object id,
+    background, or the image border in its 3x3 neighbourhood), where rasterisation and ray casting
+    legitimately disagree about which surface a pixel shows.
+    """
+    a = _ref_arrays(ref)
+    if isinstance(n_dot_l_min, bool) or not isinstance(n_dot_l_min, (int, float, np.number)) \
+            or not math.isfinite(n_dot_l_min):
+        raise InputError(f"n_dot_l_min: expected a finite number, got {n_dot_l_min!r}")
+    ndl = np.nan_to_num(a["n_dot_l"].astype(np.float64), nan=-np.inf)
+    return (a["hit"].astype(bool) & a["in_cone"].astype(bool) & (ndl > n_dot_l_min)
+            & ~silhouette_mask(a["object_id"]))
+
+
+def _ratio(num: int, den: int) -> float:
+    return float(num) / den if den else float("nan")
+
+
+def shadow_metrics(rendered, truth, mask) -> dict:
+    """Compare a rendered shadow factor with hard-shadow truth over scored pixels.
+
+    Args:
+        rendered: (H, W) shadow factor in [0, 1] from the renderer (1 lit, 0 shadowed); must be
+            finite on scored pixels.
+        truth: (H, W) true visibility, values in {0, 1} on scored pixels.
+        mask: (H, W) bool, :func:`scored_mask`.
+
+    Returns a dict:
+        ``scored``, ``lit`` (truth 1), ``shadowed`` (truth 0): pixel counts within the mask.
+        ``acne``: fraction of scored lit pixels rendered darker than 0.9 (NaN if none are lit).
+        ``leak``: fraction of scored shadowed pixels rendered brighter than 0.5 (NaN if none).
+        ``boundary_pixels``: scored pixels whose truth differs from one of their 4 neighbours,
+            counting only neighbours that are themselves scored (an unscored neighbour's truth
+            is background, out-of-cone or a different surface, not a shadow edge).
+        ``misclassified``: scored pixels where ``(rendered >= 0.5) != (truth >= 0.5)``.
+        ``outline_error``: ``misclassified / boundary_pixels`` (misclassified pixels per pixel of
+            true shadow outline, i.e. roughly how many pixels the outline is off); 0 when both
+            are 0, inf when there is no outline but misclassified pixels.
+    """
+    r = _image_arg("rendered", rendered)
+    t = _image_arg("truth", truth, r.shape)
+    m = _mask_arg("mask", mask, r.shape)
+    if not np.isfinite(r[m]).all():
+        raise InputError("rendered: contains NaN or infinity on scored pixels")
+    tm = t[m]
+    if not np.isin(tm, (0.0, 1.0)).all():
+        raise InputError("truth: expected values in {0, 1} on scored pixels (hard visibility)")
+    lit = m & (t == 1.0)
+    shadowed = m & (t == 0.0)
+    n_lit, n_sh = int(lit.sum()), int(shadowed.sum())
+    boundary = np.zeros(r.shape, bool)
+    # compare each pixel with its right and lower neighbour; mark both ends of a differing edge
+    dh = m[:, :-1] & m[:, 1:] & (t[:, :-1] != t[:, 1:])
+    boundary[:, :-1] |= dh
+    boundary[:, 1:] |= dh
+    dv = m[:-1, :] & m[1:, :] & (t[:-1, :] != t[1:, :])
+    boundary[:-1, :] |= dv
+    boundary[1:, :] |= dv
+    n_boundary = int(boundary.sum())
+    mis = int((m & ((r >= 0.5) != (t >= 0.5))).sum())
+    # no true outline: perfect if nothing is misclassified, unboundedly wrong otherwise
+    outline = mis / n_boundary if n_boundary else (0.0 if mis == 0 else float("inf"))
+    return {
+        "scored": int(m.sum()),
+        "lit": n_lit,
+        "shadowed": n_sh,
+        "acne": _ratio(int((lit & (r < 0.9)).sum()), n_lit),
+        "leak": _ratio(int((shadowed & (r > 0.5)).sum()), n_sh),
+        "boundary_pixels": n_boundary,
+        "misclassified": mis,
+        "outline_error": outline,
+    }
+
+
+def dilate(mask, radius: int = 2) -> np.ndarray:
+    """Binary dilation by a (2 radius + 1)^2 square, numpy only; outside the image is False."""
+    a = np.asarray(mask, dtype=bool)
+    if a.ndim != 2:
+        raise InputError(f"mask: expected an (H, W) array, got shape {a.shape}")
+    h, w = a.shape
+    pad = np.pad(a, radius)
+    out = np.zeros_like(a)
+    for dr in range(2 * radius + 1):
+        for dc in range(2 * radius + 1):
+            out |= pad[dr:dr + h, dc:dc + w]
+    return out
+
+
+def penumbra_error(rendered, soft_truth, mask) -> float:
+    """Mean ``|rendered - soft_truth|`` over the penumbra: scored pixels with
+    ``0 < soft_truth < 1``, dilated by 2 pixels (5 x 5 square) and intersected with ``mask``.
+    NaN when the scored region has no penumbra."""
+    r = _image_arg("rendered", rendered)
+    s = _image_arg("soft_truth", soft_truth, r.shape)
+    m = _mask_arg("mask", mask, r.shape)
+    pen = m & (s > 0) & (s < 1)
+    region = dilate(pen, 2) & m
+    if not region.any():
+        return float("nan")
+    diff = np.abs(r[region] - s[region])
+    if not np.isfinite(diff).all():
+        raise InputError("rendered: contains NaN or infinity in the penumbra region")
+    return float(diff.mean())

@@ -1,0 +1,163 @@
+"""Shadow mapping against numpy: the depth comparison on a tiny map, bias, frustum edges."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sjena import InputError, ShadowSettings
+from sjena.render.shadow_mapping import fit_spot_frustum, pack_atlas
+from sjena.scene import transforms as tf
+from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
+
+from .scenes import quad_mesh
+
+MAP = 16
+
+
+def _scene(map_size=MAP, filter="hard"):
+    """Ground (half 2, y = 0) and an occluder quad (half 0.5, y = 1, shifted in x) under a spot
+    light straight above, seen by a camera from above."""
+    light = SpotLight(position=(0.0, 4.0, 0.0), direction=(0, -1, 0), inner_cone_deg=30,
+                      outer_cone_deg=40, shadow=ShadowSettings(map_size=map_size, filter=filter))
+    ground = Node(quad_mesh(2.0), Material(), name="ground")
+    occluder = Node(quad_mesh(0.5), Material(), tf.translation((0.4, 1.0, 0.1)), name="occluder")
+    cam = Camera(eye=(0.0, 6.0, 0.0001), target=(0, 0, 0), up=(0, 0, -1), fov_y_deg=36, near=0.5,
+                 far=20)
+    return Scene([ground, occluder], [light], cam, background=(0, 0, 0))
+
+
+def _rays(scene, w, h):
+    inv = np.linalg.inv(scene.camera.clip_from_world(w / h))
+    c, r = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    ndc = np.stack([c / w * 2 - 1, 1 - r / h * 2], axis=-1)
+
+    def unproject(z):
+        p = np.concatenate([ndc, np.full(ndc.shape[:2] + (1,), z), np.ones(ndc.shape[:2] + (1,))],
+                           axis=-1) @ inv.T
+        return p[..., :3] / p[..., 3:]
+
+    return unproject(-1.0), unproject(1.0)
+
+
+def _hit_plane(a, b, y):
+    t = (a[..., 1] - y) / (a[..., 1] - b[..., 1])
+    return a + (b - a) * t[..., None]
+
+
+def test_hard_filter_is_the_nearest_texel_depth_comparison(renderer):
+    """Every visible ground point is lit iff the shadow-map texel it projects to (nearest) sees
+    the ground, not the occluder: the seed's comparison, computed independently in numpy."""
+    scene = _scene()
+    light = scene.lights[0]
+    w, h = 160, 160
+    vis = renderer.render(scene, (w, h), aov="visibility")
+
+    sf = fit_spot_frustum(light, scene.caster_corners(), (0, 0, MAP))
+    view, light_clip = sf.view_from_world, sf.clip_from_world
+    a, b = _rays(scene, w, h)
+    p_ground = _hit_plane(a, b, 0.0)
+    p_occ = _hit_plane(a, b, 1.0)
+    sees_occluder = (np.abs(p_occ[..., 0] - 0.4) < 0.5) & (np.abs(p_occ[..., 2] - 0.1) < 0.5)
+
+    # Receiver lookup as the shader does it: normal offset along +Y, then project.
+    d = -(p_ground @ view[:3, :3].T + view[:3, 3])[..., 2]
+    to_light = np.asarray(light.position) - p_ground
+    cos = to_light[..., 1] / np.linalg.norm(to_light, axis=-1)
+    offset = light.shadow.normal_offset_texels * sf.texel_per_metre * d * np.sqrt(1 - cos ** 2)
+    q = p_ground + np.array([0, 1.0, 0]) * offset[..., None]
+    qc = np.concatenate([q, np.ones(q.shape[:2] + (1,))], axis=-1) @ light_clip.T
+    uv = qc[..., :2] / qc[..., 3:] * 0.5 + 0.5
+    texel = np.floor(uv * MAP)
+    centre_uv = (texel + 0.5) / MAP
+    # What the texel centre sees from the light: its ray from the light meets y = 1 inside the
+    # occluder?  (inverse projection of the texel centre at the near plane.)
+    inv_light = np.linalg.inv(light_clip)
+    ndc = np.concatenate([centre_uv * 2 - 1, np.full(uv.shape[:2] + (1,), -1.0),
+                          np.ones(uv.shape[:2] + (1,))], axis=-1) @ inv_light.T
+    start = ndc[..., :3] / ndc[..., 3:]
+    direction = start - np.asarray(light.position)
+    t = (1.0 - light.position[1]) / direction[..., 1]
+    at_occ = np.asarray(light.position) + direction * t[..., None]
+    blocked = (np.abs(at_occ[..., 0] - 0.4) < 0.5) & (np.abs(at_occ[..., 2] - 0.1) < 0.5)
+    expected = np.where(blocked, 0.0, 1.0)
+
+    frac = uv * MAP - texel
+    clear = ((np.abs(frac - 0.5) < 0.45).all(axis=-1) & ~sees_occluder
+             & (np.abs(p_ground[..., [0, 2]]) < 1.9).all(axis=-1))
+    assert clear.sum() > 0.5 * w * h
+    assert blocked[clear].any() and (~blocked[clear]).any()
+    wrong = np.abs(vis[clear] - expected[clear]) > 1e-6
+    assert wrong.sum() == 0, f"{wrong.sum()} of {clear.sum()} pixels disagree"
+    # The occluder's own top face faces the light with nothing above it: lit.
+    assert (vis[sees_occluder] == 1.0).all()
+
+
+def test_pcf_is_fractional_only_near_edges_and_bounded(renderer):
+    scene = _scene(map_size=256, filter="pcf")
+    vis = renderer.render(scene, (128, 128), aov="visibility")
+    assert vis.min() >= 0.0 and vis.max() <= 1.0
+    partial = (vis > 0.01) & (vis < 0.99)
+    assert 0 < partial.mean() < 0.1
+    hard = renderer.render(_scene(map_size=256, filter="hard"), (128, 128), aov="visibility")
+    assert set(np.unique(hard)) <= {0.0, 1.0}
+
+
+def test_points_outside_the_light_frustum_are_lit(renderer):
+    """A narrow cone covers only the middle of the ground; outside it visibility is 1."""
+    scene = _scene(map_size=64)
+    light = scene.lights[0]
+    light.outer_cone_deg, light.inner_cone_deg = 8.0, 5.0
+    vis = renderer.render(scene, (96, 96), aov="visibility")
+    a, b = _rays(scene, 96, 96)
+    p = _hit_plane(a, b, 0.0)
+    radial = np.hypot(p[..., 0], p[..., 2])
+    outside = radial > 4.0 * np.tan(np.radians(8.0)) * 1.5
+    assert outside.sum() > 1000
+    assert (vis[outside] == 1.0).all()
+
+
+def test_shadows_off_means_everything_is_lit(renderer):
+    vis = renderer.render(_scene(), (64, 64), aov="visibility", shadows=False)
+    assert (vis == 1.0).all()  # the ground fills the view
+
+
+def test_ambient_only_in_shadow_and_outside_the_cone(renderer):
+    scene = _scene(map_size=256)
+    light = scene.lights[0]
+    light.ambient, light.diffuse, light.specular = (0.2, 0.2, 0.2), (0.8,) * 3, (0.5,) * 3
+    img = renderer.render(scene, (128, 128)).astype(int)
+    vis = renderer.render(scene, (128, 128), aov="visibility")
+    ambient = round((1.055 * 0.2 ** (1 / 2.4) - 0.055) * 255)  # sRGB of Ma * La = 0.2
+    shadowed = vis == 0.0
+    assert shadowed.sum() > 100
+    assert np.abs(img[shadowed] - ambient).max() <= 1
+    lit = vis == 1.0
+    assert (img[lit].mean(axis=-1) > ambient + 20).mean() > 0.5
+
+
+@pytest.mark.parametrize("bad", [
+    {"map_size": 8}, {"map_size": 2048.5}, {"constant_bias_m": -0.1},
+    {"normal_offset_texels": float("nan")}, {"filter": "blurry"}, {"pcf_radius": 99},
+])
+def test_bad_shadow_settings_raise_input_errors(bad):
+    with pytest.raises(InputError):
+        dataclasses.replace(ShadowSettings(), **bad)
+
+
+def test_map_size_over_the_gpu_limit_is_a_clear_error(renderer):
+    from sjena import GPUError
+
+    scene = _scene(map_size=renderer.info.max_shadow_map_size * 2)
+    with pytest.raises(GPUError, match="exceeds this GPU's limit"):
+        renderer.render(scene, (8, 8))
+
+
+def test_atlas_packs_several_maps_without_overlap():
+    side, tiles = pack_atlas([2048, 1024, 1024, 512, 2048], 16384)
+    assert side == 4096
+    rects = [(x, y, x + s, y + s) for x, y, s in tiles]
+    for i, a in enumerate(rects):
+        assert a[2] <= side and a[3] <= side
+        for b in rects[i + 1:]:
+            assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
