@@ -11,14 +11,17 @@ from __future__ import annotations
 
 from .errors import GPUError, InputError, OutputError, SjenaError
 from .render.renderer import AOV, FrameStats, Renderer, RenderSettings
-from .render.shadow_mapping import ShadowFilter, ShadowSettings
+from .render.shadow_mapping import CascadeSettings, ShadowFilter, ShadowSettings
 from .scene import (
     Camera,
     ColorSpace,
+    DirectionalLight,
+    Light,
     Material,
     Mesh,
     Node,
     NormalMapConvention,
+    PointLight,
     Scene,
     SpotLight,
     Texture,
@@ -55,8 +58,9 @@ def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",
 
 
 __all__ = [
-    "AOV", "Camera", "ColorSpace", "FrameStats", "GPUError", "InputError", "Material", "Mesh",
-    "Node", "NormalMapConvention", "OutputError", "RenderSettings", "Renderer", "Scene",
-    "ShadowFilter", "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer",
-    "load_scene", "render",
+    "AOV", "CascadeSettings", "Camera", "ColorSpace", "DirectionalLight", "FrameStats",
+    "GPUError", "InputError", "Light", "Material", "Mesh", "Node", "NormalMapConvention",
+    "OutputError", "PointLight", "RenderSettings", "Renderer", "Scene", "ShadowFilter",
+    "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer", "load_scene",
+    "render",
 ]

@@ -107,6 +107,39 @@ class ShadowSettings:
 
 
 @dataclass(frozen=True)
+class CascadeSettings:
+    """Cascaded shadow maps of a directional light (Engel, "Cascaded shadow maps", ShaderX5 2006;
+    Zhang et al., "Parallel-split shadow maps", 2006).
+
+    Attributes:
+        count: number of cascades, 1..4. Default 4.
+        split_lambda: blend of logarithmic (1) and uniform (0) split distances, in [0, 1]
+            (the practical split scheme). Default 0.8.
+        blend_fraction: width of the band at a cascade's far end where it is blended into the
+            next, as a fraction of the cascade's depth range, in [0, 0.5]. Default 0.1.
+        max_distance_m: view distance the cascades cover, metres, > 0; None: the camera's far
+            plane. Beyond it points are lit.
+    """
+
+    count: int = 4
+    split_lambda: float = 0.8
+    blend_fraction: float = 0.1
+    max_distance_m: float | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) or \
+                not 1 <= self.count <= 4:
+            raise InputError(f"cascades count: expected an integer in 1..4, got {self.count!r}")
+        for name, hi in (("split_lambda", 1.0), ("blend_fraction", 0.5)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 <= v <= hi:
+                raise InputError(f"cascades {name}: expected a number in [0, {hi}], got {v!r}")
+        m = self.max_distance_m
+        if m is not None and (not isinstance(m, (int, float)) or not math.isfinite(m) or m <= 0):
+            raise InputError(f"cascades max_distance_m: expected a number > 0, got {m!r}")
+
+
+@dataclass(frozen=True)
 class LightShadowFrame:
     """One light's shadow projection for a frame, fitted to the shadow casters."""
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..render.shadow_mapping import ShadowSettings
+from ..render.shadow_mapping import CascadeSettings, ShadowSettings
 from . import transforms as tf
 
 
@@ -213,24 +213,21 @@ class Material:
                              "Texture color_space='linear'")
 
 
-@dataclass(eq=False)
-class SpotLight:
-    """A spotlight with a smooth cone and an optional shadow map.
+def _light_up(d: np.ndarray) -> tuple[float, float, float]:
+    return (0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0)
+
+
+@dataclass(eq=False, kw_only=True)
+class Light:
+    """What every light type has.
 
     Attributes:
-        position: world position, metres.
-        direction: world direction the light points (normalised here).
-        inner_cone_deg: half-angle of full intensity, degrees, in [0, outer_cone_deg].
-        outer_cone_deg: half-angle beyond which only ambient light remains, degrees, in (0, 89].
-        ambient, diffuse, specular: linear RGB intensities La, Ld, Ls (>= 0).
+        ambient, diffuse, specular: linear RGB intensities La, Ld, Ls (>= 0). Lights have no
+            distance falloff, as in the seed.
         casts_shadows: whether a shadow map is rendered for this light.
         shadow: its :class:`ShadowSettings`.
     """
 
-    position: tuple = (0.0, 5.0, 0.0)
-    direction: tuple = (0.0, -1.0, 0.0)
-    inner_cone_deg: float = 30.0
-    outer_cone_deg: float = 40.0
     ambient: tuple = (0.08, 0.08, 0.08)
     diffuse: tuple = (1.0, 1.0, 1.0)
     specular: tuple = (1.0, 1.0, 1.0)
@@ -240,21 +237,49 @@ class SpotLight:
 
     def __post_init__(self) -> None:
         n = self.name
-        self.position = _vec(f"{n}.position", self.position)
-        d = np.asarray(_vec(f"{n}.direction", self.direction))
-        if np.linalg.norm(d) < 1e-9:
-            raise InputError(f"{n}.direction: must not be the zero vector")
-        self.direction = tuple(float(x) for x in d / np.linalg.norm(d))
-        self.outer_cone_deg = _number(f"{n}.outer_cone_deg", self.outer_cone_deg, 0.0, 89.0,
-                                      lo_open=True)
-        self.inner_cone_deg = _number(f"{n}.inner_cone_deg", self.inner_cone_deg, 0.0,
-                                      self.outer_cone_deg)
         self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0)
         self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0)
         self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0)
         if not isinstance(self.shadow, ShadowSettings):
             raise InputError(
                 f"{n}.shadow: expected ShadowSettings, got {type(self.shadow).__name__}")
+
+    def _direction(self, value) -> tuple[float, float, float]:
+        d = np.asarray(_vec(f"{self.name}.direction", value))
+        if np.linalg.norm(d) < 1e-9:
+            raise InputError(f"{self.name}.direction: must not be the zero vector")
+        return tuple(float(x) for x in d / np.linalg.norm(d))
+
+
+@dataclass(eq=False, kw_only=True)
+class SpotLight(Light):
+    """A spotlight with a smooth cone, shadowed through a perspective shadow map.
+
+    Attributes:
+        position: world position, metres.
+        direction: world direction the light points (normalised here).
+        inner_cone_deg: half-angle of full intensity, degrees, in [0, outer_cone_deg].
+        outer_cone_deg: half-angle beyond which only ambient light remains, degrees, in (0, 89].
+        radius_m: radius of the emitting disc, metres, >= 0: the light size that PCSS and the
+            soft-shadow reference use. Default 0.05.
+    """
+
+    position: tuple = (0.0, 5.0, 0.0)
+    direction: tuple = (0.0, -1.0, 0.0)
+    inner_cone_deg: float = 30.0
+    outer_cone_deg: float = 40.0
+    radius_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        n = self.name
+        self.position = _vec(f"{n}.position", self.position)
+        self.direction = self._direction(self.direction)
+        self.outer_cone_deg = _number(f"{n}.outer_cone_deg", self.outer_cone_deg, 0.0, 89.0,
+                                      lo_open=True)
+        self.inner_cone_deg = _number(f"{n}.inner_cone_deg", self.inner_cone_deg, 0.0,
+                                      self.outer_cone_deg)
+        self.radius_m = _number(f"{n}.radius_m", self.radius_m, 0.0, 100.0)
 
     @classmethod
     def aimed(cls, position, target, **kw) -> SpotLight:
@@ -264,8 +289,50 @@ class SpotLight:
     def view_from_world(self) -> np.ndarray:
         p = np.asarray(self.position)
         d = np.asarray(self.direction)
-        up = (0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0)
-        return tf.look_at(p, p + d, up)
+        return tf.look_at(p, p + d, _light_up(d))
+
+
+@dataclass(eq=False, kw_only=True)
+class PointLight(Light):
+    """A light radiating in every direction, shadowed through six cube-face shadow maps.
+
+    Attributes:
+        position: world position, metres.
+        radius_m: radius of the emitting sphere, metres, >= 0 (PCSS and the soft reference).
+    """
+
+    position: tuple = (0.0, 2.0, 0.0)
+    radius_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.position = _vec(f"{self.name}.position", self.position)
+        self.radius_m = _number(f"{self.name}.radius_m", self.radius_m, 0.0, 100.0)
+
+
+@dataclass(eq=False, kw_only=True)
+class DirectionalLight(Light):
+    """A light at infinity (the sun), shadowed through cascaded orthographic shadow maps.
+
+    Attributes:
+        direction: world direction the light travels (normalised here).
+        angular_radius_deg: angular radius of the light's disc as seen from the scene, degrees,
+            in [0, 10] (the sun: 0.27). PCSS and the soft reference use it.
+        cascades: the :class:`CascadeSettings` of its shadow.
+    """
+
+    direction: tuple = (-0.4, -1.0, -0.3)
+    angular_radius_deg: float = 0.27
+    cascades: CascadeSettings = field(default_factory=CascadeSettings)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.direction = self._direction(self.direction)
+        self.angular_radius_deg = _number(f"{self.name}.angular_radius_deg",
+                                          self.angular_radius_deg, 0.0, 10.0)
+        if not isinstance(self.cascades, CascadeSettings):
+            raise InputError(f"{self.name}.cascades: expected CascadeSettings, got "
+                             f"{type(self.cascades).__name__}")
 
 
 @dataclass(eq=False)
@@ -363,7 +430,7 @@ class Scene:
     """Nodes, lights and a camera. ``background`` is linear RGB."""
 
     nodes: list[Node] = field(default_factory=list)
-    lights: list[SpotLight] = field(default_factory=list)
+    lights: list[Light] = field(default_factory=list)
     camera: Camera = field(default_factory=Camera)
     background: tuple = (0.02, 0.02, 0.025)
     name: str = "scene"
