@@ -107,7 +107,8 @@ def egl_devices() -> list[dict] | None:
     """EGL devices in EGL's own order, via EGL_EXT_device_enumeration; None if EGL is missing.
 
     glcontext picks among exactly these by index. Each entry has ``index`` and, where the driver
-    exposes EGL_EXT_device_query strings, ``extensions`` and ``drm_device`` (the /dev/dri node).
+    exposes EGL_EXT_device_query strings, ``extensions``, ``drm_device`` (the /dev/dri/card node)
+    and ``drm_render_node`` (the /dev/dri/renderD node), where it names them.
     """
     name = ctypes.util.find_library("EGL") or "libEGL.so.1"
     try:
@@ -130,16 +131,20 @@ def egl_devices() -> list[dict] | None:
     addr = get_proc(b"eglQueryDeviceStringEXT")
     query_string = (ctypes.CFUNCTYPE(ctypes.c_char_p, ctypes.c_void_p, ctypes.c_int)(addr)
                     if addr else None)
-    egl_extensions, egl_drm_device_file = 0x3055, 0x3233
+    egl_extensions, egl_drm_device_file, egl_drm_render_node_file = 0x3055, 0x3233, 0x3377
     out = []
     for k in range(n.value):
         entry = {"index": k}
         if query_string is not None:
             ext = query_string(devices[k], egl_extensions)
             entry["extensions"] = ext.decode() if ext else ""
-            if "EGL_EXT_device_drm" in entry["extensions"].split():
+            names = entry["extensions"].split()
+            if "EGL_EXT_device_drm" in names:
                 drm = query_string(devices[k], egl_drm_device_file)
                 entry["drm_device"] = drm.decode() if drm else None
+            if "EGL_EXT_device_drm_render_node" in names:
+                node = query_string(devices[k], egl_drm_render_node_file)
+                entry["drm_render_node"] = node.decode() if node else None
         out.append(entry)
     return out
 
