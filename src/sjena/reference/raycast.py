@@ -21,8 +21,10 @@ Conventions:
 
 Shadow truth (:func:`visibility`, :func:`soft_visibility`) honours ``DrawItem.casts_shadows``:
 items that do not cast shadows are visible to primary rays but are not occluders, as in the
-GPU's depth pass. ``SpotLight.casts_shadows`` is ignored: the reference says what the shadow
-*should* be. Metrics (:func:`scored_mask`, :func:`shadow_metrics`, :func:`penumbra_error`) are
+GPU's depth pass. ``Light.casts_shadows`` is ignored: the reference says what the shadow
+*should* be. Every light type is handled: spot and point lights by shadow rays to their position
+(or to points of their disc), directional lights by shadow rays toward ``-direction`` (or
+directions within their angular radius) that have no end. Metrics (:func:`scored_mask`, :func:`shadow_metrics`, :func:`penumbra_error`) are
 pure numpy.
 """
 
@@ -37,14 +39,21 @@ import numpy as np
 
 from ..errors import InputError
 from ..scene import transforms as tf
-from ..scene.model import Camera, Scene
+from ..scene.model import Camera, DirectionalLight, PointLight, Scene, SpotLight
 
 #: Rays per embree call / numpy post-processing batch; bounds temporary memory to ~100 MB.
 CHUNK_RAYS = 1 << 18
 
-#: Shadow-ray origin offset along the geometric normal, as a fraction of the scene's bounding
-#: box diagonal. Large enough to escape float32 self-intersection, small enough to be invisible.
-EPSILON_SCALE = 1e-4
+#: Shadow-ray origin offset along the geometric normal, as a fraction of the point's largest
+#: absolute coordinate: float32 rounding of the origin and of the triangles embree traverses
+#: scales with the coordinates (one float32 ulp is 1.2e-7 of them), so this is ~100 ulps, enough
+#: to escape self-intersection. A fixed fraction of the scene's size would not do: in a 300 m
+#: scene it is centimetres, and at a grazing light an offset d moves shadow edges by d / tan(angle).
+EPSILON_REL = 1e-5
+
+#: Floor of that offset, as a fraction of the scene's bounding-box diagonal (points near the
+#: world origin).
+EPSILON_MIN_SCALE = 1e-6
 
 #: Shadow rays stop this fraction short of the light so a surface *at* the light cannot occlude.
 TFAR_SHRINK = 1e-6
@@ -408,13 +417,19 @@ class RayScene:
         _for_chunks(chunk, n)
         return out
 
+    def offset(self, points: np.ndarray) -> np.ndarray:
+        """(N,) shadow-ray origin offsets, metres: ``EPSILON_REL`` of each point's largest
+        absolute coordinate, at least ``EPSILON_MIN_SCALE`` of the scene's diagonal."""
+        floor = EPSILON_MIN_SCALE * max(self.size, 1e-6)
+        return np.maximum(EPSILON_REL * np.abs(points).max(axis=1, initial=0.0), floor)
+
     def visible(self, points, normals, targets) -> np.ndarray:
         """(N,) bool: whether each surface point sees its target point.
 
         ``normals`` are the geometric normals of the points' faces on the side being shaded (as
         :attr:`Hits.normal_geometric`, facing the viewer). A target behind that face is not
         visible (the surface shadows itself); otherwise a shadow ray runs from the point, moved
-        ``EPSILON_SCALE * size`` along the normal, to ``TFAR_SHRINK`` short of the target.
+        :meth:`offset` along the normal, to ``TFAR_SHRINK`` short of the target.
         """
         p = _rays_arg("points", points)
         ng = _rays_arg("normals", normals, len(p))
@@ -423,14 +438,32 @@ class RayScene:
         out = np.zeros(len(p), bool)
         if not front.any():
             return out
-        eps = EPSILON_SCALE * max(self.size, 1e-6)
-        org = p[front] + eps * ng[front]
+        pf = p[front]
+        org = pf + self.offset(pf)[:, None] * ng[front]
         dirs, dist = _normalize(q[front] - org)
         good = dist > 0
         occ = np.ones(len(org), bool)
         if good.any():
             occ[good] = self.occluded(org[good], dirs[good], dist[good] * (1.0 - TFAR_SHRINK))
         out[front] = ~occ
+        return out
+
+    def visible_along(self, points, normals, dirs) -> np.ndarray:
+        """(N,) bool: whether each surface point sees infinity along ``dirs`` (a light at
+        infinity: the sun). As :meth:`visible`, but the shadow ray has no end (``tfar = inf``).
+        """
+        p = _rays_arg("points", points)
+        ng = _rays_arg("normals", normals, len(p))
+        d, length = _normalize(_rays_arg("dirs", dirs, len(p)))
+        if len(d) and (length == 0).any():
+            raise InputError("dirs: contains a zero vector")
+        front = np.einsum("ij,ij->i", ng, d) > 0
+        out = np.zeros(len(p), bool)
+        if not front.any():
+            return out
+        pf = p[front]
+        org = pf + self.offset(pf)[:, None] * ng[front]
+        out[front] = ~self.occluded(org, d[front], np.inf)
         return out
 
 
@@ -455,41 +488,63 @@ def _primary(scene: Scene, width: int, height: int):
     return hits, casters
 
 
+def _light_geometry(light):
+    """``("point", position)`` for spot and point lights, ``("direction", to_light)`` for
+    directional ones; other types are an error."""
+    if isinstance(light, (SpotLight, PointLight)):
+        return "point", np.asarray(light.position, dtype=np.float64)
+    if isinstance(light, DirectionalLight):
+        return "direction", -np.asarray(light.direction, dtype=np.float64)
+    raise InputError(f"light_index: light {getattr(light, 'name', '?')!r} is a "
+                     f"{type(light).__name__}; the reference knows SpotLight, PointLight and "
+                     "DirectionalLight")
+
+
 def visibility(scene: Scene, width: int, height: int, light_index: int = 0) -> dict:
-    """Hard-shadow truth for a point light at the spot light's position, per pixel.
+    """Hard-shadow truth per pixel: visibility of the light's centre (a point light at a spot or
+    point light's position; for a directional light, the direction ``-light.direction``).
 
     Returns a dict of (H, W) arrays, row 0 at the top:
-        ``visibility`` float32: 1 where the visible surface point sees the light position
-        unoccluded, 0 where blocked, where the light is behind the point's geometric face (as
-        seen from the camera), or on background.
+        ``visibility`` float32: 1 where the visible surface point sees the light unoccluded
+        (spot and point lights: the segment to the light's position; directional: the ray
+        toward ``-direction``, to infinity), 0 where blocked, where the light is behind the
+        point's geometric face (as seen from the camera), or on background.
         ``hit`` bool; ``object_id``, ``item_id`` int32 (-1 background); ``depth`` float32
         distance from the eye, metres (inf background); ``position_ws`` (H, W, 3) float32
         world point and ``normal_ws`` (H, W, 3) float32 unit shading normal (NaN background);
         ``normal_geometric_ws`` (H, W, 3) float32 unit face normal facing the camera;
-        ``n_dot_l`` float32 shading normal . unit direction to the light (0 background);
-        ``in_cone`` bool: angle between the light's direction and light-to-point below
-        ``outer_cone_deg``.
+        ``n_dot_l`` float32 shading normal . unit direction to the light (directional:
+        ``-direction``; 0 background);
+        ``in_cone`` bool: for a spot light, angle between the light's direction and
+        light-to-point below ``outer_cone_deg`` (False on background); point and directional
+        lights reach every direction: all True.
     """
     scene = _scene_arg(scene)
     w = _size_arg("width", width)
     h = _size_arg("height", height)
     light = _light_arg(scene, light_index)
+    kind, where = _light_geometry(light)
     hits, casters = _primary(scene, w, h)
-    lp = np.asarray(light.position, dtype=np.float64)
-    ld = np.asarray(light.direction, dtype=np.float64)
     n = w * h
     vis = np.zeros(n, np.float32)
     ndl = np.zeros(n, np.float32)
-    cone = np.zeros(n, bool)
+    cone = np.zeros(n, bool) if isinstance(light, SpotLight) else np.ones(n, bool)
     m = hits.hit
     if m.any():
         p = hits.position_ws[m]
-        vis[m] = casters.visible(p, hits.normal_geometric[m],
-                                 np.broadcast_to(lp, p.shape)).astype(np.float32)
-        to_light, dist = _normalize(lp - p)
+        ng = hits.normal_geometric[m]
+        if kind == "point":
+            seen = casters.visible(p, ng, np.broadcast_to(where, p.shape))
+            to_light, dist = _normalize(where - p)
+        else:
+            to_light = np.broadcast_to(where, p.shape)
+            seen = casters.visible_along(p, ng, to_light)
+        vis[m] = seen.astype(np.float32)
         ndl[m] = np.einsum("ij,ij->i", hits.normal_shading[m], to_light)
-        cos_angle = -(to_light @ ld)  # light-to-point is -to_light
-        cone[m] = (dist > 0) & (cos_angle > math.cos(math.radians(light.outer_cone_deg)))
+        if isinstance(light, SpotLight):
+            ld = np.asarray(light.direction, dtype=np.float64)
+            cos_angle = -(to_light @ ld)  # light-to-point is -to_light
+            cone[m] = (dist > 0) & (cos_angle > math.cos(math.radians(light.outer_cone_deg)))
     return {
         "visibility": vis.reshape(h, w),
         "hit": m.reshape(h, w),
@@ -526,35 +581,79 @@ def stratified_disc(samples: int, rng: np.random.Generator, count: int) -> np.nd
     return concentric_disc(uv)
 
 
-def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
-                    radius: float = 0.1, samples: int = 64, seed: int = 0) -> np.ndarray:
-    """Fraction of a disc area light visible from each pixel's surface point, (H, W) float32.
+def orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors ``(t1, t2)``, each (N, 3), completing unit vectors ``n`` (N, 3) to a
+    right-handed orthonormal basis ``(t1, t2, n)`` (Duff et al., "Building an orthonormal basis,
+    revisited", JCGT 2017: branchless, exact at every n)."""
+    n = np.asarray(n, dtype=np.float64).reshape(-1, 3)
+    x, y, z = n[:, 0], n[:, 1], n[:, 2]
+    sign = np.where(z >= 0, 1.0, -1.0)
+    a = -1.0 / (sign + z)
+    b = x * y * a
+    t1 = np.stack([1.0 + sign * x * x * a, sign * b, -sign * x], axis=1)
+    t2 = np.stack([b, sign + y * y * a, -y], axis=1)
+    return t1, t2
 
-    The disc is centred at the light's position, perpendicular to its direction, ``radius``
-    metres. Each hit pixel gets its own jittered ``sqrt(samples)`` x ``sqrt(samples)`` stratified
-    pattern on the disc (concentric mapping), drawn from ``numpy.random.default_rng(seed)`` in
-    pixel order, so results are deterministic per seed. The fraction is by disc area (no cosine
-    or distance weighting); a sample behind the point's geometric face counts as blocked, like
-    :func:`visibility`. Background is 0. ``samples`` must be a perfect square.
+
+def _soft_radius(light, radius):
+    """The area light's size: metres for spot and point lights, degrees for directional."""
+    directional = isinstance(light, DirectionalLight)
+    if radius is None:
+        return light.angular_radius_deg if directional else light.radius_m
+    unit = "degrees, the cone's angular radius" if directional else "metres"
+    hi = 89.0 if directional else math.inf
+    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.number)) or not (
+            math.isfinite(radius) and 0 <= radius <= hi):
+        bound = f"in [0, {hi:g}]" if directional else ">= 0"
+        raise InputError(f"radius: expected a finite number {bound} ({unit}), got {radius!r}")
+    return float(radius)
+
+
+def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
+                    radius: float | None = None, samples: int = 64, seed: int = 0
+                    ) -> np.ndarray:
+    """Visible fraction of the light's area from each pixel's surface point, (H, W) float32:
+    the area-light truth that soft shadows (PCSS) approximate.
+
+    The area light, by light type:
+
+    * :class:`SpotLight`: a disc of ``radius`` metres (default ``light.radius_m``) centred at the
+      light's position, perpendicular to its direction.
+    * :class:`PointLight`: a disc of ``radius`` metres (default ``light.radius_m``) centred at the
+      light's position and facing the receiving point: the silhouette of a spherical light of
+      that radius (exactly so as the radius becomes small against the distance).
+    * :class:`DirectionalLight`: a cone of directions of angular radius ``radius`` degrees
+      (default ``light.angular_radius_deg``, at most 89) around ``-direction``: samples are
+      uniform on the disc of directions ``-direction + tan(radius) * disc``, i.e. on the
+      image of a distant disc, and their shadow rays have no end.
+
+    Each hit pixel gets its own jittered ``sqrt(samples)`` x ``sqrt(samples)`` stratified
+    pattern on the unit disc (concentric mapping), drawn from ``numpy.random.default_rng(seed)``
+    in pixel order, so results are deterministic per seed. The fraction is by disc area (no
+    cosine or distance weighting); a sample behind the point's geometric face counts as blocked,
+    like :func:`visibility`. Background is 0. ``samples`` must be a perfect square. A radius of
+    0 gives :func:`visibility`'s hard answer.
     """
     scene = _scene_arg(scene)
     w = _size_arg("width", width)
     h = _size_arg("height", height)
     light = _light_arg(scene, light_index)
-    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.number)) or not (
-            math.isfinite(radius) and radius >= 0):
-        raise InputError(f"radius: expected a finite number >= 0 (metres), got {radius!r}")
+    kind, where = _light_geometry(light)
+    radius = _soft_radius(light, radius)
     samples = _size_arg("samples", samples)
     if math.isqrt(samples) ** 2 != samples:
         raise InputError(f"samples: must be a perfect square (k x k strata), got {samples}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise InputError(f"seed: expected an integer, got {seed!r}")
     hits, casters = _primary(scene, w, h)
-    centre = np.asarray(light.position, dtype=np.float64)
-    axis = np.asarray(light.direction, dtype=np.float64)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    t1, _ = _normalize(np.cross(axis, helper))
-    t2 = np.cross(axis, t1)
+    fixed = None
+    if isinstance(light, SpotLight):
+        t1, t2 = orthonormal_basis(np.asarray(light.direction, dtype=np.float64)[None])
+        fixed = (t1[0], t2[0])
+    elif kind == "direction":
+        t1, t2 = orthonormal_basis(where[None])
+        fixed = (t1[0], t2[0])
+        scale = math.tan(math.radians(radius))
     rng = np.random.default_rng(int(seed))
     out = np.zeros(w * h, np.float32)
     rows = np.flatnonzero(hits.hit)
@@ -562,12 +661,24 @@ def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
     per = max(1, 4 * CHUNK_RAYS // samples)
     for s in range(0, len(rows), per):
         r = rows[s:s + per]
-        disc = stratified_disc(samples, rng, len(r)) * radius  # (m, S, 2)
-        targets = centre + disc[..., :1] * t1 + disc[..., 1:] * t2  # (m, S, 3)
-        p = np.repeat(hits.position_ws[r], samples, axis=0)
+        disc = stratified_disc(samples, rng, len(r))  # (m, S, 2)
+        pts = hits.position_ws[r]
+        if fixed is not None:
+            a, b = fixed
+            offsets = disc[..., :1] * a + disc[..., 1:] * b  # (m, S, 3)
+        else:  # point light: the disc faces each receiving point
+            axis, _ = _normalize(pts - where)
+            a, b = orthonormal_basis(axis)
+            offsets = disc[..., :1] * a[:, None] + disc[..., 1:] * b[:, None]
+        p = np.repeat(pts, samples, axis=0)
         ng = np.repeat(hits.normal_geometric[r], samples, axis=0)
-        seen = casters.visible(p, ng, targets.reshape(-1, 3)).reshape(len(r), samples)
-        out[r] = seen.mean(axis=1)
+        if kind == "point":
+            targets = where + radius * offsets
+            seen = casters.visible(p, ng, targets.reshape(-1, 3))
+        else:
+            dirs = where + scale * offsets
+            seen = casters.visible_along(p, ng, dirs.reshape(-1, 3))
+        out[r] = seen.reshape(len(r), samples).mean(axis=1)
     return out.reshape(h, w)
 
 
