@@ -10,6 +10,7 @@ from ..geometry.primitives import cube, plane, uv_sphere
 from ..render.shadow_mapping import ShadowSettings
 from ..textures.procedural import brick_textures, checker
 from . import transforms as tf
+from .light_scenes import lamp, sun
 from .model import Camera, Material, Node, Scene, SpotLight
 
 
@@ -49,7 +50,9 @@ def shadows() -> Scene:
     A 20 x 20 ground quad at y = 0; five unit cubes on it (y 0..1) at x,z = (0,0), (+-2.5,0),
     (0,+-2.5); a pillar x -3.25..-2.75, y 0..3, z -3.25..-2.75; a floating slab x -4..-2,
     y 2..2.1, z 2..4; a sphere of radius 0.75 at (3, 0.75, -3). Spotlight at (-6, 6, 4) aimed at
-    the origin, outer cone half-angle 40 degrees. Camera at (10, 7, 10) looking at (0, 0.5, 0),
+    the origin, outer cone half-angle 40 degrees; its light size for PCSS and the soft reference:
+    ``radius_m = 0.05`` (a 10 cm emitter, 8.5 m from the origin: penumbrae of a few
+    centimetres, a few pixels at 1920x1080). Camera at (10, 7, 10) looking at (0, 0.5, 0),
     vertical fov 45 degrees.
     """
     ground_color = checker(size=512, squares=8, color_a=(200, 200, 200), color_b=(120, 120, 120))
@@ -75,7 +78,8 @@ def shadows() -> Scene:
                                name="red"), tf.translation((3.0, 0.75, -3.0)), name="sphere"))
     light = SpotLight.aimed((-6.0, 6.0, 4.0), (0.0, 0.0, 0.0), inner_cone_deg=32.0,
                             outer_cone_deg=40.0, ambient=(0.1, 0.1, 0.1), diffuse=(1.0,) * 3,
-                            specular=(1.0,) * 3, shadow=ShadowSettings(), name="spot")
+                            specular=(1.0,) * 3, shadow=ShadowSettings(), radius_m=0.05,
+                            name="spot")
     camera = Camera(eye=(10.0, 7.0, 10.0), target=(0.0, 0.5, 0.0), fov_y_deg=45.0, near=0.1,
                     far=100.0)
     return Scene(nodes, [light], camera, name="shadows")
@@ -85,6 +89,8 @@ def shadows() -> Scene:
 BUILTIN: dict[str, tuple[Callable[[], Scene], str]] = {
     "cubes": (cubes, "the seed's figure 2.1: a 12-triangle brick cube for normal mapping"),
     "shadows": (shadows, "the seed's figures 3.1/3.2: cubes, pillar, slab, sphere, spotlight"),
+    "sun": (sun, "low sun over a 200 m field of 320 boxes, pillars, walls (directional light)"),
+    "lamp": (lamp, "a bulb inside a closed 8 x 3 x 6 m room: shadows on every wall (point light)"),
 }
 
 
