@@ -1,0 +1,99 @@
+"""``sjena batch``: what the command prints and which exit status it returns.
+
+Exit status: 0 done (or verified intact); 1 ``--verify`` found problems; 2 a user error (bad job
+file, unwritable folder, no GPU driver; one line on stderr, from the CLI's handler); 130
+interrupted (Ctrl-C or SIGTERM; what finished is recorded, a rerun resumes).
+"""
+
+from __future__ import annotations
+
+import json
+
+import click
+
+from ..errors import InputError
+from .job import load_job
+from .runner import BatchReport, run_job, verify_job
+
+EXIT_PROBLEMS = 1
+EXIT_INTERRUPTED = 130
+#: Problems listed one per line by --verify before it only counts the rest.
+SHOWN_PROBLEMS = 20
+
+
+def parse_devices(value: str | None) -> tuple[int, ...] | None:
+    if value is None:
+        return None
+    try:
+        devices = tuple(int(v) for v in value.split(","))
+    except ValueError:
+        raise InputError(f"--devices: expected EGL device indices such as 0,1, got {value!r}"
+                         ) from None
+    if not devices or min(devices) < 0:
+        raise InputError(f"--devices: expected EGL device indices >= 0, got {value!r}")
+    return devices
+
+
+def batch_command(job_path: str, workers: int | None, devices: str | None, ray: str | None,
+                  batch_size: int, verify: bool, progress: str | None,
+                  report_path: str | None) -> int:
+    job = load_job(job_path)
+    if verify:
+        return _verify(job)
+    if ray is not None:
+        if devices is not None:
+            raise InputError("--devices: Ray assigns GPUs itself; leave --devices out with --ray")
+        from .ray_backend import RayOptions
+
+        backend = RayOptions(ray, workers, batch_size)
+    else:
+        from .local import LocalOptions
+
+        backend = LocalOptions(workers, parse_devices(devices))
+    click.echo(f"batch: {job.path} -> {job.output.folder}: {job.view_count} views x "
+               f"{len(job.aovs)} AOV(s) ({', '.join(job.aovs)}), {job.size[0]}x{job.size[1]} "
+               f"{job.output.format}")
+    report = run_job(job, backend, progress)
+    _print_report(report)
+    if report_path:
+        from ..render.output import write_atomic
+
+        write_atomic(report_path, (json.dumps(report.as_dict(), indent=2) + "\n").encode())
+    if report.interrupted:
+        click.echo(f"sjena: interrupted: {report.total - report.remaining} of {report.total} "
+                   f"views done ({report.rendered} in this run); run the same command again to "
+                   "resume", err=True)
+        return EXIT_INTERRUPTED
+    return 0
+
+
+def _print_report(r: BatchReport) -> None:
+    if r.skipped:
+        click.echo(f"batch: {r.skipped} of {r.total} views were done already (files match the "
+                   "manifest): skipped")
+    if not r.rendered and not r.remaining:
+        click.echo(f"batch: all {r.total} views done; nothing to render")
+        return
+    click.echo(f"batch: rendered {r.rendered} views in {r.elapsed_s:.1f} s on {r.backend}: "
+               f"{r.views_per_s:.2f} views/s ({r.steady_views_per_s:.2f} views/s after "
+               f"{r.startup_s:.1f} s of start-up)")
+    for w in r.workers:
+        if w.views or w.device:
+            click.echo(f"  {w.name}: {w.views} views, {w.views_per_s:.2f} views/s on "
+                       f"{w.device or '(never ready)'}")
+
+
+def _verify(job) -> int:
+    rep = verify_job(job)
+    for line in rep.problems[:SHOWN_PROBLEMS]:
+        click.echo(f"  {line}")
+    if len(rep.problems) > SHOWN_PROBLEMS:
+        click.echo(f"  ... and {len(rep.problems) - SHOWN_PROBLEMS} more")
+    if rep.problems:
+        click.echo(f"verify: {len(rep.problems)} problem(s) in {job.output.folder} "
+                   f"({rep.views} views); run the job again to render what is missing or "
+                   "damaged", err=True)
+        return EXIT_PROBLEMS
+    click.echo(f"verify: all {rep.views} views, {rep.files} files match their sha256 in "
+               f"{job.output.folder}")
+    return 0

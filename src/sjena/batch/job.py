@@ -1,0 +1,485 @@
+"""Batch job files: TOML, validated into frozen dataclasses (the format: docs/batch.md).
+
+Every mistake is an :class:`~sjena.errors.InputError` of one line naming the file, the key path
+and what was expected: ``job.toml: views[1].count: expected an integer >= 1, got 0``. Paths in a
+job (the scene file, the output folder) are relative to the job file's folder.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+AOVS = ("color", "visibility", "normal", "depth")
+FORMATS = ("png", "npy", "exr")
+#: Files per job are numbered; more views than this is almost certainly a typo in ``count``.
+MAX_VIEWS = 10_000_000
+MAX_IMAGE_SIDE = 16384
+
+_MISSING = object()
+
+
+class _Table:
+    """One TOML table being read: typed getters that name the key path, and unknown-key checks."""
+
+    def __init__(self, data, where: str, path: str):
+        self.where = where
+        self.path = path
+        if not isinstance(data, dict):
+            raise self.error("", f"expected a table, got {_show(data)}")
+        self.data = data
+        self.used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def error(self, name: str, message: str) -> InputError:
+        key = self.key(name) if name else self.path or "(top level)"
+        return InputError(f"{self.where}: {key}: {message}")
+
+    def raw(self, name: str, default=_MISSING):
+        self.used.add(name)
+        if name not in self.data:
+            if default is _MISSING:
+                raise self.error(name, "required key is missing")
+            return default
+        return self.data[name]
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def integer(self, name: str, default=_MISSING, lo: int | None = None,
+                hi: int | None = None):
+        v = self.raw(name, default)
+        if v is default and default is not _MISSING:
+            return v
+        if isinstance(v, bool) or not isinstance(v, int) or (lo is not None and v < lo) or (
+                hi is not None and v > hi):
+            rng = (f" in {lo}..{hi}" if hi is not None else f" >= {lo}") if lo is not None else ""
+            raise self.error(name, f"expected an integer{rng}, got {_show(v)}")
+        return v
+
+    def number(self, name: str, default=_MISSING, lo: float | None = None,
+               hi: float | None = None, lo_open: bool = False):
+        v = self.raw(name, default)
+        if v is default and default is not _MISSING:
+            return v
+        return self._check_number(name, v, lo, hi, lo_open)
+
+    def _check_number(self, name, v, lo, hi, lo_open, label=""):
+        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+        if ok and lo is not None:
+            ok = v > lo if lo_open else v >= lo
+        if ok and hi is not None:
+            ok = v <= hi
+        if not ok:
+            if lo is not None and hi is not None:
+                rng = f" in {'(' if lo_open else '['}{lo}, {hi}]"
+            elif lo is not None:
+                rng = f" {'>' if lo_open else '>='} {lo}"
+            else:
+                rng = ""
+            raise self.error(name, f"expected {label or 'a number'}{rng}, got {_show(v)}")
+        return float(v)
+
+    def boolean(self, name: str, default=_MISSING):
+        v = self.raw(name, default)
+        if not isinstance(v, bool):
+            raise self.error(name, f"expected true or false, got {_show(v)}")
+        return v
+
+    def string(self, name: str, default=_MISSING, choices: tuple[str, ...] | None = None):
+        v = self.raw(name, default)
+        if v is default and default is not _MISSING:
+            return v
+        if not isinstance(v, str) or not v:
+            raise self.error(name, f"expected a non-empty string, got {_show(v)}")
+        if choices is not None and v not in choices:
+            raise self.error(name, f"expected one of {', '.join(choices)}, got {v!r}")
+        return v
+
+    def vec3(self, name: str, default=_MISSING):
+        v = self.raw(name, default)
+        if v is default and default is not _MISSING:
+            return v
+        if not isinstance(v, list) or len(v) != 3 or not all(
+                not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+                for x in v):
+            raise self.error(name, f"expected 3 numbers [x, y, z], got {_show(v)}")
+        return tuple(float(x) for x in v)
+
+    def interval(self, name: str, default=_MISSING, lo: float | None = None,
+                 hi: float | None = None, lo_open: bool = False):
+        """A number (a fixed value) or [min, max]; returns (min, max)."""
+        v = self.raw(name, default)
+        if v is default and default is not _MISSING:
+            return v
+        if isinstance(v, list):
+            if len(v) != 2:
+                raise self.error(name, f"expected a number or [min, max], got {_show(v)}")
+            a = self._check_number(name, v[0], lo, hi, lo_open, "[min, max] of numbers")
+            b = self._check_number(name, v[1], lo, hi, lo_open, "[min, max] of numbers")
+            if a > b:
+                raise self.error(name, f"expected min <= max, got {_show(v)}")
+            return (a, b)
+        x = self._check_number(name, v, lo, hi, lo_open, "a number or [min, max]")
+        return (x, x)
+
+    def table(self, name: str, default=_MISSING) -> _Table | None:
+        v = self.raw(name, default)
+        if v is None:
+            return None
+        return _Table(v, self.where, self.key(name))
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            known = ", ".join(sorted(self.used))
+            raise self.error(unknown[0], f"unknown key; expected one of {known}")
+
+
+def _show(v) -> str:
+    s = repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """Where and how a job's files are written.
+
+    Attributes:
+        folder: absolute output folder; files go to ``folder/<aov>/<view id>.<ext>``, the manifest
+            to ``folder/manifest.jsonl``.
+        format: ``png``, ``npy`` (float32 arrays, colour uint8) or ``exr`` (needs the ``exr``
+            extra).
+        bit_depth: PNG only: 8 or 16 for every AOV; None for each AOV's own (colour 8, the
+            others 16).
+    """
+
+    folder: Path
+    format: str = "png"
+    bit_depth: int | None = None
+
+    @property
+    def suffix(self) -> str:
+        return "." + self.format
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """``count`` cameras on a circle about ``target``, all looking at it.
+
+    Attributes: target, radius (metres), elevation_deg (above the target's horizontal plane),
+    start_azimuth_deg (0 is +Z, 90 is +X), arc_deg (view i sits at start + arc * i / count, so a
+    full turn repeats no view). None means "as the scene's camera": its target, its distance to
+    it, its elevation and azimuth. fov_y_deg: None keeps the scene camera's.
+    """
+
+    count: int
+    target: tuple | None = None
+    radius: float | None = None
+    elevation_deg: float | None = None
+    start_azimuth_deg: float | None = None
+    arc_deg: float = 360.0
+    fov_y_deg: float | None = None
+    kind = "orbit"
+
+
+@dataclass(frozen=True)
+class RandomViews:
+    """``count`` cameras at seeded random places, each looking at ``target`` (+ jitter).
+
+    Attributes:
+        seed: integer; the same seed gives the same views (Python's ``random.Random``, whose
+            ``random()`` sequence is stable across Python versions).
+        region: ``sphere``: eyes at distance ``radius`` (min, max) from the target, uniform over
+            the zone ``elevation_deg`` (min, max) of the sphere; ``box``: eyes uniform in
+            ``box_min`` .. ``box_max``.
+        target: None for the scene camera's; target_jitter: half-extent of a box about the
+            target from which each view's aim point is drawn.
+    """
+
+    count: int
+    seed: int
+    region: str
+    target: tuple | None = None
+    radius: tuple | None = None
+    elevation_deg: tuple = (-90.0, 90.0)
+    box_min: tuple | None = None
+    box_max: tuple | None = None
+    target_jitter: tuple = (0.0, 0.0, 0.0)
+    fov_y_deg: float | None = None
+    kind = "random"
+
+
+@dataclass(frozen=True)
+class ListedView:
+    """One view of an explicit list: any field left None is the scene's."""
+
+    eye: tuple | None = None
+    target: tuple | None = None
+    up: tuple | None = None
+    fov_y_deg: float | None = None
+    light_position: tuple | None = None
+    light_target: tuple | None = None
+
+
+@dataclass(frozen=True)
+class ViewList:
+    """Views given one by one; ``light`` is the light that light_position/light_target move."""
+
+    views: tuple[ListedView, ...]
+    light: int = 0
+    kind = "list"
+
+    @property
+    def count(self) -> int:
+        return len(self.views)
+
+
+@dataclass(frozen=True)
+class LightSweep:
+    """The scene's camera, fixed; light ``light`` moved over ``count`` places on a circle about
+    ``target``, aimed at it (as :class:`Orbit` moves a camera; the same keys and defaults, taken
+    from the light: its distance to the target, its elevation and azimuth). target: None for
+    the scene camera's target.
+    """
+
+    count: int
+    light: int = 0
+    target: tuple | None = None
+    radius: float | None = None
+    elevation_deg: float | None = None
+    start_azimuth_deg: float | None = None
+    arc_deg: float = 360.0
+    kind = "light_sweep"
+
+
+ViewSet = Orbit | RandomViews | ViewList | LightSweep
+
+
+@dataclass(frozen=True)
+class Job:
+    """A validated batch job.
+
+    Attributes:
+        path: the job file (absolute).
+        scene: what :func:`sjena.load_scene` is given: a built-in name, or the absolute path of
+            a scene file named relative to the job file.
+        scene_sha256: sha256 of the scene file's bytes (None for a built-in): part of each
+            view's key, so an edited scene file is rendered again on resume.
+        size: (width, height) pixels.
+        aovs: the AOVs written for every view, in order.
+        normal_mapping, shadows, aov_light: as :meth:`sjena.Renderer.render`.
+        output: :class:`OutputSettings`.
+        views: the view sets, in order; view ids run on across them from 0.
+    """
+
+    path: Path
+    scene: str
+    scene_sha256: str | None
+    size: tuple[int, int]
+    aovs: tuple[str, ...]
+    normal_mapping: bool
+    shadows: bool
+    aov_light: int
+    output: OutputSettings
+    views: tuple[ViewSet, ...]
+
+    @property
+    def view_count(self) -> int:
+        return sum(v.count for v in self.views)
+
+
+def load_job(path: str | Path) -> Job:
+    """Read and validate a job file."""
+    p = Path(path)
+    where = str(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{where}: job file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{where}: is a folder; give a job .toml file") from None
+    except OSError as e:
+        raise InputError(f"{where}: cannot read job file ({e.strerror})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{where}: not UTF-8 text; a job file is TOML") from None
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"{where}: not valid TOML: {e}") from None
+    return parse_job(data, p.resolve(), where)
+
+
+def parse_job(data: dict, path: Path, where: str | None = None) -> Job:
+    """Validate parsed TOML ``data`` of the job file at ``path``."""
+    where = where or str(path)
+    top = _Table(data, where, "")
+    base = path.parent
+    scene, scene_sha = _scene(top, base)
+    size = _size(top)
+    aovs = _aovs(top)
+    normal_mapping = top.boolean("normal_mapping", True)
+    shadows = top.boolean("shadows", True)
+    aov_light = top.integer("aov_light", 0, lo=0)
+    out_t = top.table("output")
+    output = _output(out_t, base)
+    views_raw = top.raw("views")
+    if not isinstance(views_raw, list) or not views_raw:
+        raise top.error("views", "expected one or more [[views]] tables, got "
+                        f"{_show(views_raw)}")
+    views = tuple(_view_set(_Table(v, where, f"views[{i}]")) for i, v in enumerate(views_raw))
+    top.finish()
+    job = Job(path, scene, scene_sha, size, aovs, normal_mapping, shadows, aov_light, output,
+              views)
+    if job.view_count > MAX_VIEWS:
+        raise top.error("views", f"expected at most {MAX_VIEWS} views in all, got "
+                        f"{job.view_count}")
+    return job
+
+
+def _scene(top: _Table, base: Path) -> tuple[str, str | None]:
+    name = top.string("scene")
+    candidate = base / name
+    if candidate.is_file():
+        try:
+            digest = hashlib.sha256(candidate.read_bytes()).hexdigest()
+        except OSError as e:
+            raise top.error("scene", f"cannot read {candidate} ({e.strerror})") from None
+        return str(candidate.resolve()), digest
+    return name, None
+
+
+def _size(top: _Table) -> tuple[int, int]:
+    v = top.raw("size")
+    if not (isinstance(v, list) and len(v) == 2 and all(
+            isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= MAX_IMAGE_SIDE
+            for x in v)):
+        raise top.error("size", f"expected [width, height], integers 1..{MAX_IMAGE_SIDE}, got "
+                        f"{_show(v)}")
+    return v[0], v[1]
+
+
+def _aovs(top: _Table) -> tuple[str, ...]:
+    v = top.raw("aovs", ["color"])
+    if not isinstance(v, list) or not v or not all(isinstance(a, str) for a in v):
+        raise top.error("aovs", f"expected a list of AOV names from {', '.join(AOVS)}, got "
+                        f"{_show(v)}")
+    for a in v:
+        if a not in AOVS:
+            raise top.error("aovs", f"unknown AOV {a!r}; expected some of {', '.join(AOVS)}")
+    if len(set(v)) != len(v):
+        raise top.error("aovs", f"lists an AOV twice: {_show(v)}")
+    return tuple(v)
+
+
+def _output(t: _Table, base: Path) -> OutputSettings:
+    folder = t.string("folder")
+    fmt = t.string("format", "png", FORMATS)
+    bit_depth = t.raw("bit_depth", None)
+    if bit_depth is not None:
+        if fmt != "png":
+            raise t.error("bit_depth", f"applies to png only, and format is {fmt!r}")
+        if bit_depth not in (8, 16) or isinstance(bit_depth, bool):
+            raise t.error("bit_depth", f"expected 8 or 16, got {_show(bit_depth)}")
+    if fmt == "exr":
+        try:
+            import OpenEXR  # noqa: F401
+        except ImportError:
+            raise t.error("format", "exr needs the OpenEXR package: pip install 'sjena[exr]'"
+                          ) from None
+    t.finish()
+    return OutputSettings((base / folder).resolve(), fmt, bit_depth)
+
+
+_SET_KEYS = {
+    "orbit": ("count", "target", "radius", "elevation_deg", "start_azimuth_deg", "arc_deg",
+              "fov_y_deg"),
+    "random": ("count", "seed", "region", "target", "radius", "elevation_deg", "box_min",
+               "box_max", "target_jitter", "fov_y_deg"),
+    "list": ("cameras", "light"),
+    "light_sweep": ("count", "light", "target", "radius", "elevation_deg",
+                    "start_azimuth_deg", "arc_deg"),
+}
+
+
+def _view_set(t: _Table) -> ViewSet:
+    kind = t.string("type", choices=tuple(_SET_KEYS))
+    if kind == "orbit":
+        vs = Orbit(t.integer("count", lo=1), t.vec3("target", None),
+                   t.number("radius", None, lo=0.0, lo_open=True),
+                   t.number("elevation_deg", None, -90.0, 90.0),
+                   t.number("start_azimuth_deg", None), t.number("arc_deg", 360.0),
+                   _fov(t))
+    elif kind == "random":
+        vs = _random(t)
+    elif kind == "list":
+        vs = _listed(t)
+    else:
+        vs = LightSweep(t.integer("count", lo=1), t.integer("light", 0, lo=0),
+                        t.vec3("target", None), t.number("radius", None, lo=0.0, lo_open=True),
+                        t.number("elevation_deg", None, -90.0, 90.0),
+                        t.number("start_azimuth_deg", None), t.number("arc_deg", 360.0))
+    for name in t.data:
+        if name not in _SET_KEYS[kind] and name != "type":
+            raise t.error(name, f"unknown key for type {kind!r}; expected one of type, "
+                          f"{', '.join(_SET_KEYS[kind])}")
+    return vs
+
+
+def _fov(t: _Table):
+    return t.number("fov_y_deg", None, 0.0, 179.0, lo_open=True)
+
+
+def _random(t: _Table) -> RandomViews:
+    count = t.integer("count", lo=1)
+    seed = t.integer("seed", lo=0)
+    region = t.string("region", choices=("sphere", "box"))
+    target = t.vec3("target", None)
+    jitter = t.vec3("target_jitter", (0.0, 0.0, 0.0))
+    if any(j < 0 for j in jitter):
+        raise t.error("target_jitter", f"expected half-extents >= 0, got {list(jitter)}")
+    fov = _fov(t)
+    if region == "sphere":
+        for key in ("box_min", "box_max"):
+            if t.has(key):
+                raise t.error(key, "applies to region = \"box\" only")
+        radius = t.interval("radius", lo=0.0, lo_open=True)
+        elev = t.interval("elevation_deg", (-90.0, 90.0), -90.0, 90.0)
+        return RandomViews(count, seed, region, target, radius, elev, target_jitter=jitter,
+                           fov_y_deg=fov)
+    for key in ("radius", "elevation_deg"):
+        if t.has(key):
+            raise t.error(key, "applies to region = \"sphere\" only")
+    lo, hi = t.vec3("box_min"), t.vec3("box_max")
+    if any(a > b for a, b in zip(lo, hi, strict=True)):
+        raise t.error("box_max", f"expected box_min <= box_max per axis, got {list(lo)} and "
+                      f"{list(hi)}")
+    return RandomViews(count, seed, region, target, None, (-90.0, 90.0), lo, hi, jitter, fov)
+
+
+def _listed(t: _Table) -> ViewList:
+    raw = t.raw("cameras")
+    if not isinstance(raw, list) or not raw:
+        raise t.error("cameras", f"expected a list of tables, got {_show(raw)}")
+    light = t.integer("light", 0, lo=0)
+    views = []
+    for i, entry in enumerate(raw):
+        e = _Table(entry, t.where, t.key(f"cameras[{i}]"))
+        v = ListedView(e.vec3("eye", None), e.vec3("target", None), e.vec3("up", None),
+                       _fov(e), e.vec3("light_position", None), e.vec3("light_target", None))
+        e.finish()
+        if not any(getattr(v, f) is not None for f in v.__dataclass_fields__):
+            raise e.error("", "sets nothing; give at least one of eye, target, up, fov_y_deg, "
+                          "light_position, light_target")
+        views.append(v)
+    return ViewList(tuple(views), light)

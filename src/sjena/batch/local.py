@@ -1,0 +1,270 @@
+"""One machine: one worker process per GPU (EGL device), or N processes on llvmpipe.
+
+Workers are started with ``spawn`` (each creates its own EGL context) and hold one renderer each.
+The driver hands views out one at a time over a pipe per worker, keeping ``prefetch`` in flight
+per worker so none waits for the next; a slow worker simply asks less often. Workers write their
+files themselves. A worker that dies loses only the views it held: they are handed out again, and
+a replacement worker is started (as many replacements in a run as there are workers).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import time
+from collections import deque
+from dataclasses import dataclass
+from multiprocessing import get_context
+from multiprocessing.connection import wait
+
+from ..errors import InputError, SjenaError
+from ..gpu.devices import cuda_visible_devices, egl_index_for_cuda, gpu_egl_devices
+from .job import Job
+from .pool import BatchError, Log, OnResults, Stop, WorkerStats
+from .views import View
+
+#: How long an idle driver waits for a message before it checks the stop flag again.
+POLL_S = 0.25
+#: How long a worker may take to exit after being told to stop, before it is terminated.
+JOIN_S = 10.0
+
+
+@dataclass(frozen=True)
+class LocalOptions:
+    """How the local backend runs a job.
+
+    Attributes:
+        workers: worker processes; None for one per GPU, or :func:`default_cpu_workers` on a
+            machine without one.
+        devices: EGL device indices handed to the workers in turn; None to choose: the GPUs
+            of ``CUDA_VISIBLE_DEVICES`` where it is set (mapped to EGL devices by PCI
+            address), else every hardware EGL device, else the default device (llvmpipe).
+        prefetch: views in flight per worker, >= 1.
+    """
+
+    workers: int | None = None
+    devices: tuple[int, ...] | None = None
+    prefetch: int = 2
+
+    def __post_init__(self) -> None:
+        if self.workers is not None and self.workers < 1:
+            raise InputError(f"--workers: expected an integer >= 1, got {self.workers}")
+        if self.devices is not None and (not self.devices or min(self.devices) < 0):
+            raise InputError(f"--devices: expected EGL device indices >= 0, got "
+                             f"{list(self.devices)}")
+        if self.prefetch < 1:
+            raise InputError(f"prefetch: expected an integer >= 1, got {self.prefetch}")
+
+
+def default_cpu_workers() -> int:
+    """Worker processes on llvmpipe: one per two cores (llvmpipe threads each frame itself)."""
+    return max(1, (os.cpu_count() or 1) // 2)
+
+
+def choose_devices(options: LocalOptions, log: Log) -> tuple[list[int | None], bool]:
+    """EGL device per worker, and whether they are GPUs (False: llvmpipe)."""
+    if options.devices is not None:
+        devices, gpu = list(options.devices), True
+    else:
+        cuda = cuda_visible_devices()
+        if cuda is not None and cuda:
+            devices = []
+            for cid in cuda:
+                match = egl_index_for_cuda(cid)
+                if not match.matched:
+                    log(match.reason)
+                devices.append(match.egl_index)
+            gpu = True
+        else:
+            from ..gpu.context import egl_devices
+
+            devices = [] if cuda is not None else gpu_egl_devices(egl_devices())
+            gpu = bool(devices)
+            if not gpu:
+                devices = [None]
+    count = options.workers or (len(devices) if gpu else default_cpu_workers())
+    return [devices[k % len(devices)] for k in range(count)], gpu
+
+
+def _worker_main(conn, job: Job, name: str, device_index: int | None) -> None:
+    """A worker process: make a renderer, then render views until told to stop."""
+    from .worker import ViewRenderer
+
+    try:
+        renderer = ViewRenderer(job, device_index)
+    except Exception as e:  # report any start-up failure as one line, then exit
+        with contextlib.suppress(OSError):
+            conn.send(("failed", None, _one_line(e)))
+        return
+    try:
+        conn.send(("ready", renderer.device))
+        while True:
+            view = conn.recv()
+            if view is None:
+                return
+            try:
+                result = renderer.render(view, name)
+            except Exception as e:
+                conn.send(("failed", view.id, _one_line(e)))
+                return
+            conn.send(("done", result))
+    except (EOFError, OSError):
+        return  # the driver is gone: nothing more to do
+
+
+def _one_line(e: BaseException) -> str:
+    text = " ".join(str(e).split())
+    return text if isinstance(e, SjenaError) else f"{type(e).__name__}: {text}"
+
+
+class _Slot:
+    def __init__(self, ctx, job: Job, name: str, device: int | None, cpu_threads: int | None):
+        self.name = name
+        self.device = device
+        self.stats = WorkerStats(name)
+        self.inflight: dict[int, View] = {}
+        self.alive = True
+        self.failed = False
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker_main, args=(child, job, name, device),
+                                   name=f"sjena-batch-{name}", daemon=True)
+        # Children inherit the signal disposition and environment at start: they ignore
+        # Ctrl-C (the driver decides how to stop), and llvmpipe workers share the cores.
+        old_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        old_env = os.environ.get("LP_NUM_THREADS")
+        if cpu_threads is not None and old_env is None:
+            os.environ["LP_NUM_THREADS"] = str(cpu_threads)
+        try:
+            self.process.start()
+        finally:
+            signal.signal(signal.SIGINT, old_int)
+            if cpu_threads is not None and old_env is None:
+                del os.environ["LP_NUM_THREADS"]
+        child.close()
+
+
+class LocalPool:
+    """Runs views on worker processes of this machine."""
+
+    def __init__(self, job: Job, options: LocalOptions, log: Log):
+        self.job = job
+        self.options = options
+        self.log = log
+        self.devices, self.gpu = choose_devices(options, log)
+        self.workers: list[WorkerStats] = []
+
+    def describe(self) -> str:
+        if self.gpu:
+            return (f"{len(self.devices)} worker process(es) on EGL device(s) "
+                    f"{', '.join(str(d) for d in sorted(set(self.devices)))}")
+        return f"{len(self.devices)} worker process(es) on the default EGL device (CPU)"
+
+    def run(self, views: list[View], on_results: OnResults, stop: Stop) -> None:
+        ctx = get_context("spawn")
+        cpu_threads = None if self.gpu else max(1, (os.cpu_count() or 1) // len(self.devices))
+        pending: deque[View] = deque(views)
+        slots: list[_Slot] = []
+
+        def start(device: int | None) -> None:
+            slot = _Slot(ctx, self.job, f"local-{len(slots)}", device, cpu_threads)
+            slots.append(slot)
+            self.workers.append(slot.stats)
+
+        for device in self.devices:
+            start(device)
+        restarts_left = len(self.devices)
+        failure: str | None = None
+        try:
+            while True:
+                live = [s for s in slots if s.alive]
+                inflight = sum(len(s.inflight) for s in live)
+                dispatching = not stop.requested and failure is None
+                if inflight == 0 and (not pending or not dispatching):
+                    break
+                if not live:
+                    raise BatchError(f"every worker died; {len(pending)} view(s) not rendered "
+                                     "(run the job again to resume)")
+                wait([s.conn for s in live] + [s.process.sentinel for s in live], POLL_S)
+                for s in live:
+                    failure = self._drain(s, on_results) or failure
+                    if s.alive and not s.process.is_alive():
+                        failure = self._drain(s, on_results) or failure
+                        s.alive = False
+                        lost = list(s.inflight.values())
+                        s.inflight.clear()
+                        pending.extendleft(reversed(lost))
+                        if not s.failed:
+                            self.log(f"worker {s.name} (pid {s.process.pid}) "
+                                     f"{_how(s.process.exitcode)}; its {len(lost)} view(s) in "
+                                     "flight are handed out again")
+                        if (not s.failed and restarts_left and pending
+                                and not stop.requested and failure is None):
+                            restarts_left -= 1
+                            start(s.device)
+                    if (s.alive and s.stats.ready is not None and not stop.requested
+                            and failure is None):
+                        while pending and len(s.inflight) < self.options.prefetch:
+                            view = pending.popleft()
+                            s.inflight[view.id] = view
+                            try:
+                                s.conn.send(view)
+                            except OSError:
+                                break  # it died: the sentinel says so next round
+        except BaseException:  # a forced stop (second Ctrl-C) or a bug: no views to wait for
+            self._shutdown(slots, force=True)
+            raise
+        self._shutdown(slots)
+        if failure is not None:
+            raise BatchError(failure)
+
+    def _drain(self, s: _Slot, on_results: OnResults) -> str | None:
+        """Handle every message waiting from ``s``; a failure's one-line message, if any."""
+        failure = None
+        try:
+            while s.alive and s.conn.poll():
+                kind, *payload = s.conn.recv()
+                if kind == "ready":
+                    s.stats.device, s.stats.ready = payload[0], time.perf_counter()
+                elif kind == "done":
+                    result = payload[0]
+                    s.inflight.pop(result.view_id, None)
+                    s.stats.views += 1
+                    s.stats.last = time.perf_counter()
+                    on_results([result])
+                else:
+                    view_id, message = payload
+                    s.failed = True
+                    where = "starting" if view_id is None else f"view {view_id}"
+                    failure = f"worker {s.name}: {where}: {message}"
+                    if view_id is not None:
+                        s.inflight.pop(view_id, None)
+        except (EOFError, OSError):
+            pass  # it died mid-message; the caller sees the dead process
+        return failure
+
+    def _shutdown(self, slots: list[_Slot], force: bool = False) -> None:
+        """Tell every worker to exit (or, with ``force``, terminate them) and reap them."""
+        for s in slots:
+            if s.process.is_alive():
+                if force:
+                    s.process.terminate()
+                else:
+                    with contextlib.suppress(OSError):
+                        s.conn.send(None)
+        deadline = time.monotonic() + JOIN_S
+        for s in slots:
+            s.process.join(max(0.0, deadline - time.monotonic()))
+            if s.process.is_alive():
+                s.process.kill()
+                s.process.join()
+            s.conn.close()
+
+
+def _how(exitcode: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        try:
+            return f"was killed by {signal.Signals(-exitcode).name}"
+        except ValueError:
+            return f"was killed by signal {-exitcode}"
+    return f"exited with status {exitcode}"

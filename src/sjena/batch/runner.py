@@ -1,0 +1,323 @@
+"""Running and verifying batch jobs: the driver's side, whatever backend renders.
+
+The driver loads the job and its scene, computes every view, reads the manifest and checks the
+files of the views it lists; views whose record has the view's key and whose files all exist with
+the recorded sha256 are skipped. The rest go to the backend; each finished view's record is
+appended to the manifest (fsynced) as it arrives, so a run killed at any moment loses only the
+views in flight, and the next run picks up from there.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import hashlib
+import os
+import signal
+import tempfile
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+from ..errors import InputError, OutputError
+from .job import Job
+from .local import LocalOptions, LocalPool
+from .manifest import ManifestWriter, read_manifest
+from .pool import Stop, WorkerStats
+from .progress import Progress
+from .views import View, apply_view, describe, generate_views
+from .worker import ViewResult, relative_path, write_files
+
+#: Threads hashing files when checking what is done (hashlib releases the GIL).
+HASH_THREADS = 4
+
+
+@dataclass
+class BatchReport:
+    """How a run went.
+
+    Attributes:
+        total: the job's views. skipped: already done before this run. rendered: in this run.
+        remaining: not done when the run ended (0 unless interrupted or failed).
+        elapsed_s: the run's wall time from starting the workers to the last view.
+        startup_s: from starting the workers until the first one was ready.
+        views_per_s: rendered / elapsed_s (start-up included).
+        steady_views_per_s: rendered / (elapsed_s - startup_s).
+        workers: per worker: device, views, views per second (:class:`WorkerStats`).
+        interrupted: stopped by Ctrl-C / SIGTERM before the end.
+        notices: one-line notices of the run (torn manifest line cut, worker deaths, ...).
+    """
+
+    job: str
+    folder: str
+    backend: str
+    total: int
+    skipped: int
+    rendered: int = 0
+    remaining: int = 0
+    elapsed_s: float = 0.0
+    startup_s: float = 0.0
+    views_per_s: float = 0.0
+    steady_views_per_s: float = 0.0
+    workers: list[WorkerStats] = field(default_factory=list)
+    interrupted: bool = False
+    notices: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["workers"] = [{"name": w.name, "device": w.device, "note": w.note, "views": w.views,
+                         "views_per_s": w.views_per_s} for w in self.workers]
+        return d
+
+
+def _load_scene(job: Job):
+    from .. import load_scene
+
+    try:
+        return load_scene(job.scene)
+    except InputError as e:
+        raise InputError(f"{job.path}: scene: {e}") from None
+
+
+def prepare_output(job: Job) -> None:
+    """Create the output folder and its AOV folders, and prove they can be written."""
+    folder = job.output.folder
+    where = f"{job.path}: output.folder: {folder}"
+    try:
+        for aov in job.aovs:
+            (folder / aov).mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise OutputError(f"{where}: a file is in the way of the folder") from None
+    except OSError as e:
+        raise OutputError(f"{where}: cannot create ({e.strerror})") from None
+    for sub in [folder, *(folder / aov for aov in job.aovs)]:
+        # Permission bits do not say it for root or read-only mounts: try.
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".sjena-probe-", dir=sub)
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as e:
+            raise OutputError(f"{where}: {sub} is not writable ({e.strerror})") from None
+
+
+def _remove_stale_temporaries(job: Job) -> int:
+    """Temporary files that workers killed mid-write left behind (``.000012.png.*.tmp``)."""
+    n = 0
+    for aov in job.aovs:
+        for p in (job.output.folder / aov).glob(f".*{job.output.suffix}.*.tmp"):
+            with contextlib.suppress(OSError):
+                p.unlink()
+                n += 1
+    return n
+
+
+def _sha256(path: Path) -> str | None:
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+    except OSError:
+        return None
+    return h.hexdigest()
+
+
+def _file_problem(folder: Path, entry: dict) -> str | None:
+    """Why a recorded file does not match, or None."""
+    path = folder / entry["path"]
+    try:
+        size = path.stat().st_size
+    except OSError:
+        return f"{entry['path']}: missing"
+    if size != entry.get("bytes"):
+        return f"{entry['path']}: {size} bytes, the manifest says {entry.get('bytes')}"
+    digest = _sha256(path)
+    if digest != entry.get("sha256"):
+        return f"{entry['path']}: sha256 {digest or '(unreadable)'}, the manifest says " \
+               f"{entry.get('sha256')}"
+    return None
+
+
+def _record_problems(job: Job, view: View, rec: dict | None, pool: ThreadPoolExecutor
+                     ) -> list[str]:
+    if rec is None:
+        return [f"view {view.id}: not rendered"]
+    if rec.get("key") != view.key:
+        return [f"view {view.id}: rendered for another version of the job (its key differs)"]
+    files = rec.get("files") or {}
+    if set(files) != set(job.aovs):
+        return [f"view {view.id}: the manifest lists AOVs {sorted(files)}, the job wants "
+                f"{sorted(job.aovs)}"]
+    problems = []
+    for aov, entry in files.items():
+        if not isinstance(entry, dict) or entry.get("path") != relative_path(job, view.id, aov):
+            problems.append(f"view {view.id}: {aov}: unexpected manifest entry {entry!r}")
+    if problems:
+        return problems
+    return [p for p in pool.map(lambda e: _file_problem(job.output.folder, e), files.values())
+            if p is not None]
+
+
+def _check(job: Job, views: list[View], records: dict[int, dict]) -> dict[int, list[str]]:
+    """view id -> what is wrong with it (empty list: done)."""
+    with ThreadPoolExecutor(HASH_THREADS) as pool:
+        return {v.id: _record_problems(job, v, records.get(v.id), pool) for v in views}
+
+
+def _backend(job: Job, backend, log):
+    if isinstance(backend, LocalOptions):
+        return LocalPool(job, backend, log)
+    from .ray_backend import RayOptions, RayPool
+
+    if isinstance(backend, RayOptions):
+        return RayPool(job, backend, log)
+    raise TypeError(f"backend: expected LocalOptions or RayOptions, got {type(backend).__name__}")
+
+
+@contextlib.contextmanager
+def _stop_on_signals(stop: Stop, log):
+    """First Ctrl-C or SIGTERM: finish the views in flight, then stop. Second: stop now."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        if stop.requested:
+            raise KeyboardInterrupt
+        stop.requested = True
+        log(f"batch: {signal.Signals(signum).name}: finishing the views in flight, then "
+            "stopping (Ctrl-C again to stop at once)")
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def run_job(job: Job, backend=None, progress: str | None = None) -> BatchReport:
+    """Render every view of ``job`` that is not done yet.
+
+    ``backend``: :class:`~sjena.batch.local.LocalOptions` (default) or
+    :class:`~sjena.batch.ray_backend.RayOptions`. ``progress``: as :class:`Progress`'s mode.
+    Ctrl-C and SIGTERM stop it cleanly (the report says ``interrupted``); a backend that cannot
+    go on raises :class:`~sjena.batch.pool.BatchError` after recording what finished.
+    """
+    backend = backend if backend is not None else LocalOptions()
+    scene = _load_scene(job)
+    base_camera, base_lights = scene.camera, list(scene.lights)
+    views = generate_views(job, scene)
+    prepare_output(job)
+    writer = ManifestWriter(job.output.folder)
+    try:
+        return _run(job, backend, progress, writer, views, scene, base_camera, base_lights)
+    finally:
+        writer.close()
+
+
+def _run(job, backend, progress, writer, views, scene, base_camera, base_lights) -> BatchReport:
+    folder = job.output.folder
+    contents = writer.read()
+    report = BatchReport(str(job.path), str(folder), "", len(views), 0)
+    if contents.torn_tail:
+        report.notices.append("manifest: cut off a torn last line (a run was killed mid-write)")
+    if contents.damaged:
+        report.notices.append(f"manifest: skipped {len(contents.damaged)} damaged line(s) "
+                              f"(first: line {contents.damaged[0]}); their views are rendered "
+                              "again")
+    stale = _remove_stale_temporaries(job)
+    if stale:
+        report.notices.append(f"removed {stale} temporary file(s) of views cut short")
+    problems = _check(job, views, contents.records)
+    todo = [v for v in views if problems[v.id]]
+    report.skipped = len(views) - len(todo)
+    report.remaining = len(todo)
+    bar = Progress(len(views), report.skipped, progress)
+    for n in report.notices:
+        bar.write(f"batch: {n}")
+    if not todo:
+        bar.close()
+        return report
+
+    def log(message: str) -> None:
+        report.notices.append(message)
+        bar.write(f"batch: {message}")
+
+    by_id = {v.id: v for v in views}
+
+    def on_results(results: list[ViewResult]) -> None:
+        records = []
+        for r in results:
+            if r.data:
+                write_files(folder, r.files, r.data)
+            view = by_id[r.view_id]
+            apply_view(view, scene, base_camera, base_lights)
+            rec = describe(view, job, scene)
+            rec["files"] = {aov: dataclasses.asdict(e) for aov, e in r.files.items()}
+            rec.update(worker=r.worker, device=r.device,
+                       seconds=round(r.seconds, 6),
+                       finished=datetime.now(timezone.utc).isoformat(timespec="milliseconds"))
+            records.append(rec)
+        writer.append(records)
+        report.rendered += len(results)
+        report.remaining -= len(results)
+        bar.update(len(results))
+
+    pool = _backend(job, backend, log)
+    report.backend = pool.describe()
+    stop = Stop()
+    t0 = time.perf_counter()
+    try:
+        with _stop_on_signals(stop, bar.write):
+            pool.run(todo, on_results, stop)
+    except KeyboardInterrupt:
+        report.interrupted = True
+    finally:
+        bar.close()
+        report.workers = list(pool.workers)
+        _finish_timing(report, t0)
+    report.interrupted = report.interrupted or (stop.requested and report.remaining > 0)
+    return report
+
+
+def _finish_timing(report: BatchReport, t0: float) -> None:
+    ends = [w.last for w in report.workers if w.last is not None]
+    readies = [w.ready for w in report.workers if w.ready is not None]
+    end = max(ends) if ends else time.perf_counter()
+    report.elapsed_s = end - t0
+    report.startup_s = (min(readies) - t0) if readies else 0.0
+    if report.rendered and report.elapsed_s > 0:
+        report.views_per_s = report.rendered / report.elapsed_s
+        steady = report.elapsed_s - report.startup_s
+        report.steady_views_per_s = report.rendered / steady if steady > 0 else 0.0
+
+
+@dataclass
+class VerifyReport:
+    """``problems``: one line each (empty: every view of the job is rendered and intact)."""
+
+    views: int
+    files: int
+    problems: list[str]
+
+
+def verify_job(job: Job) -> VerifyReport:
+    """Check every view of ``job`` against the manifest and every file against its sha256."""
+    scene = _load_scene(job)
+    views = generate_views(job, scene)
+    folder = job.output.folder
+    if not folder.is_dir():
+        return VerifyReport(len(views), 0, [f"{folder}: output folder does not exist (nothing "
+                                            "rendered yet)"])
+    contents = read_manifest(folder)
+    problems = [f"manifest line {n}: not a view record" for n in contents.damaged]
+    by_view = _check(job, views, contents.records)
+    for v in views:
+        problems.extend(by_view[v.id])
+    files = sum(len(contents.records[v.id]["files"]) for v in views
+                if v.id in contents.records and not by_view[v.id])
+    return VerifyReport(len(views), files, problems)
