@@ -203,6 +203,32 @@ def demo(out_dir, size, device):
         click.echo(f"wrote {p}")
 
 
+@cli.command()
+@click.argument("job", type=click.Path(dir_okay=False))
+@click.option("-j", "--workers", type=int, default=None,
+              help="Worker processes (with --ray: actors). Default: one per GPU; on a CPU "
+                   "machine one per two cores.")
+@click.option("--devices", default=None, metavar="0,1,...",
+              help="EGL devices for the workers, in turn (default: $CUDA_VISIBLE_DEVICES mapped "
+                   "by PCI address, else every GPU).")
+@click.option("--ray", "ray_address", default=None, metavar="auto|ADDRESS",
+              help="Run on a Ray cluster: one actor per GPU (needs the ray extra).")
+@click.option("--batch-size", type=int, default=4, show_default=True,
+              help="Views per Ray task.")
+@click.option("--verify", is_flag=True,
+              help="Render nothing: check every file against the manifest's sha256.")
+@click.option("--progress", type=click.Choice(["bar", "log", "none"]), default=None,
+              help="Progress on stderr (default: a bar on a terminal, else a line every 10 s).")
+@click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False),
+              help="Also write the run's throughput report as JSON to this file.")
+def batch(job, workers, devices, ray_address, batch_size, verify, progress, report_path):
+    """Render every view of JOB (a .toml job file, see docs/batch.md); resumes where it stopped."""
+    from ..batch.cli import batch_command
+
+    return batch_command(job, workers, devices, ray_address, batch_size, verify, progress,
+                         report_path)
+
+
 def main(argv=None) -> int:
     """Entry point: runs the click group, turning every user error into one line and exit 2."""
     args = sys.argv[1:] if argv is None else list(argv)
