@@ -1,0 +1,105 @@
+"""CUDA id -> EGL device by PCI address, on fake nvidia-smi output and a fake sysfs tree."""
+
+import subprocess
+
+import pytest
+
+from sjena.errors import GPUError
+from sjena.gpu.devices import (
+    cuda_visible_devices,
+    egl_index_for_cuda,
+    egl_pci_bus_ids,
+    gpu_egl_devices,
+    normalize_pci_bus_id,
+    nvidia_gpus,
+    parse_nvidia_smi,
+)
+
+# Two GPUs whose EGL order is the reverse of CUDA's, plus Mesa's software device.
+SMI = "0, GPU-aaaa, 00000000:3B:00.0\n1, GPU-bbbb, 00000000:86:00.0\n"
+EGL = [
+    {"index": 0, "extensions": "EGL_EXT_device_drm EGL_EXT_device_drm_render_node",
+     "drm_device": "/dev/dri/card2", "drm_render_node": "/dev/dri/renderD129"},
+    {"index": 1, "extensions": "EGL_EXT_device_drm", "drm_device": "/dev/dri/card1"},
+    {"index": 2, "extensions": "EGL_MESA_device_software"},
+]
+
+
+@pytest.fixture
+def sysfs(tmp_path):
+    """/sys/class/drm/<node>/device symlinks to PCI device folders, as the kernel lays them."""
+    root = tmp_path / "sys"
+    pci = root / "devices" / "pci0000:00"
+    drm = root / "class" / "drm"
+    drm.mkdir(parents=True)
+    for node, bus in (("card1", "0000:3b:00.0"), ("card2", "0000:86:00.0"),
+                      ("renderD129", "0000:86:00.0")):
+        (pci / bus).mkdir(parents=True, exist_ok=True)
+        (drm / node).mkdir()
+        (drm / node / "device").symlink_to(pci / bus)
+    return root
+
+
+def test_pci_bus_ids_normalise():
+    assert normalize_pci_bus_id("00000000:3B:00.0") == "0000:3b:00.0"
+    assert normalize_pci_bus_id("0000:86:00.0") == "0000:86:00.0"
+    assert normalize_pci_bus_id("3b:00.1") == "0000:3b:00.1"
+    assert normalize_pci_bus_id("not a bus") is None
+
+
+def test_parse_nvidia_smi_skips_junk():
+    gpus = parse_nvidia_smi(SMI + "No devices were found\n\n")
+    assert [(g.index, g.uuid, g.pci_bus_id) for g in gpus] == [
+        (0, "GPU-aaaa", "0000:3b:00.0"), (1, "GPU-bbbb", "0000:86:00.0")]
+
+
+def test_nvidia_gpus_runs_nvidia_smi_and_survives_its_absence():
+    def fake(cmd, **kw):
+        assert cmd[0] == "nvidia-smi" and "--query-gpu=index,uuid,pci.bus_id" in cmd
+        return subprocess.CompletedProcess(cmd, 0, SMI, "")
+
+    def missing(cmd, **kw):
+        raise FileNotFoundError(cmd[0])
+
+    def failing(cmd, **kw):
+        return subprocess.CompletedProcess(cmd, 9, "", "NVIDIA-SMI has failed")
+
+    assert len(nvidia_gpus(fake)) == 2
+    assert nvidia_gpus(missing) is None
+    assert nvidia_gpus(failing) is None
+
+
+def test_egl_devices_placed_by_their_drm_nodes(sysfs):
+    # The render node is preferred; card-only devices still resolve; software has no PCI.
+    assert egl_pci_bus_ids(EGL, sysfs) == {0: "0000:86:00.0", 1: "0000:3b:00.0"}
+    assert gpu_egl_devices(EGL) == [0, 1]
+
+
+@pytest.mark.parametrize("cuda, egl", [("0", 1), ("1", 0), (0, 1), ("GPU-bbbb", 0)])
+def test_cuda_ids_map_across_differing_orders(sysfs, cuda, egl):
+    m = egl_index_for_cuda(cuda, gpus=parse_nvidia_smi(SMI), devices=EGL, sysfs=sysfs)
+    assert m.matched and m.egl_index == egl
+    assert f"EGL device {egl}" in m.reason and m.pci_bus_id in m.reason
+
+
+def test_unmatched_falls_back_to_the_index_and_says_so(sysfs, tmp_path):
+    gpus = parse_nvidia_smi(SMI)
+    no_drm = [{"index": 0, "extensions": ""}, {"index": 1, "extensions": ""}]
+    m = egl_index_for_cuda("1", gpus=gpus, devices=no_drm, sysfs=sysfs)
+    assert not m.matched and m.egl_index == 1 and m.pci_bus_id == "0000:86:00.0"
+    assert "no EGL device at its PCI address" in m.reason and "as is" in m.reason
+    m = egl_index_for_cuda("3", gpus=gpus, devices=EGL, sysfs=sysfs)
+    assert not m.matched and m.egl_index == 3 and "lists no GPU 3" in m.reason
+    m = egl_index_for_cuda("1", gpus=[], devices=EGL, sysfs=sysfs)
+    assert not m.matched and m.egl_index == 1 and "nvidia-smi is missing" in m.reason
+    empty_sysfs = tmp_path / "empty"
+    m = egl_index_for_cuda("0", gpus=gpus, devices=EGL, sysfs=empty_sysfs)
+    assert not m.matched and m.egl_index == 0
+    with pytest.raises(GPUError, match="GPU-zzzz.*not an index"):
+        egl_index_for_cuda("GPU-zzzz", gpus=gpus, devices=EGL, sysfs=sysfs)
+
+
+def test_cuda_visible_devices():
+    assert cuda_visible_devices({}) is None
+    assert cuda_visible_devices({"CUDA_VISIBLE_DEVICES": ""}) == []
+    assert cuda_visible_devices({"CUDA_VISIBLE_DEVICES": "2, 0"}) == ["2", "0"]
