@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import weakref
 
 import moderngl
 import numpy as np
 
-from ..scene.model import ColorSpace, Mesh, Texture, Wrap
+from ..errors import GPUError
+from ..scene.model import ColorSpace, Filter, Mesh, Texture, Wrap
 
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_SRGB8 = 0x8C41
@@ -66,11 +69,64 @@ class ResourceCache:
         flipped = np.ascontiguousarray(data[::-1])
         gl_tex = self.ctx.texture(tex.size, comps, flipped.tobytes(), alignment=1,
                                   internal_format=internal)
-        gl_tex.repeat_x = gl_tex.repeat_y = tex.wrap is not Wrap.CLAMP
         if tex.mipmaps:
             gl_tex.build_mipmaps()
-            gl_tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-        else:
-            gl_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        gl_tex.anisotropy = min(tex.anisotropy, self.ctx.max_anisotropy)
+        configure_sampling(gl_tex, tex, self.ctx.max_anisotropy)
         return gl_tex
+
+
+def configure_sampling(gl_tex: moderngl.Texture, tex: Texture, max_anisotropy: float) -> None:
+    """Give ``gl_tex`` the wrap modes, filters and anisotropy that ``tex`` asks for."""
+    gl_tex.repeat_x = tex.wrap is not Wrap.CLAMP
+    gl_tex.repeat_y = tex.wrap_v is not Wrap.CLAMP
+    if Wrap.MIRROR in (tex.wrap, tex.wrap_v):
+        set_mirrored_repeat(gl_tex, tex.wrap is Wrap.MIRROR, tex.wrap_v is Wrap.MIRROR)
+    mag = moderngl.NEAREST if tex.mag_filter is Filter.NEAREST else moderngl.LINEAR
+    gl_tex.filter = (_MIN_FILTERS[tex.min_filter, tex.mip_filter if tex.mipmaps else None], mag)
+    # Anisotropic filtering averages several probes, which contradicts a NEAREST filter (Mesa's
+    # llvmpipe blends the texels, or crashes when only magnification is NEAREST): it is applied
+    # to linearly filtered textures only.
+    linear = tex.min_filter is Filter.LINEAR and tex.mag_filter is Filter.LINEAR
+    gl_tex.anisotropy = min(tex.anisotropy, max_anisotropy) if linear else 1.0
+
+
+_MIN_FILTERS = {
+    (Filter.NEAREST, None): moderngl.NEAREST,
+    (Filter.LINEAR, None): moderngl.LINEAR,
+    (Filter.NEAREST, Filter.NEAREST): moderngl.NEAREST_MIPMAP_NEAREST,
+    (Filter.LINEAR, Filter.NEAREST): moderngl.LINEAR_MIPMAP_NEAREST,
+    (Filter.NEAREST, Filter.LINEAR): moderngl.NEAREST_MIPMAP_LINEAR,
+    (Filter.LINEAR, Filter.LINEAR): moderngl.LINEAR_MIPMAP_LINEAR,
+}
+
+GL_TEXTURE_2D = 0x0DE1
+GL_TEXTURE_WRAP_S = 0x2802
+GL_TEXTURE_WRAP_T = 0x2803
+GL_MIRRORED_REPEAT = 0x8370
+
+
+@functools.lru_cache(maxsize=1)
+def _gl_tex_parameteri():
+    # moderngl has no mirrored-repeat switch (Texture.repeat_x is REPEAT or CLAMP_TO_EDGE only),
+    # so the one GL call is made directly. glvnd's libGL dispatches to whichever context is
+    # current, EGL or GLX alike; glTexParameteri is GL 1.0, exported by every libGL.
+    try:
+        lib = ctypes.CDLL("libGL.so.1")
+    except OSError as e:
+        raise GPUError(f"mirrored-repeat textures need libGL.so.1 ({e})") from None
+    fn = lib.glTexParameteri
+    fn.argtypes = [ctypes.c_uint, ctypes.c_uint, ctypes.c_int]
+    fn.restype = None
+    return fn
+
+
+def set_mirrored_repeat(gl_tex: moderngl.Texture, u: bool, v: bool) -> None:
+    """GL_MIRRORED_REPEAT along u (S) and/or v (T) of ``gl_tex``."""
+    fn = _gl_tex_parameteri()
+    # The last unit is the one moderngl itself binds to for uploads, so the units the passes
+    # bind (shadow atlas, material maps) keep their textures.
+    gl_tex.use(gl_tex.ctx.max_texture_units - 1)
+    if u:
+        fn(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_MIRRORED_REPEAT)
+    if v:
+        fn(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_MIRRORED_REPEAT)

@@ -368,6 +368,7 @@ class Renderer:
             "SHADOW_MAX_RECEIVER_SLOPE": MAX_RECEIVER_SLOPE,
             **enum_defines(ShadowFilter, "SHADOW_FILTER", shadow_filter),
             **enum_defines(AOV, "OUTPUT", settings.aov),
+            **normal_mapping.SHADER_DEFINES,
         }
         prog = self.programs.get("forward/forward.vert", "forward/forward.frag", defines)
         for name, binding in (("FrameBlock", FRAME_BINDING), ("LightBlock", LIGHT_BINDING)):

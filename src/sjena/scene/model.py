@@ -126,13 +126,33 @@ class ColorSpace(enum.Enum):
 
 
 class Wrap(enum.Enum):
+    """What a texture lookup outside [0, 1] does (glTF sampler wrapS / wrapT)."""
+
     REPEAT = "repeat"
-    CLAMP = "clamp"
+    CLAMP = "clamp"  #: clamp to the edge texel
+    MIRROR = "mirror"  #: repeat, mirrored every other tile (GL_MIRRORED_REPEAT)
+
+
+class Filter(enum.Enum):
+    """Texel filter: within a mip level (magnification, minification) or between levels."""
+
+    NEAREST = "nearest"
+    LINEAR = "linear"
 
 
 @dataclass(eq=False)
 class Texture:
-    """An image for the GPU: (H, W) or (H, W, C) uint8, C in 1..4, row 0 at the top (v = 1)."""
+    """An image for the GPU: (H, W) or (H, W, C) uint8, C in 1..4, row 0 at the top (v = 1).
+
+    Attributes:
+        wrap: lookups outside [0, 1] along u (and along v unless ``wrap_v`` is given).
+        mipmaps: build a mip chain and minify through it.
+        anisotropy: maximum anisotropic-filtering ratio, [1, 16] (capped at the GPU's); used
+            only when ``min_filter`` and ``mag_filter`` are both linear.
+        wrap_v: wrap along v; None: the same as ``wrap``.
+        mag_filter, min_filter: texel filter when magnified / minified (within a mip level).
+        mip_filter: filter between mip levels (with ``mipmaps``).
+    """
 
     data: np.ndarray
     color_space: ColorSpace = ColorSpace.SRGB
@@ -140,6 +160,10 @@ class Texture:
     mipmaps: bool = True
     anisotropy: float = 16.0
     name: str = "texture"
+    wrap_v: Wrap | None = None
+    mag_filter: Filter = Filter.LINEAR
+    min_filter: Filter = Filter.LINEAR
+    mip_filter: Filter = Filter.LINEAR
 
     def __post_init__(self) -> None:
         d = np.asarray(self.data)
@@ -153,6 +177,10 @@ class Texture:
         self.data = np.ascontiguousarray(d)
         self.color_space = ColorSpace(self.color_space)
         self.wrap = Wrap(self.wrap)
+        self.wrap_v = self.wrap if self.wrap_v is None else Wrap(self.wrap_v)
+        self.mag_filter = Filter(self.mag_filter)
+        self.min_filter = Filter(self.min_filter)
+        self.mip_filter = Filter(self.mip_filter)
         self.anisotropy = _number(f"{self.name}.anisotropy", self.anisotropy, 1.0, 16.0)
 
     @property
@@ -167,13 +195,115 @@ class NormalMapConvention(enum.Enum):
     DX = "dx"
 
 
+class NormalMapSpace(enum.Enum):
+    """What frame a normal map's vectors are in."""
+
+    TANGENT = "tangent"  #: the per-vertex tangent frame (T, B, N): the usual, tileable kind
+    OBJECT = "object"  #: the mesh's object space, rotated to world by the normal matrix
+
+
+class NormalMapEncoding(enum.Enum):
+    """Which channels hold the vector."""
+
+    XYZ = "xyz"  #: red, green, blue = x, y, z
+    XY = "xy"  #: red, green = x, y; z = sqrt(1 - x^2 - y^2) (two-channel maps, BC5 / 3Dc)
+
+
+def _enum(name: str, cls: type[enum.Enum], value) -> enum.Enum:
+    try:
+        return cls(value)
+    except ValueError:
+        allowed = ", ".join(repr(m.value) for m in cls)
+        raise InputError(f"{name}: expected one of {allowed}, got {value!r}") from None
+
+
+def _int_in(name: str, value, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
+            lo <= value <= hi):
+        raise InputError(f"{name}: expected an integer in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def _uv_transform(name: str, value) -> np.ndarray | None:
+    """A 3x3 affine uv matrix (a 2x3 one gets the row (0, 0, 1)), or None for the identity."""
+    if value is None:
+        return None
+    try:
+        m = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a 2x3 or 3x3 matrix of numbers") from None
+    if m.shape == (2, 3):
+        m = np.vstack([m, [0.0, 0.0, 1.0]])
+    if m.shape != (3, 3) or not np.isfinite(m).all():
+        raise InputError(f"{name}: expected a finite 2x3 or 3x3 matrix, got shape {m.shape}")
+    if not np.array_equal(m[2], [0.0, 0.0, 1.0]):
+        raise InputError(f"{name}: expected an affine matrix (last row 0, 0, 1), got {m[2]}")
+    if abs(np.linalg.det(m[:2, :2])) < 1e-12:
+        raise InputError(f"{name}: is singular (zero scale?)")
+    return m
+
+
+@dataclass(frozen=True)
+class Parallax:
+    """Parallax occlusion mapping with self-shadowing (Brawley and Tatarchuk, ShaderX3 2004;
+    Tatarchuk, "Dynamic parallax occlusion mapping with approximate soft shadows", I3D 2006).
+
+    The height field lies under the polygon: height 1 is the polygon's surface and height 0 lies
+    ``depth`` below it. The view ray is marched through it in uv space and the first crossing,
+    refined by a secant step, gives the uvs that every map of the material is sampled at. Only
+    texture lookups move: silhouettes, depth, shadow-map lookups and the lit position stay the
+    polygon's (see docs/assets.md, "Parallax limits").
+
+    Attributes:
+        depth: relief from height 1 to height 0 in texture widths (u-units of the material's
+            scaled uvs, as :func:`~sjena.textures.procedural.normal_map_from_height`), (0, 1].
+        height_map: linear texture whose first channel is the height, sampled through
+            ``normal_map_transform``; None: the normal map's alpha channel (a four-channel
+            normal map is then required).
+        min_steps, max_steps: linear-search layers for a ray along the normal and at grazing
+            incidence (blended by the cosine), 1..256, min_steps <= max_steps.
+        self_shadow: march from the hit point toward each light; a point below the relief's
+            horizon gets no direct light from it.
+        shadow_steps: samples of that march, 1..256.
+        shadow_softness: how far (as a fraction of the relief) the relief must rise above the
+            ray toward the light to block it fully; the light fades linearly up to that, which
+            also keeps the march's rounding from shadowing the hit point itself. (0, 1].
+    """
+
+    depth: float = 0.03
+    height_map: Texture | None = None
+    min_steps: int = 8
+    max_steps: int = 32
+    self_shadow: bool = True
+    shadow_steps: int = 16
+    shadow_softness: float = 0.05
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depth", _number("parallax.depth", self.depth, 0.0, 1.0,
+                                                  lo_open=True))
+        if self.height_map is not None and not isinstance(self.height_map, Texture):
+            raise InputError(f"parallax.height_map: expected a Texture, got "
+                             f"{type(self.height_map).__name__}")
+        if self.height_map is not None and self.height_map.color_space is not ColorSpace.LINEAR:
+            raise InputError("parallax.height_map: heights are data, not colours; give the "
+                             "Texture color_space='linear'")
+        lo = _int_in("parallax.min_steps", self.min_steps, 1, 256)
+        _int_in("parallax.max_steps", self.max_steps, lo, 256)
+        _int_in("parallax.shadow_steps", self.shadow_steps, 1, 256)
+        object.__setattr__(self, "shadow_softness", _number(
+            "parallax.shadow_softness", self.shadow_softness, 0.0, 1.0, lo_open=True))
+        if not isinstance(self.self_shadow, bool):
+            raise InputError(f"parallax.self_shadow: expected true or false, got "
+                             f"{self.self_shadow!r}")
+
+
 @dataclass(eq=False)
 class Material:
     """Blinn-Phong material, as the seed's shader: ``Ma*La + Md*Ld*max(n.l, 0) + Ms*Ls*spec``.
 
     Attributes:
-        ambient, diffuse, specular: linear RGB reflectances in [0, 1] (multiplied by the colour
-            map, except specular).
+        ambient, diffuse, specular: linear RGB reflectances, >= 0 (1 reflects everything). The
+            whole lit colour, specular included, is multiplied by the colour map, as in the seed.
         shininess: Blinn-Phong exponent, > 0.
         color_map: sRGB colour texture, or None for white.
         normal_map: linear tangent-space normal map (RGB = XYZ remapped to [0, 1]), or None.
@@ -181,6 +311,19 @@ class Material:
             stored.
         normal_map_convention: green channel OpenGL (+Y, default) or DirectX (-Y).
         uv_scale: texture coordinates are multiplied by this before sampling, > 0.
+        normal_map_space: tangent space (default) or object space (then strength must be 1,
+            the convention GL and the encoding XYZ: the vectors are absolute).
+        normal_map_encoding: XYZ or XY (z reconstructed); None: XY for a two-channel texture,
+            XYZ otherwise.
+        specular_aa: widen the specular lobe by the normal map's filtered variance (LEAN-style
+            moments from the mip chain, Toksvig's exponent), so that minified normal maps do not
+            sparkle; see docs/assets.md.
+        parallax: :class:`Parallax` occlusion mapping, or None.
+        color_map_transform, normal_map_transform: affine 3x3 (or 2x3) matrices from the scaled
+            mesh uvs to the texture's uvs, ``uv_tex = M @ (u, v, 1)`` (glTF's
+            KHR_texture_transform); None is the identity. The normal map's tilt is rotated back
+            by the transform's rotation (and mirrored back by a mirroring one), so lighting does
+            not turn with the texture.
     """
 
     ambient: tuple = (1.0, 1.0, 1.0)
@@ -193,6 +336,12 @@ class Material:
     normal_map_convention: NormalMapConvention = NormalMapConvention.GL
     uv_scale: tuple = (1.0, 1.0)
     name: str = "material"
+    normal_map_space: NormalMapSpace = NormalMapSpace.TANGENT
+    normal_map_encoding: NormalMapEncoding | None = None
+    specular_aa: bool = True
+    parallax: Parallax | None = None
+    color_map_transform: np.ndarray | None = None
+    normal_map_transform: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.name
@@ -211,6 +360,47 @@ class Material:
         if self.normal_map is not None and self.normal_map.color_space is not ColorSpace.LINEAR:
             raise InputError(f"{n}.normal_map: normal maps hold vectors, not colours; give the "
                              "Texture color_space='linear'")
+        self._check_normal_map_options()
+        if not isinstance(self.specular_aa, bool):
+            raise InputError(f"{n}.specular_aa: expected true or false, got {self.specular_aa!r}")
+        self.color_map_transform = _uv_transform(f"{n}.color_map_transform",
+                                                 self.color_map_transform)
+        self.normal_map_transform = _uv_transform(f"{n}.normal_map_transform",
+                                                  self.normal_map_transform)
+        if self.parallax is not None:
+            if not isinstance(self.parallax, Parallax):
+                raise InputError(f"{n}.parallax: expected a Parallax, got "
+                                 f"{type(self.parallax).__name__}")
+            if self.parallax.height_map is None and (
+                    self.normal_map is None or self.normal_map.data.shape[2] != 4):
+                raise InputError(f"{n}.parallax.height_map: without one the height is the normal "
+                                 "map's alpha channel, and this material has no four-channel "
+                                 "normal map")
+
+    def _check_normal_map_options(self) -> None:
+        n = self.name
+        self.normal_map_space = _enum(f"{n}.normal_map_space", NormalMapSpace,
+                                      self.normal_map_space)
+        channels = 3 if self.normal_map is None else self.normal_map.data.shape[2]
+        if self.normal_map_encoding is None:
+            self.normal_map_encoding = (NormalMapEncoding.XY if channels == 2
+                                        else NormalMapEncoding.XYZ)
+        self.normal_map_encoding = _enum(f"{n}.normal_map_encoding", NormalMapEncoding,
+                                         self.normal_map_encoding)
+        need = 2 if self.normal_map_encoding is NormalMapEncoding.XY else 3
+        if channels < need:
+            raise InputError(f"{n}.normal_map: encoding {self.normal_map_encoding.value!r} "
+                             f"needs {need} channels, the texture has {channels}")
+        if self.normal_map_space is NormalMapSpace.OBJECT:
+            if self.normal_map_encoding is not NormalMapEncoding.XYZ:
+                raise InputError(f"{n}.normal_map_encoding: object-space normals point anywhere "
+                                 "(z < 0 too), so z cannot be reconstructed; use 'xyz'")
+            if self.normal_map_strength != 1.0:
+                raise InputError(f"{n}.normal_map_strength: object-space normals are absolute; "
+                                 f"expected 1, got {self.normal_map_strength}")
+            if self.normal_map_convention is not NormalMapConvention.GL:
+                raise InputError(f"{n}.normal_map_convention: the green-channel convention is "
+                                 "a tangent-space one; object-space maps take 'gl'")
 
 
 def _light_up(d: np.ndarray) -> tuple[float, float, float]:

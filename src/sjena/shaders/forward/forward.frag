@@ -6,13 +6,15 @@
 #include "../common/lights.glsl"
 #include "../common/color.glsl"
 #include "../common/blinn_phong.glsl"
-#include "../normal_mapping/normal_mapping.glsl"
+#include "../normal_mapping/parallax.glsl"
+#include "../normal_mapping/specular_aa.glsl"
 #include "../shadow_mapping/shadow_mapping.glsl"
 
 in vec3 v_position_ws;
 in vec3 v_normal_ws;
 in vec4 v_tangent_ws;
 in vec2 v_uv;
+flat in mat3 v_normal_from_object;
 
 uniform vec3 u_ambient;           // Ma
 uniform vec3 u_diffuse;           // Md
@@ -20,22 +22,14 @@ uniform vec3 u_specular;          // Ms
 uniform float u_shininess;
 uniform bool u_has_color_map;
 uniform sampler2D u_color_map;    // sRGB internal format: texels arrive linear
-uniform bool u_has_normal_map;
-uniform sampler2D u_normal_map;   // linear
-uniform float u_normal_map_strength;
-uniform float u_normal_map_green_sign;
 
 out vec4 f_out;
 
-vec3 shading_normal_ws(vec3 normal_ws) {
-#if NORMAL_MAPPING
-    if (u_has_normal_map) {
-        vec3 n_ts = decode_normal_ts(texture(u_normal_map, v_uv).rgb, u_normal_map_strength,
-                                     u_normal_map_green_sign);
-        return perturb_normal_ws(normal_ws, v_tangent_ws, n_ts);
-    }
-#endif
-    return normal_ws;
+// Map coordinates (moved by parallax occlusion mapping) and the normal-mapped shading normal.
+vec3 shading_normal_ws(vec3 normal_ws, out MapCoords mc) {
+    mc = surface_coords(v_position_ws, normal_ws, v_uv);
+    apply_parallax(mc, normalize(u_camera_pos_ws.xyz - v_position_ws));
+    return mapped_normal_ws(mc, v_tangent_ws, v_normal_from_object);
 }
 
 float light_visibility(int i, vec3 normal_ws, vec3 dpdx_ws, vec3 dpdy_ws) {
@@ -48,7 +42,8 @@ float light_visibility(int i, vec3 normal_ws, vec3 dpdx_ws, vec3 dpdy_ws) {
 
 void main() {
     vec3 normal_ws = normalize(v_normal_ws);
-    vec3 n_ws = shading_normal_ws(normal_ws);
+    MapCoords mc;
+    vec3 n_ws = shading_normal_ws(normal_ws, mc);
     vec3 dpdx_ws = dFdx(v_position_ws);  // here, in uniform control flow
     vec3 dpdy_ws = dFdy(v_position_ws);
 
@@ -69,6 +64,7 @@ void main() {
     s.diffuse = u_diffuse;
     s.specular = u_specular;
     s.shininess = u_shininess;
+    apply_specular_aa(s, mc);
 
     vec3 color = vec3(0.0);
     for (int i = 0; i < MAX_LIGHTS; ++i) {
@@ -79,11 +75,12 @@ void main() {
         float cos_angle = dot(-light_dir_ws, light.direction_ws.xyz);
         float cone = smoothstep(light.cone.x, light.cone.y, cos_angle);
         float lit = cone > 0.0 ? cone * light_visibility(i, normal_ws, dpdx_ws, dpdy_ws) : 0.0;
+        lit *= parallax_light(mc, light_dir_ws);
         color += blinn_phong(s, light_dir_ws, light.ambient.rgb, light.diffuse.rgb,
                              light.specular.rgb, lit);
     }
     // The seed multiplies the whole lit colour by the colour map; so do we.
-    if (u_has_color_map) color *= texture(u_color_map, v_uv).rgb;
+    if (u_has_color_map) color *= color_map_texel(u_color_map, mc);
     f_out = vec4(srgb_from_linear(color), 1.0);
 #endif
 }

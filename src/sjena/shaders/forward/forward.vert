@@ -15,6 +15,7 @@ out vec3 v_position_ws;
 out vec3 v_normal_ws;
 out vec4 v_tangent_ws;
 out vec2 v_uv;
+flat out mat3 v_normal_from_object;  // for object-space normal maps
 
 void main() {
     vec4 position_ws = a_world_from_object * vec4(a_position_os, 1.0);
@@ -26,5 +27,6 @@ void main() {
     float mirror = determinant(world_from_object) < 0.0 ? -1.0 : 1.0;
     v_tangent_ws = vec4(world_from_object * a_tangent_os.xyz, a_tangent_os.w * mirror);
     v_uv = a_uv * u_uv_scale;
+    v_normal_from_object = a_normal_from_object;
     gl_Position = u_clip_from_world * position_ws;
 }

@@ -22,3 +22,13 @@ vec3 perturb_normal_ws(vec3 normal_ws, vec4 tangent_ws, vec3 n_ts) {
     vec3 b = (tangent_ws.w < 0.0 ? -1.0 : 1.0) * cross(n, t);
     return normalize(mat3(t, b, n) * n_ts);
 }
+
+// Two-channel maps (BC5 / 3Dc) store x and y only; z >= 0 is rebuilt from |n| = 1 before the
+// convention and strength are applied, as for a three-channel texel.
+vec3 decode_normal_xy(vec2 texel, float strength, float green_sign) {
+    vec2 xy = texel * 2.0 - 1.0;
+    vec3 n_ts = vec3(xy, sqrt(max(1.0 - dot(xy, xy), 0.0)));
+    n_ts.y *= green_sign;
+    n_ts.xy *= strength;
+    return normalize(n_ts);
+}

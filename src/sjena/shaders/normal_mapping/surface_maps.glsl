@@ -1,0 +1,78 @@
+// Where a material's maps are sampled, and the normal they give: the hooks forward.frag calls.
+// Needs the defines of sjena/render/normal_mapping.py (NORMAL_MAP_SPACE_*, NORMAL_MAP_ENCODING_*,
+// SURFACE_MAPS_MIN_UV_AREA) and NORMAL_MAPPING.
+#include "normal_mapping.glsl"
+
+uniform bool u_has_normal_map;
+uniform sampler2D u_normal_map;      // linear
+uniform float u_normal_map_strength;
+uniform float u_normal_map_green_sign;
+uniform int u_normal_map_space;      // NORMAL_MAP_SPACE_*
+uniform int u_normal_map_encoding;   // NORMAL_MAP_ENCODING_*
+uniform mat3 u_normal_map_transform; // mesh uv -> normal-map uv (KHR_texture_transform)
+uniform mat2 u_normal_map_rotation;  // map tilt (xy) -> tilt along the mesh's u and v
+uniform mat3 u_color_map_transform;  // mesh uv -> colour-map uv
+
+// A fragment's texture coordinates and the surface frame that parallax and sampling need.
+struct MapCoords {
+    vec2 uv;         // mesh uv (uv_scale applied), moved by parallax
+    vec2 duv_dx;     // screen derivatives of the unmoved uv: the footprint for textureGrad
+    vec2 duv_dy;
+    vec3 dp_du_ws;   // dP/du, dP/dv of the triangle, metres per uv unit (0 if uvs degenerate)
+    vec3 dp_dv_ws;
+    vec3 normal_ws;  // unit interpolated vertex normal
+    float depth;     // parallax hit depth as a fraction of the relief (0: on the polygon)
+};
+
+MapCoords surface_coords(vec3 position_ws, vec3 normal_ws, vec2 uv) {
+    MapCoords mc;
+    mc.uv = uv;
+    mc.duv_dx = dFdx(uv);
+    mc.duv_dy = dFdy(uv);
+    mc.normal_ws = normal_ws;
+    mc.depth = 0.0;
+    // P is affine in uv over a triangle, so screen differences satisfy dP = [dP/du dP/dv] duv
+    // exactly; solving that 2x2 system gives the triangle's Jacobian (Mikkelsen, "Bump mapping
+    // unparametrized surfaces on the GPU", 2010, uses the same screen-space construction).
+    vec3 dp_dx = dFdx(position_ws);
+    vec3 dp_dy = dFdy(position_ws);
+    float det = mc.duv_dx.x * mc.duv_dy.y - mc.duv_dy.x * mc.duv_dx.y;
+    float scale = max(dot(mc.duv_dx, mc.duv_dx), dot(mc.duv_dy, mc.duv_dy));
+    if (abs(det) > SURFACE_MAPS_MIN_UV_AREA * scale) {
+        mc.dp_du_ws = (dp_dx * mc.duv_dy.y - dp_dy * mc.duv_dx.y) / det;
+        mc.dp_dv_ws = (dp_dy * mc.duv_dx.x - dp_dx * mc.duv_dy.x) / det;
+    } else {
+        mc.dp_du_ws = vec3(0.0);
+        mc.dp_dv_ws = vec3(0.0);
+    }
+    return mc;
+}
+
+// A map lookup at the (parallax-moved) uv through the map's uv transform, with the unmoved uv's
+// footprint: derivatives of the moved uv jump at relief edges and would pick wrong mip levels.
+vec4 sample_map(sampler2D tex, mat3 uv_transform, MapCoords mc) {
+    mat2 lin = mat2(uv_transform);
+    return textureGrad(tex, (uv_transform * vec3(mc.uv, 1.0)).xy, lin * mc.duv_dx,
+                       lin * mc.duv_dy);
+}
+
+vec3 color_map_texel(sampler2D tex, MapCoords mc) {
+    return sample_map(tex, u_color_map_transform, mc).rgb;
+}
+
+// The shading normal: the map's vector through its frame, or the vertex normal.
+vec3 mapped_normal_ws(MapCoords mc, vec4 tangent_ws, mat3 normal_from_object) {
+#if NORMAL_MAPPING
+    if (u_has_normal_map) {
+        vec4 texel = sample_map(u_normal_map, u_normal_map_transform, mc);
+        if (u_normal_map_space == NORMAL_MAP_SPACE_OBJECT)
+            return normalize(normal_from_object * (texel.rgb * 2.0 - 1.0));
+        vec3 n_ts = u_normal_map_encoding == NORMAL_MAP_ENCODING_XY
+            ? decode_normal_xy(texel.rg, u_normal_map_strength, u_normal_map_green_sign)
+            : decode_normal_ts(texel.rgb, u_normal_map_strength, u_normal_map_green_sign);
+        n_ts.xy = u_normal_map_rotation * n_ts.xy;
+        return perturb_normal_ws(mc.normal_ws, tangent_ws, n_ts);
+    }
+#endif
+    return mc.normal_ws;
+}
