@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sjena import InputError, ShadowSettings
-from sjena.render.shadow_mapping import fit_spot_frustum, pack_atlas
+from sjena.render.shadow_mapping import pack_atlas, spot_views
 from sjena.scene import transforms as tf
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
 
@@ -22,7 +22,7 @@ def _scene(map_size=MAP, filter="hard"):
                       outer_cone_deg=40, shadow=ShadowSettings(map_size=map_size, filter=filter))
     ground = Node(quad_mesh(2.0), Material(), name="ground")
     occluder = Node(quad_mesh(0.5), Material(), tf.translation((0.4, 1.0, 0.1)), name="occluder")
-    cam = Camera(eye=(0.0, 6.0, 0.0001), target=(0, 0, 0), up=(0, 0, -1), fov_y_deg=36, near=0.5,
+    cam = Camera(eye=(2.2, 5.0, 1.5), target=(0, 0, 0), up=(0, 1, 0), fov_y_deg=40, near=0.5,
                  far=20)
     return Scene([ground, occluder], [light], cam, background=(0, 0, 0))
 
@@ -53,7 +53,7 @@ def test_hard_filter_is_the_nearest_texel_depth_comparison(renderer):
     w, h = 160, 160
     vis = renderer.render(scene, (w, h), aov="visibility")
 
-    sf = fit_spot_frustum(light, scene.caster_corners(), (0, 0, MAP))
+    sf = spot_views(light, scene.caster_corners(), [(0, 0, MAP)])[0]
     view, light_clip = sf.view_from_world, sf.clip_from_world
     a, b = _rays(scene, w, h)
     p_ground = _hit_plane(a, b, 0.0)
@@ -64,7 +64,7 @@ def test_hard_filter_is_the_nearest_texel_depth_comparison(renderer):
     d = -(p_ground @ view[:3, :3].T + view[:3, 3])[..., 2]
     to_light = np.asarray(light.position) - p_ground
     cos = to_light[..., 1] / np.linalg.norm(to_light, axis=-1)
-    offset = light.shadow.normal_offset_texels * sf.texel_per_metre * d * np.sqrt(1 - cos ** 2)
+    offset = light.shadow.normal_offset_texels * sf.texel_ws * d * np.sqrt(1 - cos ** 2)
     q = p_ground + np.array([0, 1.0, 0]) * offset[..., None]
     qc = np.concatenate([q, np.ones(q.shape[:2] + (1,))], axis=-1) @ light_clip.T
     uv = qc[..., :2] / qc[..., 3:] * 0.5 + 0.5
@@ -112,14 +112,19 @@ def test_points_outside_the_light_frustum_are_lit(renderer):
     a, b = _rays(scene, 96, 96)
     p = _hit_plane(a, b, 0.0)
     radial = np.hypot(p[..., 0], p[..., 2])
-    outside = radial > 4.0 * np.tan(np.radians(8.0)) * 1.5
+    on_ground = (np.abs(p[..., [0, 2]]) < 1.95).all(axis=-1)
+    q = _hit_plane(a, b, 1.0)
+    sees_occluder = (np.abs(q[..., 0] - 0.4) < 0.55) & (np.abs(q[..., 2] - 0.1) < 0.55)
+    outside = (radial > 4.0 * np.tan(np.radians(8.0)) * 1.5) & on_ground & ~sees_occluder
     assert outside.sum() > 1000
     assert (vis[outside] == 1.0).all()
 
 
 def test_shadows_off_means_everything_is_lit(renderer):
     vis = renderer.render(_scene(), (64, 64), aov="visibility", shadows=False)
-    assert (vis == 1.0).all()  # the ground fills the view
+    hit = renderer.render(_scene(), (64, 64), aov="depth") > 0
+    assert hit.mean() > 0.5
+    assert (vis[hit] == 1.0).all() and (vis[~hit] == 0.0).all()
 
 
 def test_ambient_only_in_shadow_and_outside_the_cone(renderer):
@@ -129,10 +134,11 @@ def test_ambient_only_in_shadow_and_outside_the_cone(renderer):
     img = renderer.render(scene, (128, 128)).astype(int)
     vis = renderer.render(scene, (128, 128), aov="visibility")
     ambient = round((1.055 * 0.2 ** (1 / 2.4) - 0.055) * 255)  # sRGB of Ma * La = 0.2
-    shadowed = vis == 0.0
+    hit = renderer.render(scene, (128, 128), aov="depth") > 0
+    shadowed = (vis == 0.0) & hit
     assert shadowed.sum() > 100
     assert np.abs(img[shadowed] - ambient).max() <= 1
-    lit = vis == 1.0
+    lit = (vis == 1.0) & hit
     assert (img[lit].mean(axis=-1) > ambient + 20).mean() > 0.5
 
 

@@ -1,48 +1,99 @@
-"""Packing lights into the ``LightBlock`` uniform buffer (std140; mirrors common/lights.glsl)."""
+"""Packing lights and shadow views into the ``LightBlock`` and ``ShadowBlock`` uniform buffers
+(std140; the layouts mirror shaders/common/lights.glsl)."""
 
 from __future__ import annotations
 
+import enum
 import math
 
 import numpy as np
 
 from ..errors import InputError
-from ..scene.model import SpotLight
-from .shadow_mapping import LightShadowFrame
+from ..scene.model import DirectionalLight, Light, PointLight, SpotLight
+from .shadow_mapping import ShadowFilter, ShadowView
 
-#: Size of the uniform array; a define in the shaders, so one compiled program serves any count.
+#: Size of the uniform arrays; defines in the shaders, so one program serves any count.
 MAX_LIGHTS = 8
-_VEC4S_PER_LIGHT = 6 + 4 + 3  # six vec4, one mat4, three vec4
-LIGHT_STRIDE_BYTES = _VEC4S_PER_LIGHT * 16
-BLOCK_BYTES = MAX_LIGHTS * LIGHT_STRIDE_BYTES + 16
+MAX_SHADOW_VIEWS = 32
+_LIGHT_VEC4S = 10
+_VIEW_VEC4S = 4 + 3  # one mat4, three vec4
+LIGHT_BLOCK_BYTES = MAX_LIGHTS * _LIGHT_VEC4S * 16 + 16
+SHADOW_BLOCK_BYTES = MAX_SHADOW_VIEWS * _VIEW_VEC4S * 16
 
 
-def pack_lights(lights: list[SpotLight], shadows: dict[int, LightShadowFrame],
-                atlas_side: int) -> bytes:
-    """std140 bytes for ``LightBlock``. ``shadows`` maps light index -> its shadow frame."""
+class LightType(enum.IntEnum):
+    """Light type ids; they become the ``LIGHT_*`` defines."""
+
+    SPOT = 0
+    POINT = 1
+    DIRECTIONAL = 2
+
+
+def light_type(light: Light) -> LightType:
+    if isinstance(light, SpotLight):
+        return LightType.SPOT
+    if isinstance(light, PointLight):
+        return LightType.POINT
+    if isinstance(light, DirectionalLight):
+        return LightType.DIRECTIONAL
+    raise InputError(f"lights: unsupported light type {type(light).__name__}")
+
+
+def light_size(light: Light) -> float:
+    """PCSS light size: a radius in metres, or for a directional light tan(angular radius)."""
+    if isinstance(light, DirectionalLight):
+        return math.tan(math.radians(light.angular_radius_deg))
+    return float(light.radius_m)
+
+
+def pack_lights(lights: list[Light], assigned: dict[int, tuple[int, int]],
+                max_receiver_slope: float) -> bytes:
+    """std140 bytes of ``LightBlock``. ``assigned`` maps light index -> (first view, count)."""
     if len(lights) > MAX_LIGHTS:
         raise InputError(f"scene has {len(lights)} lights; at most {MAX_LIGHTS} are supported")
-    data = np.zeros((MAX_LIGHTS, _VEC4S_PER_LIGHT, 4), dtype=np.float32)
+    data = np.zeros((MAX_LIGHTS, _LIGHT_VEC4S, 4), dtype=np.float32)
+    info = data.view(np.int32)  # the ivec4 row shares the buffer
     for i, light in enumerate(lights):
         row = data[i]
-        row[0, :3] = light.position
-        row[1, :3] = light.direction
+        kind = light_type(light)
+        if kind is not LightType.DIRECTIONAL:
+            row[0, :3] = light.position
+        if kind is not LightType.POINT:
+            row[1, :3] = light.direction
         row[2, :3] = light.ambient
         row[3, :3] = light.diffuse
         row[4, :3] = light.specular
-        cos_outer = math.cos(math.radians(light.outer_cone_deg))
-        # smoothstep needs edge0 < edge1: an inner cone equal to the outer one is a hard edge.
-        cos_inner = max(math.cos(math.radians(light.inner_cone_deg)), cos_outer + 1e-6)
-        sf = shadows.get(i)
-        row[5] = (cos_outer, cos_inner, 1.0 if sf is not None else 0.0, 0.0)
-        if sf is not None:
-            # std140 mat4: four column vec4s; rows of M.T are the columns of M.
-            row[6:10] = sf.clip_from_world.T
-            x, y, size = sf.tile
-            row[10] = (x / atlas_side, y / atlas_side, size / atlas_side, size / atlas_side)
-            s = light.shadow
-            row[11] = (s.constant_bias_m, s.normal_offset_texels, sf.texel_per_metre,
-                       s.pcf_radius)
-            row[12] = (sf.near, sf.far, 1.0 / size, size)
+        if kind is LightType.SPOT:
+            cos_outer = math.cos(math.radians(light.outer_cone_deg))
+            # smoothstep needs edge0 < edge1: an inner cone equal to the outer is a hard edge.
+            cos_inner = max(math.cos(math.radians(light.inner_cone_deg)), cos_outer + 1e-6)
+            row[5, :2] = (cos_outer, cos_inner)
+        else:
+            row[5, :2] = (-2.0, -1.0)  # every direction inside the "cone"
+        s = light.shadow
+        first, count = assigned.get(i, (0, 0))
+        info[i, 6] = (int(kind), int(s.filter), first, count)
+        row[7] = (s.constant_bias_m, s.normal_offset_texels, max_receiver_slope,
+                  light_size(light))
+        radius = s.pcf_radius if s.filter is ShadowFilter.PCF else s.disc_radius_texels
+        row[8] = (radius, s.taps, s.blocker_taps, s.max_penumbra_texels)
+        blend = light.cascades.blend_fraction if kind is LightType.DIRECTIONAL else 0.0
+        row[9] = (*s.evsm_exponents, s.light_bleeding, blend)
     count = np.array([len(lights), 0, 0, 0], dtype=np.int32)
     return data.tobytes() + count.tobytes()
+
+
+def pack_views(views: list[ShadowView], atlas_side: int) -> bytes:
+    """std140 bytes of ``ShadowBlock``."""
+    if len(views) > MAX_SHADOW_VIEWS:
+        raise InputError(f"the scene's lights need {len(views)} shadow maps; at most "
+                         f"{MAX_SHADOW_VIEWS} per frame are supported (a point light takes 6, a "
+                         "directional light one per cascade)")
+    data = np.zeros((MAX_SHADOW_VIEWS, _VIEW_VEC4S, 4), dtype=np.float32)
+    for k, v in enumerate(views):
+        data[k, 0:4] = v.clip_from_world.T  # std140 mat4: columns; rows of M.T are M's columns
+        x, y, size = v.tile
+        data[k, 4] = (x / atlas_side, y / atlas_side, size / atlas_side, size / atlas_side)
+        data[k, 5] = (v.near, v.far, 1.0 / size, 1.0 if v.ortho else 0.0)
+        data[k, 6] = (v.texel_ws, v.split_near, v.split_far, 0.0)
+    return data.tobytes()

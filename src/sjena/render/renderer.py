@@ -23,20 +23,46 @@ from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT, ResourceCache
 from ..gpu.shaders import ProgramCache, enum_defines
 from ..scene.model import Material, Mesh, Scene
 from . import normal_mapping
-from .lights import BLOCK_BYTES, MAX_LIGHTS, pack_lights
+from .cascades import cascade_views
+from .lights import (
+    LIGHT_BLOCK_BYTES,
+    MAX_LIGHTS,
+    MAX_SHADOW_VIEWS,
+    SHADOW_BLOCK_BYTES,
+    LightType,
+    light_type,
+    pack_lights,
+    pack_views,
+)
 from .shadow_mapping import (
     MAX_RECEIVER_SLOPE,
-    LightShadowFrame,
     ShadowFilter,
-    fit_spot_frustum,
+    ShadowView,
     pack_atlas,
+    point_views,
+    spot_views,
+    tiles_needed,
 )
 
 FRAME_BINDING = 0
 LIGHT_BINDING = 1
+SHADOW_BINDING = 2
 UNIT_SHADOW_ATLAS = 0
 UNIT_COLOR_MAP = 1
 UNIT_NORMAL_MAP = 2
+UNIT_SHADOW_DEPTH = 3
+UNIT_MOMENT_ATLAS = 4
+
+#: Constants of the shadow shaders, kept here so that no number hides in GLSL.
+SHADER_CONSTANTS = {
+    # Interleaved gradient noise (Jimenez 2014): the two dot weights and the outer scale.
+    "IGN_MAGIC": "vec3(0.06711056, 0.00583715, 52.9829189)",
+    "GOLDEN_ANGLE": 2.399963229728653,  # pi (3 - sqrt 5): Vogel's spiral step, radians
+    "TWO_PI": 6.283185307179586,
+    # EVSM variance floor in linear-depth units (squared): keeps the Chebyshev bound from
+    # flickering on flat receivers where the filtered variance rounds to 0.
+    "EVSM_MIN_VARIANCE": 1e-7,
+}
 #: Largest render target side accepted (the GPU's viewport limit is checked too).
 MAX_IMAGE_SIDE = 16384
 
@@ -48,6 +74,7 @@ class AOV(enum.IntEnum):
     VISIBILITY = 1  #: shadow factor of one light, 1 lit .. 0 blocked; background 0
     NORMAL = 2  #: world-space shading normal after normal mapping; background 0
     DEPTH = 3  #: linear view depth in metres; background 0
+    CASCADE = 4  #: index of the cascade shading the point (directional light), -1 none
 
     @classmethod
     def parse(cls, value: str | AOV) -> AOV:
@@ -214,11 +241,16 @@ class Renderer:
         self.programs = ProgramCache(self.ctx)
         self.resources = ResourceCache(self.ctx)
         self.frame_ubo = self.ctx.buffer(reserve=4 * 16 * 2 + 16)
-        self.light_ubo = self.ctx.buffer(reserve=BLOCK_BYTES)
+        self.light_ubo = self.ctx.buffer(reserve=LIGHT_BLOCK_BYTES)
+        self.shadow_ubo = self.ctx.buffer(reserve=SHADOW_BLOCK_BYTES)
         self._scenes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._atlas: moderngl.Texture | None = None
         self._atlas_fbo: moderngl.Framebuffer | None = None
+        self._depth_sampler: moderngl.Sampler | None = None
+        self._moments: tuple | None = None  # (atlas, scratch, fbo, scratch fbo, sampler)
         self._targets: dict[tuple, moderngl.Framebuffer] = {}
+        self._blur_vao = self.ctx.vertex_array(
+            self.programs.get("common/fullscreen.vert", "shadow_mapping/moment_blur.frag"), [])
         self._query = self.ctx.query(time=True)
         # The first non-empty measurement of a time query reads 2^32 - 1 ns (seen with moderngl
         # 5.13 on Mesa 22.3 llvmpipe); one throw-away round on a 1x1 target primes it.
@@ -229,6 +261,8 @@ class Renderer:
         _ = self._query.elapsed
         prime.release()
         self.last_stats = FrameStats()
+        self.last_views: list[ShadowView] = []
+        self._light_views: dict[int, list[ShadowView]] = {}
 
     # ----------------------------------------------------------------------------------------
     # public API
@@ -237,9 +271,9 @@ class Renderer:
                ) -> np.ndarray:
         """Render ``scene`` and read it back.
 
-        Returns (H, W, 3) uint8 sRGB for ``color``; float32 (H, W) for ``visibility`` and
-        ``depth``, (H, W, 3) for ``normal``. Row 0 is the top of the image; pixel (r, c) samples
-        the camera ray through its centre (no multisampling).
+        Returns (H, W, 3) uint8 sRGB for ``color``; float32 (H, W) for ``visibility``,
+        ``depth`` and ``cascade``, (H, W, 3) for ``normal``. Row 0 is the top of the image;
+        pixel (r, c) samples the camera ray through its centre (no multisampling).
         """
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light)
         w, h = _check_size(size)
@@ -256,6 +290,26 @@ class Renderer:
                 img = img[:, :, 0]
         return np.ascontiguousarray(img[::-1])  # GL's first row is the bottom
 
+    def shadow_maps(self, scene: Scene, light: int = 0) -> list[np.ndarray]:
+        """The depth maps of light ``light`` as the last frame of ``scene`` rendered them, one per
+        view (1 spot, 6 cube faces, 1 per cascade), as float32 linear depth normalised to [0, 1]
+        over each view's depth range (1 = nothing). Row 0 is the top of each map."""
+        self.render(scene, (1, 1), aov="depth", aov_light=light)
+        views = self._light_views.get(light, [])
+        if not views:
+            raise InputError(f"light {light} of scene {scene.name!r} has no shadow map (it casts "
+                             "no shadows, or shadows are off)")
+        depth = np.frombuffer(self._atlas.read(), dtype=np.float32).reshape(
+            self._atlas.height, self._atlas.width)
+        out = []
+        for v in views:
+            x, y, s = v.tile
+            z = depth[y:y + s, x:x + s].astype(np.float64)
+            lin = z if v.ortho else (v.near * v.far / (v.far - z * (v.far - v.near)) - v.near) / (
+                v.far - v.near)
+            out.append(np.ascontiguousarray(np.clip(lin, 0, 1)[::-1], dtype=np.float32))
+        return out
+
     def render_to(self, fbo: moderngl.Framebuffer, scene: Scene,
                   settings: RenderSettings = RenderSettings()) -> FrameStats:
         """Render into ``fbo`` (any framebuffer: offscreen, or a window's). Returns the stats."""
@@ -271,11 +325,10 @@ class Renderer:
             weakref.finalize(scene, state.release)
         state.update(scene)
         stats = FrameStats()
+        w, h = fbo.size
         with self._query:
-            shadow_frames, atlas_side, shadow_filter = self._shadow_pass(scene, state, settings,
-                                                                         stats)
-            self._forward_pass(fbo, scene, state, settings, shadow_frames, atlas_side,
-                               shadow_filter, stats)
+            filters = self._shadow_pass(scene, state, settings, w / h, stats)
+            self._forward_pass(fbo, scene, state, settings, filters, stats)
         stats.cpu_ms = (time.perf_counter() - t0) * 1e3
         stats.gpu_ms = self._query.elapsed / 1e6
         self.last_stats = stats
@@ -295,49 +348,110 @@ class Renderer:
 
     # ----------------------------------------------------------------------------------------
     # passes
-    def _shadow_pass(self, scene: Scene, state: _SceneState, settings: RenderSettings,
-                     stats: FrameStats):
+    def _plan_views(self, scene: Scene, settings: RenderSettings, aspect: float):
+        """Shadow views of every shadowed light, packed into one atlas."""
         shadowed = [i for i, light in enumerate(scene.lights)
                     if settings.shadows and light.casts_shadows]
-        if not shadowed:
-            return {}, self._ensure_atlas(pack_atlas([], 1)[0]), ShadowFilter.HARD
         limit = self.info.max_shadow_map_size
+        sizes, owners = [], []
         for i in shadowed:
-            size = scene.lights[i].shadow.map_size
+            light = scene.lights[i]
+            size = light.shadow.map_size
             if size > limit:
                 raise GPUError(f"lights[{i}].shadow.map_size {size} exceeds this GPU's limit "
                                f"{limit} ({self.info.renderer}): use {limit} or less")
-        filters = {scene.lights[i].shadow.filter for i in shadowed}
-        if len(filters) > 1:
-            raise InputError("all shadowed lights must use the same shadow filter in this "
-                             f"version, got {sorted(f.name.lower() for f in filters)}")
-        side, tiles = pack_atlas([scene.lights[i].shadow.map_size for i in shadowed], limit)
-        atlas_fbo = self._ensure_atlas(side)
-        caster_points = scene.caster_corners()
+            n = tiles_needed(light)
+            sizes += [size] * n
+            owners += [i] * n
+        side, tiles = pack_atlas(sizes, limit)
+        casters = scene.caster_corners()
+        views: dict[int, list[ShadowView]] = {}
+        for i in shadowed:
+            light = scene.lights[i]
+            own = [t for t, o in zip(tiles, owners, strict=True) if o == i]
+            kind = light_type(light)
+            if kind is LightType.SPOT:
+                views[i] = spot_views(light, casters, own)
+            elif kind is LightType.POINT:
+                views[i] = point_views(light, casters, own)
+            else:
+                views[i] = cascade_views(light, scene.camera, aspect, casters, own)
+        return side, views
+
+    def _shadow_pass(self, scene: Scene, state: _SceneState, settings: RenderSettings,
+                     aspect: float, stats: FrameStats) -> set[ShadowFilter]:
+        side, views = self._plan_views(scene, settings, aspect)
+        self._light_views = views
+        flat = [v for i in sorted(views) for v in views[i]]
+        self.last_views = flat
+        assigned, k = {}, 0
+        for i in sorted(views):
+            assigned[i] = (k, len(views[i]))
+            k += len(views[i])
+        self.shadow_ubo.write(pack_views(flat, side))
+        self.light_ubo.write(pack_lights(scene.lights, assigned, MAX_RECEIVER_SLOPE))
+        filters = {scene.lights[i].shadow.filter for i in views}
+        moments = ShadowFilter.EVSM in filters
+        atlas_fbo = self._ensure_atlas(side, moments)
+        if not flat:
+            return filters
+        ctx = self.ctx
         atlas_fbo.use()
         atlas_fbo.clear(depth=1.0)  # unrendered texels are "far": lit
+        if moments:  # likewise the moments of each tile: those of the far plane, d = 1
+            for i in views:
+                pos, neg = (float(np.exp(c)) for c in scene.lights[i].shadow.evsm_exponents)
+                for v in views[i]:
+                    x, y, s = v.tile
+                    atlas_fbo.clear(pos, pos * pos, -1.0 / neg, 1.0 / (neg * neg),
+                                    viewport=(x, y, s, s))
         prog = self.programs.get("shadow_mapping/shadow_depth.vert",
-                                 "shadow_mapping/shadow_depth.frag")
-        ctx = self.ctx
+                                 "shadow_mapping/shadow_depth.frag", {"SHADOW_MOMENTS": moments})
         ctx.enable_only(moderngl.DEPTH_TEST)
-        frames: dict[int, LightShadowFrame] = {}
-        for i, tile in zip(shadowed, tiles, strict=True):
+        for i in sorted(views):
             light = scene.lights[i]
-            sf = frames[i] = fit_spot_frustum(light, caster_points, tile)
-            x, y, s = tile
-            ctx.viewport = (x, y, s, s)
             ctx.polygon_offset = (light.shadow.slope_scale, light.shadow.offset_units)
-            prog["u_clip_from_world"].write(sf.clip_from_world.T.astype(np.float32).tobytes())
-            for group in state.casters.values():
-                vao = group.vao(prog, self.resources.mesh(group.mesh))
-                vao.render(moderngl.TRIANGLES, instances=group.count)
-                stats.draw_calls += 1
+            for view in views[i]:
+                x, y, s = view.tile
+                ctx.viewport = (x, y, s, s)
+                prog["u_clip_from_world"].write(
+                    view.clip_from_world.T.astype(np.float32).tobytes())
+                if moments:
+                    _set(prog, "u_depth_range", (view.near, view.far))
+                    _set(prog, "u_ortho", view.ortho)
+                    _set(prog, "u_exponents", light.shadow.evsm_exponents)
+                for group in state.casters.values():
+                    vao = group.vao(prog, self.resources.mesh(group.mesh))
+                    vao.render(moderngl.TRIANGLES, instances=group.count)
+                    stats.draw_calls += 1
         ctx.polygon_offset = (0.0, 0.0)
-        stats.shadow_maps = len(frames)
-        return frames, side, filters.pop()
+        if moments:
+            self._blur_moments(scene, views)
+        stats.shadow_maps = len(flat)
+        return filters
 
-    def _forward_pass(self, fbo, scene, state, settings, shadow_frames, atlas_side,
-                      shadow_filter, stats) -> None:
+    def _blur_moments(self, scene: Scene, views: dict[int, list[ShadowView]]) -> None:
+        """Separable Gaussian over each EVSM tile (atlas -> scratch -> atlas), then mipmaps."""
+        atlas, scratch, fbo, scratch_fbo, _ = self._moments
+        prog = self.programs.get("common/fullscreen.vert", "shadow_mapping/moment_blur.frag")
+        _set(prog, "u_source", 0)
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        for i, vs in views.items():
+            radius = scene.lights[i].shadow.evsm_blur_texels
+            if scene.lights[i].shadow.filter is not ShadowFilter.EVSM or radius == 0:
+                continue
+            for v in vs:
+                x, y, s = v.tile
+                for src, dst, direction in ((atlas, scratch_fbo, (1, 0)), (scratch, fbo, (0, 1))):
+                    dst.use()
+                    self.ctx.viewport = (x, y, s, s)
+                    src.use(0)
+                    prog["u_tile"].value = (x, y, s, radius)
+                    prog["u_direction"].value = direction
+                    self._blur_vao.render(moderngl.TRIANGLES, vertices=3)
+        atlas.build_mipmaps()
+
+    def _forward_pass(self, fbo, scene, state, settings, filters, stats) -> None:
         ctx = self.ctx
         w, h = fbo.size
         fbo.use()
@@ -347,7 +461,8 @@ class Renderer:
             bg = np.where(bg <= 0.0031308, 12.92 * bg, 1.055 * np.power(bg, 1 / 2.4) - 0.055)
             fbo.clear(*np.clip(bg, 0, 1), 1.0, depth=1.0)
         else:
-            fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            background = -1.0 if settings.aov is AOV.CASCADE else 0.0
+            fbo.clear(background, background, background, 0.0, depth=1.0)
         ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
 
         view = scene.camera.view_from_world()
@@ -355,28 +470,40 @@ class Renderer:
         self.frame_ubo.write(np.concatenate([
             clip.T.reshape(-1), view.T.reshape(-1), [*scene.camera.eye, 1.0]]).astype(
                 np.float32).tobytes())
-        self.light_ubo.write(pack_lights(scene.lights, shadow_frames, atlas_side))
         self.frame_ubo.bind_to_uniform_block(FRAME_BINDING)
         self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
+        self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
         self._atlas.use(UNIT_SHADOW_ATLAS)
+        self._depth_sampler.use(UNIT_SHADOW_DEPTH)
+        if self._moments is not None:
+            sampler = self._moments[4]
+            sampler.anisotropy = min(self.ctx.max_anisotropy, max(
+                [light.shadow.evsm_anisotropy for light in scene.lights
+                 if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
+            sampler.use(UNIT_MOMENT_ATLAS)
 
         defines = {
             "MAX_LIGHTS": MAX_LIGHTS,
+            "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS,
             "NORMAL_MAPPING": settings.normal_mapping,
-            "SHADOWS": bool(shadow_frames),
+            "SHADOWS": bool(filters),
+            "SHADOW_FILTERS": sum(1 << int(f) for f in filters),
             "AOV_LIGHT": settings.aov_light,
-            "SHADOW_MAX_RECEIVER_SLOPE": MAX_RECEIVER_SLOPE,
-            **enum_defines(ShadowFilter, "SHADOW_FILTER", shadow_filter),
+            **SHADER_CONSTANTS,
+            **{f"SHADOW_FILTER_{f.name}": int(f) for f in ShadowFilter},
+            **{f"LIGHT_{t.name}": int(t) for t in LightType},
             **enum_defines(AOV, "OUTPUT", settings.aov),
             **normal_mapping.SHADER_DEFINES,
         }
         prog = self.programs.get("forward/forward.vert", "forward/forward.frag", defines)
-        for name, binding in (("FrameBlock", FRAME_BINDING), ("LightBlock", LIGHT_BINDING)):
+        for name, binding in (("FrameBlock", FRAME_BINDING), ("LightBlock", LIGHT_BINDING),
+                              ("ShadowBlock", SHADOW_BINDING)):
             if name in prog:
                 prog[name].binding = binding
-        _set(prog, "u_shadow_atlas", UNIT_SHADOW_ATLAS)
-        _set(prog, "u_color_map", UNIT_COLOR_MAP)
-        _set(prog, "u_normal_map", UNIT_NORMAL_MAP)
+        for name, unit in (("u_shadow_atlas", UNIT_SHADOW_ATLAS), ("u_color_map", UNIT_COLOR_MAP),
+                           ("u_normal_map", UNIT_NORMAL_MAP), ("u_shadow_depth", UNIT_SHADOW_DEPTH),
+                           ("u_moment_atlas", UNIT_MOMENT_ATLAS)):
+            _set(prog, name, unit)
         for group in state.forward.values():
             mat = group.material
             _set(prog, "u_ambient", mat.ambient)
@@ -395,17 +522,39 @@ class Renderer:
 
     # ----------------------------------------------------------------------------------------
     # targets
-    def _ensure_atlas(self, side: int) -> moderngl.Framebuffer:
+    def _ensure_atlas(self, side: int, moments: bool) -> moderngl.Framebuffer:
+        ctx = self.ctx
         if self._atlas is None or self._atlas.size != (side, side):
             if self._atlas is not None:
                 self._atlas_fbo.release()
+                self._depth_sampler.release()
                 self._atlas.release()
-            self._atlas = self.ctx.depth_texture((side, side))
+                self._release_moments()
+            self._atlas = ctx.depth_texture((side, side))
             self._atlas.repeat_x = self._atlas.repeat_y = False
             self._atlas.filter = (moderngl.LINEAR, moderngl.LINEAR)
             self._atlas.compare_func = "<="
-            self._atlas_fbo = self.ctx.framebuffer(depth_attachment=self._atlas)
-        return self._atlas_fbo
+            # The same texels read raw (no comparison) for the PCSS blocker search.
+            self._depth_sampler = ctx.sampler(repeat_x=False, repeat_y=False,
+                                              filter=(moderngl.NEAREST, moderngl.NEAREST),
+                                              compare_func="", texture=self._atlas)
+            self._atlas_fbo = ctx.framebuffer(depth_attachment=self._atlas)
+        if moments and self._moments is None:
+            atlas = ctx.texture((side, side), 4, dtype="f4")
+            scratch = ctx.texture((side, side), 4, dtype="f4")
+            fbo = ctx.framebuffer([atlas], self._atlas)
+            scratch_fbo = ctx.framebuffer([scratch])
+            sampler = ctx.sampler(repeat_x=False, repeat_y=False,
+                                  filter=(moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR),
+                                  texture=atlas)
+            self._moments = (atlas, scratch, fbo, scratch_fbo, sampler)
+        return self._moments[2] if moments else self._atlas_fbo
+
+    def _release_moments(self) -> None:
+        if self._moments is not None:
+            for obj in self._moments[::-1]:
+                obj.release()
+            self._moments = None
 
     def _target(self, w: int, h: int, color: bool) -> moderngl.Framebuffer:
         key = (w, h, color)

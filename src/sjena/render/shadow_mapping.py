@@ -1,10 +1,12 @@
 """Shadow mapping (Williams 1978, "Casting curved shadows on curved surfaces").
 
-Pass 1 renders scene depth from each shadow-casting light into a depth texture; pass 2 projects
-every shaded point into the light's clip space and compares its depth with the stored one through a
-hardware comparison sampler (``sampler2DShadow``). Filters are named GLSL functions in
-``shaders/shadow_mapping/filters.glsl`` sharing one compare helper; the one used is chosen by the
-``SHADOW_FILTER`` define generated from :class:`ShadowFilter`.
+Pass 1 renders the casters' depth from every shadowed light into one depth atlas: one tile for a
+spot light, six cube faces for a point light, one per cascade for a directional light. Pass 2
+projects each shaded point into its light's view and compares its depth with the stored one through
+a hardware comparison sampler (``sampler2DShadow``). Filters are named GLSL functions in
+``shaders/shadow_mapping/filters.glsl`` sharing one compare helper; each light picks its own, and
+the ``SHADOW_FILTERS`` define (a bit mask generated from :class:`ShadowFilter`) compiles in only
+the filters a frame uses.
 
 Bias, four parts (see docs/shadow_mapping.md):
 
@@ -34,15 +36,21 @@ from ..errors import InputError
 #: push the reference depth past real occluders.
 MAX_RECEIVER_SLOPE = 0.01
 
-#: Shadow maps are square; sizes must lie in this range and be a power of two or a multiple of 64.
 MIN_SHADOW_MAP_SIZE = 16
+
+#: Extra field of view of each cube face, beyond 90 degrees, in texels: a filter kernel at a face's
+#: edge then still reads that face's own texels.
+CUBE_FACE_MARGIN_TEXELS = 8
 
 
 class ShadowFilter(enum.IntEnum):
-    """Which GLSL filter function ``shadow_filter()`` resolves to. Values become ``#define``s."""
+    """Shadow filters. Values become ``SHADOW_FILTER_*`` defines and the per-light filter id."""
 
     HARD = 0  #: one nearest-texel comparison, the seed's shadow test
     PCF = 1  #: percentage-closer filtering: (2r+1)^2 bilinear hardware comparisons
+    POISSON = 2  #: a Vogel disc of taps, rotated per pixel by interleaved gradient noise
+    PCSS = 3  #: percentage-closer soft shadows: blocker search, penumbra from the light size
+    EVSM = 4  #: exponential variance shadow maps: blurred, mipmapped moments, Chebyshev bound
 
     @classmethod
     def parse(cls, value: str | ShadowFilter) -> ShadowFilter:
@@ -55,31 +63,63 @@ class ShadowFilter(enum.IntEnum):
             raise InputError(f"unknown shadow filter {value!r}: expected one of {names}") from None
 
 
+def _check_int(name: str, v, lo: int, hi: int) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise InputError(f"shadow {name}: expected an integer in {lo}..{hi}, got {v!r}")
+
+
+def _check_num(name: str, v, lo: float, hi: float = math.inf, lo_open: bool = False) -> None:
+    ok = isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and math.isfinite(v)
+    ok = ok and (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        lb = "(" if lo_open else "["
+        raise InputError(f"shadow {name}: expected a number in {lb}{lo}, {hi}], got {v!r}")
+
+
 @dataclass(frozen=True)
 class ShadowSettings:
     """Per-light shadow-map settings.
 
     Attributes:
-        map_size: side of the square depth texture in texels, 16 .. the GPU's max texture size.
-            Default 2048.
-        filter: which filter function resolves visibility. Default PCF.
-        pcf_radius: PCF kernel radius in texels (kernel of (2r+1)^2 bilinear taps), 0 .. 8.
-            Default 1.
+        map_size: side of each square shadow map in texels (per cube face, per cascade),
+            16 .. the GPU's limit. Default 2048.
+        filter: the :class:`ShadowFilter`. Default PCF.
+        pcf_radius: PCF kernel radius in texels (a (2r+1)^2 grid of bilinear taps), 0 .. 8.
+            Default 0: one bilinear (2x2) compare, the sharpest filtered edge.
+        disc_radius_texels: Poisson/Vogel disc radius in texels, in (0, 32]. Default 1.5.
+        taps: taps of the Poisson disc and of the PCSS filter, 1 .. 64. Default 16.
+        blocker_taps: taps of the PCSS blocker search, 1 .. 64. Default 16.
+        max_penumbra_texels: largest PCSS filter radius, texels, in (0, 64]. Default 24.
+        evsm_exponents: EVSM warp exponents (positive, negative), each in (0, 42] (fp32 range).
+            Default (40, 5).
+        evsm_blur_texels: EVSM separable Gaussian blur radius, texels, 0 .. 8. Default 1.
+        light_bleeding: EVSM light-bleeding reduction: probabilities below it become 0, the rest
+            rescale to [0, 1], in [0, 1). Default 0.3.
+        evsm_anisotropy: anisotropic filtering of the EVSM moments, 1..16. Default 1: on Mesa's
+            llvmpipe 16x makes a 1080p frame 20x slower (measured); raise it on a GPU.
         constant_bias_m: depth bias in metres along the light ray, >= 0. Default 0.002.
-        slope_scale: ``glPolygonOffset`` factor applied while rendering the depth map (in units of
-            the depth slope of the caster's polygon), >= 0. Default 1.5.
-        offset_units: ``glPolygonOffset`` units (in the depth buffer's smallest resolvable
-            step), >= 0. Default 1.
+        slope_scale: ``glPolygonOffset`` factor in the depth pass (in units of the caster's
+            depth slope), >= 0. Default 1.5.
+        offset_units: ``glPolygonOffset`` units (smallest resolvable depth steps), >= 0.
+            Default 1.
         normal_offset_texels: receiver displacement along its normal, in shadow-map texels at the
             receiver's distance, >= 0. Default 0: the receiver-plane depth bias already removes
             acne on flat receivers, and any offset moves shadow edges (measured in
             docs/shadow_mapping.md); raise it for curved receivers at grazing light.
-        near_m: smallest near plane the light frustum is fitted with, metres, > 0. Default 0.05.
+        near_m: smallest near plane a light's frustum is fitted with, metres, > 0. Default 0.05.
     """
 
     map_size: int = 2048
     filter: ShadowFilter = ShadowFilter.PCF
-    pcf_radius: int = 1
+    pcf_radius: int = 0
+    disc_radius_texels: float = 1.5
+    taps: int = 16
+    blocker_taps: int = 16
+    max_penumbra_texels: float = 24.0
+    evsm_exponents: tuple = (40.0, 5.0)
+    evsm_blur_texels: int = 1
+    light_bleeding: float = 0.3
+    evsm_anisotropy: float = 1.0
     constant_bias_m: float = 0.002
     slope_scale: float = 1.5
     offset_units: float = 1.0
@@ -88,22 +128,30 @@ class ShadowSettings:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "filter", ShadowFilter.parse(self.filter))
-        if not isinstance(self.map_size, (int, np.integer)) or isinstance(self.map_size, bool):
+        if isinstance(self.map_size, bool) or not isinstance(self.map_size, (int, np.integer)):
             raise InputError(f"shadow map_size: expected an integer, got {self.map_size!r}")
         if self.map_size < MIN_SHADOW_MAP_SIZE:
             raise InputError(
-                f"shadow map_size: expected at least {MIN_SHADOW_MAP_SIZE}, got {self.map_size}"
-            )
-        if not isinstance(self.pcf_radius, (int, np.integer)) or not 0 <= self.pcf_radius <= 8:
-            raise InputError(
-                f"shadow pcf_radius: expected an integer in 0..8, got {self.pcf_radius!r}")
+                f"shadow map_size: expected at least {MIN_SHADOW_MAP_SIZE}, got {self.map_size}")
+        _check_int("pcf_radius", self.pcf_radius, 0, 8)
+        _check_num("disc_radius_texels", self.disc_radius_texels, 0.0, 32.0, lo_open=True)
+        _check_int("taps", self.taps, 1, 64)
+        _check_int("blocker_taps", self.blocker_taps, 1, 64)
+        _check_num("max_penumbra_texels", self.max_penumbra_texels, 0.0, 64.0, lo_open=True)
+        try:
+            pos, neg = (float(x) for x in self.evsm_exponents)
+        except (TypeError, ValueError):
+            raise InputError("shadow evsm_exponents: expected two numbers (positive, negative), "
+                             f"got {self.evsm_exponents!r}") from None
+        _check_num("evsm_exponents[0]", pos, 0.0, 42.0, lo_open=True)
+        _check_num("evsm_exponents[1]", neg, 0.0, 42.0, lo_open=True)
+        object.__setattr__(self, "evsm_exponents", (pos, neg))
+        _check_int("evsm_blur_texels", self.evsm_blur_texels, 0, 8)
+        _check_num("light_bleeding", self.light_bleeding, 0.0, 0.999)
+        _check_num("evsm_anisotropy", self.evsm_anisotropy, 1.0, 16.0)
         for name in ("constant_bias_m", "slope_scale", "offset_units", "normal_offset_texels"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise InputError(f"shadow {name}: expected a finite number >= 0, got {v!r}")
-        if not (isinstance(self.near_m, (int, float)) and math.isfinite(self.near_m)
-                and self.near_m > 0):
-            raise InputError(f"shadow near_m: expected a number > 0, got {self.near_m!r}")
+            _check_num(name, getattr(self, name), 0.0)
+        _check_num("near_m", self.near_m, 0.0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -140,15 +188,23 @@ class CascadeSettings:
 
 
 @dataclass(frozen=True)
-class LightShadowFrame:
-    """One light's shadow projection for a frame, fitted to the shadow casters."""
+class ShadowView:
+    """One shadow map of a frame: a projection from a light into one atlas tile.
+
+    ``texel_ws`` is the world size of one texel: per metre of distance from the light for a
+    perspective view, in metres for an orthographic one. ``split_far`` is the camera view depth
+    where a cascade ends (directional lights), else 0.
+    """
 
     view_from_world: np.ndarray
     clip_from_view: np.ndarray
     near: float
     far: float
-    texel_per_metre: float  #: world size of one texel per metre of distance from the light
+    ortho: bool
+    texel_ws: float
     tile: tuple[int, int, int]  #: x, y, size in atlas texels
+    split_near: float = 0.0
+    split_far: float = 0.0
 
     @property
     def clip_from_world(self) -> np.ndarray:
@@ -169,51 +225,93 @@ def frustum(left: float, right: float, bottom: float, top: float, near: float, f
     return m
 
 
-def fit_spot_frustum(light, caster_points: np.ndarray, tile: tuple[int, int, int]
-                     ) -> LightShadowFrame:
-    """The spot light's projection, fitted to its casters.
+def ortho(left: float, right: float, bottom: float, top: float, near: float, far: float
+          ) -> np.ndarray:
+    """Orthographic projection (``glOrtho``), depth to [-1, 1]."""
+    m = np.eye(4)
+    m[0, 0], m[0, 3] = 2.0 / (right - left), -(right + left) / (right - left)
+    m[1, 1], m[1, 3] = 2.0 / (top - bottom), -(top + bottom) / (top - bottom)
+    m[2, 2], m[2, 3] = -2.0 / (far - near), -(far + near) / (far - near)
+    return m
 
-    The frustum is the light's cone (a square of half-angle ``outer_cone_deg``) cut down to the
-    angular bounds of ``caster_points`` (world points bounding every shadow caster, e.g. their
-    box corners), with a margin of a few texels for filter kernels; its depth range spans the
-    casters only. A receiver outside it is correctly lit or shadowed without a lookup: beside it
-    no caster is in the way (lit), beyond its far plane every texel with a caster occludes it
-    (the shader clamps the reference depth to 1). Fewer wasted texels mean sharper shadows.
+
+def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,
+                    caster_points: np.ndarray, tile: tuple[int, int, int]) -> ShadowView:
+    """A perspective shadow view looking down -Z of ``view``, inside a square of half-angle
+    tangent ``half_tan``, cut down to the angular bounds of ``caster_points`` (world points that
+    bound every caster, e.g. their boxes' corners) with a margin of a few texels for filter
+    kernels, and with a depth range spanning the casters only.
+
+    A receiver outside such a frustum needs no lookup: beside it or in front of its near plane no
+    caster is in the way (lit); beyond its far plane every texel holding a caster is in front of
+    it, which the shader gets right by clamping the reference depth to 1. Fewer wasted texels
+    mean sharper shadows.
     """
-    view = light.view_from_world()
-    cone = math.tan(math.radians(light.outer_cone_deg))
     size = tile[2]
     pts = np.asarray(caster_points, dtype=np.float64).reshape(-1, 3)
-    if len(pts):
-        v = pts @ view[:3, :3].T + view[:3, 3]
-        depth = -v[:, 2]
-        front = depth > light.shadow.near_m
-    if not len(pts) or not front.any():  # nothing can cast: any valid frustum will do
-        return LightShadowFrame(view, frustum(-cone, cone, -cone, cone, light.shadow.near_m,
-                                              light.shadow.near_m * 2), light.shadow.near_m,
-                                light.shadow.near_m * 2, 2 * cone / size, tile)
+    v = pts @ view[:3, :3].T + view[:3, 3]
+    depth = -v[:, 2]
+    front = depth > settings.near_m
+    if not front.any():  # nothing can cast here: any valid frustum will do
+        n = settings.near_m
+        return ShadowView(view, frustum(-half_tan, half_tan, -half_tan, half_tan, n, 2 * n), n,
+                          2 * n, False, 2 * half_tan / size, tile)
+    # A box corner behind the light makes that box span the whole view: clamp to the cone.
     with np.errstate(divide="ignore", invalid="ignore"):
         sx = np.where(front, v[:, 0] / depth, np.sign(v[:, 0]) * np.inf)
         sy = np.where(front, v[:, 1] / depth, np.sign(v[:, 1]) * np.inf)
-    left, right = max(np.nanmin(sx), -cone), min(np.nanmax(sx), cone)
-    bottom, top = max(np.nanmin(sy), -cone), min(np.nanmax(sy), cone)
+    left, right = max(np.nanmin(sx), -half_tan), min(np.nanmax(sx), half_tan)
+    bottom, top = max(np.nanmin(sy), -half_tan), min(np.nanmax(sy), half_tan)
     if right <= left or top <= bottom:  # casters entirely outside the cone
-        left, right, bottom, top = -cone, cone, -cone, cone
-    # Margin: a PCF kernel reaching over the frustum's edge must still read "no caster".
-    margin = (light.shadow.pcf_radius + 2) / size
+        left, right, bottom, top = -half_tan, half_tan, -half_tan, half_tan
+    margin = (max(settings.pcf_radius, settings.disc_radius_texels,
+                  settings.evsm_blur_texels) + 2) / size
     wx, wy = (right - left) * margin, (top - bottom) * margin
-    left, right = max(left - wx, -cone), min(right + wx, cone)
-    bottom, top = max(bottom - wy, -cone), min(top + wy, cone)
-    near = max(float(depth[front].min()) * 0.99, light.shadow.near_m)
+    left, right = max(left - wx, -half_tan), min(right + wx, half_tan)
+    bottom, top = max(bottom - wy, -half_tan), min(top + wy, half_tan)
+    near = max(float(depth[front].min()) * 0.99, settings.near_m)
     far = max(float(depth.max()) * 1.01, near * 1.01)
     texel = max(right - left, top - bottom) / size
-    return LightShadowFrame(view, frustum(left, right, bottom, top, near, far), near, far,
-                            texel, tile)
+    return ShadowView(view, frustum(left, right, bottom, top, near, far), near, far, False, texel,
+                      tile)
+
+
+def spot_views(light, caster_points: np.ndarray, tiles: list) -> list[ShadowView]:
+    return [fit_perspective(light.view_from_world(), math.tan(math.radians(light.outer_cone_deg)),
+                            light.shadow, caster_points, tiles[0])]
+
+
+#: Cube faces (+X, -X, +Y, -Y, +Z, -Z) as (forward, up), the OpenGL cube-map convention.
+CUBE_FACES = (((1, 0, 0), (0, -1, 0)), ((-1, 0, 0), (0, -1, 0)), ((0, 1, 0), (0, 0, 1)),
+              ((0, -1, 0), (0, 0, -1)), ((0, 0, 1), (0, -1, 0)), ((0, 0, -1), (0, -1, 0)))
+
+
+def point_views(light, caster_points: np.ndarray, tiles: list) -> list[ShadowView]:
+    """Six perspective views, one per cube face (the shader picks a face by the major axis of
+    light-to-point). Each covers a little more than 90 degrees so kernels at edges stay inside."""
+    from ..scene import transforms as tf
+
+    p = np.asarray(light.position)
+    half = 1.0 + 2.0 * CUBE_FACE_MARGIN_TEXELS / light.shadow.map_size
+    return [fit_perspective(tf.look_at(p, p + np.asarray(fwd, float), up), half, light.shadow,
+                            caster_points, tile)
+            for (fwd, up), tile in zip(CUBE_FACES, tiles, strict=True)]
+
+
+def tiles_needed(light) -> int:
+    from ..scene.model import DirectionalLight, PointLight
+
+    if isinstance(light, PointLight):
+        return 6
+    if isinstance(light, DirectionalLight):
+        return light.cascades.count
+    return 1
 
 
 def pack_atlas(sizes: list[int], max_size: int) -> tuple[int, list[tuple[int, int, int]]]:
-    """Place square tiles in one square atlas (shelf packing, largest first, sizes rounded to
-    whole texels). Returns (atlas side, [(x, y, size)] in the input order)."""
+    """Place square tiles in one square atlas (shelf packing, largest first). Returns (atlas
+    side, [(x, y, size)] in the input order). Power-of-two tiles land on multiples of their own
+    size, so each tile's mipmap chain never mixes in a neighbour (EVSM relies on it)."""
     if not sizes:
         return MIN_SHADOW_MAP_SIZE, []
     order = sorted(range(len(sizes)), key=lambda i: -sizes[i])
@@ -237,6 +335,7 @@ def pack_atlas(sizes: list[int], max_size: int) -> tuple[int, list[tuple[int, in
         if side * 2 > max_size:
             from ..errors import GPUError
 
-            raise GPUError(f"shadow maps of sizes {sizes} do not fit one {max_size}x{max_size} "
-                           "atlas (the GPU's limit): use smaller map_size values")
+            raise GPUError(f"shadow maps of sizes {sorted(sizes, reverse=True)} do not fit one "
+                           f"{max_size}x{max_size} atlas (the GPU's limit): use smaller map_size "
+                           "values or fewer shadowed lights")
         side *= 2

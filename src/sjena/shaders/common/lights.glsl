@@ -1,19 +1,34 @@
-// Lights, one uniform buffer (binding LIGHT_BINDING). Layout mirrors sjena/render/lights.py.
+// Lights and their shadow views, two uniform buffers. Layouts mirror sjena/render/lights.py.
 struct Light {
-    vec4 position_ws;             // xyz metres
-    vec4 direction_ws;            // xyz unit: where the light points
-    vec4 ambient;                 // rgb La, linear
-    vec4 diffuse;                 // rgb Ld
-    vec4 specular;                // rgb Ls
-    vec4 cone;                    // x cos(outer half-angle), y cos(inner), z shadowed (0/1)
-    mat4 shadow_clip_from_world;  // light's projection * view
-    vec4 shadow_tile;             // atlas uv = tile.xy + tile.zw * light uv
-    vec4 shadow_bias;             // x constant (m), y normal offset (texels), z texel size per
-                                  // metre of distance (m/m), w pcf radius (texels)
-    vec4 shadow_depth;            // x near, y far (m), z 1 / map size, w map size (texels)
+    vec4 position_ws;    // xyz metres (spot, point)
+    vec4 direction_ws;   // xyz unit: where the light points / travels (spot, directional)
+    vec4 ambient;        // rgb La, linear
+    vec4 diffuse;        // rgb Ld
+    vec4 specular;       // rgb Ls
+    vec4 cone;           // x cos(outer half-angle), y cos(inner); a point/directional light
+                         // stores (-2, -1): every direction is inside
+    ivec4 info;          // x LIGHT_* type, y SHADOW_FILTER_* id, z first shadow view,
+                         // w shadow view count (0: not shadowed)
+    vec4 shadow_bias;    // x constant (m), y normal offset (texels), z slope clamp (depth per
+                         // texel), w light size: radius (m) or tan(angular radius)
+    vec4 filter_params;  // x PCF radius / disc radius (texels), y taps, z blocker taps,
+                         // w max penumbra (texels)
+    vec4 evsm;           // x, y exponents (+, -), z light bleeding, w cascade blend fraction
+};
+
+struct ShadowView {
+    mat4 clip_from_world;
+    vec4 tile;           // atlas uv = tile.xy + tile.zw * view uv
+    vec4 depth;          // x near, y far (m), z one texel in view uv, w 1 = orthographic
+    vec4 extent;         // x texel world size (per metre of distance if perspective),
+                         // y camera view depth where this cascade starts, z where it ends
 };
 
 layout(std140) uniform LightBlock {
     Light u_lights[MAX_LIGHTS];
     ivec4 u_light_count;  // x: lights in use
+};
+
+layout(std140) uniform ShadowBlock {
+    ShadowView u_shadow_views[MAX_SHADOW_VIEWS];
 };

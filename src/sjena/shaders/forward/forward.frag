@@ -34,10 +34,10 @@ vec3 shading_normal_ws(vec3 normal_ws, out MapCoords mc) {
 
 float light_visibility(int i, vec3 normal_ws, vec3 dpdx_ws, vec3 dpdy_ws) {
 #if SHADOWS
-    if (u_lights[i].cone.z > 0.5)
-        return shadow_visibility(i, v_position_ws, normal_ws, dpdx_ws, dpdy_ws);
-#endif
+    return shadow_visibility(i, v_position_ws, normal_ws, dpdx_ws, dpdy_ws);
+#else
     return 1.0;
+#endif
 }
 
 void main() {
@@ -53,6 +53,12 @@ void main() {
     f_out = vec4(vec3(visibility), 1.0);
 #elif OUTPUT == OUTPUT_NORMAL
     f_out = vec4(n_ws, 1.0);
+#elif OUTPUT == OUTPUT_CASCADE
+    int cascade = -1;
+#if SHADOWS
+    if (AOV_LIGHT < u_light_count.x) cascade = shadow_cascade(AOV_LIGHT, v_position_ws);
+#endif
+    f_out = vec4(vec3(float(cascade)), 1.0);
 #elif OUTPUT == OUTPUT_DEPTH
     f_out = vec4(vec3(-(u_view_from_world * vec4(v_position_ws, 1.0)).z), 1.0);
 #else
@@ -70,8 +76,10 @@ void main() {
     for (int i = 0; i < MAX_LIGHTS; ++i) {
         if (i >= u_light_count.x) break;
         Light light = u_lights[i];
-        vec3 light_dir_ws = normalize(light.position_ws.xyz - v_position_ws);
+        vec3 light_dir_ws = light.info.x == LIGHT_DIRECTIONAL
+            ? -light.direction_ws.xyz : normalize(light.position_ws.xyz - v_position_ws);
         // Smooth spotlight cone between the outer and inner half-angles; outside: ambient only.
+        // (Point and directional lights store a cone that contains every direction.)
         float cos_angle = dot(-light_dir_ws, light.direction_ws.xyz);
         float cone = smoothstep(light.cone.x, light.cone.y, cos_angle);
         float lit = cone > 0.0 ? cone * light_visibility(i, normal_ws, dpdx_ws, dpdy_ws) : 0.0;

@@ -1,5 +1,7 @@
-// Shadow filters: named functions over shadow_compare(); SHADOW_FILTER (generated from the
-// Python enum sjena.render.shadow_mapping.ShadowFilter) picks which one shadow_filter() is.
+// Shadow filters: named functions, each light picks one by id (Light.info.y, the values of the
+// Python enum sjena.render.shadow_mapping.ShadowFilter). SHADOW_FILTERS, a bit mask generated
+// from the same enum, compiles in only the filters the frame uses.
+#define SHADOW_FILTER_USED(f) ((SHADOW_FILTERS & (1 << (f))) != 0)
 
 // The seed's test: one texel, lit or not. Sampling exactly at the texel centre makes the bilinear
 // compare return that single texel's result.
@@ -10,22 +12,110 @@ float shadow_hard(ShadowCoord sc) {
 
 // Percentage-closer filtering (Reeves, Salesin, Cook 1987) over a (2r+1)^2 grid of bilinear
 // compares one texel apart: a box of compares convolved with the hardware tent.
-float shadow_pcf(ShadowCoord sc, float radius_texels) {
-    int r = int(radius_texels);
+float shadow_pcf(ShadowCoord sc, int r) {
     float sum = 0.0;
     for (int y = -r; y <= r; ++y)
         for (int x = -r; x <= r; ++x)
             sum += shadow_compare(sc, sc.uv + vec2(x, y) * sc.texel);
-    float taps = float((2 * r + 1) * (2 * r + 1));
-    return sum / taps;
+    return sum / float((2 * r + 1) * (2 * r + 1));
 }
 
-float shadow_filter(ShadowCoord sc, float radius_texels) {
-#if SHADOW_FILTER == SHADOW_FILTER_HARD
-    return shadow_hard(sc);
-#elif SHADOW_FILTER == SHADOW_FILTER_PCF
-    return shadow_pcf(sc, radius_texels);
-#else
-#error "unknown SHADOW_FILTER"
+// `taps` bilinear compares on a Vogel disc of radius `radius_uv`, rotated per pixel: the same
+// disc everywhere would band; a rotated one turns banding into fine noise.
+float shadow_disc(ShadowCoord sc, int taps, float radius_uv) {
+    float angle = TWO_PI * interleaved_gradient_noise(gl_FragCoord.xy);
+    float sum = 0.0;
+    for (int k = 0; k < taps; ++k)
+        sum += shadow_compare(sc, sc.uv + vogel_disc(k, taps, angle) * radius_uv);
+    return sum / float(taps);
+}
+
+float shadow_poisson(ShadowCoord sc, Light light) {
+    return shadow_disc(sc, int(light.filter_params.y), light.filter_params.x * sc.texel);
+}
+
+// Width of the view (metres) at the receiver's distance: uv -> metres there.
+float view_width_ws(ShadowCoord sc, float distance_m) {
+    float width_per_texel = sc.ortho ? sc.texel_ws : sc.texel_ws * distance_m;
+    return width_per_texel / sc.texel;
+}
+
+// Percentage-closer soft shadows (Fernando, "Percentage-closer soft shadows", SIGGRAPH 2005
+// sketch): 1. average the depth of the blockers between the receiver and the light's disc;
+// 2. similar triangles give the penumbra's radius at the receiver, R (d_r - d_b) / d_b for a disc
+// of radius R at the light (for a sun of angular radius a: (d_r - d_b) tan a); 3. filter with a
+// disc of that radius, whose circular-segment profile is the disc light's own.
+float shadow_pcss(ShadowCoord sc, Light light) {
+    float size = light.shadow_bias.w;
+    float d_r = sc.receiver_m;
+    float max_uv = light.filter_params.w * sc.texel;
+    // Blockers lie in the cone from the receiver to the light's disc; it is widest at the near
+    // plane (a sun's: at the top of the depth range).
+    float search_ws = sc.ortho ? (d_r - sc.near) * size : size * (d_r - sc.near) / d_r;
+    float search_uv = clamp(search_ws / view_width_ws(sc, sc.ortho ? d_r : sc.near),
+                            sc.texel, max_uv);
+    float angle = TWO_PI * interleaved_gradient_noise(gl_FragCoord.xy);
+    int blocker_taps = int(light.filter_params.z);
+    float blocker_sum = 0.0, blockers = 0.0;
+    for (int k = 0; k < blocker_taps; ++k) {
+        vec2 uv = sc.uv + vogel_disc(k, blocker_taps, angle) * search_uv;
+        float z = texture(u_shadow_depth, atlas_uv(sc, uv)).r;
+        if (z < sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias) {
+            blocker_sum += linear_depth(sc, z);
+            blockers += 1.0;
+        }
+    }
+    if (blockers == 0.0) return 1.0;
+    float d_b = blocker_sum / blockers;
+    float penumbra_ws = sc.ortho ? (d_r - d_b) * size : size * (d_r - d_b) / d_b;
+    float radius_uv = clamp(penumbra_ws / view_width_ws(sc, d_r), 0.5 * sc.texel, max_uv);
+    return shadow_disc(sc, int(light.filter_params.y), radius_uv);
+}
+
+// One-tailed Chebyshev bound P(x >= t) <= var / (var + (t - mean)^2) of variance shadow maps
+// (Donnelly & Lauritzen, "Variance shadow maps", I3D 2006), with light-bleeding reduction:
+// probabilities under `bleed` go to 0 and the rest rescale (Lauritzen, GPU Gems 3, ch. 8).
+float chebyshev_upper_bound(vec2 moments, float t, float min_variance, float bleed) {
+    if (t <= moments.x) return 1.0;
+    float variance = max(moments.y - moments.x * moments.x, min_variance);
+    float d = t - moments.x;
+    float p = variance / (variance + d * d);
+    return clamp((p - bleed) / (1.0 - bleed), 0.0, 1.0);
+}
+
+// Exponential variance shadow maps (Lauritzen & McCool, "Layered variance shadow maps", GI
+// 2008): moments of exp(c+ d) and -exp(-c- d), filtered by the hardware (trilinear, mipmaps,
+// anisotropy) after a separable blur. Takes the tighter of the two bounds.
+float shadow_evsm(ShadowCoord sc, Light light) {
+    vec2 c = light.evsm.xy;
+    float d = sc.ortho ? sc.depth : (linear_depth(sc, sc.depth) - sc.near) / (sc.far - sc.near);
+    d = 2.0 * clamp(d, 0.0, 1.0) - 1.0;
+    vec2 warped = vec2(exp(c.x * d), -exp(-c.y * d));
+    vec4 m = textureGrad(u_moment_atlas, atlas_uv(sc, sc.uv), sc.tile.zw * sc.duv_dx,
+                         sc.tile.zw * sc.duv_dy);
+    // Variance floor in depth units, carried into each warp by its slope c * w (chain rule).
+    vec2 min_variance = EVSM_MIN_VARIANCE * (c * warped) * (c * warped);
+    float p_pos = chebyshev_upper_bound(m.xy, warped.x, min_variance.x, light.evsm.z);
+    float p_neg = chebyshev_upper_bound(m.zw, warped.y, min_variance.y, light.evsm.z);
+    return min(p_pos, p_neg);
+}
+
+float shadow_filter(ShadowCoord sc, Light light) {
+    int id = light.info.y;
+#if SHADOW_FILTER_USED(SHADOW_FILTER_HARD)
+    if (id == SHADOW_FILTER_HARD) return shadow_hard(sc);
 #endif
+#if SHADOW_FILTER_USED(SHADOW_FILTER_PCF)
+    if (id == SHADOW_FILTER_PCF) return shadow_pcf(sc, int(light.filter_params.x));
+#endif
+#if SHADOW_FILTER_USED(SHADOW_FILTER_POISSON)
+    if (id == SHADOW_FILTER_POISSON) return shadow_poisson(sc, light);
+#endif
+#if SHADOW_FILTER_USED(SHADOW_FILTER_PCSS)
+    if (id == SHADOW_FILTER_PCSS) return shadow_pcss(sc, light);
+#endif
+#if SHADOW_FILTER_USED(SHADOW_FILTER_EVSM)
+    if (id == SHADOW_FILTER_EVSM) return shadow_evsm(sc, light);
+#endif
+    return 1.0;
 }

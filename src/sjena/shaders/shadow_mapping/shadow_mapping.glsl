@@ -1,33 +1,66 @@
-// Shadow-map lookup for one light: project, bias, filter. Needs lights.glsl.
-// All maps live in one depth atlas; u_shadow_atlas is bound with a comparison sampler
-// (GL_COMPARE_REF_TO_TEXTURE, GL_LEQUAL, linear), so each fetch returns the bilinearly weighted
-// fraction of the 2x2 texels whose stored depth >= the reference: 1 = lit.
+// Shadow lookup for one light: choose its view (cube face, cascade), offset, project, bias,
+// filter. Needs lights.glsl and frame.glsl. All depth maps live in one atlas, bound twice:
+// u_shadow_atlas with a comparison sampler (GL_LEQUAL, bilinear: each fetch returns the
+// weighted fraction of the 2x2 texels whose stored depth >= the reference, 1 = lit), and
+// u_shadow_depth with a plain sampler for raw depths (the PCSS blocker search). EVSM moments live
+// in u_moment_atlas, same tiles, blurred and mipmapped.
 uniform sampler2DShadow u_shadow_atlas;
+uniform sampler2D u_shadow_depth;
+uniform sampler2D u_moment_atlas;
 
 struct ShadowCoord {
-    vec2 uv;        // light uv in [0, 1] (before the atlas tile transform)
-    float depth;    // biased reference depth at uv, window space [0, 1]
-    vec2 dz_duv;    // receiver plane: d(depth)/d(uv), for the receiver-plane depth bias
-    float footprint_bias;  // depth spread of the receiver plane over one bilinear footprint
-    vec4 tile;      // atlas tile: uv_atlas = tile.xy + tile.zw * uv
-    float texel;    // one texel in light uv
+    vec2 uv;               // view uv in [0, 1] (before the atlas tile transform)
+    float depth;           // biased reference depth at uv, window space [0, 1]
+    vec2 dz_duv;           // receiver plane d(depth)/d(uv): the receiver-plane depth bias
+    float footprint_bias;  // the plane's depth spread over one bilinear footprint
+    vec2 duv_dx;           // screen derivatives of uv, for filtered (EVSM) lookups
+    vec2 duv_dy;
+    vec4 tile;             // atlas tile transform
+    float texel;           // one texel in view uv
+    float near, far;       // view depth range, metres
+    bool ortho;
+    float texel_ws;        // texel world size (per metre of distance if perspective)
+    float receiver_m;      // receiver's distance along the view, metres
 };
 
-// The one comparison every filter shares: a bilinear hardware compare at light uv `uv`, against
-// the receiver plane's depth extrapolated to `uv` (receiver-plane depth bias, Isidoro 2006), so
-// that taps away from the pixel's own position do not compare the receiver with itself at the
-// wrong depth. uv is clamped half a texel inside the light's tile: no tap reads another tile.
+vec2 atlas_uv(ShadowCoord sc, vec2 uv) {
+    // Clamped half a texel inside the tile, so no tap reads a neighbouring tile.
+    return sc.tile.xy + sc.tile.zw * clamp(uv, vec2(0.5 * sc.texel), vec2(1.0 - 0.5 * sc.texel));
+}
+
+// The one comparison every depth-map filter shares: a bilinear hardware compare at view uv
+// `uv`, against the receiver plane's depth extrapolated to `uv` (receiver-plane depth bias,
+// Isidoro 2006), so that taps away from the pixel do not compare the receiver with itself at the
+// wrong depth.
 float shadow_compare(ShadowCoord sc, vec2 uv) {
-    vec2 inner = clamp(uv, vec2(0.5 * sc.texel), vec2(1.0 - 0.5 * sc.texel));
-    float ref = sc.depth + dot(inner - sc.uv, sc.dz_duv) - sc.footprint_bias;
-    return texture(u_shadow_atlas, vec3(sc.tile.xy + sc.tile.zw * inner, ref));
+    float ref = sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias;
+    return texture(u_shadow_atlas, vec3(atlas_uv(sc, uv), ref));
+}
+
+// Window depth <-> metres along the view.
+float linear_depth(ShadowCoord sc, float z) {
+    return sc.ortho ? sc.near + z * (sc.far - sc.near)
+                    : sc.near * sc.far / (sc.far - z * (sc.far - sc.near));
+}
+
+// Interleaved gradient noise (Jimenez, "Next generation post processing in Call of Duty:
+// Advanced Warfare", SIGGRAPH 2014): a per-pixel angle that looks like blue noise.
+float interleaved_gradient_noise(vec2 pixel) {
+    return fract(IGN_MAGIC.z * fract(dot(pixel, IGN_MAGIC.xy)));
+}
+
+// Tap k of n on a Vogel (golden-angle) spiral covering the unit disc, rotated by `angle`.
+vec2 vogel_disc(int k, int n, float angle) {
+    float r = sqrt((float(k) + 0.5) / float(n));
+    float theta = float(k) * GOLDEN_ANGLE + angle;
+    return r * vec2(cos(theta), sin(theta));
 }
 
 #include "filters.glsl"
 
-// Light uv (xy, [0, 1]) and window depth (z, [0, 1]) of a world point; w = clip w (distance).
-vec4 light_uvz(Light light, vec3 position_ws) {
-    vec4 clip = light.shadow_clip_from_world * vec4(position_ws, 1.0);
+// Light uv (xy, [0, 1]) and window depth (z, [0, 1]) of a world point in view v; w = clip w.
+vec4 view_uvz(int v, vec3 position_ws) {
+    vec4 clip = u_shadow_views[v].clip_from_world * vec4(position_ws, 1.0);
     return vec4(clip.xyz / clip.w * 0.5 + 0.5, clip.w);
 }
 
@@ -40,46 +73,104 @@ vec2 receiver_plane_slope(vec3 duvz_dx, vec3 duvz_dy) {
                 duvz_dx.x * duvz_dy.z - duvz_dy.x * duvz_dx.z) / det;
 }
 
-// Visibility of light `i` from world position `position_ws` with geometric normal `normal_ws`:
-// 1 = fully lit, 0 = fully shadowed. Points outside the light's frustum are lit.
-// dpdx_ws, dpdy_ws: screen-space derivatives of the position, taken by the caller in uniform
-// control flow (derivatives inside the per-light branches would be undefined).
-float shadow_visibility(int i, vec3 position_ws, vec3 normal_ws, vec3 dpdx_ws, vec3 dpdy_ws) {
-    Light light = u_lights[i];
-    vec3 to_light = normalize(light.position_ws.xyz - position_ws);
-    float n_dot_l = clamp(dot(normal_ws, to_light), 0.0, 1.0);
+// Visibility through shadow view `v` of light `light`: 1 lit, 0 shadowed.
+float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3 to_light_ws,
+                      vec3 dpdx_ws, vec3 dpdy_ws) {
+    ShadowView view = u_shadow_views[v];
+    bool is_ortho = view.depth.w > 0.5;
+    float n_dot_l = clamp(dot(normal_ws, to_light_ws), 0.0, 1.0);
 
     // Normal offset (Holbert 2011): move the receiver along its normal by a number of texels of
-    // the shadow map's footprint at the receiver's distance, more at grazing light.
-    vec4 clip0 = light.shadow_clip_from_world * vec4(position_ws, 1.0);
-    float texel_ws = light.shadow_bias.z * max(clip0.w, 0.0);
+    // the map's footprint at the receiver, more at grazing light.
+    vec4 clip0 = view.clip_from_world * vec4(position_ws, 1.0);
+    float texel_ws = is_ortho ? view.extent.x : view.extent.x * max(clip0.w, 0.0);
     float sin_angle = sqrt(1.0 - n_dot_l * n_dot_l);
     vec3 p_ws = position_ws + normal_ws * (light.shadow_bias.y * texel_ws * sin_angle);
 
-    vec4 uvz = light_uvz(light, p_ws);
-    // The frustum bounds the casters (see fit_spot_frustum): beside it or in front of its near
-    // plane nothing is in the way; beyond its far plane every caster texel is in front, which
-    // a reference depth clamped to 1 gets right.
+    vec4 uvz = view_uvz(v, p_ws);
+    // The view bounds the casters (fit_perspective, cascade_views): beside it or in front of its
+    // near plane nothing is in the way; beyond its far plane every caster texel is in front,
+    // which a reference depth clamped to 1 gets right.
     if (uvz.w <= 0.0 || uvz.z < 0.0) return 1.0;
     if (any(greaterThan(abs(uvz.xy - 0.5), vec2(0.5)))) return 1.0;
     uvz.z = min(uvz.z, 1.0);
 
-    // Constant bias, given in metres along the light ray, converted to window depth at this
-    // distance: z_w(d) = f/(f-n) * (1 - n/d)  =>  dz_w/dd = f n / ((f-n) d^2), with d = clip w.
-    float n = light.shadow_depth.x, f = light.shadow_depth.y;
-    float bias_w = light.shadow_bias.x * f * n / ((f - n) * uvz.w * uvz.w);
-
+    float n = view.depth.x, f = view.depth.y;
     ShadowCoord sc;
+    sc.near = n;
+    sc.far = f;
+    sc.ortho = is_ortho;
+    sc.texel = view.depth.z;
+    sc.tile = view.tile;
+    sc.texel_ws = view.extent.x;
+    // Constant bias, given in metres along the light ray, in window depth at this distance.
+    // Perspective: z_w(d) = f/(f-n) (1 - n/d), so dz_w/dd = f n / ((f-n) d^2), d = clip w.
+    float dz_dm = is_ortho ? 1.0 / (f - n) : f * n / ((f - n) * uvz.w * uvz.w);
+    sc.depth = uvz.z - light.shadow_bias.x * dz_dm;
     sc.uv = uvz.xy;
-    sc.depth = uvz.z - bias_w;
-    sc.texel = light.shadow_depth.z;
-    sc.dz_duv = receiver_plane_slope(light_uvz(light, p_ws + dpdx_ws).xyz - uvz.xyz,
-                                     light_uvz(light, p_ws + dpdy_ws).xyz - uvz.xyz);
-    // Steep receivers (near edge-on to the light) give unbounded slopes; clamp them.
-    float max_slope = SHADOW_MAX_RECEIVER_SLOPE / sc.texel;
-    sc.dz_duv = clamp(sc.dz_duv, vec2(-max_slope), vec2(max_slope));
+    sc.receiver_m = linear_depth(sc, uvz.z);
+    vec3 duvz_dx = view_uvz(v, p_ws + dpdx_ws).xyz - uvz.xyz;
+    vec3 duvz_dy = view_uvz(v, p_ws + dpdy_ws).xyz - uvz.xyz;
+    sc.duv_dx = duvz_dx.xy;
+    sc.duv_dy = duvz_dy.xy;
+    // Steep receivers (near edge-on to the light) give unbounded slopes: clamp them.
+    float max_slope = light.shadow_bias.z / sc.texel;
+    sc.dz_duv = clamp(receiver_plane_slope(duvz_dx, duvz_dy), vec2(-max_slope), vec2(max_slope));
     // A bilinear tap spans +-1/2 texel around its uv: the plane varies that much within it.
     sc.footprint_bias = 0.5 * sc.texel * (abs(sc.dz_duv.x) + abs(sc.dz_duv.y));
-    sc.tile = light.shadow_tile;
-    return shadow_filter(sc, light.shadow_bias.w);
+    return shadow_filter(sc, light);
+}
+
+// Which cube face (0..5: +X, -X, +Y, -Y, +Z, -Z) a direction falls on: its major axis.
+int cube_face(vec3 d) {
+    vec3 a = abs(d);
+    if (a.x >= a.y && a.x >= a.z) return d.x > 0.0 ? 0 : 1;
+    if (a.y >= a.z) return d.y > 0.0 ? 2 : 3;
+    return d.z > 0.0 ? 4 : 5;
+}
+
+// Visibility of light `i` at a surface point: picks the light's view (its single map, the cube
+// face, or the cascade with a blend into the next), 1 where the light has no shadow.
+// dpdx_ws, dpdy_ws: screen-space derivatives of the position, taken by the caller in uniform
+// control flow (derivatives inside the per-light branches would be undefined).
+float shadow_visibility(int i, vec3 position_ws, vec3 normal_ws, vec3 dpdx_ws, vec3 dpdy_ws) {
+    Light light = u_lights[i];
+    int first = light.info.z, count = light.info.w;
+    if (count == 0) return 1.0;
+    int type = light.info.x;
+    vec3 to_light_ws = type == LIGHT_DIRECTIONAL ? -light.direction_ws.xyz
+                                                 : normalize(light.position_ws.xyz - position_ws);
+    if (type == LIGHT_POINT) {
+        int face = cube_face(position_ws - light.position_ws.xyz);
+        return view_visibility(light, first + face, position_ws, normal_ws, to_light_ws,
+                               dpdx_ws, dpdy_ws);
+    }
+    if (type == LIGHT_DIRECTIONAL) {
+        float view_depth = -(u_view_from_world * vec4(position_ws, 1.0)).z;
+        for (int k = 0; k < count; ++k) {
+            ShadowView view = u_shadow_views[first + k];
+            if (view_depth > view.extent.z) continue;
+            float vis = view_visibility(light, first + k, position_ws, normal_ws, to_light_ws,
+                                        dpdx_ws, dpdy_ws);
+            // Blend band at the cascade's far end, so the change of resolution does not show.
+            float band = light.evsm.w * (view.extent.z - view.extent.y);
+            float t = band > 0.0 ? (view_depth - (view.extent.z - band)) / band : 0.0;
+            if (t > 0.0 && k + 1 < count)
+                vis = mix(vis, view_visibility(light, first + k + 1, position_ws, normal_ws,
+                                               to_light_ws, dpdx_ws, dpdy_ws), t);
+            return vis;
+        }
+        return 1.0;  // beyond the last cascade
+    }
+    return view_visibility(light, first, position_ws, normal_ws, to_light_ws, dpdx_ws, dpdy_ws);
+}
+
+// Index of the cascade shading a point (-1 none), for the cascade debug view.
+int shadow_cascade(int i, vec3 position_ws) {
+    Light light = u_lights[i];
+    if (light.info.x != LIGHT_DIRECTIONAL || light.info.w == 0) return -1;
+    float view_depth = -(u_view_from_world * vec4(position_ws, 1.0)).z;
+    for (int k = 0; k < light.info.w; ++k)
+        if (view_depth <= u_shadow_views[light.info.z + k].extent.z) return k;
+    return -1;
 }
