@@ -280,6 +280,8 @@ def _run(job, backend, progress, writer, views, scene, base_camera, base_lights)
         bar.close()
         report.workers = list(pool.workers)
         _finish_timing(report, t0)
+        # Every worker is gone now: what a killed one left half-written is litter.
+        _remove_stale_temporaries(job)
     report.interrupted = report.interrupted or (stop.requested and report.remaining > 0)
     return report
 
