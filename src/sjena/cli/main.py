@@ -229,6 +229,12 @@ def batch(job, workers, devices, ray_address, batch_size, verify, progress, repo
                          report_path)
 
 
+from .assets import height, normalmap  # noqa: E402 (asset commands live in their own module)
+
+cli.add_command(normalmap)
+cli.add_command(height)
+
+
 def main(argv=None) -> int:
     """Entry point: runs the click group, turning every user error into one line and exit 2."""
     args = sys.argv[1:] if argv is None else list(argv)

@@ -1,0 +1,80 @@
+"""Asset commands: ``sjena normalmap`` (height -> normal map) and ``sjena height`` (back)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import click
+
+from ..errors import InputError
+
+CONVENTIONS = ["gl", "dx"]
+#: Default relief of white above black, texels.
+DEFAULT_STRENGTH = 8.0
+
+
+def _png_output(path: str) -> Path:
+    from ..render.output import check_output_path
+
+    if Path(path).suffix.lower() != ".png":
+        raise InputError(f"{path}: this command writes a PNG; give a .png name")
+    return check_output_path(path)
+
+
+@click.command()
+@click.argument("height_file", metavar="HEIGHT.png")
+@click.option("-o", "--output", required=True, metavar="NORMAL.png", help="Output .png.")
+@click.option("--strength", type=float, default=DEFAULT_STRENGTH, show_default=True,
+              help="Relief of white above black, in texels.")
+@click.option("--convention", type=click.Choice(CONVENTIONS), default="gl", show_default=True,
+              help="Green channel: +Y (OpenGL, glTF, Blender) or -Y (DirectX).")
+@click.option("--height-in-alpha", is_flag=True,
+              help="Store the height in the alpha channel too (for parallax mapping).")
+def normalmap(height_file, output, strength, convention, height_in_alpha):
+    """A tangent-space normal map from a height map (grey, or colour as its luma; 8 or 16 bit).
+
+    The image is taken to tile: slopes at its edges wrap around.
+    """
+    from ..render.output import write_atomic
+    from ..textures.heightmap import (
+        encode_normal_png,
+        height_from_image,
+        normals_from_height,
+        read_image,
+    )
+
+    out = _png_output(output)
+    if not math.isfinite(strength) or strength < 0:
+        raise InputError(f"--strength: expected a number >= 0 (texels), got {strength}")
+    height = height_from_image(read_image(height_file, "height map"))
+    normals = normals_from_height(height, strength)
+    write_atomic(out, encode_normal_png(normals, convention, height if height_in_alpha else None))
+    click.echo(f"wrote {out} ({height.shape[1]}x{height.shape[0]}, strength {strength:g} "
+               f"texels, {convention})")
+
+
+@click.command()
+@click.argument("normal_file", metavar="NORMAL.png")
+@click.option("-o", "--output", required=True, metavar="HEIGHT.png", help="Output .png.")
+@click.option("--convention", type=click.Choice(CONVENTIONS), default="gl", show_default=True,
+              help="Green channel of the input normal map.")
+def height(normal_file, output, convention):
+    """Integrate a tangent-space normal map back to a 16-bit height map (a check of the map).
+
+    Least squares in the Fourier domain (Frankot-Chellappa); the image is taken to tile. Prints
+    the relief in texels: `sjena normalmap` with that --strength rebuilds the normal map.
+    """
+    from ..render.output import write_atomic
+    from ..textures.heightmap import (
+        encode_height_png,
+        height_from_normals,
+        normals_from_image,
+        read_image,
+    )
+
+    out = _png_output(output)
+    img = read_image(normal_file, "normal map")
+    h, relief = height_from_normals(normals_from_image(img, convention, normal_file))
+    write_atomic(out, encode_height_png(h))
+    click.echo(f"wrote {out} ({h.shape[1]}x{h.shape[0]}, relief {relief:.4g} texels)")

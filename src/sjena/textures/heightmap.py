@@ -1,0 +1,132 @@
+"""Height maps to normal maps and back, and the image files they live in.
+
+Units: a height map holds heights in [0, 1] (black 0, white 1); ``strength`` is the relief of
+white above black **in texels**, so one image means the same surface at any resolution relative
+to its texels. Inside, that is :func:`~sjena.textures.procedural.normal_map_from_height` with
+``depth = strength / width`` texture widths. Both directions assume a tileable (wrapping) image,
+as textures usually are.
+
+The way back (:func:`height_from_normals`) integrates the slopes the normals encode by least
+squares in the Fourier domain (Frankot and Chellappa, "A method for enforcing integrability in
+shape from shading algorithms", IEEE PAMI 10(4), 1988), with the symbol of the central-difference
+operator that the forward direction uses instead of the continuous derivative's, so a height map
+turned into normals and back returns itself up to 8-bit quantisation, an offset, and its
+Nyquist-frequency (checkerboard) part, which central differences cannot see.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import png
+from PIL import Image, UnidentifiedImageError
+
+from ..errors import InputError
+from ..scene.model import NormalMapConvention
+from .procedural import decode_normals, encode_normals, normal_map_from_height_float
+
+#: Normals closer than this to the tangent plane (z) have their slope taken at this z, so that a
+#: damaged texel cannot produce an unbounded gradient.
+MIN_NORMAL_Z = 1.0 / 64.0
+
+
+def read_image(path: str | Path, what: str) -> np.ndarray:
+    """An image file as an (H, W, C) array: uint8, or uint16 for 16-bit greyscale PNGs."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: {what} not found" if not p.exists() else f"{p}: not a file")
+    try:
+        with Image.open(p) as im:
+            im.load()
+            if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+                a = np.asarray(im, dtype=np.int64)
+                if a.min() < 0 or a.max() > 65535:
+                    raise InputError(f"{p}: 32-bit integer images are not supported")
+                return a.astype(np.uint16)[..., None]
+            if im.mode not in ("L", "LA", "RGB", "RGBA"):
+                im = im.convert("RGBA" if "A" in im.getbands() else "RGB")
+            a = np.asarray(im, dtype=np.uint8)
+    except (UnidentifiedImageError, OSError, SyntaxError) as e:
+        raise InputError(f"{p}: cannot read {what} as an image ({e})") from None
+    return a[..., None] if a.ndim == 2 else a
+
+
+def height_from_image(img: np.ndarray) -> np.ndarray:
+    """Heights in [0, 1] from a grey (or colour: its Rec. 601 luma) image, float64 (H, W)."""
+    if img.dtype == np.uint16:
+        return img[..., 0].astype(np.float64) / 65535.0
+    c = img[..., :3].astype(np.float64) / 255.0
+    if c.shape[2] == 1 or img.shape[2] == 2:  # grey, or grey + alpha
+        return c[..., 0]
+    return c @ np.array([0.299, 0.587, 0.114])
+
+
+def normals_from_height(height: np.ndarray, strength: float) -> np.ndarray:
+    """Unit tangent-space normals (H, W, 3) of ``height`` with a relief of ``strength`` texels."""
+    h = np.asarray(height, dtype=np.float64)
+    if h.ndim != 2 or min(h.shape) < 2:
+        raise InputError(f"height: expected an image of at least 2 x 2 texels, got {h.shape}")
+    s = float(strength)
+    if not np.isfinite(s) or s < 0:
+        raise InputError(f"--strength: expected a number >= 0 (texels), got {strength!r}")
+    return normal_map_from_height_float(h, depth=s / h.shape[1], wrap=True)
+
+
+def height_from_normals(normals_ts: np.ndarray) -> tuple[np.ndarray, float]:
+    """Integrate unit tangent-space normals (H, W, 3) back to heights.
+
+    Returns ``(height, relief)``: height in [0, 1] (lowest texel 0, highest 1) and the relief of
+    1 above 0 in texels, so that ``normals_from_height(height, relief)`` gives the normals back.
+    """
+    n = np.asarray(normals_ts, dtype=np.float64)
+    rows, cols = n.shape[:2]
+    z = np.maximum(n[..., 2], MIN_NORMAL_Z)
+    # With H the height in texels of relief and central differences along columns (+u, right)
+    # and rows (-v, down), normal_map_from_height_float gives n ~ (-dH/dc, dH/dr * rows / cols,
+    # 1): u and v are both measured in texture widths.
+    g_col = -n[..., 0] / z
+    g_row = n[..., 1] / z * cols / rows
+    wc = 2.0 * np.pi * np.fft.fftfreq(cols)
+    wr = 2.0 * np.pi * np.fft.fftfreq(rows)
+    # Central difference (h[k+1] - h[k-1]) / 2 has the symbol i sin(w).
+    d_col = 1j * np.sin(wc)[None, :]
+    d_row = 1j * np.sin(wr)[:, None]
+    denom = np.abs(d_col) ** 2 + np.abs(d_row) ** 2
+    num = np.conj(d_col) * np.fft.fft2(g_col) + np.conj(d_row) * np.fft.fft2(g_row)
+    # DC (the offset) and the Nyquist modes have zero symbol: nothing to recover there.
+    visible = denom > 1e-12
+    spectrum = np.where(visible, num / np.where(visible, denom, 1.0), 0.0)
+    h = np.real(np.fft.ifft2(spectrum))
+    lo, hi = h.min(), h.max()
+    relief = float(hi - lo)
+    return ((h - lo) / relief if relief > 0 else np.zeros_like(h)), relief
+
+
+def normals_from_image(img: np.ndarray, convention: str | NormalMapConvention, path: str
+                       ) -> np.ndarray:
+    if img.dtype != np.uint8 or img.shape[2] < 3:
+        raise InputError(f"{path}: expected an 8-bit RGB normal map, got "
+                         f"{img.shape[2]} channel(s) of {img.dtype}")
+    return decode_normals(img[..., :3], convention)
+
+
+def encode_normal_png(normals: np.ndarray, convention: str, height: np.ndarray | None = None
+                      ) -> bytes:
+    """PNG bytes of an 8-bit normal map, RGB, or RGBA with ``height`` (in [0, 1]) as alpha."""
+    rgb = encode_normals(normals, convention)
+    if height is not None:
+        alpha = np.clip(np.rint(height * 255.0), 0, 255).astype(np.uint8)
+        rgb = np.concatenate([rgb, alpha[..., None]], axis=-1)
+    buf = io.BytesIO()
+    Image.fromarray(rgb).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def encode_height_png(height: np.ndarray) -> bytes:
+    """PNG bytes of a 16-bit greyscale height map (65535 = 1)."""
+    q = np.clip(np.rint(height * 65535.0), 0, 65535).astype(np.uint16)
+    buf = io.BytesIO()
+    png.Writer(q.shape[1], q.shape[0], greyscale=True, bitdepth=16).write(buf, q)
+    return buf.getvalue()
