@@ -1,7 +1,8 @@
 """Writing frames and AOVs to files: atomically, in the formats the docs promise.
 
-PNG: colour as 8-bit sRGB RGB; visibility as 16-bit grey (65535 = 1); normals as 16-bit RGB of
-(n + 1) / 2; depth as 16-bit grey of depth / far (65535 = the camera's far plane). NPY: the
+PNG: colour as 8-bit sRGB RGB; visibility (and shadow maps) as 16-bit grey (65535 = 1); normals
+as 16-bit RGB of (n + 1) / 2; depth as 16-bit grey of depth / far (65535 = the camera's far
+plane); cascade indices as 8-bit colours (:data:`CASCADE_COLORS`). NPY: the
 float32 array itself, unquantised. Every file is written to a temporary name in the target folder
 and renamed, so no reader ever sees half a file and a failure leaves nothing behind.
 """
@@ -21,6 +22,9 @@ from PIL import Image
 from ..errors import InputError, OutputError
 
 FORMATS = (".png", ".npy")
+#: Cascade debug colours: none (black), then cascades 0..3 (red, green, blue, yellow).
+CASCADE_COLORS = np.array([(0, 0, 0), (230, 60, 50), (60, 190, 70), (60, 110, 230),
+                           (235, 200, 40)], dtype=np.uint8)
 
 
 def check_output_path(path: str | os.PathLike) -> Path:
@@ -78,6 +82,11 @@ def encode(array: np.ndarray, aov: str, suffix: str, far: float = 100.0) -> byte
     buf = io.BytesIO()
     if aov == "color":
         Image.fromarray(np.ascontiguousarray(a, dtype=np.uint8)).save(buf, format="PNG")
+        return buf.getvalue()
+    if aov == "cascade":  # index -> a colour per cascade, black where none
+        idx = np.round(a).astype(int)
+        rgb = CASCADE_COLORS[np.clip(idx, -1, len(CASCADE_COLORS) - 2) + 1]
+        Image.fromarray(rgb.astype(np.uint8)).save(buf, format="PNG")
         return buf.getvalue()
     if aov == "normal":
         q = np.round((np.clip(a, -1, 1) + 1) * 0.5 * 65535).astype(np.uint16)
