@@ -215,18 +215,23 @@ def demo(out_dir, size, device):
               help="Run on a Ray cluster: one actor per GPU (needs the ray extra).")
 @click.option("--batch-size", type=int, default=4, show_default=True,
               help="Views per Ray task.")
+@click.option("--ray-files", type=click.Choice(["auto", "driver"]), default="auto",
+              show_default=True,
+              help="Who writes the files with --ray: actors that see the output folder (auto), "
+                   "or always the driver.")
 @click.option("--verify", is_flag=True,
               help="Render nothing: check every file against the manifest's sha256.")
 @click.option("--progress", type=click.Choice(["bar", "log", "none"]), default=None,
               help="Progress on stderr (default: a bar on a terminal, else a line every 10 s).")
 @click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False),
               help="Also write the run's throughput report as JSON to this file.")
-def batch(job, workers, devices, ray_address, batch_size, verify, progress, report_path):
+def batch(job, workers, devices, ray_address, batch_size, ray_files, verify, progress,
+          report_path):
     """Render every view of JOB (a .toml job file, see docs/batch.md); resumes where it stopped."""
     from ..batch.cli import batch_command
 
-    return batch_command(job, workers, devices, ray_address, batch_size, verify, progress,
-                         report_path)
+    return batch_command(job, workers, devices, ray_address, batch_size, ray_files, verify,
+                         progress, report_path)
 
 
 from .assets import height, normalmap  # noqa: E402 (asset commands live in their own module)
