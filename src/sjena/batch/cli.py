@@ -35,7 +35,7 @@ def parse_devices(value: str | None) -> tuple[int, ...] | None:
 
 
 def batch_command(job_path: str, workers: int | None, devices: str | None, ray: str | None,
-                  batch_size: int, verify: bool, progress: str | None,
+                  batch_size: int, ray_files: str, verify: bool, progress: str | None,
                   report_path: str | None) -> int:
     job = load_job(job_path)
     if verify:
@@ -45,7 +45,7 @@ def batch_command(job_path: str, workers: int | None, devices: str | None, ray: 
             raise InputError("--devices: Ray assigns GPUs itself; leave --devices out with --ray")
         from .ray_backend import RayOptions
 
-        backend = RayOptions(ray, workers, batch_size)
+        backend = RayOptions(ray, workers, batch_size, files=ray_files)
     else:
         from .local import LocalOptions
 

@@ -38,16 +38,22 @@ class RayOptions:
             one per two CPUs.
         batch_size: views per task, >= 1.
         in_flight: tasks queued per actor, >= 1 (2: the next batch is there when one ends).
+        files: who writes the files: ``auto`` (actors that see the output folder, the driver
+            for the others) or ``driver`` (always the driver: for a folder only it should write,
+            such as a bucket mounted on the driver alone).
     """
 
     address: str
     workers: int | None = None
     batch_size: int = 4
     in_flight: int = 2
+    files: str = "auto"
 
     def __post_init__(self) -> None:
         if not self.address.strip():
             raise InputError("--ray: expected auto or a cluster address HOST:PORT, got ''")
+        if self.files not in ("auto", "driver"):
+            raise InputError(f"--ray-files: expected auto or driver, got {self.files!r}")
         for name in ("batch_size", "in_flight"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name}: expected an integer >= 1, got {getattr(self, name)}")
@@ -155,7 +161,8 @@ class RayPool:
         folder = self.job.output.folder
         token = secrets.token_hex(16)
         probe = folder / f".sjena-ray-probe-{token}"
-        probe.write_text(token)
+        if self.options.files == "auto":
+            probe.write_text(token)
         resources = {"num_gpus": 1, "num_cpus": 1} if self.gpus else {"num_cpus": 1}
         cls = ray.remote(**resources)(RenderActor)
         actors: list[_Actor] = []
@@ -216,7 +223,7 @@ class RayPool:
         a.stats.note = meta["note"]
         if meta["note"]:
             self.log(f"{a.stats.name}: {meta['note']}")
-        if not meta["shared"]:
+        if not meta["shared"] and self.options.files == "auto":
             self.log(f"{a.stats.name} on {meta['host']} cannot see {self.job.output.folder}: "
                      "it returns its files and the driver writes them")
         return None
