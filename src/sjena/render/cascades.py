@@ -68,7 +68,8 @@ def cascade_views(light, camera, aspect: float, caster_points: np.ndarray, tiles
         texel = 2.0 * r / size
         centre = light_view[:3, :3] @ (eye + forward * z) + light_view[:3, 3]
         cx, cy = (math.floor(c / texel) * texel for c in centre[:2])
-        centre_depth = -centre[2]
+        # The depth range is snapped too, so that sub-texel motion leaves it as it was.
+        centre_depth = -math.floor(centre[2] / texel) * texel
         # Depth range: every caster (they may shadow this slice from outside it), and the slice.
         near = min(float(caster_depth.min()), centre_depth - r) - 0.01
         far = max(float(caster_depth.max()), centre_depth + r) + 0.01

@@ -1,0 +1,221 @@
+"""Every shadow filter and light type against the exact ray-cast reference, on small scenes."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sjena import CascadeSettings, InputError, ShadowFilter, ShadowSettings
+from sjena.geometry.primitives import cube, plane, uv_sphere
+from sjena.reference import raycast as rc
+from sjena.render.cascades import cascade_views, split_distances
+from sjena.scene import transforms as tf
+from sjena.scene.model import (
+    Camera,
+    DirectionalLight,
+    Material,
+    Node,
+    PointLight,
+    Scene,
+    SpotLight,
+)
+
+W, H = 480, 320
+
+
+def _objects():
+    unit = cube(1.0)
+    return [Node(plane((12.0, 12.0)), Material(), casts_shadows=False, name="ground"),
+            Node(unit, Material(), tf.translation((0, 0.5, 0)), name="box"),
+            Node(unit, Material(), tf.translation((-1.5, 1.6, 1.0)) @ tf.scaling((1, 0.1, 1)),
+                 name="floating slab"),
+            Node(uv_sphere(0.5, 48, 24), Material(), tf.translation((1.6, 0.5, -1.0)),
+                 name="sphere")]
+
+
+def _scene(light, eye=(5.0, 5.0, 6.0)):
+    return Scene(_objects(), [light], Camera(eye=eye, target=(0, 0.3, 0), fov_y_deg=50,
+                                             near=0.1, far=40.0), name="small")
+
+
+def _spot(**shadow):
+    return SpotLight.aimed((-3.0, 5.0, 2.0), (0, 0, 0), outer_cone_deg=50, inner_cone_deg=45,
+                           radius_m=0.08, shadow=ShadowSettings(**shadow))
+
+
+@pytest.fixture(scope="module")
+def spot_reference():
+    scene = _scene(_spot())
+    ref = rc.visibility(scene, W, H)
+    soft = rc.soft_visibility(scene, W, H, radius=scene.lights[0].radius_m, samples=64)
+    return ref, soft, rc.scored_mask(ref)
+
+
+@pytest.mark.parametrize("filter", list(ShadowFilter))
+def test_each_filter_matches_the_reference(renderer, spot_reference, filter):
+    ref, soft, mask = spot_reference
+    vis = renderer.render(_scene(_spot(filter=filter, map_size=1024)), (W, H), aov="visibility")
+    assert vis.min() >= 0.0 and vis.max() <= 1.0
+    truth = soft if filter is ShadowFilter.PCSS else ref["visibility"]
+    lit, shadowed = mask & (truth == 1), mask & (truth == 0)
+    acne = (vis[lit] < 0.9).mean()
+    leak = (vis[shadowed] > 0.5).mean()
+    outline = rc.shadow_metrics(vis, ref["visibility"], mask)["outline_error"]
+    assert shadowed.sum() > 2000
+    assert acne < 0.006, acne
+    assert leak < 0.02, leak
+    assert outline < 0.25, outline
+
+
+def test_pcss_penumbra_beats_fixed_radius_filters(renderer, spot_reference):
+    ref, soft, mask = spot_reference
+    errors = {}
+    for f in (ShadowFilter.PCF, ShadowFilter.POISSON, ShadowFilter.PCSS):
+        vis = renderer.render(_scene(_spot(filter=f, map_size=1024)), (W, H), aov="visibility")
+        errors[f] = rc.penumbra_error(vis, soft, mask)
+    assert errors[ShadowFilter.PCSS] < 0.06, errors
+    assert errors[ShadowFilter.PCSS] < min(errors[ShadowFilter.PCF],
+                                           errors[ShadowFilter.POISSON]), errors
+
+
+@pytest.mark.parametrize("filter", list(ShadowFilter))
+def test_default_bias_has_no_acne_on_a_grazing_lit_plane(renderer, filter):
+    """A plane lit at 75 degrees from its normal, nothing above it: every pixel fully lit."""
+    light = SpotLight.aimed((-7.0, 2.0, 0.0), (0, 0, 0), outer_cone_deg=60, inner_cone_deg=55,
+                            shadow=ShadowSettings(filter=filter, map_size=512))
+    ground = Node(plane((8.0, 8.0)), Material(), name="ground")  # a caster, shadowing itself
+    scene = Scene([ground], [light], Camera(eye=(0, 6, 5), target=(0, 0, 0), fov_y_deg=40))
+    vis = renderer.render(scene, (160, 120), aov="visibility")
+    hit = renderer.render(scene, (160, 120), aov="depth") > 0
+    assert hit.mean() > 0.8
+    assert (vis[hit] > 0.9).mean() > 0.999, (vis[hit] < 0.9).sum()
+
+
+def test_no_peter_panning_at_contact(renderer):
+    """The shadow of a box resting on the ground starts at its base: ground points just behind
+    the box (away from the light) are shadowed."""
+    scene = _scene(_spot(filter="hard", map_size=2048))
+    ref = rc.visibility(scene, W, H)
+    vis = renderer.render(scene, (W, H), aov="visibility")
+    p = ref["position_ws"].reshape(H, W, 3)
+    near_base = (ref["object_id"] == 0) & (np.abs(p[..., 1]) < 1e-3) & (ref["visibility"] == 0)
+    box_footprint_edge = (np.max(np.abs(p[..., [0, 2]]), axis=-1) < 0.6) & near_base
+    assert box_footprint_edge.sum() > 20
+    assert (vis[box_footprint_edge] < 0.5).mean() > 0.97
+
+
+def test_directional_cascades_against_the_reference(renderer):
+    scene = _scene(DirectionalLight(direction=(0.8, -1.0, -0.5)))
+    ref = rc.visibility(scene, W, H)
+    mask = rc.scored_mask(ref)
+    metrics = {}
+    for count in (1, 4):
+        scene.lights[0] = DirectionalLight(
+            direction=(0.8, -1.0, -0.5), shadow=ShadowSettings(filter="hard", map_size=1024),
+            cascades=CascadeSettings(count=count, max_distance_m=40.0))
+        vis = renderer.render(scene, (W, H), aov="visibility")
+        metrics[count] = rc.shadow_metrics(vis, ref["visibility"], mask)
+    m = metrics[4]
+    assert m["leak"] < 0.02 and m["acne"] < 0.003 and m["outline_error"] < 0.25, m
+    # One map over 40 m is coarse where the camera is close; cascades put texels there.
+    assert metrics[1]["outline_error"] > 2 * m["outline_error"], metrics
+
+
+def test_cascade_selection_follows_the_split_distances(renderer):
+    light = DirectionalLight(direction=(0.3, -1.0, -0.2), shadow=ShadowSettings(map_size=256),
+                             cascades=CascadeSettings(count=4, split_lambda=0.5,
+                                                      max_distance_m=30.0))
+    scene = _scene(light, eye=(0.0, 1.5, 6.0))
+    idx = renderer.render(scene, (W, H), aov="cascade")
+    depth = renderer.render(scene, (W, H), aov="depth")
+    splits = split_distances(scene.camera.near, 30.0, 4, 0.5)
+    want = np.searchsorted(np.asarray(splits[1:]), depth, side="left").astype(float)
+    want[(depth <= 0) | (depth > 30.0)] = -1
+    rel = np.abs(depth[..., None] - np.asarray(splits)) / np.maximum(depth[..., None], 1e-6)
+    away = rel.min(axis=-1) > 1e-3  # not on a split boundary
+    assert len(np.unique(idx[away & (want >= 0)])) >= 3
+    assert (idx[away] == want[away]).all()
+
+
+def test_cascades_are_stable_under_sub_texel_camera_motion():
+    light = DirectionalLight(direction=(0.3, -1.0, -0.2), shadow=ShadowSettings(map_size=1024),
+                             cascades=CascadeSettings(count=3, max_distance_m=30.0))
+    scene = _scene(light, eye=(0.0, 1.5, 6.0))
+    casters = scene.caster_corners()
+    tiles = [(0, 0, 1024)] * 3
+    base = cascade_views(light, scene.camera, 1.5, casters, tiles)
+    texel = min(v.texel_ws for v in base)
+    moved = dataclasses.replace(scene.camera, eye=tuple(np.add(scene.camera.eye, (
+        0.2 * texel, 0.0, 0.1 * texel))), target=tuple(np.add(scene.camera.target, (
+            0.2 * texel, 0.0, 0.1 * texel))))
+    again = cascade_views(light, moved, 1.5, casters, tiles)
+    same = [np.array_equal(a.clip_from_world, b.clip_from_world) for a, b in zip(base, again,
+                                                                                  strict=True)]
+    # Snapping keeps a cascade unchanged unless the motion crossed a texel line; a 0.2-texel
+    # step crosses one in at most a fifth of cases per axis.
+    assert sum(same) >= 2, same
+    turned = dataclasses.replace(scene.camera, target=(3.0, 0.3, -2.0))
+    radii = [round(v.texel_ws, 12) for v in cascade_views(light, turned, 1.5, casters, tiles)]
+    assert radii == [round(v.texel_ws, 12) for v in base]  # turning keeps every texel size
+
+
+def test_point_light_uses_all_six_faces(renderer):
+    """A point light among boxes on every side (and above and below): its visibility matches
+    the reference in every direction."""
+    unit = cube(1.0)
+    room = [Node(unit, Material(), tf.translation(t) @ tf.scaling(s), name=f"wall{k}")
+            for k, (t, s) in enumerate([((0, -0.05, 0), (10, 0.1, 10)), ((0, 5.05, 0),
+                                         (10, 0.1, 10)), ((-5.05, 2.5, 0), (0.1, 5, 10)),
+                                        ((5.05, 2.5, 0), (0.1, 5, 10)),
+                                        ((0, 2.5, -5.05), (10, 5, 0.1)),
+                                        ((0, 2.5, 5.05), (10, 5, 0.1))])]
+    props = [Node(unit, Material(), tf.translation(t) @ tf.scaling(0.6), name=f"prop{k}")
+             for k, t in enumerate([(1.8, 2.5, 0), (-1.8, 2.5, 0), (0, 4.2, 0), (0, 0.8, 0),
+                                    (0, 2.5, 1.8), (0, 2.5, -1.8)])]
+    light = PointLight(position=(0.0, 2.5, 0.0), shadow=ShadowSettings(filter="hard",
+                                                                       map_size=512))
+    scene = Scene(room + props, [light], Camera(eye=(4.2, 4.2, 4.2), target=(0, 2.0, 0),
+                                                fov_y_deg=100, near=0.05, far=30))
+    ref = rc.visibility(scene, 320, 240)
+    mask = rc.scored_mask(ref)
+    vis = renderer.render(scene, (320, 240), aov="visibility")
+    m = rc.shadow_metrics(vis, ref["visibility"], mask)
+    assert m["shadowed"] > 3000
+    assert m["acne"] < 0.005 and m["leak"] < 0.03 and m["outline_error"] < 0.5, m
+    # Shadows fall on at least four different walls, so several faces carried one.
+    walls = ref["object_id"][mask & (ref["visibility"] == 0)]
+    assert len(np.unique(walls[walls < 6])) >= 3
+
+
+def test_four_shadowed_lights_in_one_frame(renderer):
+    lights = [SpotLight.aimed((5 * math.cos(a), 5.0, 5 * math.sin(a)), (0, 0, 0),
+                              outer_cone_deg=45, inner_cone_deg=40,
+                              shadow=ShadowSettings(filter="hard", map_size=s), name=f"l{k}")
+              for k, (a, s) in enumerate([(0.3, 1024), (1.9, 512), (3.4, 2048), (5.0, 256)])]
+    scene = Scene(_objects(), lights, Camera(eye=(5, 6, 6), target=(0, 0.3, 0), fov_y_deg=50))
+    for k in range(4):
+        ref = rc.visibility(scene, 320, 240, light_index=k)
+        mask = rc.scored_mask(ref)
+        vis = renderer.render(scene, (320, 240), aov="visibility", aov_light=k)
+        assert renderer.last_stats.shadow_maps == 4
+        m = rc.shadow_metrics(vis, ref["visibility"], mask)
+        assert m["acne"] < 0.01 and m["leak"] < 0.05, (k, m)
+    img = renderer.render(scene, (320, 240))
+    assert img.std() > 10
+
+
+def test_too_many_shadow_maps_is_a_clear_error(renderer):
+    lights = [PointLight(position=(x, 3.0, 0.0), name=f"p{x}") for x in range(6)]  # 36 views
+    scene = Scene(_objects(), lights, Camera(eye=(5, 5, 6), target=(0, 0, 0)))
+    with pytest.raises(InputError, match="at most 32"):
+        renderer.render(scene, (32, 32))
+
+
+def test_shadow_map_aov_shows_the_casters(renderer):
+    scene = _scene(_spot(map_size=256))
+    maps = renderer.shadow_maps(scene)
+    assert len(maps) == 1 and maps[0].shape == (256, 256)
+    assert (maps[0] < 1).mean() > 0.05 and (maps[0] == 1).mean() > 0.1
+    scene = _scene(PointLight(position=(0, 2.5, 0), shadow=ShadowSettings(map_size=64)))
+    assert len(renderer.shadow_maps(scene)) == 6
