@@ -24,8 +24,8 @@ items that do not cast shadows are visible to primary rays but are not occluders
 GPU's depth pass. ``Light.casts_shadows`` is ignored: the reference says what the shadow
 *should* be. Every light type is handled: spot and point lights by shadow rays to their position
 (or to points of their disc), directional lights by shadow rays toward ``-direction`` (or
-directions within their angular radius) that have no end. Metrics (:func:`scored_mask`, :func:`shadow_metrics`, :func:`penumbra_error`) are
-pure numpy.
+directions within their angular radius) that have no end. Metrics (:func:`scored_mask`,
+:func:`shadow_metrics`, :func:`penumbra_error`) are pure numpy.
 """
 
 from __future__ import annotations
@@ -560,24 +560,30 @@ def visibility(scene: Scene, width: int, height: int, light_index: int = 0) -> d
 
 
 def concentric_disc(uv: np.ndarray) -> np.ndarray:
-    """Shirley-Chiu concentric map of points in [0, 1)^2 to the unit disc (area-preserving)."""
-    a = 2.0 * uv[..., 0] - 1.0
-    b = 2.0 * uv[..., 1] - 1.0
+    """Shirley-Chiu concentric map of points in [0, 1)^2 to the unit disc (area-preserving), in
+    the dtype of ``uv``."""
+    a = 2 * uv[..., 0] - 1
+    b = 2 * uv[..., 1] - 1
     first = np.abs(a) > np.abs(b)
     r = np.where(first, a, b)
+    # the angle's tangent part, |num| <= |den|; (0, 0) maps to the centre
+    num = np.where(first, b, a)
+    den = np.where(first, a, b)
     with np.errstate(divide="ignore", invalid="ignore"):
-        phi = np.where(first, (math.pi / 4) * (b / a), math.pi / 2 - (math.pi / 4) * (a / b))
-    phi = np.where((a == 0) & (b == 0), 0.0, phi)
+        q = np.where(den != 0, num / den, 0)
+    phi = (math.pi / 4) * q
+    phi = np.where(first, phi, math.pi / 2 - phi).astype(uv.dtype, copy=False)
     return np.stack([r * np.cos(phi), r * np.sin(phi)], axis=-1)
 
 
-def stratified_disc(samples: int, rng: np.random.Generator, count: int) -> np.ndarray:
+def stratified_disc(samples: int, rng: np.random.Generator, count: int,
+                    dtype=np.float64) -> np.ndarray:
     """(count, samples, 2) points on the unit disc, one jittered k x k grid (k^2 = samples) per
-    row, mapped by :func:`concentric_disc`."""
+    row, mapped by :func:`concentric_disc`; ``dtype`` float64 or float32."""
     k = math.isqrt(samples)
     i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
-    cells = np.stack([i.ravel(), j.ravel()], axis=-1).astype(np.float64)
-    uv = (cells[None] + rng.random((count, samples, 2))) / k
+    cells = np.stack([i.ravel(), j.ravel()], axis=-1).astype(dtype)
+    uv = (cells[None] + rng.random((count, samples, 2), dtype=dtype)) / dtype(k)
     return concentric_disc(uv)
 
 
@@ -628,8 +634,10 @@ def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
       image of a distant disc, and their shadow rays have no end.
 
     Each hit pixel gets its own jittered ``sqrt(samples)`` x ``sqrt(samples)`` stratified
-    pattern on the unit disc (concentric mapping), drawn from ``numpy.random.default_rng(seed)``
-    in pixel order, so results are deterministic per seed. The fraction is by disc area (no
+    pattern on the unit disc (concentric mapping), drawn from
+    ``numpy.random.default_rng([seed, batch])`` for each batch of ``CHUNK_RAYS // samples`` hit
+    pixels in pixel order, so results are deterministic per seed (and batches run on a thread
+    per core). The fraction is by disc area (no
     cosine or distance weighting); a sample behind the point's geometric face counts as blocked,
     like :func:`visibility`. Background is 0. ``samples`` must be a perfect square. A radius of
     0 gives :func:`visibility`'s hard answer.
@@ -646,39 +654,69 @@ def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise InputError(f"seed: expected an integer, got {seed!r}")
     hits, casters = _primary(scene, w, h)
-    fixed = None
-    if isinstance(light, SpotLight):
-        t1, t2 = orthonormal_basis(np.asarray(light.direction, dtype=np.float64)[None])
-        fixed = (t1[0], t2[0])
-    elif kind == "direction":
-        t1, t2 = orthonormal_basis(where[None])
-        fixed = (t1[0], t2[0])
-        scale = math.tan(math.radians(radius))
-    rng = np.random.default_rng(int(seed))
-    out = np.zeros(w * h, np.float32)
     rows = np.flatnonzero(hits.hit)
-    # several embree chunks per batch so the occlusion queries spread over the cores
-    per = max(1, 4 * CHUNK_RAYS // samples)
-    for s in range(0, len(rows), per):
-        r = rows[s:s + per]
-        disc = stratified_disc(samples, rng, len(r))  # (m, S, 2)
-        pts = hits.position_ws[r]
-        if fixed is not None:
-            a, b = fixed
-            offsets = disc[..., :1] * a + disc[..., 1:] * b  # (m, S, 3)
-        else:  # point light: the disc faces each receiving point
-            axis, _ = _normalize(pts - where)
+    out = np.zeros(w * h, np.float32)
+    if not len(rows):
+        return out.reshape(h, w)
+    pts = hits.position_ws[rows]
+    ng_all = hits.normal_geometric[rows]
+    eps_all = casters.offset(pts)
+    org_all = pts + eps_all[:, None] * ng_all
+    point = kind == "point"
+    scale = radius if point else math.tan(math.radians(radius))
+    if isinstance(light, SpotLight):
+        basis = orthonormal_basis(np.asarray(light.direction, dtype=np.float64)[None])
+    elif not point:
+        basis = orthonormal_basis(where[None])
+    else:
+        basis = None  # point light: the disc faces each receiving point
+    per = max(1, CHUNK_RAYS // samples)
+    embree = casters._embree
+    seed = int(seed)
+
+    def batch(i: int) -> None:
+        sl = slice(i * per, min(len(rows), (i + 1) * per))
+        m = sl.stop - sl.start
+        disc = stratified_disc(samples, np.random.default_rng([seed, i]), m, np.float32)
+        u, v = disc[..., 0], disc[..., 1]
+        if basis is None:
+            axis, _ = _normalize(pts[sl] - where)
             a, b = orthonormal_basis(axis)
-            offsets = disc[..., :1] * a[:, None] + disc[..., 1:] * b[:, None]
-        p = np.repeat(pts, samples, axis=0)
-        ng = np.repeat(hits.normal_geometric[r], samples, axis=0)
-        if kind == "point":
-            targets = where + radius * offsets
-            seen = casters.visible(p, ng, targets.reshape(-1, 3))
+            a, b = a[:, None], b[:, None]  # (m, 1, 3)
         else:
-            dirs = where + scale * offsets
-            seen = casters.visible_along(p, ng, dirs.reshape(-1, 3))
-        out[r] = seen.reshape(len(r), samples).mean(axis=1)
+            a, b = basis
+        org, ng = org_all[sl], ng_all[sl]
+        d = np.empty((m, samples, 3))
+        for k in range(3):
+            d[..., k] = where[k] + scale * (u * a[..., k] + v * b[..., k])
+            if point:
+                d[..., k] -= org[:, None, k]
+        # front: the sample is in front of the point's face. For a target q, q - p is
+        # d + eps * ng, so its dot with ng is dot(d, ng) + eps.
+        facing = np.einsum("msk,mk->ms", d, ng)
+        front = facing > -eps_all[sl][:, None] if point else facing > 0
+        dist = np.sqrt(np.einsum("msk,msk->ms", d, d))
+        front &= dist > 0
+        d /= np.where(dist > 0, dist, 1.0)[..., None]
+        seen = front
+        if embree is not None and front.any():
+            span = (dist * (1.0 - TFAR_SHRINK)) if point else np.full(dist.shape, _F32_MAX)
+            o32 = np.repeat(org.astype(np.float32), samples, axis=0)
+            res = embree.run(o32, d.reshape(-1, 3).astype(np.float32),
+                             dists=span.reshape(-1).astype(np.float32), query="OCCLUDED")
+            seen = front & (res.reshape(m, samples) == -1)
+        out[rows[sl]] = seen.mean(axis=1)
+
+    count = -(-len(rows) // per)
+    workers = min(count, os.cpu_count() or 1)
+    if workers <= 1:
+        for i in range(count):
+            batch(i)
+    else:
+        # embree and numpy release the GIL; each batch writes only its own pixels
+        with ThreadPoolExecutor(workers) as pool:
+            for _ in pool.map(batch, range(count)):
+                pass
     return out.reshape(h, w)
 
 
@@ -744,6 +782,25 @@ def _ratio(num: int, den: int) -> float:
     return float(num) / den if den else float("nan")
 
 
+def _boundary(t: np.ndarray, m: np.ndarray) -> np.ndarray:
+    boundary = np.zeros(t.shape, bool)
+    # compare each pixel with its right and lower neighbour; mark both ends of a differing edge
+    dh = m[:, :-1] & m[:, 1:] & (t[:, :-1] != t[:, 1:])
+    boundary[:, :-1] |= dh
+    boundary[:, 1:] |= dh
+    dv = m[:-1, :] & m[1:, :] & (t[:-1, :] != t[1:, :])
+    boundary[:-1, :] |= dv
+    boundary[1:, :] |= dv
+    return boundary
+
+
+def boundary_mask(truth, mask) -> np.ndarray:
+    """(H, W) bool: the true shadow outline, as :func:`shadow_metrics` counts it: scored pixels
+    whose truth differs from one of their 4 neighbours that is itself scored."""
+    t = _image_arg("truth", truth)
+    return _boundary(t, _mask_arg("mask", mask, t.shape))
+
+
 def shadow_metrics(rendered, truth, mask) -> dict:
     """Compare a rendered shadow factor with hard-shadow truth over scored pixels.
 
@@ -776,15 +833,7 @@ def shadow_metrics(rendered, truth, mask) -> dict:
     lit = m & (t == 1.0)
     shadowed = m & (t == 0.0)
     n_lit, n_sh = int(lit.sum()), int(shadowed.sum())
-    boundary = np.zeros(r.shape, bool)
-    # compare each pixel with its right and lower neighbour; mark both ends of a differing edge
-    dh = m[:, :-1] & m[:, 1:] & (t[:, :-1] != t[:, 1:])
-    boundary[:, :-1] |= dh
-    boundary[:, 1:] |= dh
-    dv = m[:-1, :] & m[1:, :] & (t[:-1, :] != t[1:, :])
-    boundary[:-1, :] |= dv
-    boundary[1:, :] |= dv
-    n_boundary = int(boundary.sum())
+    n_boundary = int(_boundary(t, m).sum())
     mis = int((m & ((r >= 0.5) != (t >= 0.5))).sum())
     # no true outline: perfect if nothing is misclassified, unboundedly wrong otherwise
     outline = mis / n_boundary if n_boundary else (0.0 if mis == 0 else float("inf"))

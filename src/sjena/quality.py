@@ -1,0 +1,476 @@
+"""Shadow quality: every filter at every shadow-map size, scored against the ray-cast reference.
+
+:func:`evaluate` renders the visibility AOV of one light for each (filter, map size[, cascade
+count]) and scores it over :func:`~sjena.reference.raycast.scored_mask` against the references,
+computed once per run: the hard truth (:func:`~sjena.reference.raycast.visibility`, a point
+light at the light's centre) and the area-light truth
+(:func:`~sjena.reference.raycast.soft_visibility`, the light's disc or cone).
+
+Scoring convention:
+
+* ``acne`` (truly lit pixels rendered darker than 0.9) and ``leak`` (truly shadowed pixels
+  rendered brighter than 0.5) are scored against the point-light truth for every filter except
+  those that model an area light (:data:`AREA_LIGHT_FILTERS`: PCSS), which are scored against
+  the area-light truth: truly lit means a soft truth of exactly 1, truly shadowed exactly 0
+  (penumbra pixels count as neither).
+* ``outline_error`` (misclassified pixels per true boundary pixel) is always against the
+  point-light truth: it measures where the shadow edge is.
+* ``penumbra_error`` is the mean ``|rendered - soft truth|`` over the penumbra (soft truth
+  strictly between 0 and 1), dilated by 2 pixels, within the scored mask.
+* ``gpu_ms``: median GPU time of 3 frames (``renderer.last_stats.gpu_ms``).
+
+:func:`write_csv`, :func:`plot` and :func:`mosaic` turn a :class:`QualityReport` into the files
+``sjena quality`` writes.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .reference import raycast as rc
+from .render.shadow_mapping import ShadowFilter
+from .scene.model import DirectionalLight, Scene
+
+#: Filter names whose filter models an area light (scored against the area-light truth).
+AREA_LIGHT_FILTERS = frozenset({"PCSS"})
+
+DEFAULT_SIZES = (512, 1024, 2048, 4096)
+#: Map size whose renders the mosaic shows (or the listed size nearest to it).
+MOSAIC_MAP_SIZE = 2048
+#: Side of a mosaic crop in image pixels, and its nearest-neighbour zoom.
+CROP = 48
+ZOOM = 6
+FRAMES = 3
+
+CSV_COLUMNS = ("scene", "light", "light_type", "filter", "map_size", "cascades", "width",
+               "height", "truth", "acne", "leak", "outline_error", "penumbra_error", "gpu_ms",
+               "scored", "lit", "shadowed", "boundary_pixels", "misclassified",
+               "penumbra_pixels")
+
+
+def models_area_light(f: ShadowFilter | str) -> bool:
+    """Whether a filter models an area light (PCSS): its acne and leak are scored against the
+    area-light truth."""
+    name = f.name if isinstance(f, ShadowFilter) else str(f).upper()
+    return name in AREA_LIGHT_FILTERS
+
+
+@dataclass(frozen=True)
+class QualityRow:
+    """One (filter, map size, cascade count) of a run. Fractions are in [0, 1]; NaN where the
+    scored set has none of the pixels a ratio divides by."""
+
+    scene: str
+    light: int
+    light_type: str
+    filter: str
+    map_size: int
+    cascades: int | None  #: cascade count of a directional light; None for other lights
+    width: int
+    height: int
+    truth: str  #: what acne and leak were scored against: "point" or "area"
+    acne: float
+    leak: float
+    outline_error: float
+    penumbra_error: float
+    gpu_ms: float
+    scored: int
+    lit: int  #: scored pixels truly lit (by ``truth``)
+    shadowed: int  #: scored pixels truly shadowed (by ``truth``)
+    boundary_pixels: int
+    misclassified: int
+    penumbra_pixels: int  #: pixels of the dilated penumbra region ``penumbra_error`` averages
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class QualityReport:
+    """What :func:`evaluate` returns: the rows, the references and the renders kept for the
+    mosaic (``images[(filter, cascades)]`` at ``image_map_size``)."""
+
+    rows: list[QualityRow]
+    hard: dict  #: :func:`~sjena.reference.raycast.visibility`'s dict
+    soft: np.ndarray  #: the area-light truth, (H, W)
+    mask: np.ndarray  #: the scored pixels
+    image_map_size: int
+    images: dict = field(default_factory=dict)
+    reference_s: float = 0.0  #: seconds spent on the two references
+    render_s: float = 0.0  #: seconds spent rendering and scoring
+
+
+# ------------------------------------------------------------------------------- arguments
+
+
+def _size(size) -> tuple[int, int]:
+    try:
+        w, h = size
+    except (TypeError, ValueError):
+        raise InputError(f"size: expected (width, height), got {size!r}") from None
+    for v in (w, h):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 16384:
+            raise InputError(f"size: expected two integers in 1..16384, got {size!r}")
+    return int(w), int(h)
+
+
+def parse_filters(value: str | Iterable | None) -> list[ShadowFilter]:
+    """``"hard,pcf"``, a list of names / members, or None (every :class:`ShadowFilter`)."""
+    if value is None:
+        return list(ShadowFilter)
+    items = [v.strip() for v in value.split(",")] if isinstance(value, str) else list(value)
+    if not items or any(v == "" for v in items):
+        raise InputError(f"filters: expected comma-separated filter names, got {value!r}")
+    out = []
+    for v in items:
+        try:
+            f = ShadowFilter.parse(v)
+        except InputError as e:
+            raise InputError(f"filters: {e}") from None
+        if f not in out:
+            out.append(f)
+    return out
+
+
+def _int_list(name: str, value, lo: int, hi: int | None = None) -> list[int]:
+    if isinstance(value, str):
+        parts = [v.strip() for v in value.split(",")]
+        try:
+            items = [int(v) for v in parts]
+        except ValueError:
+            raise InputError(f"{name}: expected comma-separated integers, got {value!r}"
+                             ) from None
+    else:
+        items = list(value)
+    if not items:
+        raise InputError(f"{name}: expected at least one value")
+    for v in items:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (
+                hi is not None and v > hi):
+            rng = f"{lo}..{hi}" if hi is not None else f">= {lo}"
+            raise InputError(f"{name}: expected integers {rng}, got {v!r}")
+    return list(dict.fromkeys(int(v) for v in items))
+
+
+def parse_sizes(value, max_size: int | None = None) -> list[int]:
+    """Shadow-map sides: ``"512,1024"`` or a list; each 16 .. ``max_size``."""
+    return _int_list("sizes", DEFAULT_SIZES if value is None else value, 16, max_size)
+
+
+def parse_cascades(value) -> list[int] | None:
+    """Cascade counts: ``"1,4"`` or a list, each 1..4; None keeps the scene's own."""
+    return None if value is None else _int_list("cascades", value, 1, 4)
+
+
+# ---------------------------------------------------------------------------------- scoring
+
+
+def score(rendered: np.ndarray, hard: dict, soft: np.ndarray, mask: np.ndarray,
+          area_light: bool) -> dict:
+    """The metrics of one render (see the module docstring for the convention)."""
+    truth = hard["visibility"]
+    outline = rc.shadow_metrics(rendered, truth, mask)
+    if area_light:
+        sure = mask & ((soft == 0) | (soft == 1))
+        ref = rc.shadow_metrics(rendered, (soft == 1).astype(np.float32), sure)
+    else:
+        ref = outline
+    pen = mask & (soft > 0) & (soft < 1)
+    return {
+        "truth": "area" if area_light else "point",
+        "acne": ref["acne"], "leak": ref["leak"], "lit": ref["lit"],
+        "shadowed": ref["shadowed"],
+        "outline_error": outline["outline_error"],
+        "penumbra_error": rc.penumbra_error(rendered, soft, mask),
+        "scored": outline["scored"], "boundary_pixels": outline["boundary_pixels"],
+        "misclassified": outline["misclassified"],
+        "penumbra_pixels": int((rc.dilate(pen, 2) & mask).sum()),
+    }
+
+
+def _configure(scene: Scene, f: ShadowFilter, map_size: int, cascades: int | None) -> None:
+    for light in scene.lights:
+        light.shadow = dataclasses.replace(light.shadow, filter=f, map_size=map_size)
+        if cascades is not None and isinstance(light, DirectionalLight):
+            light.cascades = dataclasses.replace(light.cascades, count=cascades)
+
+
+def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_index: int = 0,
+             samples: int = 64, cascades=None, renderer=None, progress: bool = False,
+             seed: int = 0, image_map_size: int = MOSAIC_MAP_SIZE,
+             radius: float | None = None) -> QualityReport:
+    """Score every filter at every map size on one light of ``scene``.
+
+    Args:
+        scene: the scene (or a built-in scene's name). Each render sets ``filter`` and
+            ``map_size`` on every light (the renderer wants one filter per frame) and the cascade
+            count on directional lights; the lights' settings are restored afterwards.
+        size: (width, height) of the renders and references.
+        filters: names or :class:`ShadowFilter` members (default: every member).
+        sizes: shadow-map sides (default 512, 1024, 2048, 4096).
+        light_index: the light scored (the visibility AOV's ``aov_light``).
+        samples: area-light samples per pixel for the soft reference (a perfect square).
+        cascades: cascade counts to try on directional lights (default: the scene's own).
+        renderer: a :class:`~sjena.render.renderer.Renderer` (default: a new headless one).
+        progress: show a tqdm bar on stderr.
+        seed: the soft reference's seed.
+        image_map_size: renders at this map size (or the nearest listed) are kept in
+            ``report.images`` for :func:`mosaic`.
+        radius: the area light's size for the soft reference (default: the light's own).
+
+    Returns a :class:`QualityReport` whose rows run over filters, then map sizes, then cascade
+    counts.
+    """
+    if isinstance(scene, str):
+        from .scene.builtin import load
+
+        scene = load(scene)
+    if not isinstance(scene, Scene):
+        raise InputError(f"scene: expected a sjena Scene or a built-in name, got "
+                         f"{type(scene).__name__}")
+    w, h = _size(size)
+    if isinstance(light_index, bool) or not isinstance(light_index, (int, np.integer)) or not (
+            0 <= light_index < len(scene.lights)):
+        raise InputError(f"light: {light_index!r} out of range, scene {scene.name!r} has "
+                         f"{len(scene.lights)} light(s)")
+    light_index = int(light_index)
+    fl = parse_filters(filters)
+    if renderer is None:
+        from .render.renderer import Renderer
+
+        renderer = Renderer()
+    ms = parse_sizes(sizes, renderer.info.max_shadow_map_size)
+    cc = parse_cascades(cascades)
+    if cc is not None and not any(isinstance(li, DirectionalLight) for li in scene.lights):
+        raise InputError(f"cascades: scene {scene.name!r} has no directional light "
+                         "(cascades are a directional light's)")
+    light = scene.lights[light_index]
+    counts: list[int | None]
+    if isinstance(light, DirectionalLight):
+        counts = list(cc) if cc is not None else [light.cascades.count]
+    else:
+        counts = [None] if cc is None else list(cc)
+    keep = min(ms, key=lambda s: (abs(math.log2(s / image_map_size)), s))
+
+    from tqdm import tqdm
+
+    total = 2 + len(fl) * len(ms) * len(counts)
+    bar = tqdm(total=total, desc=f"quality {scene.name}", unit="step", disable=not progress,
+               leave=False)
+    try:
+        t0 = time.perf_counter()
+        bar.set_postfix_str("hard reference")
+        hard = rc.visibility(scene, w, h, light_index)
+        bar.update()
+        bar.set_postfix_str("area-light reference")
+        soft = rc.soft_visibility(scene, w, h, light_index, radius=radius, samples=samples,
+                                  seed=seed)
+        bar.update()
+        t1 = time.perf_counter()
+        mask = rc.scored_mask(hard)
+        saved = {li: (li.shadow, getattr(li, "cascades", None)) for li in scene.lights}
+        report = QualityReport([], hard, soft, mask, keep, reference_s=t1 - t0)
+        try:
+            for f in fl:
+                for m in ms:
+                    for c in counts:
+                        bar.set_postfix_str(f"{f.name.lower()} {m}" + (f" c={c}" if c else ""))
+                        _configure(scene, f, m, c)
+                        times = []
+                        for _ in range(FRAMES):
+                            img = renderer.render(scene, (w, h), aov="visibility",
+                                                  aov_light=light_index)
+                            times.append(renderer.last_stats.gpu_ms)
+                        s = score(img, hard, soft, mask, models_area_light(f))
+                        report.rows.append(QualityRow(
+                            scene=scene.name, light=light_index,
+                            light_type=type(light).__name__, filter=f.name.lower(), map_size=m,
+                            cascades=c if isinstance(light, DirectionalLight) else None,
+                            width=w, height=h, gpu_ms=float(np.median(times)), **s))
+                        if m == keep:
+                            report.images[(f.name.lower(), c)] = img
+                        bar.update()
+        finally:
+            for li, (shadow, casc) in saved.items():
+                li.shadow = shadow
+                if casc is not None:
+                    li.cascades = casc
+        report.render_s = time.perf_counter() - t1
+    finally:
+        bar.close()
+    return report
+
+
+# ------------------------------------------------------------------------------------ output
+
+
+def _fmt(v, digits=4) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf"
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def table(rows: Sequence[QualityRow]) -> str:
+    """A fixed-width text table of the rows (percentages for acne and leak)."""
+    head = ["filter", "map", "casc", "truth", "acne %", "leak %", "outline px", "penumbra",
+            "gpu ms"]
+    body = []
+    for r in rows:
+        body.append([r.filter, str(r.map_size), _fmt(r.cascades) or "-", r.truth,
+                     _fmt(r.acne * 100 if not math.isnan(r.acne) else r.acne, 3),
+                     _fmt(r.leak * 100 if not math.isnan(r.leak) else r.leak, 3),
+                     _fmt(r.outline_error, 3), _fmt(r.penumbra_error, 3),
+                     f"{r.gpu_ms:.1f}"])
+    widths = [max(len(x) for x in col) for col in zip(head, *body, strict=True)]
+    lines = ["  ".join(x.rjust(wd) if i else x.ljust(wd) for i, (x, wd) in
+                       enumerate(zip(line, widths, strict=True))) for line in [head, *body]]
+    return "\n".join(lines)
+
+
+def write_csv(path, rows: Sequence[QualityRow]) -> Path:
+    """``quality.csv``: one line per row, columns :data:`CSV_COLUMNS` (floats in full)."""
+    import io
+
+    from .render.output import write_atomic
+
+    buf = io.StringIO()
+    wr = csv.writer(buf, lineterminator="\n")
+    wr.writerow(CSV_COLUMNS)
+    for r in rows:
+        d = r.as_dict()
+        wr.writerow(["" if d[c] is None else (repr(d[c]) if isinstance(d[c], float) else d[c])
+                     for c in CSV_COLUMNS])
+    p = Path(path)
+    write_atomic(p, buf.getvalue().encode())
+    return p
+
+
+def _series(rows: Sequence[QualityRow]) -> dict:
+    out: dict = {}
+    for r in rows:
+        label = r.filter + (f" c={r.cascades}" if r.cascades is not None else "")
+        out.setdefault(label, []).append(r)
+    return out
+
+
+def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
+    """``quality.png``: outline error and penumbra error (log scale) against map size, one line
+    per filter (and cascade count)."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from .render.output import write_atomic
+
+    fig = Figure(figsize=(11, 4.4), dpi=110, layout="constrained")
+    axes = fig.subplots(1, 2)
+    metrics = (("outline_error", "outline error (misclassified px per boundary px)"),
+               ("penumbra_error", "penumbra error (mean |rendered - area truth|)"))
+    sizes = sorted({r.map_size for r in rows})
+    for ax, (key, label) in zip(axes, metrics, strict=True):
+        plotted = False
+        for name, rs in _series(rows).items():
+            pts = sorted((r.map_size, getattr(r, key)) for r in rs)
+            xs = [x for x, y in pts if math.isfinite(y) and y > 0]
+            ys = [y for x, y in pts if math.isfinite(y) and y > 0]
+            if xs:
+                ax.plot(xs, ys, marker="o", label=name)
+                plotted = True
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(sizes, [str(s) for s in sizes])
+        ax.set_xlabel("shadow map size (texels)")
+        ax.set_ylabel(label)
+        if plotted:
+            ax.set_yscale("log")
+            ax.legend(fontsize=8)
+        else:
+            ax.text(0.5, 0.5, "no positive values", ha="center", transform=ax.transAxes)
+        ax.grid(True, which="both", alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    p = Path(path)
+    write_atomic(p, buf.getvalue())
+    return p
+
+
+def crop_box(report: QualityReport, crop: int = CROP) -> tuple[int, int, int]:
+    """``(row, col, side)`` of the mosaic's crop: the ``side`` x ``side`` window (``crop``, or
+    the image's smaller side if less) maximising (true boundary pixels) x (penumbra pixels)
+    within the scored mask, on a 4-pixel grid; ties go to the first in row-major order, so
+    the choice is deterministic. Without any penumbra it maximises boundary pixels alone."""
+    mask = report.mask
+    h, w = mask.shape
+    side = max(1, min(crop, h, w))
+    boundary = rc.boundary_mask(report.hard["visibility"], mask)
+    pen = mask & (report.soft > 0) & (report.soft < 1)
+
+    def windows(a):
+        s = np.pad(np.cumsum(np.cumsum(a.astype(np.int64), 0), 1), ((1, 0), (1, 0)))
+        return s[side:, side:] - s[:-side, side:] - s[side:, :-side] + s[:-side, :-side]
+
+    b, p = windows(boundary), windows(pen)
+    score_ = b * p if p.any() else b
+    grid = np.zeros(score_.shape, bool)
+    grid[::4, ::4] = True
+    grid[-1, ::4] = grid[::4, -1] = True
+    cand = np.where(grid, score_, -1)
+    r, c = np.unravel_index(int(np.argmax(cand)), cand.shape)
+    return int(r), int(c), side
+
+
+def _grey(v: np.ndarray) -> np.ndarray:
+    g = np.round(np.clip(np.nan_to_num(v), 0, 1) * 255).astype(np.uint8)
+    return np.repeat(g[..., None], 3, axis=2)
+
+
+def mosaic(path, report: QualityReport, crop: int = CROP, zoom: int = ZOOM) -> Path:
+    """``mosaic.png``: the same zoomed crop (see :func:`crop_box`) of each filter's render at
+    ``report.image_map_size``, then the hard and the area-light reference, labelled."""
+    from .render.figures import side_by_side
+    from .render.output import save
+
+    r, c, side = crop_box(report, crop)
+
+    def cut(img):
+        a = _grey(img[r:r + side, c:c + side])
+        return np.repeat(np.repeat(a, zoom, axis=0), zoom, axis=1)
+
+    panels, labels = [], []
+    for (name, casc), img in report.images.items():
+        panels.append(cut(img))
+        labels.append(f"{name} {report.image_map_size}" + (f" c={casc}" if casc else ""))
+    panels += [cut(report.hard["visibility"]), cut(report.soft)]
+    labels += ["hard reference", "area-light reference"]
+    return save(path, side_by_side(panels, labels), "color")
+
+
+def write_outputs(out_dir, report: QualityReport) -> dict[str, Path]:
+    """quality.csv, quality.png and mosaic.png in ``out_dir`` (which must exist)."""
+    d = Path(out_dir)
+    name = report.rows[0].scene if report.rows else ""
+    w, h = report.mask.shape[1], report.mask.shape[0]
+    return {
+        "csv": write_csv(d / "quality.csv", report.rows),
+        "plot": plot(d / "quality.png", report.rows, f"{name} {w}x{h}: shadow error vs map size"),
+        "mosaic": mosaic(d / "mosaic.png", report),
+    }
