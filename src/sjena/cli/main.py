@@ -240,6 +240,13 @@ cli.add_command(normalmap)
 cli.add_command(height)
 
 
+# commands defined in their own modules (they import helpers from this one)
+from .quality import quality, reference  # noqa: E402
+
+cli.add_command(reference)
+cli.add_command(quality)
+
+
 def main(argv=None) -> int:
     """Entry point: runs the click group, turning every user error into one line and exit 2."""
     args = sys.argv[1:] if argv is None else list(argv)
