@@ -1,141 +1,32 @@
 """``sjena batch`` end to end on llvmpipe: a 50-view job rendered, killed (a worker, the driver,
 Ctrl-C), resumed, verified; byte-identical files whatever the worker count; clear errors."""
 
-import json
 import os
 import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
-JOB = """\
-scene = "shadows"
-size = [64, 48]
-aovs = ["color", "visibility"]
-
-[output]
-folder = "{folder}"
-
-[[views]]
-type = "orbit"
-count = 20
-
-[[views]]
-type = "random"
-count = 20
-seed = 5
-region = "sphere"
-radius = [8, 15]
-elevation_deg = [10, 70]
-
-[[views]]
-type = "light_sweep"
-count = 10
-"""
-VIEWS = 50
+from .support import (
+    JOB,
+    VIEWS,
+    alive,
+    assert_complete,
+    batch_cmd,
+    inodes,
+    records,
+    sjena_batch,
+    wait_for,
+    worker_pids,
+    write_job,
+)
 
 
-def write_job(tmp_path: Path, folder="out", text=JOB) -> Path:
-    p = tmp_path / "job.toml"
-    p.write_text(text.format(folder=folder))
-    return p
-
-
-def batch_cmd(job, *args):
-    return [sys.executable, "-m", "sjena", "batch", str(job), "--progress", "log", *map(str, args)]
-
-
-def sjena_batch(job, *args):
-    return subprocess.run(batch_cmd(job, *args), capture_output=True, text=True, timeout=600)
-
-
-def records(folder: Path) -> list[dict]:
-    """Every complete manifest line, in order."""
-    p = folder / "manifest.jsonl"
-    if not p.exists():
-        return []
-    *lines, _ = p.read_bytes().split(b"\n")
-    return [json.loads(x) for x in lines]
-
-
-def checksums(folder: Path) -> dict[str, str]:
-    return {e["path"]: e["sha256"] for r in records(folder) for e in r["files"].values()}
-
-
-def inodes(folder: Path, recs) -> dict[str, tuple]:
-    out = {}
-    for r in recs:
-        for e in r["files"].values():
-            st = (folder / e["path"]).stat()
-            out[e["path"]] = (st.st_ino, st.st_mtime_ns)
-    return out
-
-
-def wait_for(cond, timeout=120.0, what="condition"):
-    t0 = time.monotonic()
-    while not cond():
-        if time.monotonic() - t0 > timeout:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.02)
-
-
-def _stat(pid: int):
-    try:
-        text = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    fields = text[text.rindex(")") + 2:].split()
-    return fields[0], int(fields[1])  # state, ppid
-
-
-def worker_pids(driver: int) -> list[int]:
-    """The driver's spawned worker processes (not multiprocessing's resource tracker)."""
-    pids = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            st = _stat(int(d.name))
-            try:
-                cmd = (d / "cmdline").read_bytes()
-            except OSError:
-                continue
-            if st and st[1] == driver and b"spawn_main" in cmd:
-                pids.append(int(d.name))
-    return pids
-
-
-def alive(pid: int) -> bool:
-    st = _stat(pid)
-    return st is not None and st[0] not in ("Z", "X")
-
-
-def assert_complete(folder: Path, reference: dict[str, str]):
-    """Every view recorded exactly once, every file there with the reference's bytes."""
-    recs = records(folder)
-    assert sorted(r["view"] for r in recs) == list(range(VIEWS))
-    assert checksums(folder) == reference
-    assert not list(folder.rglob("*.tmp"))
-
-
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    """The job rendered by one worker: the checksums every other run must reproduce."""
-    d = tmp_path_factory.mktemp("ref")
-    job = write_job(d)
-    res = sjena_batch(job, "-j", 1)
-    assert res.returncode == 0, res.stderr
-    assert "rendered 50 views" in res.stdout and "views/s" in res.stdout
-    sums = checksums(d / "out")
-    assert len(sums) == 2 * VIEWS
-    return sums
-
-
-def test_reference_run_writes_files_and_manifest(reference, tmp_path_factory):
-    folder = Path(next(iter(tmp_path_factory.getbasetemp().glob("ref*")))) / "out"
+def test_reference_run_writes_files_and_manifest(reference):
+    folder = reference.folder
     rec = records(folder)[0]
     img = np.asarray(Image.open(folder / rec["files"]["color"]["path"]))
     assert img.shape == (48, 64, 3) and img.std() > 5
@@ -150,7 +41,7 @@ def test_two_workers_render_the_same_bytes(tmp_path, reference):
     res = sjena_batch(job, "-j", 2)
     assert res.returncode == 0, res.stderr
     assert "local-0" in res.stdout and "local-1" in res.stdout
-    assert_complete(tmp_path / "out", reference)
+    assert_complete(tmp_path / "out", reference.checksums)
     workers = {r["worker"] for r in records(tmp_path / "out")}
     assert workers == {"local-0", "local-1"}  # both took part, in whatever order
     again = sjena_batch(job, "-j", 2)
@@ -176,7 +67,7 @@ def test_sigkill_to_a_worker_loses_only_its_views_in_flight(tmp_path, reference)
         proc.kill()
     assert proc.returncode == 0, err
     assert "was killed by SIGKILL" in err and "handed out again" in err
-    assert_complete(folder, reference)
+    assert_complete(folder, reference.checksums)
     # Views recorded before the kill were never rendered again: same files, untouched.
     assert {p: v for p, v in inodes(folder, records(folder)).items()
             if p in files_before} == files_before
@@ -215,7 +106,7 @@ def test_sigkill_to_the_driver_then_resume(tmp_path, reference):
     assert f"rendered {VIEWS - len(before)} views" in res.stdout
     assert "torn last line" in res.stderr
     assert path.read_bytes().startswith(kept)  # append-only: earlier records untouched
-    assert_complete(folder, reference)
+    assert_complete(folder, reference.checksums)
     assert {p: v for p, v in inodes(folder, records(folder)).items()
             if p in files_before} == files_before
     assert sjena_batch(job, "--verify").returncode == 0
@@ -244,7 +135,7 @@ def test_ctrl_c_stops_cleanly_and_says_how_far_it_got(tmp_path, reference):
     assert not any(alive(p) for p in pids)
     res = sjena_batch(job, "-j", 2)
     assert res.returncode == 0 and f"{done} of 50 views were done already" in res.stdout
-    assert_complete(folder, reference)
+    assert_complete(folder, reference.checksums)
 
 
 def test_verify_finds_damage_and_a_rerun_repairs_exactly_that(tmp_path):
