@@ -1,0 +1,148 @@
+"""The viewer's frame on the GPU: the one Renderer draws offscreen, then the window shows it.
+
+Each side of the view (one, or two in split view) is rendered by ``Renderer.render_to`` into an
+offscreen framebuffer of the window's size with the same attachment formats ``Renderer.render``
+uses (RGBA8 colour, or RGBA32F for the other AOVs, plus 24-bit depth). A present pass then copies
+those pixels one to one into the window. The renderer never draws into the window itself, for two
+reasons measured on Mesa 22.3 llvmpipe under Xvfb (docs/viewer.md): a window's default framebuffer
+is stored upside down, so rasterising the scene straight into it differs from an offscreen render
+by up to 5/255 in about 1 % of pixels; and a program that has drawn into the window and then draws
+into a framebuffer object reads a stale, flipped ``gl_FragCoord.y``. Keeping the renderer's
+programs on offscreen targets and the present program on the window avoids both.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from ..gpu.shaders import enum_defines
+from ..render.renderer import AOV, Renderer
+from .state import SceneEdits, ViewState
+
+UNIT_LEFT = 0
+UNIT_RIGHT = 1
+
+
+class Display(enum.IntEnum):
+    """How a frame's texels become window colours. Values become ``DISPLAY_*`` defines."""
+
+    COPY = 0  #: colour: the renderer's sRGB bytes, unchanged
+    GREY = 1  #: a [0, 1] scalar (visibility) as grey
+    SIGNED = 2  #: a [-1, 1] vector (normals) as (v + 1) / 2
+    DEPTH = 3  #: metres, as depth / far
+    CLAMP = 4  #: any other AOV: its RGB clamped to [0, 1]
+
+
+#: AOVs whose display the PNG conventions of `sjena render` define; others are clamped.
+_DISPLAY_OF_AOV = {"COLOR": Display.COPY, "VISIBILITY": Display.GREY, "NORMAL": Display.SIGNED,
+                   "DEPTH": Display.DEPTH}
+
+
+def display_of(aov: AOV) -> Display:
+    return _DISPLAY_OF_AOV.get(aov.name, Display.CLAMP)
+
+
+@dataclass
+class FrameTimes:
+    """Times of one viewer frame's rendering.
+
+    Attributes:
+        gpu_ms: GPU time of the scene, by the renderer's timer queries (both sides in split view).
+        render_cpu_ms: CPU time the renderer spent (its own measure, both sides).
+        sides: how many times the scene was rendered (2 in split view).
+    """
+
+    gpu_ms: float = 0.0
+    render_cpu_ms: float = 0.0
+    sides: int = 0
+
+
+class Presenter:
+    """Renders a :class:`ViewState`'s sides offscreen and composes them into a framebuffer."""
+
+    def __init__(self, renderer: Renderer):
+        self.renderer = renderer
+        self.ctx = renderer.ctx
+        self.program = renderer.programs.get(
+            "viewer/present.vert", "viewer/present.frag",
+            enum_defines(Display, "DISPLAY", Display.COPY))
+        self.program["u_left"].value = UNIT_LEFT
+        self.program["u_right"].value = UNIT_RIGHT
+        self.vao = self.ctx.vertex_array(self.program, [])
+        self._targets: dict[tuple, tuple[moderngl.Framebuffer, moderngl.Texture]] = {}
+        self._frames: list[moderngl.Texture] = []
+        self._displays: list[Display] = []
+
+    def _target(self, slot: int, size: tuple[int, int], color: bool):
+        key = (slot, size, color)
+        entry = self._targets.get(key)
+        if entry is None:
+            for k in [k for k in self._targets if k[0] == slot]:
+                self._release(self._targets.pop(k))
+            tex = self.ctx.texture(size, 4, dtype="f1" if color else "f4")
+            fbo = self.ctx.framebuffer([tex], self.ctx.depth_renderbuffer(size))
+            entry = self._targets[key] = (fbo, tex)
+        return entry
+
+    @staticmethod
+    def _release(entry) -> None:
+        fbo, tex = entry
+        fbo.depth_attachment.release()
+        fbo.release()
+        tex.release()
+
+    def render(self, edits: SceneEdits, state: ViewState, size: tuple[int, int]) -> FrameTimes:
+        """Render every side of ``state`` at ``size`` into its offscreen frame."""
+        times = FrameTimes()
+        frames, displays = [], []
+        for slot, side in enumerate(state.sides()):
+            color = side.settings.aov is AOV.COLOR
+            fbo, tex = self._target(slot, size, color)
+            saved = edits.apply_side(side)
+            try:
+                stats = self.renderer.render_to(fbo, edits.scene, side.settings)
+            finally:
+                edits.restore(saved)
+            times.gpu_ms += stats.gpu_ms
+            times.render_cpu_ms += stats.cpu_ms
+            times.sides += 1
+            frames.append(tex)
+            displays.append(display_of(side.settings.aov))
+        # Only a complete frame replaces the last one: after a failed render the window keeps
+        # showing the last good frame.
+        self._frames, self._displays = frames, displays
+        return times
+
+    def present(self, target: moderngl.Framebuffer, size: tuple[int, int], divider_px: int,
+                far: float) -> None:
+        """Copy the frames of the last :meth:`render` into ``target`` (the window)."""
+        target.use()
+        self.ctx.viewport = (0, 0, *size)
+        if not self._frames or self._frames[0].size != tuple(size):
+            target.clear()  # nothing rendered at this size yet (the first render failed)
+            return
+        left, right = self._frames[0], self._frames[-1]
+        self.ctx.enable_only(moderngl.NOTHING)
+        left.use(UNIT_LEFT)
+        right.use(UNIT_RIGHT)
+        self.program["u_divider_px"].value = divider_px
+        self.program["u_display"].value = (int(self._displays[0]), int(self._displays[-1]))
+        self.program["u_far"].value = far
+        self.vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def release(self) -> None:
+        for entry in self._targets.values():
+            self._release(entry)
+        self._targets.clear()
+        self.vao.release()
+
+
+def read_pixels(fbo: moderngl.Framebuffer, size: tuple[int, int]) -> np.ndarray:
+    """(H, W, 3) uint8 of ``fbo``'s colour, row 0 at the top (as ``Renderer.render`` returns)."""
+    w, h = size
+    raw = fbo.read(viewport=(0, 0, w, h), components=3, alignment=1)
+    return np.ascontiguousarray(np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)[::-1])

@@ -1,0 +1,220 @@
+"""What the viewer's panel and keys edit, and how that becomes the scene and settings of a frame.
+
+Everything here is plain Python (no window, no GL), so it is tested directly. The scene the viewer
+shows is its own copy, loaded once; edits replace its lights and camera, and rescale its materials'
+normal-map strengths, so that each frame is exactly what ``Renderer.render`` gives for the same
+scene and :class:`~sjena.RenderSettings`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..render.renderer import RenderSettings
+from ..render.shadow_mapping import ShadowFilter
+from ..scene.model import Material, Scene
+from .fields import Kind, attribute_docs, documented_range, field_specs, to_plain
+
+#: The split view's technique that compares two shadow filters rather than a RenderSettings switch.
+FILTER_TECHNIQUE = "shadow_filter"
+
+
+def techniques() -> list[str]:
+    """What the split view can compare: every on/off switch of :class:`RenderSettings` (so new
+    ones appear by themselves), and the shadow filter."""
+    switches = [s.name for s in field_specs(RenderSettings()) if s.kind is Kind.BOOL]
+    return [*switches, FILTER_TECHNIQUE]
+
+
+def strength_range() -> tuple[float, float]:
+    """The documented range of :attr:`Material.normal_map_strength`."""
+    lo, hi, _, _ = documented_range(attribute_docs(Material)["normal_map_strength"])
+    return (lo or 0.0), (hi if hi is not None else 4.0)
+
+
+@dataclass
+class SplitView:
+    """Split view: left of the divider a technique is off, right of it on.
+
+    Attributes:
+        enabled: whether the window is split.
+        technique: a :func:`techniques` entry: a RenderSettings switch (off left, on right), or
+            ``"shadow_filter"`` (``left_filter`` left, the lights' own filters right).
+        left_filter: the filter the left side uses when comparing filters.
+        divider: the divider's position, as a fraction of the window width, in [0, 1].
+    """
+
+    enabled: bool = False
+    technique: str = "shadows"
+    left_filter: ShadowFilter = ShadowFilter.HARD
+    divider: float = 0.5
+
+
+@dataclass(frozen=True)
+class Side:
+    """One rendered part of the window: the settings it is rendered with and its columns.
+
+    Attributes:
+        settings: the frame-wide switches.
+        shadow_filter: overrides every light's shadow filter when set (filter comparison).
+        label: the caption drawn over it in split view.
+    """
+
+    settings: RenderSettings
+    shadow_filter: ShadowFilter | None = None
+    label: str = ""
+
+
+@dataclass
+class ViewState:
+    """Everything the panel and the keys change; each frame is rendered from it.
+
+    Attributes:
+        settings: the frame's :class:`RenderSettings` (normal mapping, shadows, debug view...).
+        normal_map_strength: multiplies every material's own ``normal_map_strength`` (the
+            product is clamped to the documented range), 1 = as the scene says.
+        split: the :class:`SplitView`.
+        show_ui: the settings panel and the frame-time overlay are drawn.
+        show_help: the key help overlay is drawn.
+        fly: fly mode: left drag looks around from the eye instead of orbiting the target.
+        selected_light: the light that Ctrl-drag, the arrow keys and the panel's light section
+            move and edit.
+    """
+
+    settings: RenderSettings = field(default_factory=RenderSettings)
+    normal_map_strength: float = 1.0
+    split: SplitView = field(default_factory=SplitView)
+    show_ui: bool = True
+    show_help: bool = False
+    fly: bool = False
+    selected_light: int = 0
+
+    def sides(self) -> list[Side]:
+        """The one side of a plain frame, or the left and right sides of a split one."""
+        s = self.settings
+        if not self.split.enabled:
+            return [Side(s)]
+        t = self.split.technique
+        if t == FILTER_TECHNIQUE:
+            return [Side(s, self.split.left_filter, self.split.left_filter.name.lower()),
+                    Side(s, None, "scene's filter")]
+        label = t.replace("_", " ")
+        return [Side(dataclasses.replace(s, **{t: False}), None, f"{label} off"),
+                Side(dataclasses.replace(s, **{t: True}), None, f"{label} on")]
+
+    def divider_px(self, width: int) -> int:
+        """First window column of the right side (== width when not split)."""
+        if not self.split.enabled:
+            return width
+        return int(round(min(max(self.split.divider, 0.0), 1.0) * width))
+
+    def toggle(self, name: str) -> None:
+        """Flip a boolean RenderSettings switch (a key binding)."""
+        self.settings = dataclasses.replace(self.settings,
+                                            **{name: not getattr(self.settings, name)})
+
+
+class SceneEdits:
+    """Applies a :class:`ViewState` to the viewer's own scene: normal-map strengths, and the
+    selected light's moves (orbiting the point it is aimed at)."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        materials = {id(i.material): i.material for i in scene.draw_items()}
+        self._base_strength = {k: m.normal_map_strength for k, m in materials.items()}
+        self._materials = list(materials.values())
+        self._strength = 1.0
+        self._centre = scene.corners().mean(axis=0) if scene.draw_items() else np.zeros(3)
+        self.pivots = [self._pivot(light, self._centre) for light in scene.lights]
+
+    @staticmethod
+    def _pivot(light, centre: np.ndarray) -> np.ndarray:
+        """The point a light moves around: where its beam passes closest to the scene's centre
+        (a spot light), or the scene's centre (a point light)."""
+        if not hasattr(light, "position"):
+            return centre
+        p = np.asarray(light.position, dtype=np.float64)
+        if not hasattr(light, "direction"):
+            return centre
+        d = np.asarray(light.direction, dtype=np.float64)
+        return p + d * max(float(np.dot(centre - p, d)), 1.0)
+
+    def set_light(self, index: int, light) -> None:
+        """Replace light ``index`` (a panel edit); it then moves around its new aim point."""
+        self.scene.lights[index] = light
+        self.pivots[index] = self._pivot(light, self._centre)
+
+    def set_normal_map_strength(self, factor: float) -> None:
+        if factor == self._strength:
+            return
+        lo, hi = strength_range()
+        for m in self._materials:
+            # In place: the renderer keys its GPU state by material, so copies would re-upload.
+            m.normal_map_strength = min(max(self._base_strength[id(m)] * factor, lo), hi)
+        self._strength = factor
+
+    def move_light(self, index: int, d_azimuth_deg: float = 0.0, d_elevation_deg: float = 0.0,
+                   distance_factor: float = 1.0) -> None:
+        """Orbit light ``index`` around its pivot (a positioned light keeps aiming at it), or
+        turn a light that has only a direction."""
+        if not 0 <= index < len(self.scene.lights):
+            return
+        light = self.scene.lights[index]
+        pivot = self.pivots[index]
+        if hasattr(light, "position"):
+            offset = np.asarray(light.position, dtype=np.float64) - pivot
+        else:
+            offset = -np.asarray(light.direction, dtype=np.float64)
+        r = float(np.linalg.norm(offset))
+        az = math.degrees(math.atan2(offset[0], offset[2])) + d_azimuth_deg
+        el = math.degrees(math.asin(max(-1.0, min(1.0, offset[1] / r)))) + d_elevation_deg
+        el = max(-89.0, min(89.0, el))
+        a, e = math.radians(az), math.radians(el)
+        unit = np.array([math.cos(e) * math.sin(a), math.sin(e), math.cos(e) * math.cos(a)])
+        changes = {}
+        if hasattr(light, "position"):
+            pos = pivot + unit * r * distance_factor
+            changes["position"] = tuple(pos)
+            if hasattr(light, "direction"):
+                changes["direction"] = tuple(pivot - pos)
+        else:
+            changes["direction"] = tuple(-unit)
+        self.scene.lights[index] = dataclasses.replace(light, **changes)
+
+    def apply_side(self, side: Side) -> list:
+        """Set the lights up for ``side``; returns what :meth:`restore` needs afterwards."""
+        saved = list(self.scene.lights)
+        if side.shadow_filter is not None:
+            self.scene.lights[:] = [
+                dataclasses.replace(light, shadow=dataclasses.replace(
+                    light.shadow, filter=side.shadow_filter)) for light in saved]
+        return saved
+
+    def restore(self, saved: list) -> None:
+        self.scene.lights[:] = saved
+
+
+def describe(scene: Scene, state: ViewState, size: tuple[int, int]) -> dict:
+    """The frame's camera, settings and lights as JSON-ready data: what a headless render needs to
+    reproduce a screenshot (the screenshot's ``.json`` companion)."""
+    c = scene.camera
+    return {
+        "scene": scene.name,
+        "size": list(size),
+        "camera": {"eye": list(c.eye), "target": list(c.target), "up": list(c.up),
+                   "fov_y_deg": c.fov_y_deg, "near": c.near, "far": c.far},
+        "settings": to_plain(state.settings),
+        "normal_map_strength": state.normal_map_strength,
+        "lights": [{"type": type(light).__name__, **to_plain(light)} for light in scene.lights],
+        "split": {"enabled": state.split.enabled, "technique": state.split.technique,
+                  "left_filter": state.split.left_filter.name.lower(),
+                  "divider_px": state.divider_px(size[0]),
+                  "sides": [{"settings": to_plain(s.settings),
+                             "shadow_filter": s.shadow_filter.name.lower()
+                             if s.shadow_filter is not None else None}
+                            for s in state.sides()]},
+    }
