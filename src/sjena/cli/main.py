@@ -247,6 +247,11 @@ cli.add_command(reference)
 cli.add_command(quality)
 
 
+from .view import view  # noqa: E402 (the command lives in its own module)
+
+cli.add_command(view)
+
+
 def main(argv=None) -> int:
     """Entry point: runs the click group, turning every user error into one line and exit 2."""
     args = sys.argv[1:] if argv is None else list(argv)
