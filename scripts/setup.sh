@@ -32,6 +32,40 @@ if [ "${SJENA_SKIP_EGL_CHECK:-0}" != 1 ]; then
   fi
 fi
 
+# --- 1b. A window for the viewer (extras viewer or test) -----------------------------------
+# glfw (imgui-bundle's build) draws through X11 and GLX: Xlib and its extensions, and Mesa's GLX
+# vendor. The tests also run Xvfb (a virtual display), xdotool (real input events) and xwd
+# (grabbing the window). Missing ones are installed as root with apt-get, else named: the viewer
+# then cannot open a window and its window tests are skipped; everything else works.
+case ",${extras}," in
+  *,viewer,*|*,test,*)
+    missing=()
+    libs="$(ldconfig -p 2>/dev/null || true)"
+    for pair in libX11.so.6:libx11-6 libX11-xcb.so.1:libx11-xcb1 libXrandr.so.2:libxrandr2 \
+        libXinerama.so.1:libxinerama1 libXcursor.so.1:libxcursor1 libXi.so.6:libxi6 \
+        libGLX_mesa.so.0:libglx-mesa0; do
+      grep -q "${pair%%:*} " <<<"$libs" || missing+=("${pair##*:}")
+    done
+    if [[ ",${extras}," == *,test,* ]]; then
+      for pair in Xvfb:xvfb xdotool:xdotool xwd:x11-apps; do
+        command -v "${pair%%:*}" >/dev/null 2>&1 || missing+=("${pair##*:}")
+      done
+    fi
+    if [ "${#missing[@]}" -gt 0 ]; then
+      if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        echo "sjena setup: installing window and virtual-display packages: ${missing[*]}"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+          "${missing[@]}"
+      else
+        echo "sjena setup: note: the viewer's window needs the Debian/Ubuntu packages:" \
+          "${missing[*]} (sudo apt-get install ${missing[*]}); until then it cannot open a" \
+          "window and its window tests are skipped" >&2
+      fi
+    fi
+    ;;
+esac
+
 # --- 2. Python environment ------------------------------------------------------------------
 py="${PYTHON:-python3}"
 if ! "$py" -c 'import sys; sys.exit(sys.version_info < (3, 10))' 2>/dev/null; then
