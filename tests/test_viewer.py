@@ -132,6 +132,13 @@ def test_split_sides_and_light_moves():
     to_pivot = (pivot - p) / np.linalg.norm(pivot - p)
     assert np.allclose(light.direction, to_pivot)  # still aimed at the same point
 
+    bumpy = [i.material for i in scene.draw_items() if i.material.normal_map is not None]
+    assert bumpy and all(m.normal_map_strength == 1.0 for m in bumpy)
+    edits.set_normal_map_strength(2.5)
+    assert all(m.normal_map_strength == 2.5 for m in bumpy)
+    edits.set_normal_map_strength(9.0)  # clamped to the documented [0, 4]
+    assert all(m.normal_map_strength == 4.0 for m in bumpy)
+
 
 def test_controls_turn_events_into_moves():
     scene = sjena.load_scene("shadows")
@@ -159,11 +166,21 @@ def test_controls_turn_events_into_moves():
     assert state.settings.normal_mapping is False
     c.key("P", True)
     assert shots == [1]
+    eye = cam.eye.copy()
+    c.key("W", True)
+    c.update(0.1)
+    c.key("W", False)
+    c.update(0.1)
+    assert np.dot(cam.eye - eye, cam.forward) > 0
+    moved = cam.eye.copy()
+    c.update(0.1)
+    assert np.array_equal(cam.eye, moved)  # released: no more motion
 
 
 def test_presenter_copies_the_renderer_pixels(renderer):
     """The window's composition, on a headless framebuffer: split halves and debug views are the
     renderer's own pixels."""
+    from sjena.render.output import CASCADE_COLORS
     from sjena.viewer.present import Presenter, read_pixels
 
     scene = sjena.load_scene("shadows")
@@ -186,6 +203,15 @@ def test_presenter_copies_the_renderer_pixels(renderer):
     grey = read_pixels(window, size)[:, :, 0].astype(int)
     vis = renderer.render(scene, size, aov="visibility")
     assert np.abs(grey - np.round(vis * 255)).max() <= TOLERANCE
+
+    sun = sjena.load_scene("sun")  # cascade indices in the colours `sjena render` writes
+    edits = SceneEdits(sun)
+    state.settings = sjena.RenderSettings(aov="cascade")
+    presenter.render(edits, state, size)
+    presenter.present(window, size, size[0], sun.camera.far)
+    index = np.round(renderer.render(sun, size, aov="cascade")).astype(int)
+    want = CASCADE_COLORS[np.clip(index, -1, len(CASCADE_COLORS) - 2) + 1]
+    assert len(np.unique(index)) > 2 and np.array_equal(read_pixels(window, size), want)
     presenter.release()
     window.release()
 

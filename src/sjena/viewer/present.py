@@ -20,6 +20,7 @@ import moderngl
 import numpy as np
 
 from ..gpu.shaders import enum_defines
+from ..render.output import CASCADE_COLORS
 from ..render.renderer import AOV, Renderer
 from .state import SceneEdits, ViewState
 
@@ -34,12 +35,13 @@ class Display(enum.IntEnum):
     GREY = 1  #: a [0, 1] scalar (visibility) as grey
     SIGNED = 2  #: a [-1, 1] vector (normals) as (v + 1) / 2
     DEPTH = 3  #: metres, as depth / far
-    CLAMP = 4  #: any other AOV: its RGB clamped to [0, 1]
+    INDEX = 4  #: an index (the cascade), as the colours of :data:`CASCADE_COLORS`
+    CLAMP = 5  #: any other AOV: its RGB clamped to [0, 1]
 
 
 #: AOVs whose display the PNG conventions of `sjena render` define; others are clamped.
 _DISPLAY_OF_AOV = {"COLOR": Display.COPY, "VISIBILITY": Display.GREY, "NORMAL": Display.SIGNED,
-                   "DEPTH": Display.DEPTH}
+                   "DEPTH": Display.DEPTH, "CASCADE": Display.INDEX}
 
 
 def display_of(aov: AOV) -> Display:
@@ -67,11 +69,14 @@ class Presenter:
     def __init__(self, renderer: Renderer):
         self.renderer = renderer
         self.ctx = renderer.ctx
-        self.program = renderer.programs.get(
-            "viewer/present.vert", "viewer/present.frag",
-            enum_defines(Display, "DISPLAY", Display.COPY))
+        defines = {**enum_defines(Display, "DISPLAY", Display.COPY),
+                   "PALETTE_SIZE": len(CASCADE_COLORS)}
+        self.program = renderer.programs.get("viewer/present.vert", "viewer/present.frag",
+                                             defines)
         self.program["u_left"].value = UNIT_LEFT
         self.program["u_right"].value = UNIT_RIGHT
+        # Bytes / 255: written back to the RGBA8 window they are the PNG's bytes again.
+        self.program["u_palette"].value = [tuple(c / 255.0) for c in CASCADE_COLORS]
         self.vao = self.ctx.vertex_array(self.program, [])
         self._targets: dict[tuple, tuple[moderngl.Framebuffer, moderngl.Texture]] = {}
         self._frames: list[moderngl.Texture] = []

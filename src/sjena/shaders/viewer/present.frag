@@ -3,13 +3,14 @@
 // (texelFetch: no filtering, no scaling), so each window pixel of a colour frame is a byte the
 // renderer wrote. In split view, columns left of u_divider_px come from u_left, the rest from
 // u_right. Non-colour AOVs are mapped for display as `sjena render` maps them into PNGs.
-// Defines: DISPLAY_* (the values of sjena.viewer.present.Display).
+// Defines: DISPLAY_* (the values of sjena.viewer.present.Display), PALETTE_SIZE.
 
 uniform sampler2D u_left;
 uniform sampler2D u_right;
 uniform int u_divider_px;
 uniform ivec2 u_display;   // Display of the left and right frames
 uniform float u_far;       // camera far plane, metres (DEPTH display)
+uniform vec3 u_palette[PALETTE_SIZE];  // INDEX display: colour of "none" (-1), then of 0, 1, ...
 
 out vec4 f_out;
 
@@ -17,6 +18,10 @@ vec3 display(vec4 t, int mode) {
     if (mode == DISPLAY_GREY) return vec3(clamp(t.r, 0.0, 1.0));
     if (mode == DISPLAY_SIGNED) return (clamp(t.rgb, -1.0, 1.0) + 1.0) * 0.5;
     if (mode == DISPLAY_DEPTH) return vec3(clamp(t.r / u_far, 0.0, 1.0));
+    if (mode == DISPLAY_INDEX) {
+        int i = clamp(int(round(t.r)), -1, PALETTE_SIZE - 2) + 1;
+        return u_palette[i];
+    }
     if (mode == DISPLAY_CLAMP) return clamp(t.rgb, 0.0, 1.0);
     return t.rgb;  // DISPLAY_COPY
 }
