@@ -250,6 +250,11 @@ def test_view_without_a_display_exits_2_with_one_line(monkeypatch):
     assert "xvfb-run" in line
 
 
+def test_view_with_an_unreachable_display_exits_2_with_one_line(monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":65000")  # no server there
+    _one_line_exit_2(sjena_cli("view", "shadows"), "cannot open a window")
+
+
 def test_view_rejects_bad_arguments_in_one_line(tmp_path):
     _one_line_exit_2(sjena_cli("view", "shadows", "--size", "big"), "--size")
     _one_line_exit_2(sjena_cli("view", "shadows", "--screenshot-dir", tmp_path / "nope"),

@@ -93,7 +93,12 @@ class Viewer:
             raise GPUError(f"cannot create an OpenGL 3.3 core window ({self._glfw_error})")
         glfw.make_context_current(self.window)
         glfw.swap_interval(1)
-        self.ctx = moderngl.create_context(require=330)  # the window's (GLX) context
+        try:
+            self.ctx = moderngl.create_context(require=330)  # the window's (GLX) context
+        except Exception as e:  # glcontext/moderngl raise bare exceptions with terse texts
+            glfw.terminate()
+            reason = " ".join(str(e).split()) or type(e).__name__
+            raise GPUError(f"the window's OpenGL context is not usable: {reason}") from None
         self.renderer = Renderer(ctx=self.ctx)
         self.presenter = Presenter(self.renderer)
 
