@@ -74,7 +74,7 @@ class QualityRow:
     light_type: str
     filter: str
     map_size: int
-    cascades: int | None  #: cascade count of a directional light; None for other lights
+    cascades: int | None  #: directional lights' cascade count (None: unset, not directional)
     width: int
     height: int
     truth: str  #: what acne and leak were scored against: "point" or "area"
@@ -294,7 +294,7 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
                         report.rows.append(QualityRow(
                             scene=scene.name, light=light_index,
                             light_type=type(light).__name__, filter=f.name.lower(), map_size=m,
-                            cascades=c if isinstance(light, DirectionalLight) else None,
+                            cascades=c,
                             width=w, height=h, gpu_ms=float(np.median(times)), **s))
                         if m == keep:
                             report.images[(f.name.lower(), c)] = img
