@@ -32,11 +32,35 @@ class MeshGPU:
         self.ibo.release()
 
 
+class ReleaseQueue:
+    """GPU objects whose Python owners died, freed later by their context's owner.
+
+    Finalisers run at any allocation, in the middle of another renderer's frame; releasing
+    there would need this context made current, silently switching the other renderer's. So they
+    only queue, and the renderer frees the queue when its own context is current."""
+
+    def __init__(self):
+        self._items: list = []
+        self.closed = False
+
+    def put(self, obj) -> None:
+        if not self.closed:
+            self._items.append(obj)
+
+    def flush(self) -> None:
+        if not self._items:
+            return
+        items, self._items = self._items, []
+        for obj in items:
+            obj.release()
+
+
 class ResourceCache:
     """Maps scene objects to GPU objects. Keys are weak, so GPU memory follows the scene's life."""
 
-    def __init__(self, ctx: moderngl.Context):
+    def __init__(self, ctx: moderngl.Context, graveyard: ReleaseQueue | None = None):
         self.ctx = ctx
+        self.graveyard = graveyard if graveyard is not None else ReleaseQueue()
         self._meshes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._textures: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -44,14 +68,14 @@ class ResourceCache:
         gpu = self._meshes.get(mesh)
         if gpu is None:
             gpu = self._meshes[mesh] = MeshGPU(self.ctx, mesh)
-            weakref.finalize(mesh, gpu.release)
+            weakref.finalize(mesh, self.graveyard.put, gpu)
         return gpu
 
     def texture(self, tex: Texture) -> moderngl.Texture:
         gpu = self._textures.get(tex)
         if gpu is None:
             gpu = self._textures[tex] = self._upload(tex)
-            weakref.finalize(tex, gpu.release)
+            weakref.finalize(tex, self.graveyard.put, gpu)
         return gpu
 
     def _upload(self, tex: Texture) -> moderngl.Texture:

@@ -9,6 +9,8 @@ instanced draw call.
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import enum
 import time
 import weakref
@@ -19,9 +21,9 @@ import numpy as np
 
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
-from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT, ResourceCache
+from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT, ReleaseQueue, ResourceCache
 from ..gpu.shaders import ProgramCache, enum_defines
-from ..scene.model import Material, Mesh, Scene
+from ..scene.model import Material, Mesh, Scene, geometry_version
 from . import normal_mapping
 from .cascades import cascade_views
 from .lights import (
@@ -52,6 +54,7 @@ UNIT_COLOR_MAP = 1
 UNIT_NORMAL_MAP = 2
 UNIT_SHADOW_DEPTH = 3
 UNIT_MOMENT_ATLAS = 4
+QUERIES_IN_FLIGHT = 4
 
 #: Constants of the shadow shaders, kept here so that no number hides in GLSL.
 SHADER_CONSTANTS = {
@@ -109,13 +112,29 @@ class RenderSettings:
 
 @dataclass
 class FrameStats:
-    """Timings of the last frame: GPU time by timer query, CPU time spent in Python/GL calls."""
+    """One frame's figures. ``cpu_ms``: time spent in Python and GL calls; ``gpu_ms``: GPU time
+    by timer query, read when first asked for (asking waits for that frame's GPU work, so
+    pipelined rendering reads it a few frames late); ``shadow_maps``: maps in use, of which
+    ``shadow_maps_rendered`` were re-rendered this frame (the rest were unchanged)."""
 
-    gpu_ms: float = 0.0
     cpu_ms: float = 0.0
     draw_calls: int = 0
     shadow_maps: int = 0
+    shadow_maps_rendered: int = 0
     extra: dict = field(default_factory=dict)
+    _query: object = field(default=None, repr=False)
+    _gpu_ms: float | None = field(default=None, repr=False)
+
+    @property
+    def gpu_ms(self) -> float:
+        if self._gpu_ms is None:
+            self._gpu_ms = self._query.elapsed / 1e6 if self._query is not None else float("nan")
+            self._query = None
+        return self._gpu_ms
+
+    def resolve(self) -> None:
+        """Read the GPU time now (before its query object is reused)."""
+        _ = self.gpu_ms
 
 
 def _check_size(size) -> tuple[int, int]:
@@ -133,10 +152,12 @@ def _check_size(size) -> tuple[int, int]:
 class _Group:
     """One instanced draw: a mesh, a material and the instances' transforms on the GPU."""
 
-    def __init__(self, ctx: moderngl.Context, mesh: Mesh, material: Material | None):
+    def __init__(self, ctx: moderngl.Context, mesh: Mesh, material: Material | None,
+                 mirrored: bool = False):
         self.ctx = ctx
         self.mesh = mesh
         self.material = material
+        self.mirrored = mirrored
         self.matrices = np.zeros((0, 4, 4))
         self.buffer: moderngl.Buffer | None = None
         self.vaos: dict[int, moderngl.VertexArray] = {}
@@ -194,22 +215,44 @@ def _content(prog, buffer, formats, names, suffix):
 
 
 class _SceneState:
-    """GPU-side state of one scene: instanced groups for the forward and shadow passes."""
+    """GPU-side state of one scene: instanced groups for the forward and shadow passes, rebuilt
+    only when the scene graph changed (:func:`sjena.scene.model.geometry_version`)."""
 
     def __init__(self, ctx: moderngl.Context):
         self.ctx = ctx
         self.forward: dict[tuple, _Group] = {}
         self.casters: dict[tuple, _Group] = {}
+        self.version = -1
+        self.caster_corners = np.zeros((0, 3))
+        self.shadow_keys: dict[int, tuple] = {}  # light index -> what its maps were made from
 
-    def update(self, scene: Scene) -> None:
+    def update(self, scene: Scene) -> bool:
+        """Resync with the scene graph if it changed; True if it did."""
+        version = geometry_version()
+        if version == self.version:
+            return False
         fwd: dict[tuple, list] = {}
         cast: dict[tuple, list] = {}
-        for item in scene.draw_items():
-            fwd.setdefault((item.mesh, item.material), []).append(item.world_from_object)
+        items = scene.draw_items()
+        for item in items:
+            m = item.world_from_object
+            # Mirroring transforms reverse the winding: they are drawn as their own group with
+            # clockwise front faces, so that culling keeps their outside.
+            mirrored = np.linalg.det(m[:, :3, :3]) < 0
+            for flag in (False, True):
+                sel = m[mirrored] if flag else m[~mirrored]
+                if len(sel):
+                    fwd.setdefault((item.mesh, item.material, flag), []).append(sel)
             if item.casts_shadows:
-                cast.setdefault((item.mesh,), []).append(item.world_from_object)
-        self._sync(self.forward, fwd)
+                cast.setdefault((item.mesh, None, False), []).append(m)
+        # Draws sorted by material, so that consecutive draws share textures.
+        self._sync(self.forward, dict(sorted(fwd.items(), key=lambda kv: (
+            id(kv[0][1]), kv[0][2], id(kv[0][0])))))
         self._sync(self.casters, cast)
+        self.caster_corners = scene.corners(casters_only=True, items=items)
+        self.version = version
+        self.shadow_keys.clear()
+        return True
 
     def _sync(self, groups: dict, wanted: dict) -> None:
         for key in [k for k in groups if k not in wanted]:
@@ -217,8 +260,11 @@ class _SceneState:
         for key, mats in wanted.items():
             g = groups.get(key)
             if g is None:
-                g = groups[key] = _Group(self.ctx, key[0], key[1] if len(key) > 1 else None)
+                g = groups[key] = _Group(self.ctx, key[0], key[1], key[2])
             g.set_instances(np.concatenate(mats, axis=0))
+        ordered = {k: groups[k] for k in wanted}
+        groups.clear()
+        groups.update(ordered)
 
     def release(self) -> None:
         for g in [*self.forward.values(), *self.casters.values()]:
@@ -236,10 +282,31 @@ class Renderer:
     """
 
     def __init__(self, ctx: moderngl.Context | None = None, device_index: int | None = None):
+        # A context it created is made current around every call, so that several renderers
+        # (several contexts) in one process never draw with each other's objects; a context
+        # handed in (a window's) is the caller's to make current.
+        self._owns_ctx = ctx is None
+        self._released = False
+        self._graveyard = ReleaseQueue()
         self.ctx = ctx if ctx is not None else create_context(device_index)
+        with self._current():
+            self._setup()
+
+    def _current(self):
+        """Make this renderer's own context current (for a ``with`` block) and free what died
+        since the last call. Only made current, never released after: glcontext's exit does not
+        restore an outer block's context, so nested blocks would leave none current."""
+        if self._released:
+            raise GPUError("this Renderer was released; create a new one")
+        if self._owns_ctx:
+            self.ctx.mglo.__enter__()
+        self._graveyard.flush()
+        return contextlib.nullcontext()
+
+    def _setup(self) -> None:
         self.info = gpu_info(self.ctx)
         self.programs = ProgramCache(self.ctx)
-        self.resources = ResourceCache(self.ctx)
+        self.resources = ResourceCache(self.ctx, self._graveyard)
         self.frame_ubo = self.ctx.buffer(reserve=4 * 16 * 2 + 16)
         self.light_ubo = self.ctx.buffer(reserve=LIGHT_BLOCK_BYTES)
         self.shadow_ubo = self.ctx.buffer(reserve=SHADOW_BLOCK_BYTES)
@@ -251,18 +318,25 @@ class Renderer:
         self._targets: dict[tuple, moderngl.Framebuffer] = {}
         self._blur_vao = self.ctx.vertex_array(
             self.programs.get("common/fullscreen.vert", "shadow_mapping/moment_blur.frag"), [])
-        self._query = self.ctx.query(time=True)
+        # A ring of timer queries: a frame's GPU time is read a few frames later, when it is
+        # ready, so that timing does not stall the pipeline.
+        self._queries = [self.ctx.query(time=True) for _ in range(QUERIES_IN_FLIGHT)]
+        self._query_owner: list[FrameStats | None] = [None] * QUERIES_IN_FLIGHT
+        self._frame = 0
         # The first non-empty measurement of a time query reads 2^32 - 1 ns (seen with moderngl
-        # 5.13 on Mesa 22.3 llvmpipe); one throw-away round on a 1x1 target primes it.
+        # 5.13 on Mesa 22.3 llvmpipe); one throw-away round on a 1x1 target primes each.
         prime = self.ctx.simple_framebuffer((1, 1))
-        with self._query:
-            prime.use()
-            prime.clear()
-        _ = self._query.elapsed
+        for q in self._queries:
+            with q:
+                prime.use()
+                prime.clear()
+            _ = q.elapsed
         prime.release()
+        self._forward_programs: dict[tuple, moderngl.Program] = {}
         self.last_stats = FrameStats()
         self.last_views: list[ShadowView] = []
         self._light_views: dict[int, list[ShadowView]] = {}
+        self._atlas_owner: _SceneState | None = None
 
     # ----------------------------------------------------------------------------------------
     # public API
@@ -277,13 +351,18 @@ class Renderer:
         """
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light)
         w, h = _check_size(size)
-        fbo = self._target(w, h, settings.aov is AOV.COLOR)
-        self.render_to(fbo, scene, settings)
-        if settings.aov is AOV.COLOR:
+        with self._current():
+            fbo = self._target(w, h, settings.aov is AOV.COLOR)
+            self.render_to(fbo, scene, settings)
+            return self._read(fbo, settings.aov)
+
+    def _read(self, fbo: moderngl.Framebuffer, aov: AOV) -> np.ndarray:
+        w, h = fbo.size
+        if aov is AOV.COLOR:
             raw = fbo.read(components=3, dtype="f1", alignment=1)
             img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
         else:
-            comps = 3 if settings.aov is AOV.NORMAL else 1
+            comps = 3 if aov is AOV.NORMAL else 1
             raw = fbo.read(components=comps, dtype="f4")
             img = np.frombuffer(raw, dtype=np.float32).reshape(h, w, comps)
             if comps == 1:
@@ -299,8 +378,9 @@ class Renderer:
         if not views:
             raise InputError(f"light {light} of scene {scene.name!r} has no shadow map (it casts "
                              "no shadows, or shadows are off)")
-        depth = np.frombuffer(self._atlas.read(), dtype=np.float32).reshape(
-            self._atlas.height, self._atlas.width)
+        with self._current():
+            depth = np.frombuffer(self._atlas.read(), dtype=np.float32).reshape(
+                self._atlas.height, self._atlas.width)
         out = []
         for v in views:
             x, y, s = v.tile
@@ -313,6 +393,11 @@ class Renderer:
     def render_to(self, fbo: moderngl.Framebuffer, scene: Scene,
                   settings: RenderSettings = RenderSettings()) -> FrameStats:
         """Render into ``fbo`` (any framebuffer: offscreen, or a window's). Returns the stats."""
+        with self._current():
+            return self._render_to(fbo, scene, settings)
+
+    def _render_to(self, fbo: moderngl.Framebuffer, scene: Scene, settings: RenderSettings
+                   ) -> FrameStats:
         t0 = time.perf_counter()
         if not isinstance(scene, Scene):
             raise InputError(f"scene: expected a sjena Scene, got {type(scene).__name__}")
@@ -322,19 +407,75 @@ class Renderer:
         state = self._scenes.get(scene)
         if state is None:
             state = self._scenes[scene] = _SceneState(self.ctx)
-            weakref.finalize(scene, state.release)
+            weakref.finalize(scene, self._graveyard.put, state)
         state.update(scene)
-        stats = FrameStats()
+        slot = self._frame % QUERIES_IN_FLIGHT
+        self._frame += 1
+        if self._query_owner[slot] is not None:
+            self._query_owner[slot].resolve()  # read before the query is reused
+        stats = FrameStats(_query=self._queries[slot])
+        self._query_owner[slot] = stats
         w, h = fbo.size
-        with self._query:
+        with self._queries[slot]:
             filters = self._shadow_pass(scene, state, settings, w / h, stats)
             self._forward_pass(fbo, scene, state, settings, filters, stats)
         stats.cpu_ms = (time.perf_counter() - t0) * 1e3
-        stats.gpu_ms = self._query.elapsed / 1e6
         self.last_stats = stats
         return stats
 
+    def render_many(self, scene: Scene, cameras, size=(640, 480), aov: str | AOV = "color",
+                    normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0):
+        """Render ``scene`` from each camera in turn, yielding arrays as :meth:`render` returns
+        them, in order. Frames are pipelined: frame n is read back (asynchronously, into one of
+        two pixel buffers) while frame n + 1 renders, so the GPU never waits for Python. Shadow
+        maps of lights that did not change are rendered once."""
+        settings = RenderSettings(normal_mapping, shadows, aov, aov_light)
+        w, h = _check_size(size)
+        color = settings.aov is AOV.COLOR
+        comps = 3 if color or settings.aov is AOV.NORMAL else 1
+        dtype, itemsize = ("f1", 1) if color else ("f4", 4)
+        nbytes = w * h * comps * itemsize
+        with self._current():
+            fbo = self._target(w, h, color)
+            pbos = [self.ctx.buffer(reserve=nbytes, dynamic=True) for _ in range(2)]
+        original = scene.camera
+        pending: list[int] = []
+
+        def take(k: int) -> np.ndarray:
+            with self._current():
+                raw = pbos[k].read()
+            img = np.frombuffer(raw, dtype=np.uint8 if color else np.float32).reshape(h, w, comps)
+            img = img[::-1]
+            return np.ascontiguousarray(img if comps == 3 else img[:, :, 0])
+
+        try:
+            for n, cam in enumerate(cameras):
+                scene.camera = cam
+                with self._current():
+                    self._render_to(fbo, scene, settings)
+                    fbo.read_into(pbos[n % 2], components=comps, dtype=dtype, alignment=1)
+                pending.append(n % 2)
+                if len(pending) == 2:
+                    yield take(pending.pop(0))
+            while pending:
+                yield take(pending.pop(0))
+        finally:
+            scene.camera = original
+            with self._current():
+                for b in pbos:
+                    b.release()
+
     def release(self) -> None:
+        """Free every GPU object, and the context if this renderer created it."""
+        if self._released:
+            return
+        with self._current():
+            self._graveyard.flush()
+            self._release()
+        self._graveyard.closed = True
+        self._released = True
+
+    def _release(self) -> None:
         for state in list(self._scenes.values()):
             state.release()
         self._scenes.clear()
@@ -344,11 +485,13 @@ class Renderer:
                     a.release()
             fbo.release()
         self._targets.clear()
-        self.ctx.release()
+        if self._owns_ctx:
+            self.ctx.release()
 
     # ----------------------------------------------------------------------------------------
     # passes
-    def _plan_views(self, scene: Scene, settings: RenderSettings, aspect: float):
+    def _plan_views(self, scene: Scene, state: _SceneState, settings: RenderSettings,
+                    aspect: float):
         """Shadow views of every shadowed light, packed into one atlas."""
         shadowed = [i for i, light in enumerate(scene.lights)
                     if settings.shadows and light.casts_shadows]
@@ -364,23 +507,33 @@ class Renderer:
             sizes += [size] * n
             owners += [i] * n
         side, tiles = pack_atlas(sizes, limit)
-        casters = scene.caster_corners()
+        casters = state.caster_corners
         views: dict[int, list[ShadowView]] = {}
+        keys: dict[int, tuple] = {}
         for i in shadowed:
             light = scene.lights[i]
             own = [t for t, o in zip(tiles, owners, strict=True) if o == i]
             kind = light_type(light)
-            if kind is LightType.SPOT:
+            # What this light's maps depend on besides the scene graph (its version is checked
+            # by the caller): the light itself, its tiles, and for cascades the camera.
+            key = (kind, _value_key(light), tuple(own), side)
+            if kind is LightType.DIRECTIONAL:
+                key += (_value_key(scene.camera), round(aspect, 9))
+            keys[i] = key
+            cached = state.shadow_keys.get(i)
+            if cached is not None and cached[0] == key:
+                views[i] = cached[1]
+            elif kind is LightType.SPOT:
                 views[i] = spot_views(light, casters, own)
             elif kind is LightType.POINT:
                 views[i] = point_views(light, casters, own)
             else:
                 views[i] = cascade_views(light, scene.camera, aspect, casters, own)
-        return side, views
+        return side, views, keys
 
     def _shadow_pass(self, scene: Scene, state: _SceneState, settings: RenderSettings,
                      aspect: float, stats: FrameStats) -> set[ShadowFilter]:
-        side, views = self._plan_views(scene, settings, aspect)
+        side, views, keys = self._plan_views(scene, state, settings, aspect)
         self._light_views = views
         flat = [v for i in sorted(views) for v in views[i]]
         self.last_views = flat
@@ -392,27 +545,33 @@ class Renderer:
         self.light_ubo.write(pack_lights(scene.lights, assigned, MAX_RECEIVER_SLOPE))
         filters = {scene.lights[i].shadow.filter for i in views}
         moments = ShadowFilter.EVSM in filters
+        reallocated = self._atlas is None or self._atlas.size != (side, side) or (
+            moments and self._moments is None)
         atlas_fbo = self._ensure_atlas(side, moments)
-        if not flat:
-            return filters
+        stats.shadow_maps = len(flat)
+        if reallocated or self._atlas_owner is not state:
+            state.shadow_keys.clear()  # the atlas holds nothing of this scene's
+        stale = [i for i in sorted(views)
+                 if state.shadow_keys.get(i, (None,))[0] != keys[i]]
+        if not stale:
+            return filters  # every map is as the last frame left it
         ctx = self.ctx
         atlas_fbo.use()
-        atlas_fbo.clear(depth=1.0)  # unrendered texels are "far": lit
-        if moments:  # likewise the moments of each tile: those of the far plane, d = 1
-            for i in views:
-                pos, neg = (float(np.exp(c)) for c in scene.lights[i].shadow.evsm_exponents)
-                for v in views[i]:
-                    x, y, s = v.tile
-                    atlas_fbo.clear(pos, pos * pos, -1.0 / neg, 1.0 / (neg * neg),
-                                    viewport=(x, y, s, s))
         prog = self.programs.get("shadow_mapping/shadow_depth.vert",
                                  "shadow_mapping/shadow_depth.frag", {"SHADOW_MOMENTS": moments})
         ctx.enable_only(moderngl.DEPTH_TEST)
-        for i in sorted(views):
+        for i in stale:
             light = scene.lights[i]
             ctx.polygon_offset = (light.shadow.slope_scale, light.shadow.offset_units)
             for view in views[i]:
                 x, y, s = view.tile
+                # Unrendered texels are "far": lit; likewise the moments of the far plane, d = 1.
+                if moments:
+                    pos, neg = (float(np.exp(c)) for c in light.shadow.evsm_exponents)
+                    atlas_fbo.clear(pos, pos * pos, -1.0 / neg, 1.0 / (neg * neg), depth=1.0,
+                                    viewport=(x, y, s, s))
+                else:
+                    atlas_fbo.clear(depth=1.0, viewport=(x, y, s, s))
                 ctx.viewport = (x, y, s, s)
                 prog["u_clip_from_world"].write(
                     view.clip_from_world.T.astype(np.float32).tobytes())
@@ -424,10 +583,12 @@ class Renderer:
                     vao = group.vao(prog, self.resources.mesh(group.mesh))
                     vao.render(moderngl.TRIANGLES, instances=group.count)
                     stats.draw_calls += 1
+                stats.shadow_maps_rendered += 1
+            state.shadow_keys[i] = (keys[i], views[i])
         ctx.polygon_offset = (0.0, 0.0)
+        self._atlas_owner = state
         if moments:
-            self._blur_moments(scene, views)
-        stats.shadow_maps = len(flat)
+            self._blur_moments(scene, {i: views[i] for i in stale})
         return filters
 
     def _blur_moments(self, scene: Scene, views: dict[int, list[ShadowView]]) -> None:
@@ -482,12 +643,41 @@ class Renderer:
                  if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
             sampler.use(UNIT_MOMENT_ATLAS)
 
+        prog = self._forward_program(settings, filters)
+        for group in state.forward.values():
+            mat = group.material
+            _set(prog, "u_ambient", mat.ambient)
+            _set(prog, "u_diffuse", mat.diffuse)
+            _set(prog, "u_specular", mat.specular)
+            _set(prog, "u_shininess", mat.shininess)
+            _set(prog, "u_uv_scale", mat.uv_scale)
+            _set(prog, "u_has_color_map", mat.color_map is not None)
+            if mat.color_map is not None:
+                self.resources.texture(mat.color_map).use(UNIT_COLOR_MAP)
+            normal_mapping.bind(prog, mat, self.resources, UNIT_NORMAL_MAP,
+                                settings.normal_mapping)
+            if group.mirrored:
+                ctx.front_face = "cw"
+            vao = group.vao(prog, self.resources.mesh(group.mesh))
+            vao.render(moderngl.TRIANGLES, instances=group.count)
+            if group.mirrored:
+                ctx.front_face = "ccw"
+            stats.draw_calls += 1
+
+    def _forward_program(self, settings: RenderSettings, filters) -> moderngl.Program:
+        """The forward program of a frame's variant, compiled once (looked up by a short key,
+        so the per-frame cost does not include building and sorting define dicts)."""
+        mask = sum(1 << int(f) for f in filters)
+        key = (settings.normal_mapping, settings.aov, settings.aov_light, mask)
+        prog = self._forward_programs.get(key)
+        if prog is not None:
+            return prog
         defines = {
             "MAX_LIGHTS": MAX_LIGHTS,
             "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS,
             "NORMAL_MAPPING": settings.normal_mapping,
             "SHADOWS": bool(filters),
-            "SHADOW_FILTERS": sum(1 << int(f) for f in filters),
+            "SHADOW_FILTERS": mask,
             "AOV_LIGHT": settings.aov_light,
             **SHADER_CONSTANTS,
             **{f"SHADOW_FILTER_{f.name}": int(f) for f in ShadowFilter},
@@ -504,21 +694,8 @@ class Renderer:
                            ("u_normal_map", UNIT_NORMAL_MAP), ("u_shadow_depth", UNIT_SHADOW_DEPTH),
                            ("u_moment_atlas", UNIT_MOMENT_ATLAS)):
             _set(prog, name, unit)
-        for group in state.forward.values():
-            mat = group.material
-            _set(prog, "u_ambient", mat.ambient)
-            _set(prog, "u_diffuse", mat.diffuse)
-            _set(prog, "u_specular", mat.specular)
-            _set(prog, "u_shininess", mat.shininess)
-            _set(prog, "u_uv_scale", mat.uv_scale)
-            _set(prog, "u_has_color_map", mat.color_map is not None)
-            if mat.color_map is not None:
-                self.resources.texture(mat.color_map).use(UNIT_COLOR_MAP)
-            normal_mapping.bind(prog, mat, self.resources, UNIT_NORMAL_MAP,
-                                settings.normal_mapping)
-            vao = group.vao(prog, self.resources.mesh(group.mesh))
-            vao.render(moderngl.TRIANGLES, instances=group.count)
-            stats.draw_calls += 1
+        self._forward_programs[key] = prog
+        return prog
 
     # ----------------------------------------------------------------------------------------
     # targets
@@ -568,6 +745,11 @@ class Renderer:
             fbo = self._targets[key] = self.ctx.framebuffer(
                 [attachment], self.ctx.depth_renderbuffer((w, h)))
         return fbo
+
+
+def _value_key(obj) -> tuple:
+    """A hashable snapshot of a light's or camera's fields, to tell whether it changed."""
+    return tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:

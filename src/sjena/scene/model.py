@@ -17,6 +17,54 @@ from ..errors import InputError
 from ..render.shadow_mapping import CascadeSettings, ShadowSettings
 from . import transforms as tf
 
+# --- change tracking ------------------------------------------------------------------------
+# Renderers keep GPU copies of the scene graph (instance buffers, shadow maps). Rather than
+# compare the whole graph every frame (Python work growing with the object count), every change
+# made through the API bumps one counter: assigning a Node field, or adding/removing nodes. A
+# renderer resyncs only when the counter moved. Numpy arrays edited in place are not seen: assign
+# a new array, or call Scene.touch(). Meshes and textures are treated as immutable once drawn.
+_geometry_version = 0
+
+
+def geometry_version() -> int:
+    """A number that changes whenever any scene graph changes (see :meth:`Scene.touch`)."""
+    return _geometry_version
+
+
+def _touch() -> None:
+    global _geometry_version
+    _geometry_version += 1
+
+
+class TrackedList(list):
+    """A list that reports mutation, so ``scene.nodes.append(node)`` is seen by renderers."""
+
+    def _changed(name):  # noqa: N805 (a decorator factory used in the class body only)
+        def method(self, *args, **kwargs):
+            out = getattr(list, name)(self, *args, **kwargs)
+            _touch()
+            return out
+        method.__name__ = name
+        return method
+
+    for _name in ("append", "extend", "insert", "pop", "remove", "clear", "sort", "reverse",
+                  "__setitem__", "__delitem__", "__iadd__", "__imul__"):
+        locals()[_name] = _changed(_name)
+    del _name, _changed
+
+
+class _Tracked:
+    """Assigning one of ``_tracked`` bumps the geometry version; lists become TrackedLists."""
+
+    _tracked: frozenset = frozenset()
+
+    def __setattr__(self, name, value):
+        if name in self._tracked:
+            if type(value) is list:
+                value = TrackedList(value)
+            _touch()
+        object.__setattr__(self, name, value)
+
 
 def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=False):
     if value is None:
@@ -563,7 +611,7 @@ class Camera:
 
 
 @dataclass(eq=False)
-class Node:
+class Node(_Tracked):
     """A transform in the scene graph, optionally drawing ``mesh`` with ``material``.
 
     ``transform`` is the node's ``parent_from_local`` 4x4 matrix. ``instances``, if given, is a
@@ -579,6 +627,9 @@ class Node:
     casts_shadows: bool = True
     instances: np.ndarray | None = None
     name: str = "node"
+
+    _tracked = frozenset({"mesh", "material", "transform", "children", "casts_shadows",
+                          "instances"})
 
     def __post_init__(self) -> None:
         t = np.asarray(self.transform, dtype=np.float64)
@@ -616,8 +667,13 @@ class DrawItem:
 
 
 @dataclass(eq=False)
-class Scene:
-    """Nodes, lights and a camera. ``background`` is linear RGB."""
+class Scene(_Tracked):
+    """Nodes, lights and a camera. ``background`` is linear RGB.
+
+    Renderers see changes made by assignment (``node.transform = m``, ``scene.camera = c``) and
+    list operations (``scene.nodes.append(n)``); after editing an array in place, call
+    :meth:`touch`. Lights and the camera are compared by value each frame.
+    """
 
     nodes: list[Node] = field(default_factory=list)
     lights: list[Light] = field(default_factory=list)
@@ -625,12 +681,19 @@ class Scene:
     background: tuple = (0.02, 0.02, 0.025)
     name: str = "scene"
 
+    _tracked = frozenset({"nodes"})
+
     def __post_init__(self) -> None:
         self.background = _vec("scene.background", self.background, 3, 0.0)
 
     def add(self, node: Node) -> Node:
         self.nodes.append(node)
         return node
+
+    @staticmethod
+    def touch() -> None:
+        """Tell renderers that something changed in place (a transform array edited, say)."""
+        _touch()
 
     def draw_items(self) -> list[DrawItem]:
         """Flatten the node hierarchy into world-space draw items."""
@@ -648,16 +711,26 @@ class Scene:
             walk(n, np.eye(4))
         return out
 
-    def corners(self, casters_only: bool = False) -> np.ndarray:
-        """World-space corners (N, 3) of every drawn instance's object-space bounding box."""
+    def corners(self, casters_only: bool = False, items: list[DrawItem] | None = None
+                ) -> np.ndarray:
+        """World points bounding everything drawn: the corners of each instance's box, or, for
+        an item of more than 64 instances, the corners of the box around all of them (8 points
+        rather than 8 per instance, which is what frustum fitting can afford)."""
         out = [np.zeros((0, 3))]
-        for item in self.draw_items():
+        for item in self.draw_items() if items is None else items:
             if casters_only and not item.casts_shadows:
                 continue
             a, b = item.mesh.bounds()
+            m = item.world_from_object
+            if len(m) > 64:
+                # World box of each instance (Arvo 1990: centre + |M| * half extent), then union.
+                centre, half = (a + b) / 2, (b - a) / 2
+                c = m[:, :3, :3] @ centre + m[:, :3, 3]
+                e = np.abs(m[:, :3, :3]) @ half
+                a, b = (c - e).min(axis=0), (c + e).max(axis=0)
+                m = np.eye(4)[None]
             corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1])
                                 for z in (a[2], b[2])])
-            m = item.world_from_object
             w = np.einsum("kij,nj->kni", m[:, :3, :3], corners) + m[:, None, :3, 3]
             out.append(w.reshape(-1, 3))
         return np.concatenate(out)

@@ -1,0 +1,113 @@
+"""What the renderer keeps between frames, and that keeping it never changes a pixel."""
+
+import dataclasses
+
+import numpy as np
+
+from sjena import DirectionalLight, ShadowSettings
+from sjena.geometry.primitives import cube
+from sjena.scene import transforms as tf
+from sjena.scene.builtin import shadows
+from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
+
+
+def test_shadow_maps_are_rendered_only_when_their_inputs_change(renderer):
+    scene = shadows()
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 1
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 0  # nothing changed
+    scene.camera = dataclasses.replace(scene.camera, eye=(9.0, 7.0, 11.0))
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 0  # a spot light's map ignores the camera
+    scene.nodes[1].transform = tf.translation((0.3, 0.5, 0.0))
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 1  # a caster moved
+    scene.lights[0].position = (-6.0, 6.5, 4.0)
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 1  # the light moved
+    scene.nodes[1].transform[0, 3] = 1.0  # in place: invisible until touched
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 0
+    scene.touch()
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 1
+
+
+def test_cascades_follow_the_camera(renderer):
+    scene = shadows()
+    scene.lights = [DirectionalLight(direction=(1, -1, -0.5), shadow=ShadowSettings(
+        map_size=256))]
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 4
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 0
+    scene.camera = dataclasses.replace(scene.camera, eye=(12.0, 7.0, 9.0))
+    renderer.render(scene, (64, 48))
+    assert renderer.last_stats.shadow_maps_rendered == 4
+
+
+def test_reused_maps_give_the_same_pixels_as_fresh_ones(renderer):
+    from sjena import Renderer
+
+    scene = shadows()
+    renderer.render(scene, (96, 64))
+    scene.camera = dataclasses.replace(scene.camera, eye=(8.0, 6.0, 12.0))
+    reused = renderer.render(scene, (96, 64))
+    fresh = Renderer().render(scene, (96, 64))
+    assert np.array_equal(reused, fresh)
+
+
+def test_two_scenes_do_not_share_stale_maps(renderer):
+    a, b = shadows(), shadows()
+    b.lights[0].position = (6.0, 6.0, -4.0)
+    va = renderer.render(a, (96, 64), aov="visibility")
+    vb = renderer.render(b, (96, 64), aov="visibility")
+    assert renderer.last_stats.shadow_maps_rendered == 1
+    assert not np.array_equal(va, vb)
+    assert np.array_equal(renderer.render(a, (96, 64), aov="visibility"), va)
+
+
+def test_render_many_equals_render_frame_by_frame(renderer):
+    scene = shadows()
+    cams = [dataclasses.replace(scene.camera, eye=(10 * np.cos(t), 7.0, 10 * np.sin(t)))
+            for t in np.linspace(0.2, 1.4, 5)]
+    for aov in ("color", "visibility", "normal"):
+        many = list(renderer.render_many(scene, cams, (80, 60), aov=aov))
+        one = []
+        for c in cams:
+            scene.camera = c
+            one.append(renderer.render(scene, (80, 60), aov=aov))
+        assert len(many) == 5
+        for m, o in zip(many, one, strict=True):
+            assert m.dtype == o.dtype and np.array_equal(m, o)
+
+
+def test_mirrored_instances_keep_their_outside(renderer):
+    """A cube scaled by -1 in x is the same cube: it must look the same, not inside-out."""
+    def scene(mirror):
+        light = SpotLight.aimed((3, 4, 2), (0, 0, 0), outer_cone_deg=60, casts_shadows=False)
+        m = tf.scaling((-1, 1, 1)) if mirror else np.eye(4)
+        node = Node(cube(1.0), Material(diffuse=(0.7, 0.5, 0.3)), m @ tf.rotation((0, 1, 0), 25))
+        return Scene([node], [light], Camera(eye=(2, 1.6, 2.5), target=(0, 0, 0)))
+    plain = renderer.render(scene(False), (80, 60)).astype(int)
+    mirrored = renderer.render(scene(True), (80, 60)).astype(int)
+    # The mirror image of a rotated cube is the cube rotated the other way; compare silhouettes
+    # (the count of covered pixels) and brightness, which culling the wrong faces would change.
+    cover = lambda img: (img.sum(axis=-1) > 30).sum()  # noqa: E731
+    assert abs(cover(plain) - cover(mirrored)) < 0.02 * cover(plain)
+    assert mirrored.max() > 100
+
+
+def test_several_renderers_interleave(renderer):
+    from sjena import Renderer
+
+    scene = shadows()
+    a = renderer.render(scene, (64, 48))
+    other = Renderer()
+    b = other.render(shadows(), (64, 48))
+    assert np.array_equal(renderer.render(scene, (64, 48)), a)
+    assert np.array_equal(a, b)
+    other.release()
+    other.release()  # twice is harmless
+    assert np.array_equal(renderer.render(scene, (64, 48)), a)
