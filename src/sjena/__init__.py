@@ -40,13 +40,15 @@ def default_renderer() -> Renderer:
     return _default_renderer
 
 
-def load_scene(name_or_scene: str | Scene) -> Scene:
-    """A built-in scene by name (see ``sjena scenes``), or the scene itself."""
+def load_scene(name_or_scene) -> Scene:
+    """A built-in scene by name (see ``sjena scenes``), a scene file (``.toml``) or a model
+    (``.gltf``, ``.glb``, ``.obj``; framed by a default camera and headlight) by path, or the
+    scene itself."""
     if isinstance(name_or_scene, Scene):
         return name_or_scene
-    from .scene.builtin import load
+    from .scene.scenefile import load_any
 
-    return load(name_or_scene)
+    return load_any(name_or_scene)[0]
 
 
 def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",

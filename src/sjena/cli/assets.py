@@ -78,3 +78,24 @@ def height(normal_file, output, convention):
     h, relief = height_from_normals(normals_from_image(img, convention, normal_file))
     write_atomic(out, encode_height_png(h))
     click.echo(f"wrote {out} ({h.shape[1]}x{h.shape[0]}, relief {relief:.4g} texels)")
+
+
+def scene_with_defaults(scene_arg: str, size: str, aov: str, no_normal_map: bool,
+                        no_shadows: bool):
+    """Load SCENE (built-in name, scene file or model) for `sjena render`, and apply a scene
+    file's ``[render]`` table to the options the command line left at their defaults.
+
+    Returns ``(scene, size, aov, no_normal_map, no_shadows)``.
+    """
+    from click.core import ParameterSource
+
+    from ..scene.scenefile import load_any
+
+    scene, defaults = load_any(scene_arg)
+    ctx = click.get_current_context()
+    if ctx.get_parameter_source("size") is ParameterSource.DEFAULT:
+        size = "{}x{}".format(*defaults.size)
+    if ctx.get_parameter_source("aov") is ParameterSource.DEFAULT:
+        aov = defaults.aov
+    return (scene, size, aov, no_normal_map or not defaults.normal_mapping,
+            no_shadows or not defaults.shadows)

@@ -97,9 +97,11 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
     """Render SCENE (a built-in name, see `sjena scenes`) to OUTPUT."""
     from ..render.output import check_output_path, save
 
-    w, h = _parse_size(size)
     out = check_output_path(output)
-    sc = _configure(_load(scene), shadow_map_size, shadow_filter, pcf_radius)
+    loaded, size, aov, no_normal_map, no_shadows = scene_with_defaults(
+        scene, size, aov, no_normal_map, no_shadows)
+    w, h = _parse_size(size)
+    sc = _configure(loaded, shadow_map_size, shadow_filter, pcf_radius)
     img = _renderer(device).render(sc, (w, h), aov=aov, normal_mapping=not no_normal_map,
                                    shadows=not no_shadows)
     save(out, img, aov, far=sc.camera.far)
@@ -234,7 +236,7 @@ def batch(job, workers, devices, ray_address, batch_size, ray_files, verify, pro
                          progress, report_path)
 
 
-from .assets import height, normalmap  # noqa: E402 (asset commands live in their own module)
+from .assets import height, normalmap, scene_with_defaults  # noqa: E402 (in their own module)
 
 cli.add_command(normalmap)
 cli.add_command(height)

@@ -1,0 +1,25 @@
+"""Importers for users' models: glTF 2.0 (:mod:`.gltf`) and Wavefront OBJ + MTL (:mod:`.obj`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+
+#: File suffixes :func:`load_model` reads, with the importer of each.
+MODEL_SUFFIXES = (".gltf", ".glb", ".obj")
+
+
+def load_model(path: str | Path):
+    """A :class:`~sjena.scene.Scene` of the model file's meshes and materials (no lights or
+    camera), by suffix: .gltf / .glb (glTF 2.0) or .obj (with its .mtl)."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix in (".gltf", ".glb"):
+        from .gltf import load
+    elif suffix == ".obj":
+        from .obj import load
+    else:
+        raise InputError(f"{p}: unsupported model format {p.suffix or '(none)'!r}; expected "
+                         f"one of {', '.join(MODEL_SUFFIXES)}")
+    return load(p)

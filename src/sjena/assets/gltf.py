@@ -1,0 +1,721 @@
+"""glTF 2.0 import (.gltf with .bin or data URIs, .glb) through pygltflib.
+
+What is read (docs/assets.md has the full support matrix): the default scene's node hierarchy
+(matrix or TRS), meshes and their triangle primitives (triangles, strips and fans), indices,
+POSITION, NORMAL (flat normals where missing, as the specification requires), TEXCOORD_n,
+TANGENT with its handedness w (MikkTSpace tangents generated where missing and a normal map needs
+them, as the specification recommends), the metallic-roughness material's base colour (factor and
+sRGB texture) mapped onto sjena's Blinn-Phong material, the normal texture with its scale,
+samplers (wrap, filters) and KHR_texture_transform.
+
+Conventions: glTF's texture coordinates have v down (v = 0 at the top of the image), sjena's v
+up, so v is flipped on import, u kept; a glTF tangent frame (bitangent = w * cross(N, T) pointing
+up the image) is sjena's frame unchanged. Generated tangents are computed on the flipped uvs,
+which is MikkTSpace in the image-up convention that Blender and the glTF sample models use.
+
+Every problem with the file is an :class:`~sjena.errors.InputError` whose message starts with the
+file name and the JSON key path, e.g. ``model.glb: accessors[3].type: expected VEC3 for
+meshes[0].primitives[0].attributes.POSITION, got 'VEC2'``.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import io
+import json
+import math
+import struct
+import urllib.parse
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, UnidentifiedImageError
+
+from ..errors import InputError
+from ..geometry.tangents import generate_tangents, split_mirrored_vertices
+from ..scene.model import (
+    ColorSpace,
+    Filter,
+    Material,
+    Mesh,
+    Node,
+    Scene,
+    Texture,
+    Wrap,
+)
+
+GLB_MAGIC = b"glTF"
+GLB_CHUNK_JSON = 0x4E4F534A
+GLB_CHUNK_BIN = 0x004E4942
+
+_COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
+               5125: np.uint32, 5126: np.float32}
+_COMPONENT_NAMES = {5120: "BYTE", 5121: "UNSIGNED_BYTE", 5122: "SHORT", 5123: "UNSIGNED_SHORT",
+                    5125: "UNSIGNED_INT", 5126: "FLOAT"}
+_WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+_WRAPS = {10497: Wrap.REPEAT, 33071: Wrap.CLAMP, 33648: Wrap.MIRROR}
+_MAG = {9728: Filter.NEAREST, 9729: Filter.LINEAR}
+# minFilter -> (filter within a level, filter between levels or None: no mipmaps)
+_MIN = {9728: (Filter.NEAREST, None), 9729: (Filter.LINEAR, None),
+        9984: (Filter.NEAREST, Filter.NEAREST), 9985: (Filter.LINEAR, Filter.NEAREST),
+        9986: (Filter.NEAREST, Filter.LINEAR), 9987: (Filter.LINEAR, Filter.LINEAR)}
+_TRIANGLES, _TRIANGLE_STRIP, _TRIANGLE_FAN = 4, 5, 6
+#: Extensions this importer implements; a file that *requires* any other cannot be shown right.
+SUPPORTED_EXTENSIONS = frozenset({"KHR_texture_transform"})
+#: glTF v-down uvs <-> sjena v-up uvs, as an affine 3x3 (its own inverse).
+_FLIP_V = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
+#: Blinn-Phong specular reflectance of a dielectric (F0 of an index of refraction of 1.5).
+DIELECTRIC_F0 = 0.04
+
+
+@dataclass(frozen=True)
+class _Accessor:
+    index: int
+    data: np.ndarray  # (count, width), the component type's dtype (or float64 if normalised)
+
+
+class _File:
+    """One parsed glTF document with its buffers, and the error helper that names the file."""
+
+    def __init__(self, path: Path):
+        import pygltflib
+
+        self.path = path
+        self.name = path.name
+        try:
+            raw = path.read_bytes()
+        except OSError as e:
+            raise InputError(f"{path}: cannot read ({e.strerror})") from None
+        self.blob: bytes | None = None
+        if raw[:4] == GLB_MAGIC:
+            text, self.blob = self._glb_chunks(raw)
+        else:
+            try:
+                text = raw.decode("utf-8-sig")
+            except UnicodeDecodeError:
+                raise self.error("", "not a glTF file: neither a .glb container nor UTF-8 "
+                                 "JSON") from None
+        try:
+            doc = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise self.error("", f"invalid JSON at line {e.lineno} column {e.colno}: "
+                             f"{e.msg}") from None
+        if not isinstance(doc, dict):
+            raise self.error("", f"expected a JSON object, got {type(doc).__name__}")
+        asset = doc.get("asset")
+        version = asset.get("version") if isinstance(asset, dict) else None
+        if not isinstance(version, str) or not version.startswith("2."):
+            raise self.error("asset.version", f"expected \"2.x\" (glTF 2.0), got {version!r}")
+        required = doc.get("extensionsRequired", [])
+        if not isinstance(required, list):
+            raise self.error("extensionsRequired", "expected an array of names")
+        for i, ext in enumerate(required):
+            if ext not in SUPPORTED_EXTENSIONS:
+                raise self.error(f"extensionsRequired[{i}]", f"extension {ext!r} is required by "
+                                 f"the file but not supported (supported: "
+                                 f"{', '.join(sorted(SUPPORTED_EXTENSIONS))})")
+        self.json = doc
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self.gltf = pygltflib.GLTF2.from_json(text, infer_missing=True)
+        except Exception as e:  # dataclasses_json raises whatever the field type's parser does
+            raise self.error("", f"not a valid glTF 2.0 document ({type(e).__name__}: {e})"
+                             ) from None
+        self._buffers: dict[int, bytes] = {}
+
+    def error(self, key: str, message: str) -> InputError:
+        return InputError(f"{self.name}: {key}: {message}" if key else f"{self.name}: {message}")
+
+    def _glb_chunks(self, raw: bytes) -> tuple[str, bytes | None]:
+        """The JSON text and BIN chunk of a GLB container, checked against the file's length
+        (glTF 2.0 specification, section 4.4 "Binary glTF layout")."""
+        if len(raw) < 12:
+            raise self.error("", f"truncated GLB: {len(raw)} bytes, the header alone is 12")
+        _, version, length = struct.unpack_from("<4sII", raw, 0)
+        if version != 2:
+            raise self.error("", f"GLB container version {version}; expected 2")
+        if length != len(raw):
+            raise self.error("", f"truncated or padded GLB: the header says {length} bytes, "
+                             f"the file has {len(raw)}")
+        offset, text, blob = 12, None, None
+        while offset < length:
+            if offset + 8 > length:
+                raise self.error("", f"truncated GLB: chunk header at byte {offset} runs past "
+                                 "the end")
+            chunk_len, chunk_type = struct.unpack_from("<II", raw, offset)
+            start = offset + 8
+            if start + chunk_len > length:
+                raise self.error("", f"truncated GLB: chunk at byte {offset} declares "
+                                 f"{chunk_len} bytes, {length - start} remain")
+            data = raw[start:start + chunk_len]
+            if chunk_type == GLB_CHUNK_JSON and text is None:
+                try:
+                    text = data.decode("utf-8")
+                except UnicodeDecodeError:
+                    raise self.error("", "GLB JSON chunk is not UTF-8") from None
+            elif chunk_type == GLB_CHUNK_BIN and blob is None:
+                blob = data
+            offset = start + chunk_len
+        if text is None:
+            raise self.error("", "GLB has no JSON chunk")
+        return text, blob
+
+    # ---------------------------------------------------------------------------------------
+    def items(self, key: str) -> list:
+        value = getattr(self.gltf, key) or []
+        return value
+
+    def item(self, key: str, index, where: str):
+        items = self.items(key)
+        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(items):
+            raise self.error(where, f"expected an index into {key} (0..{len(items) - 1}), got "
+                             f"{index!r}")
+        return items[index]
+
+    def buffer(self, index: int, where: str) -> bytes:
+        if index in self._buffers:
+            return self._buffers[index]
+        buf = self.item("buffers", index, where)
+        key = f"buffers[{index}]"
+        if buf.uri is None:
+            if self.blob is None:
+                raise self.error(f"{key}.uri", "missing, and there is no GLB binary chunk")
+            data = self.blob
+        else:
+            data = self.uri_bytes(buf.uri, f"{key}.uri", "buffer")
+        length = buf.byteLength
+        if isinstance(length, bool) or not isinstance(length, int) or length < 1:
+            raise self.error(f"{key}.byteLength", f"expected an integer >= 1, got {length!r}")
+        if len(data) < length:
+            raise self.error(f"{key}.byteLength", f"is {length} but only {len(data)} bytes are "
+                             "there (truncated file?)")
+        self._buffers[index] = data
+        return data
+
+    def uri_bytes(self, uri, key: str, what: str) -> bytes:
+        if not isinstance(uri, str):
+            raise self.error(key, f"expected a string, got {uri!r}")
+        if uri.startswith("data:"):
+            head, sep, payload = uri.partition(",")
+            if not sep or not head.endswith(";base64"):
+                raise self.error(key, "expected a base64 data URI (data:...;base64,...)")
+            try:
+                return base64.b64decode(payload, validate=True)
+            except (binascii.Error, ValueError):
+                raise self.error(key, "data URI holds invalid base64") from None
+        target = self.path.parent / urllib.parse.unquote(uri)
+        try:
+            return target.read_bytes()
+        except FileNotFoundError:
+            raise self.error(key, f"{what} file {uri!r} not found (looked for {target})"
+                             ) from None
+        except OSError as e:
+            raise self.error(key, f"cannot read {what} file {uri!r} ({e.strerror})") from None
+
+    def view_bytes(self, index: int, where: str) -> tuple[bytes, int, int, int | None]:
+        """(buffer, start, length, byteStride) of bufferViews[index], bounds-checked."""
+        view = self.item("bufferViews", index, where)
+        key = f"bufferViews[{index}]"
+        data = self.buffer(view.buffer, f"{key}.buffer")
+        start = _nonneg_int(self, f"{key}.byteOffset", view.byteOffset or 0)
+        length = _nonneg_int(self, f"{key}.byteLength", view.byteLength)
+        if start + length > len(data):
+            raise self.error(key, f"bytes {start}..{start + length} run past the end of "
+                             f"buffers[{view.buffer}] ({len(data)} bytes)")
+        stride = view.byteStride
+        if stride is not None and (not isinstance(stride, int) or not 4 <= stride <= 252):
+            raise self.error(f"{key}.byteStride", f"expected an integer in [4, 252], got "
+                             f"{stride!r}")
+        return data, start, length, stride
+
+    def accessor(self, index, where: str, types: tuple[str, ...], components: tuple[int, ...],
+                 allow_normalized: bool = False) -> _Accessor:
+        acc = self.item("accessors", index, where)
+        key = f"accessors[{index}]"
+        if acc.type not in types:
+            raise self.error(f"{key}.type", f"expected {' or '.join(types)} for {where}, got "
+                             f"{acc.type!r}")
+        if acc.componentType not in components:
+            names = " or ".join(_COMPONENT_NAMES[c] for c in components)
+            got = _COMPONENT_NAMES.get(acc.componentType, acc.componentType)
+            raise self.error(f"{key}.componentType", f"expected {names} for {where}, got {got}")
+        if acc.normalized and not allow_normalized:
+            raise self.error(f"{key}.normalized", f"must be false for {where}")
+        count = _nonneg_int(self, f"{key}.count", acc.count)
+        dtype = np.dtype(_COMPONENTS[acc.componentType]).newbyteorder("<")
+        width = _WIDTHS[acc.type]
+        if acc.bufferView is None:
+            data = np.zeros((count, width), dtype=dtype)
+        else:
+            data = self._read_view(acc, key, count, width, dtype)
+        if acc.sparse is not None:
+            data = self._apply_sparse(acc, key, data, width, dtype)
+        if acc.normalized:
+            # glTF 2.0 section 3.11: normalised integers map to [0, 1] or [-1, 1].
+            info = np.iinfo(dtype)
+            data = np.maximum(data.astype(np.float64) / info.max, -1.0)
+        if data.dtype.kind == "f" and not np.isfinite(data).all():
+            raise self.error(key, f"holds NaN or infinity ({where})")
+        return _Accessor(index, data)
+
+    def _read_view(self, acc, key, count, width, dtype) -> np.ndarray:
+        buf, start, length, stride = self.view_bytes(acc.bufferView, f"{key}.bufferView")
+        offset = _nonneg_int(self, f"{key}.byteOffset", acc.byteOffset or 0)
+        elem = dtype.itemsize * width
+        stride = stride or elem
+        if offset % dtype.itemsize:
+            raise self.error(f"{key}.byteOffset", f"{offset} is not a multiple of the "
+                             f"component size {dtype.itemsize}")
+        if count and offset + stride * (count - 1) + elem > length:
+            raise self.error(key, f"{count} elements of {elem} bytes (stride {stride}) from byte "
+                             f"{offset} overrun bufferViews[{acc.bufferView}] ({length} bytes)")
+        if count == 0:
+            return np.zeros((0, width), dtype=dtype)
+        return np.ndarray((count, width), dtype=dtype, buffer=buf, offset=start + offset,
+                          strides=(stride, dtype.itemsize)).copy()
+
+    def _apply_sparse(self, acc, key, data, width, dtype) -> np.ndarray:
+        sp = acc.sparse
+        k = f"{key}.sparse"
+        n = _nonneg_int(self, f"{k}.count", sp.count)
+        ind = sp.indices
+        idt = _COMPONENTS.get(ind.componentType)
+        if idt not in (np.uint8, np.uint16, np.uint32):
+            raise self.error(f"{k}.indices.componentType", "expected UNSIGNED_BYTE, "
+                             "UNSIGNED_SHORT or UNSIGNED_INT")
+        idt = np.dtype(idt).newbyteorder("<")
+        rows = self._sparse_part(f"{k}.indices", ind.bufferView, ind.byteOffset, n, 1, idt)
+        vals = self._sparse_part(f"{k}.values", sp.values.bufferView, sp.values.byteOffset, n,
+                                 width, dtype)
+        rows = rows[:, 0].astype(np.int64)
+        if rows.size and (rows.max() >= len(data) or np.any(np.diff(rows) <= 0)):
+            raise self.error(f"{k}.indices", f"expected strictly increasing indices below "
+                             f"{len(data)}")
+        data = data.copy()
+        data[rows] = vals
+        return data
+
+    def _sparse_part(self, key, view, offset, count, width, dtype) -> np.ndarray:
+        buf, start, length, _ = self.view_bytes(view, f"{key}.bufferView")
+        offset = _nonneg_int(self, f"{key}.byteOffset", offset or 0)
+        size = count * width * dtype.itemsize
+        if offset + size > length:
+            raise self.error(key, f"{size} bytes from byte {offset} overrun bufferViews[{view}]")
+        return np.frombuffer(buf, dtype=dtype, count=count * width, offset=start + offset
+                             ).reshape(count, width)
+
+
+def _nonneg_int(f: _File, key: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise f.error(key, f"expected an integer >= 0, got {value!r}")
+    return value
+
+
+def _numbers(f: _File, key: str, value, n: int, default) -> np.ndarray:
+    if value is None:
+        return np.asarray(default, dtype=np.float64)
+    ok = isinstance(value, list) and len(value) == n and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        for v in value)
+    if not ok:
+        raise f.error(key, f"expected {n} finite numbers, got {value!r}")
+    return np.asarray(value, dtype=np.float64)
+
+
+# -------------------------------------------------------------------------------------------
+# transforms
+
+
+def _node_matrix(f: _File, node, key: str) -> np.ndarray:
+    if node.matrix is not None and node.matrix != [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0,
+                                                   0, 0, 0, 1]:
+        m = _numbers(f, f"{key}.matrix", node.matrix, 16, None)
+        return m.reshape(4, 4).T  # column-major in the file
+    t = _numbers(f, f"{key}.translation", node.translation, 3, (0, 0, 0))
+    q = _numbers(f, f"{key}.rotation", node.rotation, 4, (0, 0, 0, 1))
+    s = _numbers(f, f"{key}.scale", node.scale, 3, (1, 1, 1))
+    norm = np.linalg.norm(q)
+    if norm < 1e-9:
+        raise f.error(f"{key}.rotation", "is the zero quaternion; expected a unit quaternion")
+    x, y, z, w = q / norm
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    m = np.eye(4)
+    m[:3, :3] = r * s[None, :]
+    m[:3, 3] = t
+    return m
+
+
+def _khr_uv_transform(f: _File, info, key: str) -> tuple[np.ndarray | None, int | None]:
+    """KHR_texture_transform of a textureInfo as a matrix on sjena's v-up uvs, and its
+    texCoord override."""
+    ext = (info.extensions or {}).get("KHR_texture_transform")
+    if ext is None:
+        return None, None
+    k = f"{key}.extensions.KHR_texture_transform"
+    if not isinstance(ext, dict):
+        raise f.error(k, "expected an object")
+    offset = _numbers(f, f"{k}.offset", ext.get("offset"), 2, (0, 0))
+    scale = _numbers(f, f"{k}.scale", ext.get("scale"), 2, (1, 1))
+    rot = ext.get("rotation", 0.0)
+    if isinstance(rot, bool) or not isinstance(rot, (int, float)) or not math.isfinite(rot):
+        raise f.error(f"{k}.rotation", f"expected a number (radians), got {rot!r}")
+    tex_coord = ext.get("texCoord")
+    if tex_coord is not None:
+        tex_coord = _nonneg_int(f, f"{k}.texCoord", tex_coord)
+    c, s = math.cos(rot), math.sin(rot)
+    # KHR_texture_transform README: uv' = T(offset) R(rotation) S(scale) uv on glTF's uvs.
+    m = (np.array([[1, 0, offset[0]], [0, 1, offset[1]], [0, 0, 1.0]])
+         @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+         @ np.diag([scale[0], scale[1], 1.0]))
+    if abs(np.linalg.det(m[:2, :2])) < 1e-12:
+        raise f.error(f"{k}.scale", f"is singular: {scale.tolist()}")
+    return _FLIP_V @ m @ _FLIP_V, tex_coord
+
+
+# -------------------------------------------------------------------------------------------
+# textures and materials
+
+
+class _Textures:
+    def __init__(self, f: _File):
+        self.f = f
+        self._images: dict[int, np.ndarray] = {}
+        self._textures: dict[tuple, Texture] = {}
+
+    def image(self, index: int, where: str) -> np.ndarray:
+        if index in self._images:
+            return self._images[index]
+        f = self.f
+        img = f.item("images", index, where)
+        key = f"images[{index}]"
+        if img.uri is not None:
+            data = f.uri_bytes(img.uri, f"{key}.uri", "image")
+            label = f"{key}.uri"
+        elif img.bufferView is not None:
+            buf, start, length, _ = f.view_bytes(img.bufferView, f"{key}.bufferView")
+            data = buf[start:start + length]
+            label = f"{key}.bufferView"
+        else:
+            raise f.error(key, "has neither uri nor bufferView")
+        try:
+            with Image.open(io.BytesIO(data)) as im:
+                im.load()
+                array = _to_uint8(im)
+        except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as e:
+            raise f.error(label, f"cannot decode the image ({e})") from None
+        self._images[index] = array
+        return array
+
+    def texture(self, index, color_space: ColorSpace, where: str) -> Texture:
+        f = self.f
+        key = (index, color_space)
+        if key in self._textures:
+            return self._textures[key]
+        tex = f.item("textures", index, where)
+        k = f"textures[{index}]"
+        if tex.source is None:
+            raise f.error(f"{k}.source", "missing: no image (image extensions such as "
+                          "KHR_texture_basisu are not supported)")
+        data = self.image(tex.source, f"{k}.source")
+        wrap_u = wrap_v = Wrap.REPEAT
+        mag, (minf, mip) = Filter.LINEAR, (Filter.LINEAR, Filter.LINEAR)
+        if tex.sampler is not None:
+            s = f.item("samplers", tex.sampler, f"{k}.sampler")
+            sk = f"samplers[{tex.sampler}]"
+            wrap_u = _lookup(f, f"{sk}.wrapS", _WRAPS, s.wrapS, Wrap.REPEAT)
+            wrap_v = _lookup(f, f"{sk}.wrapT", _WRAPS, s.wrapT, Wrap.REPEAT)
+            mag = _lookup(f, f"{sk}.magFilter", _MAG, s.magFilter, Filter.LINEAR)
+            minf, mip = _lookup(f, f"{sk}.minFilter", _MIN, s.minFilter,
+                                (Filter.LINEAR, Filter.LINEAR))
+        name = tex.name or f"{f.name}:textures[{index}]"
+        out = self._textures[key] = Texture(
+            data, color_space=color_space, wrap=wrap_u, wrap_v=wrap_v, mipmaps=mip is not None,
+            mag_filter=mag, min_filter=minf, mip_filter=mip or Filter.LINEAR, name=name)
+        return out
+
+
+def _lookup(f: _File, key: str, table: dict, value, default):
+    if value is None:
+        return default
+    if value not in table:
+        raise f.error(key, f"expected one of {', '.join(map(str, table))}, got {value!r}")
+    return table[value]
+
+
+def _to_uint8(im: Image.Image) -> np.ndarray:
+    """8-bit pixels of any PIL image: 16-bit channels are rounded to 8 bits."""
+    if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+        a = np.asarray(im, dtype=np.float64) / 65535.0
+        return np.clip(np.rint(a * 255.0), 0, 255).astype(np.uint8)
+    if im.mode not in ("L", "LA", "RGB", "RGBA"):
+        im = im.convert("RGBA" if "A" in im.getbands() or im.mode == "P" else "RGB")
+    return np.ascontiguousarray(np.asarray(im, dtype=np.uint8))
+
+
+@dataclass
+class _MaterialInfo:
+    material: Material
+    tex_coord: int  # which TEXCOORD_n the material's textures read
+    needs_uvs: bool
+    has_normal_map: bool
+
+
+def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> _MaterialInfo:
+    if index in cache:
+        return cache[index]
+    if index is None:
+        # glTF 2.0 section 3.9.6: the default material is white, metallic 1, roughness 1.
+        info = _MaterialInfo(Material(ambient=(1, 1, 1), diffuse=(0, 0, 0),
+                                      specular=(1, 1, 1), shininess=1.0, name="default"),
+                             0, False, False)
+        cache[index] = info
+        return info
+    m = f.item("materials", index, "material")
+    key = f"materials[{index}]"
+    pbr = m.pbrMetallicRoughness
+    base = np.ones(4)
+    metallic, roughness = 1.0, 1.0
+    color_map = color_xf = None
+    coords: dict[str, int] = {}
+    if pbr is not None:
+        base = _numbers(f, f"{key}.pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor,
+                        4, (1, 1, 1, 1))
+        metallic = _unit(f, f"{key}.pbrMetallicRoughness.metallicFactor", pbr.metallicFactor)
+        roughness = _unit(f, f"{key}.pbrMetallicRoughness.roughnessFactor",
+                          pbr.roughnessFactor)
+        if pbr.baseColorTexture is not None:
+            k = f"{key}.pbrMetallicRoughness.baseColorTexture"
+            color_map = textures.texture(pbr.baseColorTexture.index, ColorSpace.SRGB,
+                                         f"{k}.index")
+            color_xf, override = _khr_uv_transform(f, pbr.baseColorTexture, k)
+            coords[k] = override if override is not None else (
+                pbr.baseColorTexture.texCoord or 0)
+    normal_map = normal_xf = None
+    strength = 1.0
+    if m.normalTexture is not None:
+        k = f"{key}.normalTexture"
+        normal_map = textures.texture(m.normalTexture.index, ColorSpace.LINEAR, f"{k}.index")
+        strength = m.normalTexture.scale if m.normalTexture.scale is not None else 1.0
+        if (isinstance(strength, bool) or not isinstance(strength, (int, float))
+                or not 0.0 <= strength <= 4.0):
+            raise f.error(f"{k}.scale", f"expected a number in [0, 4] (sjena's normal-map "
+                          f"strength range), got {strength!r}")
+        normal_xf, override = _khr_uv_transform(f, m.normalTexture, k)
+        coords[k] = override if override is not None else (m.normalTexture.texCoord or 0)
+    if len(set(coords.values())) > 1:
+        raise f.error(key, "baseColorTexture and normalTexture read different texCoord sets "
+                      f"({coords}); sjena meshes have one uv set")
+    _warn_unsupported(f, m, key)
+    rgb = base[:3]
+    # Metallic-roughness onto Blinn-Phong (an approximation, docs/assets.md): metals reflect
+    # their base colour specularly and nothing diffusely; roughness r gives Beckmann
+    # alpha = r^2 and the exponent 2 / alpha^2 - 2 (Walter et al., EGSR 2007, eq. 30).
+    diffuse = rgb * (1.0 - metallic)
+    specular = DIELECTRIC_F0 * (1.0 - metallic) + rgb * metallic
+    alpha = max(roughness * roughness, 1e-2)
+    shininess = float(np.clip(2.0 / (alpha * alpha) - 2.0, 1.0, 1e4))
+    mat = Material(ambient=tuple(rgb), diffuse=tuple(diffuse), specular=tuple(specular),
+                   shininess=shininess, color_map=color_map, normal_map=normal_map,
+                   normal_map_strength=float(strength), color_map_transform=color_xf,
+                   normal_map_transform=normal_xf, name=m.name or f"{f.name}:{key}")
+    info = _MaterialInfo(mat, next(iter(coords.values()), 0), bool(coords),
+                         normal_map is not None)
+    cache[index] = info
+    return info
+
+
+def _unit(f: _File, key: str, value) -> float:
+    if value is None:
+        return 1.0
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
+        raise f.error(key, f"expected a number in [0, 1], got {value!r}")
+    return float(value)
+
+
+def _warn_unsupported(f: _File, m, key: str) -> None:
+    notes = []
+    if (m.alphaMode or "OPAQUE") != "OPAQUE":
+        notes.append(f"{key}.alphaMode {m.alphaMode} (drawn opaque)")
+    if m.doubleSided:
+        notes.append(f"{key}.doubleSided (back faces are culled)")
+    if m.emissiveFactor and any(m.emissiveFactor):
+        notes.append(f"{key}.emissiveFactor (no emission)")
+    for ext in m.extensions or {}:
+        notes.append(f"{key}.extensions.{ext}")
+    if notes:
+        warnings.warn(f"{f.name}: not supported, ignored: {'; '.join(notes)}", stacklevel=4)
+
+
+# -------------------------------------------------------------------------------------------
+# meshes
+
+
+def _triangles(f: _File, prim, key: str, count: int) -> np.ndarray:
+    mode = _TRIANGLES if prim.mode is None else prim.mode
+    if prim.indices is not None:
+        idx = f.accessor(prim.indices, f"{key}.indices", ("SCALAR",), (5121, 5123, 5125)
+                         ).data[:, 0].astype(np.int64)
+        if idx.size and idx.max() >= count:
+            raise f.error(f"accessors[{prim.indices}]", f"index {idx.max()} is out of range "
+                          f"for {count} vertices ({key}.indices)")
+    else:
+        idx = np.arange(count, dtype=np.int64)
+    if mode == _TRIANGLES:
+        if idx.size % 3:
+            raise f.error(f"{key}.indices" if prim.indices is not None else key,
+                          f"{idx.size} indices do not make whole triangles")
+        return idx.reshape(-1, 3)
+    if mode == _TRIANGLE_STRIP:
+        i = np.arange(max(idx.size - 2, 0))
+        # glTF 2.0 section 3.7.2.1: odd triangles of a strip swap their first two vertices.
+        odd = i % 2 == 1
+        tris = np.stack([np.where(odd, idx[i + 1], idx[i]), np.where(odd, idx[i], idx[i + 1]),
+                         idx[i + 2]], axis=1)
+        return tris
+    if mode == _TRIANGLE_FAN:
+        i = np.arange(1, max(idx.size - 1, 1))
+        return np.stack([np.full(i.size, idx[0] if idx.size else 0), idx[i], idx[i + 1]],
+                        axis=1)
+    raise f.error(f"{key}.mode", f"{mode} (points or lines) is not supported; expected 4 "
+                  "(triangles), 5 (strip) or 6 (fan)")
+
+
+def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh | None:
+    attrs = prim.attributes
+    if getattr(attrs, "POSITION", None) is None:
+        raise f.error(f"{key}.attributes.POSITION", "missing (required)")
+    pos = f.accessor(attrs.POSITION, f"{key}.attributes.POSITION", ("VEC3",), (5126,)).data
+    count = len(pos)
+    tris = _triangles(f, prim, key, count)
+    if getattr(attrs, "COLOR_0", None) is not None:
+        warnings.warn(f"{f.name}: {key}.attributes.COLOR_0 is not supported, ignored",
+                      stacklevel=3)
+    uv_name = f"TEXCOORD_{info.tex_coord}"
+    uv_index = _attribute(attrs, uv_name)
+    if uv_index is not None:
+        uv = f.accessor(uv_index, f"{key}.attributes.{uv_name}", ("VEC2",), (5126, 5121, 5123),
+                        allow_normalized=True).data.astype(np.float64)
+        if uv.dtype.kind != "f" or len(uv) != count:
+            raise f.error(f"{key}.attributes.{uv_name}", f"expected {count} elements")
+        uv = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1)  # glTF v down -> sjena v up
+    elif info.needs_uvs:
+        raise f.error(f"{key}.attributes.{uv_name}", f"missing, but material "
+                      f"{info.material.name!r} has textures that read it")
+    else:
+        uv = np.zeros((count, 2))
+    normals = tangents = None
+    if getattr(attrs, "NORMAL", None) is not None:
+        normals = f.accessor(attrs.NORMAL, f"{key}.attributes.NORMAL", ("VEC3",), (5126,)).data
+        if len(normals) != count:
+            raise f.error(f"{key}.attributes.NORMAL", f"expected {count} elements")
+        length = np.linalg.norm(normals, axis=1)
+        if (length < 1e-12).any():
+            raise f.error(f"accessors[{attrs.NORMAL}]", f"normal {int(np.argmin(length))} has "
+                          f"zero length ({key}.attributes.NORMAL)")
+        normals = normals / length[:, None]
+        if getattr(attrs, "TANGENT", None) is not None:
+            tangents = f.accessor(attrs.TANGENT, f"{key}.attributes.TANGENT", ("VEC4",),
+                                  (5126,)).data.astype(np.float64)
+            if len(tangents) != count:
+                raise f.error(f"{key}.attributes.TANGENT", f"expected {count} elements")
+            tangents[:, 3] = np.where(tangents[:, 3] < 0, -1.0, 1.0)
+    if len(tris) == 0:
+        return None
+    pos = pos.astype(np.float64)
+    if normals is None:
+        # glTF 2.0 section 3.7.2.1: without normals, flat normals; each triangle gets its own
+        # three vertices (and any TANGENT is dropped with the shared ones, as the spec requires
+        # normals for tangents).
+        pos, uv = pos[tris].reshape(-1, 3), uv[tris].reshape(-1, 2)
+        face = np.cross(pos[1::3] - pos[0::3], pos[2::3] - pos[0::3])
+        length = np.linalg.norm(face, axis=1, keepdims=True)
+        keep = length[:, 0] > 0
+        face = face / np.where(length > 0, length, 1.0)
+        normals = np.repeat(face, 3, axis=0)
+        tris = np.arange(len(pos)).reshape(-1, 3)[keep]
+        if not keep.any():
+            return None
+    if tangents is None and info.has_normal_map:
+        # glTF 2.0 section 3.7.2.1: "client implementations SHOULD calculate tangents using
+        # default MikkTSpace algorithms"; splitting mirrored vertices first is MikkTSpace's
+        # per-corner result on an indexed mesh.
+        pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
+        tangents = generate_tangents(pos, normals, uv, tris)
+    return Mesh(pos, normals, uv, tris, tangents, name=name)
+
+
+def _attribute(attrs, name: str):
+    value = getattr(attrs, name, None)
+    if value is None and isinstance(getattr(attrs, "__dict__", None), dict):
+        value = attrs.__dict__.get(name)
+    return value
+
+
+def load(path: str | Path) -> Scene:
+    """A :class:`~sjena.scene.Scene` with the file's default scene: one node per glTF node (its
+    local transform), one child node per triangle primitive. No lights or camera are read; the
+    scene gets sjena's defaults (callers such as scene files add their own).
+
+    Raises:
+        InputError: unreadable, truncated or invalid file, a missing buffer or image, a wrong
+            accessor, or a required extension that is not supported; the message names the
+            file and the key path.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: glTF file not found" if not p.exists() else f"{p}: not a file")
+    f = _File(p)
+    textures = _Textures(f)
+    materials: dict = {}
+    meshes: dict[tuple[int, int], tuple[Mesh, Material] | None] = {}
+    gltf = f.gltf
+    nodes = f.items("nodes")
+
+    def mesh_nodes(mesh_index: int, where: str) -> list[Node]:
+        mesh = f.item("meshes", mesh_index, where)
+        out = []
+        for j, prim in enumerate(mesh.primitives or []):
+            k = (mesh_index, j)
+            if k not in meshes:
+                key = f"meshes[{mesh_index}].primitives[{j}]"
+                info = _material(f, textures, prim.material, materials)
+                m = _primitive(f, prim, key, info, f"{mesh.name or f'mesh{mesh_index}'}[{j}]")
+                meshes[k] = None if m is None else (m, info.material)
+            if meshes[k] is not None:
+                m, mat = meshes[k]
+                out.append(Node(m, mat, name=m.name))
+        return out
+
+    def build(index: int, where: str, stack: tuple) -> Node:
+        node = f.item("nodes", index, where)
+        key = f"nodes[{index}]"
+        if index in stack:
+            raise f.error(f"{key}.children", "the node hierarchy has a cycle")
+        out = Node(transform=_node_matrix(f, node, key), name=node.name or key)
+        if node.mesh is not None:
+            out.children.extend(mesh_nodes(node.mesh, f"{key}.mesh"))
+        for c, child in enumerate(node.children or []):
+            out.children.append(build(child, f"{key}.children[{c}]", (*stack, index)))
+        return out
+
+    scenes = f.items("scenes")
+    if scenes:
+        which = gltf.scene if gltf.scene is not None else 0
+        sc = f.item("scenes", which, "scene")
+        roots = list(sc.nodes or [])
+        root_key = f"scenes[{which}].nodes"
+    else:
+        children = {c for n in nodes for c in (n.children or [])}
+        roots = [i for i in range(len(nodes)) if i not in children]
+        root_key = "nodes"
+    top = [build(r, f"{root_key}[{i}]", ()) for i, r in enumerate(roots)]
+    scene = Scene(top, name=p.stem)
+    if not scene.draw_items():
+        raise f.error("", "has no triangles to draw in its scene")
+    return scene

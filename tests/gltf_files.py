@@ -1,0 +1,104 @@
+"""glTF test files written with pygltflib (independent of sjena's importer)."""
+
+import base64
+import io
+
+import numpy as np
+import pygltflib as g
+from PIL import Image
+
+FLOAT, UINT = 5126, 5125
+
+
+def png_bytes(img: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def write_plane(path, positions, normals, uvs, indices, tangents=None, normal_png=None,
+                color_png=None, mode="glb", normal_scale=1.0, sampler=None, node_matrix=None,
+                texture_transform=None, position_type="VEC3"):
+    """One mesh node of one primitive. ``uvs`` are glTF's (v down). ``mode``: "glb",
+    "gltf" (external .bin and .png files next to ``path``) or "embedded" (data URIs)."""
+    blob = bytearray()
+    views, accessors = [], []
+
+    def add(array, kind, comp, target=None):
+        data = np.ascontiguousarray(array).tobytes()
+        while len(blob) % 4:
+            blob.append(0)
+        views.append(g.BufferView(buffer=0, byteOffset=len(blob), byteLength=len(data),
+                                  target=target))
+        blob.extend(data)
+        a = np.asarray(array)
+        acc = g.Accessor(bufferView=len(views) - 1, componentType=comp, count=len(a), type=kind)
+        if kind == "VEC3" and comp == FLOAT:
+            acc.min = a.min(axis=0).tolist()
+            acc.max = a.max(axis=0).tolist()
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    pos = add(np.asarray(positions, np.float32), position_type, FLOAT, g.ARRAY_BUFFER)
+    attrs = g.Attributes(POSITION=pos)
+    if normals is not None:
+        attrs.NORMAL = add(np.asarray(normals, np.float32), "VEC3", FLOAT, g.ARRAY_BUFFER)
+    if uvs is not None:
+        attrs.TEXCOORD_0 = add(np.asarray(uvs, np.float32), "VEC2", FLOAT, g.ARRAY_BUFFER)
+    if tangents is not None:
+        attrs.TANGENT = add(np.asarray(tangents, np.float32), "VEC4", FLOAT, g.ARRAY_BUFFER)
+    idx = add(np.asarray(indices, np.uint32).reshape(-1), "SCALAR", UINT,
+              g.ELEMENT_ARRAY_BUFFER)
+
+    images, textures = [], []
+    stem = path.stem
+
+    def image(png, label):
+        if mode == "glb":
+            while len(blob) % 4:
+                blob.append(0)
+            views.append(g.BufferView(buffer=0, byteOffset=len(blob), byteLength=len(png)))
+            blob.extend(png)
+            images.append(g.Image(bufferView=len(views) - 1, mimeType="image/png"))
+        elif mode == "embedded":
+            images.append(g.Image(uri="data:image/png;base64," + base64.b64encode(png).decode()))
+        else:
+            name = f"{stem}_{label}.png"
+            (path.parent / name).write_bytes(png)
+            images.append(g.Image(uri=name))
+        textures.append(g.Texture(source=len(images) - 1,
+                                  sampler=None if sampler is None else 0))
+        return len(textures) - 1
+
+    mat = g.Material(pbrMetallicRoughness=g.PbrMetallicRoughness(metallicFactor=0.0,
+                                                                 roughnessFactor=0.5))
+    ext = {} if texture_transform is None else {"KHR_texture_transform": texture_transform}
+    if color_png is not None:
+        mat.pbrMetallicRoughness.baseColorTexture = g.TextureInfo(
+            index=image(color_png, "color"), extensions=dict(ext))
+    if normal_png is not None:
+        mat.normalTexture = g.NormalMaterialTexture(index=image(normal_png, "normal"),
+                                                    scale=normal_scale, extensions=dict(ext))
+    node = g.Node(mesh=0)
+    if node_matrix is not None:
+        node.matrix = np.asarray(node_matrix, float).T.reshape(-1).tolist()
+    doc = g.GLTF2(
+        asset=g.Asset(version="2.0"), scene=0, scenes=[g.Scene(nodes=[0])], nodes=[node],
+        meshes=[g.Mesh(primitives=[g.Primitive(attributes=attrs, indices=idx, material=0)])],
+        materials=[mat], accessors=accessors, bufferViews=views, images=images,
+        textures=textures, samplers=[] if sampler is None else [g.Sampler(**sampler)],
+        buffers=[g.Buffer(byteLength=len(blob))])
+    if texture_transform is not None:
+        doc.extensionsUsed = ["KHR_texture_transform"]
+    if mode == "glb":
+        doc.set_binary_blob(bytes(blob))
+        doc.save_binary(str(path))
+    elif mode == "embedded":
+        doc.buffers[0].uri = "data:application/octet-stream;base64," + base64.b64encode(
+            bytes(blob)).decode()
+        doc.save_json(str(path))
+    else:
+        (path.parent / f"{stem}.bin").write_bytes(bytes(blob))
+        doc.buffers[0].uri = f"{stem}.bin"
+        doc.save_json(str(path))
+    return path
