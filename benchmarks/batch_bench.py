@@ -1,0 +1,109 @@
+"""Batch throughput: views per second of one job with 1, 2 and 4 local workers.
+
+    python benchmarks/batch_bench.py                       # 1,000 views of `shadows` at 640x480
+    python benchmarks/batch_bench.py --views 100 --workers 1,2 -o bench.json
+
+Each worker count renders the same job (an orbit of ``--views`` cameras, colour PNGs) into a
+fresh folder, through the same code as ``sjena batch`` (no Ray, nothing from the network).
+Printed: one line per run and the Markdown rows of the README's performance table; ``-o``
+writes the reports as JSON. Workers go to the GPUs as ``sjena batch`` sends them (every hardware
+EGL device in turn, or ``--devices``), or to llvmpipe on a machine without one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from datetime import date
+from pathlib import Path
+
+JOB = """\
+scene = "{scene}"
+size = [{width}, {height}]
+aovs = ["color"]
+shadows = true
+
+[output]
+folder = "{folder}"
+format = "png"
+
+[[views]]
+type = "orbit"
+count = {views}
+"""
+
+
+def _args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--views", type=int, default=1000, help="views in the job (default 1000)")
+    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
+    p.add_argument("--scene", default="shadows", help="scene (default shadows)")
+    p.add_argument("--workers", default="1,2,4", help="worker counts to run (default 1,2,4)")
+    p.add_argument("--devices", default=None, help="EGL devices for the workers, as sjena batch")
+    p.add_argument("--folder", default=None,
+                   help="where the runs render (default: a temporary folder, removed after)")
+    p.add_argument("-o", "--output", default=None, help="write the results as JSON here")
+    return p.parse_args(argv)
+
+
+def run(argv=None) -> dict:
+    from sjena.batch import LocalOptions, load_job, run_job
+    from sjena.batch.cli import parse_devices
+
+    a = _args(argv)
+    width, height = (int(v) for v in a.size.lower().split("x"))
+    counts = [int(w) for w in a.workers.split(",")]
+    devices = parse_devices(a.devices)
+    root = Path(a.folder) if a.folder else Path(tempfile.mkdtemp(prefix="sjena-batch-bench-"))
+    results = []
+    try:
+        for workers in counts:
+            d = root / f"workers-{workers}"
+            shutil.rmtree(d, ignore_errors=True)
+            d.mkdir(parents=True)
+            job_path = d / "job.toml"
+            job_path.write_text(JOB.format(scene=a.scene, width=width, height=height,
+                                           folder="out", views=a.views))
+            report = run_job(load_job(job_path), LocalOptions(workers, devices), progress="none")
+            if report.rendered != a.views:
+                sys.exit(f"batch_bench: {workers} worker(s) rendered {report.rendered} of "
+                         f"{a.views} views")
+            r = report.as_dict()
+            r["workers_requested"] = workers
+            results.append(r)
+            print(f"{workers} worker(s): {r['views_per_s']:.2f} views/s "
+                  f"({r['steady_views_per_s']:.2f} after {r['startup_s']:.1f} s start-up), "
+                  f"{a.views} views in {r['elapsed_s']:.1f} s on {r['backend']}", flush=True)
+    finally:
+        if not a.folder:
+            shutil.rmtree(root, ignore_errors=True)
+    device = results[0]["workers"][0]["device"] if results else ""
+    out = {
+        "benchmark": "batch_bench", "date": date.today().isoformat(), "scene": a.scene,
+        "size": [width, height], "views": a.views, "aovs": ["color"], "format": "png",
+        "machine": {"host": platform.node(), "cpus": os.cpu_count(),
+                    "python": sys.version.split()[0], "device": device},
+        "runs": results,
+    }
+    print()
+    print("| date | machine | device | size | views | workers | views/s | views/s after start-up |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for r in results:
+        print(f"| {out['date']} | {os.cpu_count()}-core {platform.machine()} | {device} | "
+              f"{width}x{height} | {a.views} | {r['workers_requested']} | "
+              f"{r['views_per_s']:.2f} | {r['steady_views_per_s']:.2f} |")
+    if a.output:
+        Path(a.output).write_text(json.dumps(out, indent=2) + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    t0 = time.perf_counter()
+    run()
+    print(f"\n(batch_bench: {time.perf_counter() - t0:.0f} s in all)")
