@@ -9,6 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sjena
+import sjena.scene.scenefile
 from sjena.errors import InputError
 from sjena.scene.builtin import BUILTIN
 from sjena.scene.scenefile import LIGHT_TYPES, parse
@@ -159,3 +160,27 @@ def test_fuzzed_text_raises_only_input_errors(text):
         parse(text, "fuzz.toml")
     except InputError as e:
         assert str(e).startswith("fuzz.toml: ")
+
+
+def test_the_documented_example_parses(tmp_path):
+    """docs/assets.md's complete example, with the files it names made up here."""
+    from pathlib import Path
+
+    from PIL import Image
+
+    from .gltf_files import write_plane
+    from .test_gltf import _plane
+
+    doc = (Path(__file__).parent.parent / "docs" / "assets.md").read_text()
+    text = doc.split("```toml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "textures").mkdir()
+    (tmp_path / "models").mkdir()
+    Image.fromarray(np.zeros((4, 4, 3), np.uint8)).save(tmp_path / "textures" / "photo.png")
+    p, n, uv, idx, t = _plane(False)
+    write_plane(tmp_path / "models" / "statue.glb", p, n, uv, idx, tangents=t)
+    (tmp_path / "yard.toml").write_text(text)
+    sf = sjena.scene.scenefile.load(tmp_path / "yard.toml")
+    assert [type(x).__name__ for x in sf.scene.lights] == ["SpotLight", "DirectionalLight",
+                                                          "PointLight"]
+    assert sf.render.size == (1280, 720) and len(sf.scene.draw_items()) == 2
+    assert sf.scene.nodes[0].instances.shape == (2, 4, 4)
