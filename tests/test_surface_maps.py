@@ -199,6 +199,20 @@ def test_parallax_on_a_constant_height_equals_the_lowered_plane(renderer):
     assert np.abs(plain - lowered)[inside].mean() > 5
 
 
+def test_parallax_height_from_the_normal_maps_alpha(renderer):
+    depth = 0.06
+    rgba = np.zeros((8, 8, 4), np.uint8)
+    rgba[..., :3] = (128, 128, 255)  # flat normals, height 0 in alpha
+    flat_with_height = Texture(rgba, color_space=ColorSpace.LINEAR, wrap="clamp")
+    pom = renderer.render(_oblique_scene(_flat_material(
+        normal_map=flat_with_height, parallax=Parallax(depth=depth))), (96, 80)).astype(int)
+    lowered = renderer.render(_oblique_scene(_flat_material(), y=-2.0 * depth),
+                              (96, 80)).astype(int)
+    inside = _interior((pom.sum(-1) > 0) & (lowered.sum(-1) > 0))
+    assert inside.sum() > 2000
+    assert np.abs(pom - lowered)[inside].mean() < 0.5
+
+
 def test_parallax_on_a_ramp_equals_the_tilted_plane(renderer):
     depth = 0.05
     size = 256
