@@ -142,21 +142,20 @@ def test_cascades_are_stable_under_sub_texel_camera_motion():
     light = DirectionalLight(direction=(0.3, -1.0, -0.2), shadow=ShadowSettings(map_size=1024),
                              cascades=CascadeSettings(count=3, max_distance_m=30.0))
     scene = _scene(light, eye=(0.0, 1.5, 6.0))
-    casters = scene.caster_corners()
     tiles = [(0, 0, 1024)] * 3
-    base = cascade_views(light, scene.camera, 1.5, casters, tiles)
+    base = cascade_views(light, scene.camera, 1.5, tiles)
     texel = min(v.texel_ws for v in base)
     moved = dataclasses.replace(scene.camera, eye=tuple(np.add(scene.camera.eye, (
         0.2 * texel, 0.0, 0.1 * texel))), target=tuple(np.add(scene.camera.target, (
             0.2 * texel, 0.0, 0.1 * texel))))
-    again = cascade_views(light, moved, 1.5, casters, tiles)
+    again = cascade_views(light, moved, 1.5, tiles)
     same = [np.array_equal(a.clip_from_world, b.clip_from_world) for a, b in zip(base, again,
                                                                                   strict=True)]
     # Snapping keeps a cascade unchanged unless the motion crossed a texel line; a 0.2-texel
     # step crosses one in at most a fifth of cases per axis.
     assert sum(same) >= 2, same
     turned = dataclasses.replace(scene.camera, target=(3.0, 0.3, -2.0))
-    radii = [round(v.texel_ws, 12) for v in cascade_views(light, turned, 1.5, casters, tiles)]
+    radii = [round(v.texel_ws, 12) for v in cascade_views(light, turned, 1.5, tiles)]
     assert radii == [round(v.texel_ws, 12) for v in base]  # turning keeps every texel size
 
 

@@ -41,8 +41,11 @@ def slice_sphere(a: float, b: float, tan_x: float, tan_y: float) -> tuple[float,
     return z, r
 
 
-def cascade_views(light, camera, aspect: float, caster_points: np.ndarray, tiles: list
-                  ) -> list[ShadowView]:
+def cascade_views(light, camera, aspect: float, tiles: list) -> list[ShadowView]:
+    """One orthographic view per cascade, its depth range just the slice's bounding sphere.
+    Casters between the light and that range are not lost: the depth pass runs with depth
+    clamping, so they are flattened onto the near plane ("pancaking") and still occlude. A
+    tight range keeps depth precision, and EVSM's exponential warp, where the receivers are."""
     from ..scene import transforms as tf
 
     cs = light.cascades
@@ -56,9 +59,6 @@ def cascade_views(light, camera, aspect: float, caster_points: np.ndarray, tiles
     forward = -cam_view[2, :3]
     tan_y = math.tan(math.radians(camera.fov_y_deg) / 2.0)
     tan_x = tan_y * aspect
-
-    pts = np.asarray(caster_points, dtype=np.float64).reshape(-1, 3)
-    caster_depth = -(pts @ light_view[2, :3] + light_view[2, 3]) if len(pts) else np.zeros(1)
     views = []
     for k, tile in enumerate(tiles):
         a, b = splits[k], splits[k + 1]
@@ -67,12 +67,9 @@ def cascade_views(light, camera, aspect: float, caster_points: np.ndarray, tiles
         size = tile[2]
         texel = 2.0 * r / size
         centre = light_view[:3, :3] @ (eye + forward * z) + light_view[:3, 3]
-        cx, cy = (math.floor(c / texel) * texel for c in centre[:2])
-        # The depth range is snapped too, so that sub-texel motion leaves it as it was.
-        centre_depth = -math.floor(centre[2] / texel) * texel
-        # Depth range: every caster (they may shadow this slice from outside it), and the slice.
-        near = min(float(caster_depth.min()), centre_depth - r) - 0.01
-        far = max(float(caster_depth.max()), centre_depth + r) + 0.01
+        # Snapped to whole texels, depth too, so that sub-texel motion changes nothing.
+        cx, cy, cz = (math.floor(c / texel) * texel for c in centre)
+        near, far = -cz - r, -cz + r
         proj = ortho(cx - r, cx + r, cy - r, cy + r, near, far)
         views.append(ShadowView(light_view, proj, near, far, True, texel, tile, a, b))
     return views

@@ -55,6 +55,7 @@ UNIT_NORMAL_MAP = 2
 UNIT_SHADOW_DEPTH = 3
 UNIT_MOMENT_ATLAS = 4
 QUERIES_IN_FLIGHT = 4
+GL_DEPTH_CLAMP = 0x864F
 
 #: Constants of the shadow shaders, kept here so that no number hides in GLSL.
 SHADER_CONSTANTS = {
@@ -528,7 +529,7 @@ class Renderer:
             elif kind is LightType.POINT:
                 views[i] = point_views(light, casters, own)
             else:
-                views[i] = cascade_views(light, scene.camera, aspect, casters, own)
+                views[i] = cascade_views(light, scene.camera, aspect, own)
         return side, views, keys
 
     def _shadow_pass(self, scene: Scene, state: _SceneState, settings: RenderSettings,
@@ -565,6 +566,11 @@ class Renderer:
             ctx.polygon_offset = (light.shadow.slope_scale, light.shadow.offset_units)
             for view in views[i]:
                 x, y, s = view.tile
+                # Orthographic (cascade) views pancake casters in front of their near plane.
+                if view.ortho:
+                    ctx.enable_direct(GL_DEPTH_CLAMP)
+                else:
+                    ctx.disable_direct(GL_DEPTH_CLAMP)
                 # Unrendered texels are "far": lit; likewise the moments of the far plane, d = 1.
                 if moments:
                     pos, neg = (float(np.exp(c)) for c in light.shadow.evsm_exponents)
@@ -586,6 +592,7 @@ class Renderer:
                 stats.shadow_maps_rendered += 1
             state.shadow_keys[i] = (keys[i], views[i])
         ctx.polygon_offset = (0.0, 0.0)
+        ctx.disable_direct(GL_DEPTH_CLAMP)
         self._atlas_owner = state
         if moments:
             self._blur_moments(scene, {i: views[i] for i in stale})

@@ -162,7 +162,9 @@ class CascadeSettings:
     Attributes:
         count: number of cascades, 1..4. Default 4.
         split_lambda: blend of logarithmic (1) and uniform (0) split distances, in [0, 1]
-            (the practical split scheme). Default 0.8.
+            (the practical split scheme). Default 0.9: with a near plane of centimetres and a
+            far one of hundreds of metres, the uniform part would otherwise make the first
+            cascade tens of metres deep.
         blend_fraction: width of the band at a cascade's far end where it is blended into the
             next, as a fraction of the cascade's depth range, in [0, 0.5]. Default 0.1.
         max_distance_m: view distance the cascades cover, metres, > 0; None: the camera's far
@@ -170,7 +172,7 @@ class CascadeSettings:
     """
 
     count: int = 4
-    split_lambda: float = 0.8
+    split_lambda: float = 0.9
     blend_fraction: float = 0.1
     max_distance_m: float | None = None
 

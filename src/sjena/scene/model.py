@@ -739,6 +739,596 @@ class Scene(_Tracked):
         return self.corners(casters_only=True)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.positions.min(axis=0).astype(np.float64), self.positions.max(axis=0).astype(
+            np.float64)
+
+
+class ColorSpace(enum.Enum):
+    SRGB = "srgb"  #: colour maps: decoded to linear by the sampler before filtering
+    LINEAR = "linear"  #: data maps (normal maps, heights): read as stored
+
+
+class Wrap(enum.Enum):
+    """What a texture lookup outside [0, 1] does (glTF sampler wrapS / wrapT)."""
+
+    REPEAT = "repeat"
+    CLAMP = "clamp"  #: clamp to the edge texel
+    MIRROR = "mirror"  #: repeat, mirrored every other tile (GL_MIRRORED_REPEAT)
+
+
+class Filter(enum.Enum):
+    """Texel filter: within a mip level (magnification, minification) or between levels."""
+
+    NEAREST = "nearest"
+    LINEAR = "linear"
+
+
+@dataclass(eq=False)
+class Texture:
+    """An image for the GPU: (H, W) or (H, W, C) uint8, C in 1..4, row 0 at the top (v = 1).
+
+    Attributes:
+        wrap: lookups outside [0, 1] along u (and along v unless ``wrap_v`` is given).
+        mipmaps: build a mip chain and minify through it.
+        anisotropy: maximum anisotropic-filtering ratio, [1, 16] (capped at the GPU's); used
+            only when ``min_filter`` and ``mag_filter`` are both linear.
+        wrap_v: wrap along v; None: the same as ``wrap``.
+        mag_filter, min_filter: texel filter when magnified / minified (within a mip level).
+        mip_filter: filter between mip levels (with ``mipmaps``).
+    """
+
+    data: np.ndarray
+    color_space: ColorSpace = ColorSpace.SRGB
+    wrap: Wrap = Wrap.REPEAT
+    mipmaps: bool = True
+    anisotropy: float = 16.0
+    name: str = "texture"
+    wrap_v: Wrap | None = None
+    mag_filter: Filter = Filter.LINEAR
+    min_filter: Filter = Filter.LINEAR
+    mip_filter: Filter = Filter.LINEAR
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.data)
+        if d.ndim == 2:
+            d = d[:, :, None]
+        if d.ndim != 3 or not 1 <= d.shape[2] <= 4 or d.shape[0] < 1 or d.shape[1] < 1:
+            raise InputError(f"{self.name}: expected an (H, W) or (H, W, 1..4) image, "
+                             f"got shape {np.asarray(self.data).shape}")
+        if d.dtype != np.uint8:
+            raise InputError(f"{self.name}: expected uint8 pixels, got {d.dtype}")
+        self.data = np.ascontiguousarray(d)
+        self.color_space = ColorSpace(self.color_space)
+        self.wrap = Wrap(self.wrap)
+        self.wrap_v = self.wrap if self.wrap_v is None else Wrap(self.wrap_v)
+        self.mag_filter = Filter(self.mag_filter)
+        self.min_filter = Filter(self.min_filter)
+        self.mip_filter = Filter(self.mip_filter)
+        self.anisotropy = _number(f"{self.name}.anisotropy", self.anisotropy, 1.0, 16.0)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.data.shape[1], self.data.shape[0]
+
+
+class NormalMapConvention(enum.Enum):
+    """Which way the green channel points. OpenGL (+Y up, glTF, Blender) or DirectX (-Y)."""
+
+    GL = "gl"
+    DX = "dx"
+
+
+class NormalMapSpace(enum.Enum):
+    """What frame a normal map's vectors are in."""
+
+    TANGENT = "tangent"  #: the per-vertex tangent frame (T, B, N): the usual, tileable kind
+    OBJECT = "object"  #: the mesh's object space, rotated to world by the normal matrix
+
+
+class NormalMapEncoding(enum.Enum):
+    """Which channels hold the vector."""
+
+    XYZ = "xyz"  #: red, green, blue = x, y, z
+    XY = "xy"  #: red, green = x, y; z = sqrt(1 - x^2 - y^2) (two-channel maps, BC5 / 3Dc)
+
+
+def _enum(name: str, cls: type[enum.Enum], value) -> enum.Enum:
+    try:
+        return cls(value)
+    except ValueError:
+        allowed = ", ".join(repr(m.value) for m in cls)
+        raise InputError(f"{name}: expected one of {allowed}, got {value!r}") from None
+
+
+def _int_in(name: str, value, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
+            lo <= value <= hi):
+        raise InputError(f"{name}: expected an integer in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def _uv_transform(name: str, value) -> np.ndarray | None:
+    """A 3x3 affine uv matrix (a 2x3 one gets the row (0, 0, 1)), or None for the identity."""
+    if value is None:
+        return None
+    try:
+        m = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a 2x3 or 3x3 matrix of numbers") from None
+    if m.shape == (2, 3):
+        m = np.vstack([m, [0.0, 0.0, 1.0]])
+    if m.shape != (3, 3) or not np.isfinite(m).all():
+        raise InputError(f"{name}: expected a finite 2x3 or 3x3 matrix, got shape {m.shape}")
+    if not np.array_equal(m[2], [0.0, 0.0, 1.0]):
+        raise InputError(f"{name}: expected an affine matrix (last row 0, 0, 1), got {m[2]}")
+    if abs(np.linalg.det(m[:2, :2])) < 1e-12:
+        raise InputError(f"{name}: is singular (zero scale?)")
+    return m
+
+
+@dataclass(frozen=True)
+class Parallax:
+    """Parallax occlusion mapping with self-shadowing (Brawley and Tatarchuk, ShaderX3 2004;
+    Tatarchuk, "Dynamic parallax occlusion mapping with approximate soft shadows", I3D 2006).
+
+    The height field lies under the polygon: height 1 is the polygon's surface and height 0 lies
+    ``depth`` below it. The view ray is marched through it in uv space and the first crossing,
+    refined by a secant step, gives the uvs that every map of the material is sampled at. Only
+    texture lookups move: silhouettes, depth, shadow-map lookups and the lit position stay the
+    polygon's (see docs/assets.md, "Parallax limits").
+
+    Attributes:
+        depth: relief from height 1 to height 0 in texture widths (u-units of the material's
+            scaled uvs, as :func:`~sjena.textures.procedural.normal_map_from_height`), (0, 1].
+        height_map: linear texture whose first channel is the height, sampled through
+            ``normal_map_transform``; None: the normal map's alpha channel (a four-channel
+            normal map is then required).
+        min_steps, max_steps: linear-search layers for a ray along the normal and at grazing
+            incidence (blended by the cosine), 1..256, min_steps <= max_steps.
+        self_shadow: march from the hit point toward each light; a point below the relief's
+            horizon gets no direct light from it.
+        shadow_steps: samples of that march, 1..256.
+        shadow_softness: how far (as a fraction of the relief) the relief must rise above the
+            ray toward the light to block it fully; the light fades linearly up to that, which
+            also keeps the march's rounding from shadowing the hit point itself. (0, 1].
+    """
+
+    depth: float = 0.03
+    height_map: Texture | None = None
+    min_steps: int = 8
+    max_steps: int = 32
+    self_shadow: bool = True
+    shadow_steps: int = 16
+    shadow_softness: float = 0.05
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depth", _number("parallax.depth", self.depth, 0.0, 1.0,
+                                                  lo_open=True))
+        if self.height_map is not None and not isinstance(self.height_map, Texture):
+            raise InputError(f"parallax.height_map: expected a Texture, got "
+                             f"{type(self.height_map).__name__}")
+        if self.height_map is not None and self.height_map.color_space is not ColorSpace.LINEAR:
+            raise InputError("parallax.height_map: heights are data, not colours; give the "
+                             "Texture color_space='linear'")
+        lo = _int_in("parallax.min_steps", self.min_steps, 1, 256)
+        _int_in("parallax.max_steps", self.max_steps, lo, 256)
+        _int_in("parallax.shadow_steps", self.shadow_steps, 1, 256)
+        object.__setattr__(self, "shadow_softness", _number(
+            "parallax.shadow_softness", self.shadow_softness, 0.0, 1.0, lo_open=True))
+        if not isinstance(self.self_shadow, bool):
+            raise InputError(f"parallax.self_shadow: expected true or false, got "
+                             f"{self.self_shadow!r}")
+
+
+@dataclass(eq=False)
+class Material:
+    """Blinn-Phong material, as the seed's shader: ``Ma*La + Md*Ld*max(n.l, 0) + Ms*Ls*spec``.
+
+    Attributes:
+        ambient, diffuse, specular: linear RGB reflectances, >= 0 (1 reflects everything). The
+            whole lit colour, specular included, is multiplied by the colour map, as in the seed.
+        shininess: Blinn-Phong exponent, > 0.
+        color_map: sRGB colour texture, or None for white.
+        normal_map: linear tangent-space normal map (RGB = XYZ remapped to [0, 1]), or None.
+        normal_map_strength: scales the map's tangent-plane tilt, in [0, 4]; 0 is flat, 1 as
+            stored.
+        normal_map_convention: green channel OpenGL (+Y, default) or DirectX (-Y).
+        uv_scale: texture coordinates are multiplied by this before sampling, > 0.
+        normal_map_space: tangent space (default) or object space (then strength must be 1,
+            the convention GL and the encoding XYZ: the vectors are absolute).
+        normal_map_encoding: XYZ or XY (z reconstructed); None: XY for a two-channel texture,
+            XYZ otherwise.
+        specular_aa: widen the specular lobe by the normal map's filtered variance (LEAN-style
+            moments from the mip chain, Toksvig's exponent), so that minified normal maps do not
+            sparkle; see docs/assets.md.
+        parallax: :class:`Parallax` occlusion mapping, or None.
+        color_map_transform, normal_map_transform: affine 3x3 (or 2x3) matrices from the scaled
+            mesh uvs to the texture's uvs, ``uv_tex = M @ (u, v, 1)`` (glTF's
+            KHR_texture_transform); None is the identity. The normal map's tilt is rotated back
+            by the transform's rotation (and mirrored back by a mirroring one), so lighting does
+            not turn with the texture.
+    """
+
+    ambient: tuple = (1.0, 1.0, 1.0)
+    diffuse: tuple = (0.8, 0.8, 0.8)
+    specular: tuple = (0.2, 0.2, 0.2)
+    shininess: float = 32.0
+    color_map: Texture | None = None
+    normal_map: Texture | None = None
+    normal_map_strength: float = 1.0
+    normal_map_convention: NormalMapConvention = NormalMapConvention.GL
+    uv_scale: tuple = (1.0, 1.0)
+    name: str = "material"
+    normal_map_space: NormalMapSpace = NormalMapSpace.TANGENT
+    normal_map_encoding: NormalMapEncoding | None = None
+    specular_aa: bool = True
+    parallax: Parallax | None = None
+    color_map_transform: np.ndarray | None = None
+    normal_map_transform: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = self.name
+        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0)
+        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0)
+        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0)
+        self.shininess = _number(f"{n}.shininess", self.shininess, 0.0, 1e4, lo_open=True)
+        self.normal_map_strength = _number(f"{n}.normal_map_strength", self.normal_map_strength,
+                                           0.0, 4.0)
+        self.normal_map_convention = NormalMapConvention(self.normal_map_convention)
+        self.uv_scale = _vec(f"{n}.uv_scale", self.uv_scale, 2, 1e-6)
+        for attr in ("color_map", "normal_map"):
+            t = getattr(self, attr)
+            if t is not None and not isinstance(t, Texture):
+                raise InputError(f"{n}.{attr}: expected a Texture, got {type(t).__name__}")
+        if self.normal_map is not None and self.normal_map.color_space is not ColorSpace.LINEAR:
+            raise InputError(f"{n}.normal_map: normal maps hold vectors, not colours; give the "
+                             "Texture color_space='linear'")
+        self._check_normal_map_options()
+        if not isinstance(self.specular_aa, bool):
+            raise InputError(f"{n}.specular_aa: expected true or false, got {self.specular_aa!r}")
+        self.color_map_transform = _uv_transform(f"{n}.color_map_transform",
+                                                 self.color_map_transform)
+        self.normal_map_transform = _uv_transform(f"{n}.normal_map_transform",
+                                                  self.normal_map_transform)
+        if self.parallax is not None:
+            if not isinstance(self.parallax, Parallax):
+                raise InputError(f"{n}.parallax: expected a Parallax, got "
+                                 f"{type(self.parallax).__name__}")
+            if self.parallax.height_map is None and (
+                    self.normal_map is None or self.normal_map.data.shape[2] != 4):
+                raise InputError(f"{n}.parallax.height_map: without one the height is the normal "
+                                 "map's alpha channel, and this material has no four-channel "
+                                 "normal map")
+
+    def _check_normal_map_options(self) -> None:
+        n = self.name
+        self.normal_map_space = _enum(f"{n}.normal_map_space", NormalMapSpace,
+                                      self.normal_map_space)
+        channels = 3 if self.normal_map is None else self.normal_map.data.shape[2]
+        if self.normal_map_encoding is None:
+            self.normal_map_encoding = (NormalMapEncoding.XY if channels == 2
+                                        else NormalMapEncoding.XYZ)
+        self.normal_map_encoding = _enum(f"{n}.normal_map_encoding", NormalMapEncoding,
+                                         self.normal_map_encoding)
+        need = 2 if self.normal_map_encoding is NormalMapEncoding.XY else 3
+        if channels < need:
+            raise InputError(f"{n}.normal_map: encoding {self.normal_map_encoding.value!r} "
+                             f"needs {need} channels, the texture has {channels}")
+        if self.normal_map_space is NormalMapSpace.OBJECT:
+            if self.normal_map_encoding is not NormalMapEncoding.XYZ:
+                raise InputError(f"{n}.normal_map_encoding: object-space normals point anywhere "
+                                 "(z < 0 too), so z cannot be reconstructed; use 'xyz'")
+            if self.normal_map_strength != 1.0:
+                raise InputError(f"{n}.normal_map_strength: object-space normals are absolute; "
+                                 f"expected 1, got {self.normal_map_strength}")
+            if self.normal_map_convention is not NormalMapConvention.GL:
+                raise InputError(f"{n}.normal_map_convention: the green-channel convention is "
+                                 "a tangent-space one; object-space maps take 'gl'")
+
+
+def _light_up(d: np.ndarray) -> tuple[float, float, float]:
+    return (0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0)
+
+
+@dataclass(eq=False, kw_only=True)
+class Light:
+    """What every light type has.
+
+    Attributes:
+        ambient, diffuse, specular: linear RGB intensities La, Ld, Ls (>= 0). Lights have no
+            distance falloff, as in the seed.
+        casts_shadows: whether a shadow map is rendered for this light.
+        shadow: its :class:`ShadowSettings`.
+    """
+
+    ambient: tuple = (0.08, 0.08, 0.08)
+    diffuse: tuple = (1.0, 1.0, 1.0)
+    specular: tuple = (1.0, 1.0, 1.0)
+    casts_shadows: bool = True
+    shadow: ShadowSettings = field(default_factory=ShadowSettings)
+    name: str = "light"
+
+    def __post_init__(self) -> None:
+        n = self.name
+        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0)
+        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0)
+        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0)
+        if not isinstance(self.shadow, ShadowSettings):
+            raise InputError(
+                f"{n}.shadow: expected ShadowSettings, got {type(self.shadow).__name__}")
+
+    def _direction(self, value) -> tuple[float, float, float]:
+        d = np.asarray(_vec(f"{self.name}.direction", value))
+        if np.linalg.norm(d) < 1e-9:
+            raise InputError(f"{self.name}.direction: must not be the zero vector")
+        return tuple(float(x) for x in d / np.linalg.norm(d))
+
+
+@dataclass(eq=False, kw_only=True)
+class SpotLight(Light):
+    """A spotlight with a smooth cone, shadowed through a perspective shadow map.
+
+    Attributes:
+        position: world position, metres.
+        direction: world direction the light points (normalised here).
+        inner_cone_deg: half-angle of full intensity, degrees, in [0, outer_cone_deg].
+        outer_cone_deg: half-angle beyond which only ambient light remains, degrees, in (0, 89].
+        radius_m: radius of the emitting disc, metres, >= 0: the light size that PCSS and the
+            soft-shadow reference use. Default 0.05.
+    """
+
+    position: tuple = (0.0, 5.0, 0.0)
+    direction: tuple = (0.0, -1.0, 0.0)
+    inner_cone_deg: float = 30.0
+    outer_cone_deg: float = 40.0
+    radius_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        n = self.name
+        self.position = _vec(f"{n}.position", self.position)
+        self.direction = self._direction(self.direction)
+        self.outer_cone_deg = _number(f"{n}.outer_cone_deg", self.outer_cone_deg, 0.0, 89.0,
+                                      lo_open=True)
+        self.inner_cone_deg = _number(f"{n}.inner_cone_deg", self.inner_cone_deg, 0.0,
+                                      self.outer_cone_deg)
+        self.radius_m = _number(f"{n}.radius_m", self.radius_m, 0.0, 100.0)
+
+    @classmethod
+    def aimed(cls, position, target, **kw) -> SpotLight:
+        p = np.asarray(position, dtype=np.float64)
+        return cls(position=position, direction=np.asarray(target, dtype=np.float64) - p, **kw)
+
+    def view_from_world(self) -> np.ndarray:
+        p = np.asarray(self.position)
+        d = np.asarray(self.direction)
+        return tf.look_at(p, p + d, _light_up(d))
+
+
+@dataclass(eq=False, kw_only=True)
+class PointLight(Light):
+    """A light radiating in every direction, shadowed through six cube-face shadow maps.
+
+    Attributes:
+        position: world position, metres.
+        radius_m: radius of the emitting sphere, metres, >= 0 (PCSS and the soft reference).
+    """
+
+    position: tuple = (0.0, 2.0, 0.0)
+    radius_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.position = _vec(f"{self.name}.position", self.position)
+        self.radius_m = _number(f"{self.name}.radius_m", self.radius_m, 0.0, 100.0)
+
+
+@dataclass(eq=False, kw_only=True)
+class DirectionalLight(Light):
+    """A light at infinity (the sun), shadowed through cascaded orthographic shadow maps.
+
+    Attributes:
+        direction: world direction the light travels (normalised here).
+        angular_radius_deg: angular radius of the light's disc as seen from the scene, degrees,
+            in [0, 10] (the sun: 0.27). PCSS and the soft reference use it.
+        cascades: the :class:`CascadeSettings` of its shadow.
+    """
+
+    direction: tuple = (-0.4, -1.0, -0.3)
+    angular_radius_deg: float = 0.27
+    cascades: CascadeSettings = field(default_factory=CascadeSettings)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.direction = self._direction(self.direction)
+        self.angular_radius_deg = _number(f"{self.name}.angular_radius_deg",
+                                          self.angular_radius_deg, 0.0, 10.0)
+        if not isinstance(self.cascades, CascadeSettings):
+            raise InputError(f"{self.name}.cascades: expected CascadeSettings, got "
+                             f"{type(self.cascades).__name__}")
+
+
+@dataclass(eq=False)
+class Camera:
+    """Perspective camera.
+
+    Attributes:
+        eye, target: world positions, metres; the camera looks from ``eye`` at ``target``.
+        up: world up hint. fov_y_deg: vertical field of view in (0, 180) degrees.
+        near, far: clip planes, metres, 0 < near < far.
+    """
+
+    eye: tuple = (0.0, 1.0, 5.0)
+    target: tuple = (0.0, 0.0, 0.0)
+    up: tuple = (0.0, 1.0, 0.0)
+    fov_y_deg: float = 45.0
+    near: float = 0.1
+    far: float = 100.0
+
+    def __post_init__(self) -> None:
+        self.eye = _vec("camera.eye", self.eye)
+        self.target = _vec("camera.target", self.target)
+        self.up = _vec("camera.up", self.up)
+        if np.linalg.norm(np.subtract(self.target, self.eye)) < 1e-9:
+            raise InputError("camera.target: must differ from camera.eye")
+        self.fov_y_deg = _number("camera.fov_y_deg", self.fov_y_deg, 0.0, 180.0, True, True)
+        self.near = _number("camera.near", self.near, 0.0, None, lo_open=True)
+        self.far = _number("camera.far", self.far, self.near, None, lo_open=True)
+
+    def view_from_world(self) -> np.ndarray:
+        return tf.look_at(self.eye, self.target, self.up)
+
+    def clip_from_view(self, aspect: float) -> np.ndarray:
+        return tf.perspective(self.fov_y_deg, aspect, self.near, self.far)
+
+    def clip_from_world(self, aspect: float) -> np.ndarray:
+        return self.clip_from_view(aspect) @ self.view_from_world()
+
+
+@dataclass(eq=False)
+class Node(_Tracked):
+    """A transform in the scene graph, optionally drawing ``mesh`` with ``material``.
+
+    ``transform`` is the node's ``parent_from_local`` 4x4 matrix. ``instances``, if given, is a
+    (K, 4, 4) array of ``local_from_instance`` matrices: the mesh is drawn K times, cheaply (no
+    Python object per copy). Many nodes sharing one mesh and material are also drawn with one
+    instanced draw call.
+    """
+
+    mesh: Mesh | None = None
+    material: Material | None = None
+    transform: np.ndarray = field(default_factory=lambda: np.eye(4))
+    children: list[Node] = field(default_factory=list)
+    casts_shadows: bool = True
+    instances: np.ndarray | None = None
+    name: str = "node"
+
+    _tracked = frozenset({"mesh", "material", "transform", "children", "casts_shadows",
+                          "instances"})
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.transform, dtype=np.float64)
+        if t.shape != (4, 4) or not np.isfinite(t).all():
+            raise InputError(f"{self.name}.transform: expected a finite 4x4 matrix, got shape "
+                             f"{t.shape}")
+        if abs(np.linalg.det(t[:3, :3])) < 1e-12:
+            raise InputError(f"{self.name}.transform: is singular (zero scale?)")
+        self.transform = t
+        if self.instances is not None:
+            inst = np.asarray(self.instances, dtype=np.float64)
+            if inst.ndim != 3 or inst.shape[1:] != (4, 4) or not np.isfinite(inst).all():
+                raise InputError(f"{self.name}.instances: expected a finite (K, 4, 4) array, got "
+                                 f"shape {inst.shape}")
+            if (np.abs(np.linalg.det(inst[:, :3, :3])) < 1e-12).any():
+                raise InputError(f"{self.name}.instances: contains a singular matrix")
+            self.instances = inst
+        if self.mesh is not None and self.material is None:
+            self.material = Material()
+
+    def add(self, child: Node) -> Node:
+        self.children.append(child)
+        return child
+
+
+@dataclass(frozen=True)
+class DrawItem:
+    """A mesh drawn with a material at one or more world transforms, (K, 4, 4)."""
+
+    mesh: Mesh
+    material: Material
+    world_from_object: np.ndarray
+    casts_shadows: bool
+    node: Node
+
+
+@dataclass(eq=False)
+class Scene(_Tracked):
+    """Nodes, lights and a camera. ``background`` is linear RGB.
+
+    Renderers see changes made by assignment (``node.transform = m``, ``scene.camera = c``) and
+    list operations (``scene.nodes.append(n)``); after editing an array in place, call
+    :meth:`touch`. Lights and the camera are compared by value each frame.
+    """
+
+    nodes: list[Node] = field(default_factory=list)
+    lights: list[Light] = field(default_factory=list)
+    camera: Camera = field(default_factory=Camera)
+    background: tuple = (0.02, 0.02, 0.025)
+    name: str = "scene"
+
+    _tracked = frozenset({"nodes"})
+
+    def __post_init__(self) -> None:
+        self.background = _vec("scene.background", self.background, 3, 0.0)
+
+    def add(self, node: Node) -> Node:
+        self.nodes.append(node)
+        return node
+
+    @staticmethod
+    def touch() -> None:
+        """Tell renderers that something changed in place (a transform array edited, say)."""
+        _touch()
+
+    def draw_items(self) -> list[DrawItem]:
+        """Flatten the node hierarchy into world-space draw items."""
+        out: list[DrawItem] = []
+
+        def walk(node: Node, parent: np.ndarray) -> None:
+            world = parent @ node.transform
+            if node.mesh is not None:
+                mats = world[None] if node.instances is None else world @ node.instances
+                out.append(DrawItem(node.mesh, node.material, mats, node.casts_shadows, node))
+            for c in node.children:
+                walk(c, world)
+
+        for n in self.nodes:
+            walk(n, np.eye(4))
+        return out
+
+    def corners(self, casters_only: bool = False, items: list[DrawItem] | None = None
+                ) -> np.ndarray:
+        """World points bounding everything drawn: the corners of each instance's box, or, for
+        an item of more than 64 instances, the corners of the box around all of them (8 points
+        rather than 8 per instance, which is what frustum fitting can afford)."""
+        out = [np.zeros((0, 3))]
+        for item in self.draw_items() if items is None else items:
+            if casters_only and not item.casts_shadows:
+                continue
+            a, b = item.mesh.bounds()
+            m = item.world_from_object
+            if len(m) > 64:
+                # World box of each instance (Arvo 1990: centre + |M| * half extent), then union.
+                centre, half = (a + b) / 2, (b - a) / 2
+                c = m[:, :3, :3] @ centre + m[:, :3, 3]
+                e = np.abs(m[:, :3, :3]) @ half
+                a, b = (c - e).min(axis=0), (c + e).max(axis=0)
+                m = np.eye(4)[None]
+            corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1])
+                                for z in (a[2], b[2])])
+            w = np.einsum("kij,nj->kni", m[:, :3, :3], corners) + m[:, None, :3, 3]
+            out.append(w.reshape(-1, 3))
+        return np.concatenate(out)
+
+    def caster_corners(self) -> np.ndarray:
+        return self.corners(casters_only=True)
+
+    def instance_boxes(self, casters_only: bool = False, items: list[DrawItem] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """World axis-aligned box of every drawn instance, as (centres (M, 3), half extents
+        (M, 3)): the object box's centre transformed, and |M| times its half extent (Arvo,
+        "Transforming axis-aligned bounding boxes", Graphics Gems 1990)."""
+        centres, halves = [np.zeros((0, 3))], [np.zeros((0, 3))]
+        for item in self.draw_items() if items is None else items:
+            if casters_only and not item.casts_shadows:
+                continue
+            a, b = item.mesh.bounds()
+            m = item.world_from_object
+            centres.append(m[:, :3, :3] @ ((a + b) / 2) + m[:, :3, 3])
+            halves.append(np.abs(m[:, :3, :3]) @ ((b - a) / 2))
+        return np.concatenate(centres), np.concatenate(halves)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """World-space axis-aligned bounds of everything drawn."""
         c = self.corners()
         if not len(c):

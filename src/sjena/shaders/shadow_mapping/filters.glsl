@@ -91,8 +91,12 @@ float shadow_evsm(ShadowCoord sc, Light light) {
     float d = sc.ortho ? sc.depth : (linear_depth(sc, sc.depth) - sc.near) / (sc.far - sc.near);
     d = 2.0 * clamp(d, 0.0, 1.0) - 1.0;
     vec2 warped = vec2(exp(c.x * d), -exp(-c.y * d));
-    vec4 m = textureGrad(u_moment_atlas, atlas_uv(sc, sc.uv), sc.tile.zw * sc.duv_dx,
-                         sc.tile.zw * sc.duv_dy);
+    // Mip level from the footprint's shorter axis, as anisotropic filtering chooses it: the
+    // longer one (grazing receivers) would blur thin shadows away.
+    vec2 gx = sc.tile.zw * sc.duv_dx, gy = sc.tile.zw * sc.duv_dy;
+    float lx = length(gx), ly = length(gy);
+    if (lx > ly) gx *= ly / max(lx, 1e-20); else gy *= lx / max(ly, 1e-20);
+    vec4 m = textureGrad(u_moment_atlas, atlas_uv(sc, sc.uv), gx, gy);
     // Variance floor in depth units, carried into each warp by its slope c * w (chain rule).
     vec2 min_variance = EVSM_MIN_VARIANCE * (c * warped) * (c * warped);
     float p_pos = chebyshev_upper_bound(m.xy, warped.x, min_variance.x, light.evsm.z);
