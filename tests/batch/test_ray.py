@@ -134,8 +134,13 @@ def test_ray_driver_killed_then_resumed_with_driver_writes(tmp_path, reference, 
     assert sjena_batch(job, "--verify").returncode == 0
 
 
-def test_ray_cluster_too_small_and_unreachable(tmp_path, ray_cluster):
+def test_ray_cluster_too_small_or_unreachable(tmp_path, ray_cluster):
     job = write_job(tmp_path)
     res = sjena_batch(job, "--ray", ray_cluster, "-j", 5)
     assert res.returncode == 2
     assert "--workers 5: the Ray cluster has 2 CPU(s)" in res.stderr.strip().splitlines()[-1]
+    res = sjena_batch(job, "--ray", f"127.0.0.1:{_free_port()}")
+    assert res.returncode == 2
+    assert "no Ray head node answers there" in res.stderr.strip().splitlines()[-1]
+    res = sjena_batch(job, "--ray", "nonsense")
+    assert res.returncode == 2 and "expected auto, HOST:PORT" in res.stderr

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import secrets
+import socket
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -61,6 +62,26 @@ class RayOptions:
             raise InputError(f"--workers: expected an integer >= 1, got {self.workers}")
 
 
+#: Seconds to wait for a TCP answer from a HOST:PORT given to --ray (ray.init itself waits for
+#: minutes before it gives up on an address where nothing listens).
+CONNECT_TIMEOUT_S = 10.0
+
+
+def _check_reachable(address: str) -> None:
+    """Fail in seconds, with one line, where nothing listens at a ``HOST:PORT`` address."""
+    if address == "auto" or "://" in address:
+        return  # Ray finds "auto" itself; ray:// client addresses go through Ray's client
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit():
+        raise InputError(f"--ray: expected auto, HOST:PORT or ray://HOST:PORT, got {address!r}")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), CONNECT_TIMEOUT_S):
+            pass
+    except OSError as e:
+        raise InputError(f"--ray {address}: no Ray head node answers there "
+                         f"({e.strerror or type(e).__name__})") from None
+
+
 class RenderActor:
     """The actor: a :class:`~sjena.batch.worker.ViewRenderer` on the GPU Ray gave it."""
 
@@ -90,8 +111,6 @@ class RenderActor:
             self.error = _one_line(e)
 
     def info(self) -> dict:
-        import socket
-
         return {"error": self.error, "note": self.note, "shared": self.shared,
                 "host": socket.gethostname(),
                 "device": self.renderer.device if self.renderer else ""}
@@ -131,6 +150,7 @@ class RayPool:
         self.workers: list[WorkerStats] = []
         self.connected_here = not ray.is_initialized()
         if self.connected_here:
+            _check_reachable(options.address)
             try:
                 ray.init(address=options.address, logging_level=logging.ERROR,
                          log_to_driver=False)
