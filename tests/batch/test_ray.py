@@ -57,6 +57,7 @@ def ray_cluster():
              "--object-store-memory=100000000", "--include-dashboard=false",
              "--disable-usage-stats", f"--temp-dir={temp}", "--block"],
             env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    saved = {k: os.environ.get(k) for k in RAY_ENV}
     try:
         wait_for(lambda: b"Ray runtime started" in log.read_bytes() or proc.poll() is not None,
                  timeout=180, what="the Ray head node")
@@ -64,8 +65,11 @@ def ray_cluster():
         os.environ.update(RAY_ENV)  # the drivers the tests start inherit the same settings
         yield f"127.0.0.1:{port}"
     finally:
-        for k in RAY_ENV:
-            os.environ.pop(k, None)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
         proc.terminate()
         with contextlib.suppress(subprocess.TimeoutExpired):
             proc.wait(60)
