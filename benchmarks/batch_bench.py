@@ -91,13 +91,15 @@ def run(argv=None) -> dict:
                     "python": sys.version.split()[0], "device": device},
         "runs": results,
     }
+    # Rows for the README's table, whose heading names 640x480: other sizes say theirs.
+    views = f"{a.views}" if (width, height) == (640, 480) else f"{a.views} at {width}x{height}"
     print()
-    print("| date | machine | device | size | views | workers | views/s | views/s after start-up |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| date | machine | device | views | workers | views/s | after start-up |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in results:
         print(f"| {out['date']} | {os.cpu_count()}-core {platform.machine()} | {device} | "
-              f"{width}x{height} | {a.views} | {r['workers_requested']} | "
-              f"{r['views_per_s']:.2f} | {r['steady_views_per_s']:.2f} |")
+              f"{views} | {r['workers_requested']} | {r['views_per_s']:.2f} | "
+              f"{r['steady_views_per_s']:.2f} |")
     if a.output:
         Path(a.output).write_text(json.dumps(out, indent=2) + "\n")
     return out
