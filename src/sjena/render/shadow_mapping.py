@@ -31,10 +31,10 @@ import numpy as np
 
 from ..errors import InputError
 
-#: Receiver-plane depth slopes are clamped to this many window-depth units per texel: beyond it
-#: the receiver is nearly edge-on to the light and extrapolating its plane over a kernel would
-#: push the reference depth past real occluders.
-MAX_RECEIVER_SLOPE = 0.01
+#: Receiver-plane depth slopes are clamped to this tangent (depth change along the light per unit
+#: of distance across it; 5.7 = 80 degrees from facing the light): a receiver nearly edge-on to
+#: the light would otherwise extrapolate its plane past real occluders at shadow edges.
+MAX_RECEIVER_SLOPE = 5.67
 
 MIN_SHADOW_MAP_SIZE = 16
 
@@ -271,7 +271,9 @@ def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,
     wx, wy = (right - left) * margin, (top - bottom) * margin
     left, right = max(left - wx, -half_tan), min(right + wx, half_tan)
     bottom, top = max(bottom - wy, -half_tan), min(top + wy, half_tan)
-    near = max(float(depth[front].min()) * 0.99, settings.near_m)
+    # Depth is linear over a box, so its nearest point is a corner; a box reaching behind the
+    # light (a corner at depth < near_m) makes the near plane as close as allowed.
+    near = max(float(depth.min()) * 0.99, settings.near_m)
     far = max(float(depth.max()) * 1.01, near * 1.01)
     texel = max(right - left, top - bottom) / size
     return ShadowView(view, frustum(left, right, bottom, top, near, far), near, far, False, texel,

@@ -9,8 +9,8 @@ struct Light {
                          // stores (-2, -1): every direction is inside
     ivec4 info;          // x LIGHT_* type, y SHADOW_FILTER_* id, z first shadow view,
                          // w shadow view count (0: not shadowed)
-    vec4 shadow_bias;    // x constant (m), y normal offset (texels), z slope clamp (depth per
-                         // texel), w light size: radius (m) or tan(angular radius)
+    vec4 shadow_bias;    // x constant (m), y normal offset (texels), z receiver-slope clamp
+                         // (a tangent), w light size: radius (m) or tan(angular radius)
     vec4 filter_params;  // x PCF radius / disc radius (texels), y taps, z blocker taps,
                          // w max penumbra (texels)
     vec4 evsm;           // x, y exponents (+, -), z light bleeding, w cascade blend fraction

@@ -114,7 +114,10 @@ float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3
     sc.duv_dx = duvz_dx.xy;
     sc.duv_dy = duvz_dy.xy;
     // Steep receivers (near edge-on to the light) give unbounded slopes: clamp them.
-    float max_slope = light.shadow_bias.z / sc.texel;
+    // The clamp is a metric slope (depth metres per metre across the view, shadow_bias.z, the
+    // tangent of the steepest receiver trusted), in window depth per uv here.
+    float texel_m = is_ortho ? sc.texel_ws : sc.texel_ws * uvz.w;
+    float max_slope = light.shadow_bias.z * texel_m * dz_dm / sc.texel;
     sc.dz_duv = clamp(receiver_plane_slope(duvz_dx, duvz_dy), vec2(-max_slope), vec2(max_slope));
     // A bilinear tap spans +-1/2 texel around its uv: the plane varies that much within it.
     sc.footprint_bias = 0.5 * sc.texel * (abs(sc.dz_duv.x) + abs(sc.dz_duv.y));
