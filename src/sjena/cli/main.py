@@ -11,8 +11,8 @@ import click
 from ..errors import InputError, SjenaError
 
 EXIT_USAGE = 2
-AOV_CHOICES = ["color", "visibility", "normal", "depth"]
-FILTER_CHOICES = ["hard", "pcf"]
+AOV_CHOICES = ["color", "visibility", "normal", "depth", "cascade", "shadow-map"]
+FILTER_CHOICES = ["hard", "pcf", "poisson", "pcss", "evsm"]
 
 
 def _parse_size(value: str) -> tuple[int, int]:
@@ -90,11 +90,16 @@ def cli():
 @click.option("--no-shadows", is_flag=True, help="Turn shadow mapping off.")
 @_with(shadow_options)
 @click.option("--aov", type=click.Choice(AOV_CHOICES), default="color", show_default=True,
-              help="What to write: lit colour, light visibility, world normal, view depth (m).")
+              help="What to write: lit colour, light visibility, world normal, view depth (m), "
+                   "cascade index, or the light's shadow map(s) (depth normalised, side by side).")
+@click.option("--light", "light_index", type=int, default=0, show_default=True,
+              help="Light whose visibility, cascades or shadow map the AOV shows.")
 @device_option
 def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shadow_filter,
-           pcf_radius, aov, device):
-    """Render SCENE (a built-in name, see `sjena scenes`) to OUTPUT."""
+           pcf_radius, aov, light_index, device):
+    """Render SCENE (a built-in name or a scene file, see `sjena scenes`) to OUTPUT."""
+    import numpy as np
+
     from ..render.output import check_output_path, save
 
     out = check_output_path(output)
@@ -102,8 +107,17 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
         scene, size, aov, no_normal_map, no_shadows)
     w, h = _parse_size(size)
     sc = _configure(loaded, shadow_map_size, shadow_filter, pcf_radius)
-    img = _renderer(device).render(sc, (w, h), aov=aov, normal_mapping=not no_normal_map,
-                                   shadows=not no_shadows)
+    if not 0 <= light_index < max(len(sc.lights), 1):
+        raise InputError(f"--light: scene has {len(sc.lights)} light(s), got {light_index}")
+    r = _renderer(device)
+    if aov == "shadow-map":
+        maps = r.shadow_maps(sc, light_index)
+        img = np.hstack(maps)
+        save(out, img, "visibility")
+        click.echo(f"wrote {out} ({len(maps)} shadow map(s) of {maps[0].shape[0]}^2)")
+        return
+    img = r.render(sc, (w, h), aov=aov, normal_mapping=not no_normal_map,
+                   shadows=not no_shadows, aov_light=light_index)
     save(out, img, aov, far=sc.camera.far)
     click.echo(f"wrote {out} ({w}x{h} {aov})")
 
@@ -236,6 +250,11 @@ def batch(job, workers, devices, ray_address, batch_size, ray_files, verify, pro
                          progress, report_path)
 
 
+from .view import view  # noqa: E402 (the command lives in its own module)
+
+cli.add_command(view)
+
+
 from .assets import height, normalmap, scene_with_defaults  # noqa: E402 (in their own module)
 
 cli.add_command(normalmap)
@@ -247,11 +266,6 @@ from .quality import quality, reference  # noqa: E402
 
 cli.add_command(reference)
 cli.add_command(quality)
-
-
-from .view import view  # noqa: E402 (the command lives in its own module)
-
-cli.add_command(view)
 
 
 def main(argv=None) -> int:
