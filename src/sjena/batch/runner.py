@@ -141,8 +141,8 @@ def _file_problem(folder: Path, entry: dict) -> str | None:
     return None
 
 
-def _record_problems(job: Job, view: View, rec: dict | None, pool: ThreadPoolExecutor
-                     ) -> list[str]:
+def _record_problems(job: Job, view: View, rec: dict | None) -> list[str]:
+    """What is wrong with a view's record itself (its files are checked after)."""
     if rec is None:
         return [f"view {view.id}: not rendered"]
     if rec.get("key") != view.key:
@@ -151,20 +151,22 @@ def _record_problems(job: Job, view: View, rec: dict | None, pool: ThreadPoolExe
     if set(files) != set(job.aovs):
         return [f"view {view.id}: the manifest lists AOVs {sorted(files)}, the job wants "
                 f"{sorted(job.aovs)}"]
-    problems = []
-    for aov, entry in files.items():
-        if not isinstance(entry, dict) or entry.get("path") != relative_path(job, view.id, aov):
-            problems.append(f"view {view.id}: {aov}: unexpected manifest entry {entry!r}")
-    if problems:
-        return problems
-    return [p for p in pool.map(lambda e: _file_problem(job.output.folder, e), files.values())
-            if p is not None]
+    return [f"view {view.id}: {aov}: unexpected manifest entry {entry!r}"
+            for aov, entry in files.items()
+            if not isinstance(entry, dict) or entry.get("path") != relative_path(job, view.id, aov)]
 
 
 def _check(job: Job, views: list[View], records: dict[int, dict]) -> dict[int, list[str]]:
     """view id -> what is wrong with it (empty list: done)."""
-    with ThreadPoolExecutor(HASH_THREADS) as pool:
-        return {v.id: _record_problems(job, v, records.get(v.id), pool) for v in views}
+    problems = {v.id: _record_problems(job, v, records.get(v.id)) for v in views}
+    files = [(v.id, e) for v in views if not problems[v.id]
+             for e in records[v.id]["files"].values()]
+    with ThreadPoolExecutor(HASH_THREADS) as hasher:
+        found = hasher.map(lambda f: _file_problem(job.output.folder, f[1]), files)
+        for (view_id, _), problem in zip(files, found, strict=True):
+            if problem is not None:
+                problems[view_id].append(problem)
+    return problems
 
 
 def _backend(job: Job, backend, log):
