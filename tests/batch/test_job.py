@@ -290,7 +290,8 @@ def test_encodings(tmp_path):
 
 
 def test_exr_encoding(tmp_path):
-    OpenEXR = pytest.importorskip("OpenEXR")
+    import OpenEXR  # the test extra installs it
+
     vis = np.linspace(0, 1, 20, dtype=np.float32).reshape(4, 5)
     p = tmp_path / "v.exr"
     p.write_bytes(encode_aov(vis, "visibility", OutputSettings(tmp_path, "exr"), 1))
