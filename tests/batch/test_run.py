@@ -212,3 +212,39 @@ def test_unwritable_output_folder_exits_2(tmp_path):
             _fails_cleanly(sjena_batch(job), "output.folder", "not writable")
         finally:
             ro.chmod(0o755)
+
+
+@pytest.mark.parametrize("fmt", ["npy", "exr", "png16"])
+def test_other_formats_hold_the_same_values(tmp_path, fmt):
+    """npy holds the float AOVs as rendered; EXR the same floats; 16-bit PNG colour is 8-bit
+    colour x 257. Three views of two AOVs each, as small as they come."""
+    head = JOB.split("[output]")[0].replace('["color", "visibility"]', '["color", "depth"]')
+    views = '[[views]]\ntype = "orbit"\ncount = 3\n'
+    out = {"npy": 'format = "npy"', "exr": 'format = "exr"', "png16": "bit_depth = 16"}[fmt]
+    ref_job = tmp_path / "ref.toml"
+    ref_job.write_text(head + '[output]\nfolder = "ref"\nformat = "npy"\n' + views)
+    job = tmp_path / "job.toml"
+    job.write_text(head + f'[output]\nfolder = "out"\n{out}\n' + views)
+    for j in (ref_job, job):
+        res = sjena_batch(j, "-j", 1)
+        assert res.returncode == 0, res.stderr
+    for r, ref in zip(records(tmp_path / "out"), records(tmp_path / "ref"), strict=True):
+        color = np.load(tmp_path / "ref" / ref["files"]["color"]["path"])
+        depth = np.load(tmp_path / "ref" / ref["files"]["depth"]["path"])
+        assert color.dtype == np.uint8 and depth.dtype == np.float32 and depth.max() > 5
+        c_path = tmp_path / "out" / r["files"]["color"]["path"]
+        d_path = tmp_path / "out" / r["files"]["depth"]["path"]
+        if fmt == "exr":
+            import OpenEXR
+
+            assert np.array_equal(OpenEXR.File(str(d_path)).channels()["Y"].pixels, depth)
+            lin = OpenEXR.File(str(c_path)).channels()["RGB"].pixels
+            assert lin.shape == color.shape and np.abs(lin - (color / 255.0) ** 2.2).max() < 0.02
+        elif fmt == "png16":
+            import png
+
+            w, h, rows, meta = png.Reader(filename=str(c_path)).read()
+            q = np.vstack(list(rows)).reshape(h, w, 3)
+            assert meta["bitdepth"] == 16 and np.array_equal(q, color.astype(np.uint16) * 257)
+        else:
+            assert np.array_equal(np.load(d_path), depth)
