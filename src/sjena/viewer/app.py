@@ -209,9 +209,9 @@ class Viewer:
             last = t0
             self.scene.camera = self.camera.camera()
             self.edits.set_normal_map_strength(self.state.normal_map_strength)
-            gpu_ms = 0.0
+            stats = []
             try:
-                gpu_ms = self.presenter.render(self.edits, self.state, size).gpu_ms
+                stats = self.presenter.render(self.edits, self.state, size)
             except SjenaError as e:  # a setting this GPU rejects: keep the last good frame
                 self.panel.say(f"cannot render: {e}")
             self.presenter.present(self.ctx.screen, size, self.state.divider_px(size[0]),
@@ -225,7 +225,10 @@ class Viewer:
             self.panel.draw(size)
             imgui.render()
             imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
+            # CPU time before reading the GPU's: it is the frame's own work, not a wait for the
+            # timer queries' results.
             cpu_ms = (time.perf_counter() - t0) * 1e3
+            gpu_ms = sum(s.gpu_ms for s in stats)
             self.panel.history.add(t0, cpu_ms, gpu_ms)
             glfw.swap_buffers(self.window)
             times.append((cpu_ms, gpu_ms))

@@ -14,14 +14,13 @@ programs on offscreen targets and the present program on the window avoids both.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
 
 import moderngl
 import numpy as np
 
 from ..gpu.shaders import enum_defines
 from ..render.output import CASCADE_COLORS
-from ..render.renderer import AOV, Renderer
+from ..render.renderer import AOV, FrameStats, Renderer
 from .state import SceneEdits, ViewState
 
 UNIT_LEFT = 0
@@ -46,21 +45,6 @@ _DISPLAY_OF_AOV = {"COLOR": Display.COPY, "VISIBILITY": Display.GREY, "NORMAL": 
 
 def display_of(aov: AOV) -> Display:
     return _DISPLAY_OF_AOV.get(aov.name, Display.CLAMP)
-
-
-@dataclass
-class FrameTimes:
-    """Times of one viewer frame's rendering.
-
-    Attributes:
-        gpu_ms: GPU time of the scene, by the renderer's timer queries (both sides in split view).
-        render_cpu_ms: CPU time the renderer spent (its own measure, both sides).
-        sides: how many times the scene was rendered (2 in split view).
-    """
-
-    gpu_ms: float = 0.0
-    render_cpu_ms: float = 0.0
-    sides: int = 0
 
 
 class Presenter:
@@ -100,27 +84,25 @@ class Presenter:
         fbo.release()
         tex.release()
 
-    def render(self, edits: SceneEdits, state: ViewState, size: tuple[int, int]) -> FrameTimes:
-        """Render every side of ``state`` at ``size`` into its offscreen frame."""
-        times = FrameTimes()
-        frames, displays = [], []
+    def render(self, edits: SceneEdits, state: ViewState, size: tuple[int, int]
+               ) -> list[FrameStats]:
+        """Render every side of ``state`` at ``size`` into its offscreen frame; returns the
+        renderer's stats of each (reading their ``gpu_ms`` waits for that side's GPU work)."""
+        stats, frames, displays = [], [], []
         for slot, side in enumerate(state.sides()):
             color = side.settings.aov is AOV.COLOR
             fbo, tex = self._target(slot, size, color)
             saved = edits.apply_side(side)
             try:
-                stats = self.renderer.render_to(fbo, edits.scene, side.settings)
+                stats.append(self.renderer.render_to(fbo, edits.scene, side.settings))
             finally:
                 edits.restore(saved)
-            times.gpu_ms += stats.gpu_ms
-            times.render_cpu_ms += stats.cpu_ms
-            times.sides += 1
             frames.append(tex)
             displays.append(display_of(side.settings.aov))
         # Only a complete frame replaces the last one: after a failed render the window keeps
         # showing the last good frame.
         self._frames, self._displays = frames, displays
-        return times
+        return stats
 
     def present(self, target: moderngl.Framebuffer, size: tuple[int, int], divider_px: int,
                 far: float) -> None:
