@@ -25,3 +25,24 @@ def top_down_scene(material: Material, light: SpotLight, half: float = 1.0,
 
 def translated(x, y, z):
     return tf.translation((x, y, z))
+
+
+def pixel_rays(scene: Scene, w: int, h: int):
+    """Near- and far-plane points (H, W, 3) of every pixel centre's camera ray, row 0 at the top,
+    from the camera matrices alone (independent of the renderer)."""
+    inv = np.linalg.inv(scene.camera.clip_from_world(w / h))
+    c, r = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    ndc = np.stack([c / w * 2 - 1, 1 - r / h * 2], axis=-1)
+
+    def unproject(z):
+        p = np.concatenate([ndc, np.full(ndc.shape[:2] + (1,), z), np.ones(ndc.shape[:2] + (1,))],
+                           axis=-1) @ inv.T
+        return p[..., :3] / p[..., 3:]
+
+    return unproject(-1.0), unproject(1.0)
+
+
+def hit_plane(a, b, y: float):
+    """Where the rays from a to b meet the plane at height y."""
+    t = (a[..., 1] - y) / (a[..., 1] - b[..., 1])
+    return a + (b - a) * t[..., None]

@@ -11,7 +11,7 @@ from sjena.textures.procedural import (
     flat_normal_map,
 )
 
-from .scenes import top_down_scene
+from .scenes import hit_plane, pixel_rays, top_down_scene
 
 SIZE = (48, 40)
 TILT_TS = np.array([0.35, -0.25, 0.9])
@@ -81,18 +81,7 @@ def _srgb(c):
 
 def _pixel_points_on_ground(scene, w, h):
     """World points where each pixel centre's ray meets y = 0 (the quad), row 0 at the top."""
-    inv = np.linalg.inv(scene.camera.clip_from_world(w / h))
-    c, r = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
-    ndc = np.stack([c / w * 2 - 1, 1 - r / h * 2], axis=-1)
-
-    def unproject(z):
-        p = np.concatenate([ndc, np.full(ndc.shape[:2] + (1,), z), np.ones(ndc.shape[:2] + (1,))],
-                           axis=-1) @ inv.T
-        return p[..., :3] / p[..., 3:]
-
-    a, b = unproject(-1.0), unproject(1.0)
-    t = a[..., 1] / (a[..., 1] - b[..., 1])
-    return a + (b - a) * t[..., None]
+    return hit_plane(*pixel_rays(scene, w, h), 0.0)
 
 
 @pytest.mark.parametrize("shadows", [False, True])

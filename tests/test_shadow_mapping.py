@@ -10,7 +10,7 @@ from sjena.render.shadow_mapping import pack_atlas, spot_views
 from sjena.scene import transforms as tf
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
 
-from .scenes import quad_mesh
+from .scenes import hit_plane, pixel_rays, quad_mesh
 
 MAP = 16
 
@@ -27,22 +27,7 @@ def _scene(map_size=MAP, filter="hard"):
     return Scene([ground, occluder], [light], cam, background=(0, 0, 0))
 
 
-def _rays(scene, w, h):
-    inv = np.linalg.inv(scene.camera.clip_from_world(w / h))
-    c, r = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
-    ndc = np.stack([c / w * 2 - 1, 1 - r / h * 2], axis=-1)
-
-    def unproject(z):
-        p = np.concatenate([ndc, np.full(ndc.shape[:2] + (1,), z), np.ones(ndc.shape[:2] + (1,))],
-                           axis=-1) @ inv.T
-        return p[..., :3] / p[..., 3:]
-
-    return unproject(-1.0), unproject(1.0)
-
-
-def _hit_plane(a, b, y):
-    t = (a[..., 1] - y) / (a[..., 1] - b[..., 1])
-    return a + (b - a) * t[..., None]
+_rays, _hit_plane = pixel_rays, hit_plane
 
 
 def test_hard_filter_is_the_nearest_texel_depth_comparison(renderer):
