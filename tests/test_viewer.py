@@ -347,7 +347,7 @@ def _rebuild(obj, plain: dict):
 
 def headless(renderer, meta: dict) -> np.ndarray:
     """The screenshot's frame rendered by the headless EGL renderer from its .json alone."""
-    scene = sjena.load_scene(meta["scene"])
+    scene = sjena.load_scene(meta["source"])
     scene.camera = sjena.Camera(**meta["camera"])
     scene.lights[:] = [_rebuild(light, d) for light, d in zip(scene.lights, meta["lights"],
                                                              strict=True)]
@@ -411,6 +411,21 @@ def test_window_screenshots_equal_headless_renders(xdisplay, tmp_path, renderer)
         v.x("key", "Escape")
         assert v.proc.wait(30) == 0
         assert re.search(r"frames, median CPU [\d.]+ ms, GPU [\d.]+ ms", v.wait_line("frames"))
+    finally:
+        if v.proc.poll() is None:
+            v.proc.kill()
+            v.proc.wait(10)
+
+
+def test_window_opens_a_scene_file(xdisplay, tmp_path, renderer):
+    path = Path(sjena.__file__).parent / "scenes" / "cubes.toml"
+    v = ViewerProcess(xdisplay, [path, "--size", "160x120", "--screenshot-dir", tmp_path])
+    try:
+        shot, meta = v.screenshot()
+        assert meta["source"] == str(path)
+        _assert_same(shot, headless(renderer, meta))
+        v.x("key", "Escape")
+        assert v.proc.wait(30) == 0
     finally:
         if v.proc.poll() is None:
             v.proc.kill()

@@ -15,8 +15,9 @@ def _keys_help() -> str:
 
     # \b keeps click from re-wrapping the table.
     rows = "\n".join(f"  {keys:<40s} {what}" for keys, what in help_lines())
-    return ("Open an interactive window on SCENE (a built-in name, see `sjena scenes`): move the "
-            "camera and the light, and change every technique's settings live in the panel.\n\n"
+    return ("Open an interactive window on SCENE (a built-in name, see `sjena scenes`, or a "
+            "scene file: .toml, .gltf, .glb, .obj): move the camera and the lights, and change "
+            "every technique's settings live in the panel.\n\n"
             f"\b\nControls:\n{rows}\n\n"
             "Needs a display (DISPLAY); on a server use `xvfb-run -s '-screen 0 1280x800x24' "
             "sjena view SCENE`.")

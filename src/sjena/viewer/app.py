@@ -67,7 +67,7 @@ def _import_ui():
 class Viewer:
     """One window showing one scene."""
 
-    def __init__(self, scene, options: ViewerOptions):
+    def __init__(self, scene, options: ViewerOptions, source: str | None = None):
         import moderngl
 
         from ..render.renderer import Renderer
@@ -103,6 +103,7 @@ class Viewer:
         self.presenter = Presenter(self.renderer)
 
         self.scene = scene
+        self.source = source
         self.state = ViewState()
         self.edits = SceneEdits(scene)
         self.camera = CameraController(scene.camera)
@@ -218,7 +219,7 @@ class Viewer:
                                    self.scene.camera.far)
             if self._screenshot_pending:
                 self._screenshot_pending = False
-                self._screenshot(size, describe(self.scene, self.state, size))
+                self._screenshot(size, describe(self.scene, self.state, size, self.source))
             imgui.backends.opengl3_new_frame()
             imgui.backends.glfw_new_frame()
             imgui.new_frame()
@@ -270,15 +271,16 @@ class Viewer:
 
 
 def run(scene, options: ViewerOptions | None = None) -> list[tuple[float, float]]:
-    """Open the viewer on ``scene`` (a :class:`~sjena.Scene` or a built-in name) until its window
-    closes; returns every frame's (CPU ms, GPU ms)."""
-    from .. import load_scene
+    """Open the viewer on ``scene`` (a :class:`~sjena.Scene`, a built-in name or a scene file's
+    path, as :func:`sjena.load_scene` takes) until its window closes; returns every frame's
+    (CPU ms, GPU ms)."""
+    from .. import Scene, load_scene
 
     options = options or ViewerOptions()
     _check_display()
     _import_ui()  # before loading the scene: a missing package is the first thing to say
-    scene = load_scene(scene)
-    viewer = Viewer(scene, options)
+    source = None if isinstance(scene, Scene) else str(scene)
+    viewer = Viewer(load_scene(scene), options, source)
     try:
         return viewer.run()
     finally:

@@ -198,12 +198,15 @@ class SceneEdits:
         self.scene.lights[:] = saved
 
 
-def describe(scene: Scene, state: ViewState, size: tuple[int, int]) -> dict:
+def describe(scene: Scene, state: ViewState, size: tuple[int, int], source: str | None = None
+             ) -> dict:
     """The frame's camera, settings and lights as JSON-ready data: what a headless render needs to
-    reproduce a screenshot (the screenshot's ``.json`` companion)."""
+    reproduce a screenshot (the screenshot's ``.json`` companion). ``source`` is what the scene
+    was loaded from (a built-in name or a file's path; None for a Scene object)."""
     c = scene.camera
     return {
         "scene": scene.name,
+        "source": source,
         "size": list(size),
         "camera": {"eye": list(c.eye), "target": list(c.target), "up": list(c.up),
                    "fov_y_deg": c.fov_y_deg, "near": c.near, "far": c.far},
