@@ -110,3 +110,18 @@ def test_tilted_normal_map_gives_the_analytic_blinn_phong_value(renderer, shadow
         mat.diffuse, light.diffuse) + spec[..., None] * np.multiply(mat.specular, light.specular))
     want = np.round(_srgb(lin) * 255)
     assert np.abs(got - want).max() <= 1.0, np.abs(got - want).max()
+
+
+def test_tangent_aov_is_the_tangent_frame(renderer):
+    scene = top_down_scene(Material(normal_map=constant_normal_map(TILT_TS)), _light(), half=2.0)
+    t_ws = renderer.render(scene, SIZE, aov="tangent")
+    assert np.abs(t_ws - [1.0, 0.0, 0.0]).max() < 1e-5  # the quad's analytic tangent, +X
+    scene.nodes[0].transform = np.diag([1.0, 1.0, 1.0, 1.0]) @ _rotation_y(90.0)
+    t_ws = renderer.render(scene, SIZE, aov="tangent")
+    assert np.abs(t_ws - [0.0, 0.0, -1.0]).max() < 1e-5  # rotated with the object
+
+
+def _rotation_y(deg):
+    from sjena.scene import transforms as tf
+
+    return tf.rotation((0, 1, 0), deg)

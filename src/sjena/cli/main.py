@@ -11,7 +11,7 @@ import click
 from ..errors import InputError, SjenaError
 
 EXIT_USAGE = 2
-AOV_CHOICES = ["color", "visibility", "normal", "depth", "cascade", "shadow-map"]
+AOV_CHOICES = ["color", "visibility", "normal", "tangent", "depth", "cascade", "shadow-map"]
 FILTER_CHOICES = ["hard", "pcf", "poisson", "pcss", "evsm"]
 
 
@@ -90,8 +90,9 @@ def cli():
 @click.option("--no-shadows", is_flag=True, help="Turn shadow mapping off.")
 @_with(shadow_options)
 @click.option("--aov", type=click.Choice(AOV_CHOICES), default="color", show_default=True,
-              help="What to write: lit colour, light visibility, world normal, view depth (m), "
-                   "cascade index, or the light's shadow map(s) (depth normalised, side by side).")
+              help="What to write: lit colour, light visibility, world normal or tangent, view "
+                   "depth (m), cascade index, or the light's shadow map(s) (depth normalised, "
+                   "side by side).")
 @click.option("--light", "light_index", type=int, default=0, show_default=True,
               help="Light whose visibility, cascades or shadow map the AOV shows.")
 @device_option

@@ -1,8 +1,8 @@
 """Writing frames and AOVs to files: atomically, in the formats the docs promise.
 
 PNG: colour as 8-bit sRGB RGB; visibility (and shadow maps) as 16-bit grey (65535 = 1); normals
-as 16-bit RGB of (n + 1) / 2; depth as 16-bit grey of depth / far (65535 = the camera's far
-plane); cascade indices as 8-bit colours (:data:`CASCADE_COLORS`). NPY: the
+and tangents as 16-bit RGB of (n + 1) / 2; depth as 16-bit grey of depth / far (65535 = the
+camera's far plane); cascade indices as 8-bit colours (:data:`CASCADE_COLORS`). NPY: the
 float32 array itself, unquantised. Every file is written to a temporary name in the target folder
 and renamed, so no reader ever sees half a file and a failure leaves nothing behind.
 """
@@ -88,7 +88,7 @@ def encode(array: np.ndarray, aov: str, suffix: str, far: float = 100.0) -> byte
         rgb = CASCADE_COLORS[np.clip(idx, -1, len(CASCADE_COLORS) - 2) + 1]
         Image.fromarray(rgb.astype(np.uint8)).save(buf, format="PNG")
         return buf.getvalue()
-    if aov == "normal":
+    if aov in ("normal", "tangent"):
         q = np.round((np.clip(a, -1, 1) + 1) * 0.5 * 65535).astype(np.uint16)
         planes = 3
     elif aov == "depth":

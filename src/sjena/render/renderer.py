@@ -79,6 +79,7 @@ class AOV(enum.IntEnum):
     NORMAL = 2  #: world-space shading normal after normal mapping; background 0
     DEPTH = 3  #: linear view depth in metres; background 0
     CASCADE = 4  #: index of the cascade shading the point (directional light), -1 none
+    TANGENT = 5  #: world-space tangent of the shading frame (bitangent: w cross(N, T)); bg 0
 
     @classmethod
     def parse(cls, value: str | AOV) -> AOV:
@@ -363,7 +364,7 @@ class Renderer:
             raw = fbo.read(components=3, dtype="f1", alignment=1)
             img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
         else:
-            comps = 3 if aov is AOV.NORMAL else 1
+            comps = 3 if aov in (AOV.NORMAL, AOV.TANGENT) else 1
             raw = fbo.read(components=comps, dtype="f4")
             img = np.frombuffer(raw, dtype=np.float32).reshape(h, w, comps)
             if comps == 1:
@@ -433,7 +434,7 @@ class Renderer:
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light)
         w, h = _check_size(size)
         color = settings.aov is AOV.COLOR
-        comps = 3 if color or settings.aov is AOV.NORMAL else 1
+        comps = 3 if color or settings.aov in (AOV.NORMAL, AOV.TANGENT) else 1
         dtype, itemsize = ("f1", 1) if color else ("f4", 4)
         nbytes = w * h * comps * itemsize
         with self._current():
@@ -760,6 +761,9 @@ def _value_key(obj) -> tuple:
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:
-    """Set a uniform if the program kept it (the compiler drops unused ones per variant)."""
-    if name in prog:
-        prog[name].value = value
+    """Set a uniform if the program kept it (the compiler drops unused ones per variant).
+    ``Program.get``, not ``name in prog``: moderngl's Program has no ``__contains__``, so ``in``
+    walks every member name through ``__iter__`` (measured: most of a frame's CPU time)."""
+    member = prog.get(name, None)
+    if member is not None:
+        member.value = value

@@ -53,6 +53,10 @@ void main() {
     f_out = vec4(vec3(visibility), 1.0);
 #elif OUTPUT == OUTPUT_NORMAL
     f_out = vec4(n_ws, 1.0);
+#elif OUTPUT == OUTPUT_TANGENT
+    // The tangent frame's T as the shader uses it: Gram-Schmidt against the vertex normal.
+    vec3 t_ws = v_tangent_ws.xyz - normal_ws * dot(normal_ws, v_tangent_ws.xyz);
+    f_out = vec4(length(t_ws) > 1e-6 ? normalize(t_ws) : vec3(0.0), 1.0);
 #elif OUTPUT == OUTPUT_CASCADE
     int cascade = -1;
 #if SHADOWS
