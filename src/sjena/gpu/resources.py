@@ -58,8 +58,11 @@ class ReleaseQueue:
 class ResourceCache:
     """Maps scene objects to GPU objects. Keys are weak, so GPU memory follows the scene's life."""
 
-    def __init__(self, ctx: moderngl.Context, graveyard: ReleaseQueue | None = None):
+    def __init__(self, ctx: moderngl.Context, graveyard: ReleaseQueue | None = None,
+                 max_anisotropy: float | None = None):
         self.ctx = ctx
+        self.max_anisotropy = default_max_anisotropy(ctx) if max_anisotropy is None else min(
+            float(max_anisotropy), ctx.max_anisotropy)
         self.graveyard = graveyard if graveyard is not None else ReleaseQueue()
         self._meshes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._textures: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -95,8 +98,21 @@ class ResourceCache:
                                   internal_format=internal)
         if tex.mipmaps:
             gl_tex.build_mipmaps()
-        configure_sampling(gl_tex, tex, self.ctx.max_anisotropy)
+        configure_sampling(gl_tex, tex, self.max_anisotropy)
         return gl_tex
+
+
+#: Software rasterisers, where anisotropic filtering costs more than it gives: on Mesa's llvmpipe
+#: 16x made a 640x480 frame of `shadows` 2.3x slower and a 1080p EVSM frame 20x slower (measured).
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "lavapipe")
+
+
+def default_max_anisotropy(ctx: moderngl.Context) -> float:
+    """The driver's limit on a GPU; 1 (off) on a software rasteriser."""
+    renderer = ctx.info.get("GL_RENDERER", "").lower()
+    if any(name in renderer for name in SOFTWARE_RENDERERS):
+        return 1.0
+    return float(ctx.max_anisotropy)
 
 
 def configure_sampling(gl_tex: moderngl.Texture, tex: Texture, max_anisotropy: float) -> None:

@@ -118,7 +118,7 @@ class _MomentsCache:
                                            dtype="f4")
             if tex.mipmaps:
                 gl_tex.build_mipmaps()
-            configure_sampling(gl_tex, tex, resources.ctx.max_anisotropy)
+            configure_sampling(gl_tex, tex, resources.max_anisotropy)
             per_tex[key] = gl_tex
         return gl_tex
 
@@ -147,13 +147,17 @@ def tilt_rotation(uv_transform: np.ndarray | None) -> np.ndarray:
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:
-    if name in prog:
-        prog[name].value = value
+    # Program.get: moderngl's Program has no __contains__, so `name in prog` would walk every
+    # member name.
+    member = prog.get(name, None)
+    if member is not None:
+        member.value = value
 
 
 def _set_matrix(prog: moderngl.Program, name: str, m: np.ndarray) -> None:
-    if name in prog:  # GLSL matrices are column-major: the bytes of M.T row-major
-        prog[name].write(np.ascontiguousarray(m.T, dtype=np.float32).tobytes())
+    member = prog.get(name, None)
+    if member is not None:  # GLSL matrices are column-major: the bytes of M.T row-major
+        member.write(np.ascontiguousarray(m.T, dtype=np.float32).tobytes())
 
 
 def bind(prog: moderngl.Program, material: Material, resources: ResourceCache, unit: int,
@@ -183,7 +187,7 @@ def bind(prog: moderngl.Program, material: Material, resources: ResourceCache, u
     _set(prog, "u_normal_map_encoding", int(ShaderEncoding[material.normal_map_encoding.name]))
     _set_matrix(prog, "u_normal_map_rotation", tilt_rotation(material.normal_map_transform))
     _set(prog, "u_specular_aa", material.specular_aa)
-    if material.specular_aa and "u_normal_moments" in prog:
+    if material.specular_aa and prog.get("u_normal_moments", None) is not None:
         _moments.get(resources, material.normal_map, material).use(UNIT_NORMAL_MOMENTS)
 
 
@@ -196,7 +200,7 @@ def _bind_parallax(prog: moderngl.Program, material: Material, resources: Resour
         return
     in_alpha = p.height_map is None
     _set(prog, "u_parallax_height_in_alpha", in_alpha)
-    if not in_alpha and "u_height_map" in prog:
+    if not in_alpha and prog.get("u_height_map", None) is not None:
         resources.texture(p.height_map).use(UNIT_HEIGHT_MAP)
     _set(prog, "u_parallax_depth", p.depth)
     _set(prog, "u_parallax_min_steps", p.min_steps)

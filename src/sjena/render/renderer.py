@@ -281,9 +281,13 @@ class Renderer:
     Args:
         ctx: an existing moderngl context (a window's, say); by default a headless EGL one.
         device_index: EGL device for the headless context (see :func:`sjena.gpu.create_context`).
+        max_anisotropy: cap on textures' anisotropic filtering, 1..16; default the driver's
+            limit on a GPU and 1 on a software rasteriser (llvmpipe), where it is very slow.
     """
 
-    def __init__(self, ctx: moderngl.Context | None = None, device_index: int | None = None):
+    def __init__(self, ctx: moderngl.Context | None = None, device_index: int | None = None,
+                 max_anisotropy: float | None = None):
+        self._max_anisotropy = max_anisotropy
         # A context it created is made current around every call, so that several renderers
         # (several contexts) in one process never draw with each other's objects; a context
         # handed in (a window's) is the caller's to make current.
@@ -308,7 +312,7 @@ class Renderer:
     def _setup(self) -> None:
         self.info = gpu_info(self.ctx)
         self.programs = ProgramCache(self.ctx)
-        self.resources = ResourceCache(self.ctx, self._graveyard)
+        self.resources = ResourceCache(self.ctx, self._graveyard, self._max_anisotropy)
         self.frame_ubo = self.ctx.buffer(reserve=4 * 16 * 2 + 16)
         self.light_ubo = self.ctx.buffer(reserve=LIGHT_BLOCK_BYTES)
         self.shadow_ubo = self.ctx.buffer(reserve=SHADOW_BLOCK_BYTES)
