@@ -655,7 +655,7 @@ class Renderer:
                  if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
             sampler.use(UNIT_MOMENT_ATLAS)
 
-        prog = self._forward_program(settings, filters)
+        prog = self._forward_program(settings, filters, len(scene.lights))
         for group in state.forward.values():
             mat = group.material
             _set(prog, "u_ambient", mat.ambient)
@@ -676,17 +676,19 @@ class Renderer:
                 ctx.front_face = "ccw"
             stats.draw_calls += 1
 
-    def _forward_program(self, settings: RenderSettings, filters) -> moderngl.Program:
+    def _forward_program(self, settings: RenderSettings, filters, light_count: int
+                         ) -> moderngl.Program:
         """The forward program of a frame's variant, compiled once (looked up by a short key,
         so the per-frame cost does not include building and sorting define dicts)."""
         mask = sum(1 << int(f) for f in filters)
-        key = (settings.normal_mapping, settings.aov, settings.aov_light, mask)
+        key = (settings.normal_mapping, settings.aov, settings.aov_light, mask, light_count)
         prog = self._forward_programs.get(key)
         if prog is not None:
             return prog
         defines = {
             "MAX_LIGHTS": MAX_LIGHTS,
             "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS,
+            "LIGHT_COUNT": light_count,
             "NORMAL_MAPPING": settings.normal_mapping,
             "SHADOWS": bool(filters),
             "SHADOW_FILTERS": mask,

@@ -1,7 +1,7 @@
 #version 330 core
 // Scene pass fragment stage: normal mapping, Blinn-Phong per spotlight, shadow lookup, AOVs.
-// Defines: MAX_LIGHTS, SHADOW_FILTER (+ its enum values), OUTPUT (+ values), NORMAL_MAPPING,
-// SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows).
+// Defines: MAX_LIGHTS, LIGHT_COUNT, SHADOW_FILTERS (+ the filter ids), OUTPUT (+ values),
+// NORMAL_MAPPING, SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows).
 #include "../common/frame.glsl"
 #include "../common/lights.glsl"
 #include "../common/color.glsl"
@@ -77,8 +77,9 @@ void main() {
     apply_specular_aa(s, mc);
 
     vec3 color = vec3(0.0);
-    for (int i = 0; i < MAX_LIGHTS; ++i) {
-        if (i >= u_light_count.x) break;
+    // LIGHT_COUNT, the scene's light count, is a define: the loop unrolls and every uniform-block
+    // offset is a constant (on llvmpipe a dynamic index made each fragment gather whole structs).
+    for (int i = 0; i < LIGHT_COUNT; ++i) {
         Light light = u_lights[i];
         vec3 light_dir_ws = light.info.x == LIGHT_DIRECTIONAL
             ? -light.direction_ws.xyz : normalize(light.position_ws.xyz - v_position_ws);

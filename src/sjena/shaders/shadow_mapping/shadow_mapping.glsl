@@ -58,9 +58,9 @@ vec2 vogel_disc(int k, int n, float angle) {
 
 #include "filters.glsl"
 
-// Light uv (xy, [0, 1]) and window depth (z, [0, 1]) of a world point in view v; w = clip w.
-vec4 view_uvz(int v, vec3 position_ws) {
-    vec4 clip = u_shadow_views[v].clip_from_world * vec4(position_ws, 1.0);
+// Light uv (xy, [0, 1]) and window depth (z, [0, 1]) of a world point; w = clip w.
+vec4 view_uvz(mat4 clip_from_world, vec3 position_ws) {
+    vec4 clip = clip_from_world * vec4(position_ws, 1.0);
     return vec4(clip.xyz / clip.w * 0.5 + 0.5, clip.w);
 }
 
@@ -87,7 +87,7 @@ float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3
     float sin_angle = sqrt(1.0 - n_dot_l * n_dot_l);
     vec3 p_ws = position_ws + normal_ws * (light.shadow_bias.y * texel_ws * sin_angle);
 
-    vec4 uvz = view_uvz(v, p_ws);
+    vec4 uvz = view_uvz(view.clip_from_world, p_ws);
     // The view bounds the casters (fit_perspective, cascade_views): beside it or in front of its
     // near plane nothing is in the way; beyond its far plane every caster texel is in front,
     // which a reference depth clamped to 1 gets right.
@@ -109,8 +109,8 @@ float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3
     sc.depth = uvz.z - light.shadow_bias.x * dz_dm;
     sc.uv = uvz.xy;
     sc.receiver_m = linear_depth(sc, uvz.z);
-    vec3 duvz_dx = view_uvz(v, p_ws + dpdx_ws).xyz - uvz.xyz;
-    vec3 duvz_dy = view_uvz(v, p_ws + dpdy_ws).xyz - uvz.xyz;
+    vec3 duvz_dx = view_uvz(view.clip_from_world, p_ws + dpdx_ws).xyz - uvz.xyz;
+    vec3 duvz_dy = view_uvz(view.clip_from_world, p_ws + dpdy_ws).xyz - uvz.xyz;
     sc.duv_dx = duvz_dx.xy;
     sc.duv_dy = duvz_dy.xy;
     // Steep receivers (near edge-on to the light) give unbounded slopes: clamp them.
