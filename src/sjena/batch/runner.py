@@ -26,7 +26,7 @@ from ..errors import InputError, OutputError
 from .job import Job
 from .local import LocalOptions, LocalPool
 from .manifest import ManifestWriter, read_manifest
-from .pool import Stop, WorkerStats
+from .pool import BatchError, Stop, WorkerStats
 from .progress import Progress
 from .views import View, apply_view, describe, generate_views
 from .worker import ViewResult, relative_path, write_files
@@ -278,6 +278,9 @@ def _run(job, backend, progress, writer, views, scene, base_camera, base_lights)
             pool.run(todo, on_results, stop)
     except KeyboardInterrupt:
         report.interrupted = True
+    except BatchError as e:
+        raise BatchError(f"{e} ({len(views) - report.remaining} of {len(views)} views done "
+                         "and recorded)") from None
     finally:
         bar.close()
         report.workers = list(pool.workers)
