@@ -63,7 +63,7 @@ shadow_options = [
     click.option("--shadow-filter", type=click.Choice(FILTER_CHOICES), default=None,
                  help="Shadow filter for every light (default pcf)."),
     click.option("--pcf-radius", type=int, default=None,
-                 help="PCF kernel radius in texels, 0..8 (default 1)."),
+                 help="PCF kernel radius in texels, 0..8 (default 0: one bilinear compare)."),
 ]
 
 

@@ -512,7 +512,11 @@ class Renderer:
             n = tiles_needed(light)
             sizes += [size] * n
             owners += [i] * n
-        side, tiles = pack_atlas(sizes, limit)
+        if sizes:
+            side, tiles = pack_atlas(sizes, limit)
+        else:  # nothing to shadow: keep the atlas as it is, for the next scene that needs it
+            side, tiles = (self._atlas.width if self._atlas is not None else
+                           pack_atlas([], limit)[0]), []
         casters = state.caster_corners
         views: dict[int, list[ShadowView]] = {}
         keys: dict[int, tuple] = {}
@@ -650,7 +654,7 @@ class Renderer:
         self._depth_sampler.use(UNIT_SHADOW_DEPTH)
         if self._moments is not None:
             sampler = self._moments[4]
-            sampler.anisotropy = min(self.ctx.max_anisotropy, max(
+            sampler.anisotropy = min(self.resources.max_anisotropy, max(
                 [light.shadow.evsm_anisotropy for light in scene.lights
                  if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
             sampler.use(UNIT_MOMENT_ATLAS)
@@ -762,8 +766,15 @@ class Renderer:
 
 
 def _value_key(obj) -> tuple:
-    """A hashable snapshot of a light's or camera's fields, to tell whether it changed."""
-    return tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
+    """A hashable snapshot of a light's or camera's fields, to tell whether it changed (arrays
+    assigned to a field are compared by value)."""
+    return tuple(_hashable(getattr(obj, f.name)) for f in dataclasses.fields(obj))
+
+
+def _hashable(v):
+    if isinstance(v, np.ndarray):
+        return (v.shape, v.tobytes())
+    return v
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:

@@ -1,5 +1,5 @@
 #version 330 core
-// Scene pass fragment stage: normal mapping, Blinn-Phong per spotlight, shadow lookup, AOVs.
+// Scene pass fragment stage: normal mapping, Blinn-Phong per light, shadow lookup, AOVs.
 // Defines: MAX_LIGHTS, LIGHT_COUNT, SHADOW_FILTERS (+ the filter ids), OUTPUT (+ values),
 // NORMAL_MAPPING, SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows).
 #include "../common/frame.glsl"
