@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# The whole benchmark suite on the GPU machine in one call; the JSON, the printed table and a log
+# land in $OUT. From the repository root, with the folders of benchmarks/prepare_gpu_carry.sh
+# and the lead's .gl/ carried:
+#
+#   carry: .gl .whl .whl-pyrender     command: bash benchmarks/gpu_run.sh
+#
+# The machine: x86-64, Python 3.12 (python3) with numpy 2.x, an NVIDIA driver, no internet.
+# Steps: unpack the GL loader .debs (glvnd) into /, install the sjena wheels into /tmp/site and
+# pyrender's (numpy < 2) into /tmp/pyrender-site, check that EGL gives the NVIDIA renderer
+# (retrying with the driver's glvnd vendor file), then run benchmarks/run.py with a time limit
+# that leaves the results in $OUT even if it is hit (run.py writes its JSON after every
+# benchmark). Extra arguments go to run.py (e.g. --only shadows,many).
+# SKIP_GL_DEBS=1 leaves the system's GL libraries alone (trying the script elsewhere).
+set -uo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+OUT=${OUT:-$PWD/out-gpu}
+mkdir -p "$OUT"
+LOG="$OUT/gpu_run.log"
+exec > >(tee -a "$LOG") 2>&1
+PY=${PYTHON:-python3}
+LIMIT_S=${LIMIT_S:-540}
+t0=$(date +%s)
+echo "== gpu_run.sh $(date -Is) on $(hostname), $($PY --version 2>&1)"
+
+if [ "${SKIP_GL_DEBS:-0}" != 1 ]; then
+    for f in .gl/*.deb; do dpkg -x "$f" /; done
+    ldconfig
+fi
+PIP=("$PY" -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade
+     --disable-pip-version-check)
+"${PIP[@]}" --target /tmp/site .whl/*.whl || { echo "sjena wheels failed to install"; exit 1; }
+# pyrender's own site: numpy < 2 and its needs, Pillow from .whl; PyOpenGL 3.1.7 apart.
+"${PIP[@]}" --target /tmp/pyrender-site .whl-pyrender/*.whl .whl/pillow-*.whl ||
+    echo "pyrender wheels failed to install (the pyrender row will say why)"
+"${PIP[@]}" --target /tmp/pyrender-fallback .whl-pyrender/fallback/*.whl ||
+    echo "PyOpenGL 3.1.7 failed to install"
+export PYTHONPATH=/tmp/site:$PWD/src
+
+info() { "$PY" -m sjena info >"$OUT/sjena_info.txt" 2>&1; cat "$OUT/sjena_info.txt"; }
+info
+if ! grep -qiE "^renderer.*nvidia" "$OUT/sjena_info.txt"; then
+    echo "== no NVIDIA renderer: retrying with the driver's glvnd EGL vendor file"
+    saved_ld=${LD_LIBRARY_PATH-}
+    export __EGL_VENDOR_LIBRARY_FILENAMES=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json
+    for d in /usr/local/nvidia/lib64 /usr/local/nvidia/lib; do
+        if [ -d "$d" ]; then export LD_LIBRARY_PATH="$d${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"; fi
+    done
+    info
+    if ! grep -qiE "^renderer.*nvidia" "$OUT/sjena_info.txt"; then
+        echo "== still no NVIDIA renderer: running on what EGL gives without the vendor file"
+        unset __EGL_VENDOR_LIBRARY_FILENAMES
+        export LD_LIBRARY_PATH=$saved_ld
+        info
+    fi
+fi
+command -v nvidia-smi >/dev/null && nvidia-smi >"$OUT/nvidia_smi.txt" 2>&1
+
+left=$((LIMIT_S - ($(date +%s) - t0)))
+echo "== run.py (limit ${left} s)"
+timeout --signal=INT --kill-after=20 "$left" "$PY" benchmarks/run.py --out "$OUT/results.json" \
+    --pyrender-site /tmp/pyrender-site --pyrender-fallback-site /tmp/pyrender-fallback "$@" \
+    | tee "$OUT/table.md"
+rc=${PIPESTATUS[0]}
+echo "== run.py exit $rc after $(($(date +%s) - t0)) s; results in $OUT"
+exit "$rc"

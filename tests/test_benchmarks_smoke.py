@@ -1,0 +1,79 @@
+"""The benchmark suite (benchmarks/run.py) works end to end: its --quick mode (a few frames at
+small sizes, N up to 1k, a 200-frame soak, no pyrender) runs every benchmark and writes the JSON
+and the table. Nothing here asserts a speed: benchmarks are run on demand (docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RUN = ROOT / "benchmarks" / "run.py"
+QUICK = {"startup", "shadows", "cubes", "raw", "cpu", "many", "soak"}
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "results.json"
+    proc = subprocess.run([sys.executable, str(RUN), "--quick", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    return proc, out
+
+
+def test_quick_suite_runs_every_benchmark(quick):
+    proc, out = quick
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    rep = json.loads(out.read_text())
+    assert rep["quick"] and not rep["partial"] and rep["failures"] == []
+    res = rep["results"]
+    assert set(res) == QUICK
+    for size in ("96x72", "160x120"):
+        for label in ("render_many", "render", "render_many_map_every_frame",
+                      "render_many_no_normal_map"):
+            assert res["shadows"]["sizes"][size][label]["fps"] > 0
+        assert res["shadows"]["sizes"][size]["render_many_map_every_frame"][
+            "maps_rendered_per_frame"] == 1.0
+        assert res["cubes"]["sizes"][size]["render_many"]["fps"] > 0
+        assert res["raw"]["sizes"][size]["two_pass"]["fps"] > 0
+        assert rep["ratios"][size]["render_many/raw"] > 0
+    many = res["many"]["counts"]
+    assert set(many) == {"100", "1000"}
+    for row in many.values():
+        for label in ("spot_map_cached", "spot_map_every_frame", "sun_cascades_every_frame"):
+            assert row[label]["fps"] > 0 and row[label]["frames"] >= 3
+        assert row["sun_cascades_every_frame"]["maps_rendered_per_frame"] == 4.0
+    cpu = res["cpu"]["counts"]["100"]
+    assert cpu["static"]["draw_calls"] >= 100 and cpu["static"]["cpu_ms"]["median"] > 0
+    assert cpu["profile_static"] and cpu["profile_one_node_moves"]
+    assert res["startup"]["to_first_image_s"]["median"] > 0
+    soak = res["soak"]
+    assert soak["passed"] and soak["frames"] == 200 and len(soak["samples"]) == 10
+    assert [t["platform"] for t in rep["targets"]].count("H100") >= 5
+    for text in ("| benchmark | case |", "| target | for | measured | met |", "soak: 200 frames"):
+        assert text in proc.stdout
+
+
+def test_soak_verdict_fails_on_growth():
+    sys.path.insert(0, str(RUN.parent))
+    try:
+        import run
+    finally:
+        sys.path.remove(str(RUN.parent))
+    flat = [{"frame": k, "rss_mb": 100.0 + 0.1 * k, "gpu_mb": None} for k in range(1, 6)]
+    assert run.soak_verdict(flat)["passed"]
+    grown = [{"frame": 1, "rss_mb": 100.0, "gpu_mb": 50.0},
+             {"frame": 2, "rss_mb": 101.0, "gpu_mb": 53.0}]
+    v = run.soak_verdict(grown)
+    assert not v["passed"] and "GPU memory grew 6.0 %" in v["failure"]
+    assert v["rss_mb_growth"] == pytest.approx(0.01)
+
+
+def test_unknown_benchmark_is_a_usage_error():
+    proc = subprocess.run([sys.executable, str(RUN), "--only", "nosuch"], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2 and "unknown benchmark" in proc.stderr
