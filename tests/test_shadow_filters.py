@@ -218,3 +218,22 @@ def test_shadow_map_aov_shows_the_casters(renderer):
     assert (maps[0] < 1).mean() > 0.05 and (maps[0] == 1).mean() > 0.1
     scene = _scene(PointLight(position=(0, 2.5, 0), shadow=ShadowSettings(map_size=64)))
     assert len(renderer.shadow_maps(scene)) == 6
+
+
+def test_shadow_depth_aov_is_the_stored_depth(renderer):
+    """Lit points find nothing nearer in the map than themselves (their own depth if they cast,
+    else 1: the ground here casts nothing), shadowed points a nearer caster's."""
+    scene = _scene(_spot(map_size=1024, filter="hard"))
+    stored = renderer.render(scene, (W, H), aov="shadow_depth")
+    vis = renderer.render(scene, (W, H), aov="visibility")
+    view = renderer.last_views[0]
+    ref = rc.visibility(scene, W, H)
+    p = ref["position_ws"].reshape(H, W, 3)
+    d = -(p @ view.view_from_world[2, :3] + view.view_from_world[2, 3])
+    own = np.minimum((d - view.near) / (view.far - view.near), 1.0)  # beyond far: 1
+    hit = ref["hit"] & ~rc.silhouette_mask(ref["object_id"])
+    lit, shadowed = hit & (vis == 1.0), hit & (vis == 0.0)
+    assert (stored[lit] > own[lit] - 2e-3).mean() > 0.99
+    caster_lit = lit & (ref["object_id"] > 0)  # the box, slab and sphere: in the map
+    assert np.median(np.abs(stored[caster_lit] - own[caster_lit])) < 2e-3
+    assert (stored[shadowed] < own[shadowed] - 1e-3).mean() > 0.99

@@ -11,7 +11,8 @@ import click
 from ..errors import InputError, SjenaError
 
 EXIT_USAGE = 2
-AOV_CHOICES = ["color", "visibility", "normal", "tangent", "depth", "cascade", "shadow-map"]
+AOV_CHOICES = ["color", "visibility", "normal", "tangent", "depth", "cascade", "shadow-depth",
+               "shadow-map"]
 FILTER_CHOICES = ["hard", "pcf", "poisson", "pcss", "evsm"]
 
 
@@ -91,8 +92,8 @@ def cli():
 @_with(shadow_options)
 @click.option("--aov", type=click.Choice(AOV_CHOICES), default="color", show_default=True,
               help="What to write: lit colour, light visibility, world normal or tangent, view "
-                   "depth (m), cascade index, or the light's shadow map(s) (depth normalised, "
-                   "side by side).")
+                   "depth (m), cascade index, the light's shadow map projected onto the scene "
+                   "(shadow-depth), or its shadow map(s) themselves, side by side (shadow-map).")
 @click.option("--light", "light_index", type=int, default=0, show_default=True,
               help="Light whose visibility, cascades or shadow map the AOV shows.")
 @device_option
@@ -117,9 +118,9 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
         save(out, img, "visibility")
         click.echo(f"wrote {out} ({len(maps)} shadow map(s) of {maps[0].shape[0]}^2)")
         return
-    img = r.render(sc, (w, h), aov=aov, normal_mapping=not no_normal_map,
+    img = r.render(sc, (w, h), aov=aov.replace("-", "_"), normal_mapping=not no_normal_map,
                    shadows=not no_shadows, aov_light=light_index)
-    save(out, img, aov, far=sc.camera.far)
+    save(out, img, "visibility" if aov == "shadow-depth" else aov, far=sc.camera.far)
     click.echo(f"wrote {out} ({w}x{h} {aov})")
 
 

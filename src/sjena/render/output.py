@@ -1,6 +1,6 @@
 """Writing frames and AOVs to files: atomically, in the formats the docs promise.
 
-PNG: colour as 8-bit sRGB RGB; visibility (and shadow maps) as 16-bit grey (65535 = 1); normals
+PNG: colour as 8-bit sRGB RGB; visibility and shadow depths as 16-bit grey (65535 = 1); normals
 and tangents as 16-bit RGB of (n + 1) / 2; depth as 16-bit grey of depth / far (65535 = the
 camera's far plane); cascade indices as 8-bit colours (:data:`CASCADE_COLORS`). NPY: the
 float32 array itself, unquantised. Every file is written to a temporary name in the target folder

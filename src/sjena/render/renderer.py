@@ -80,6 +80,8 @@ class AOV(enum.IntEnum):
     DEPTH = 3  #: linear view depth in metres; background 0
     CASCADE = 4  #: index of the cascade shading the point (directional light), -1 none
     TANGENT = 5  #: world-space tangent of the shading frame (bitangent: w cross(N, T)); bg 0
+    SHADOW_DEPTH = 6  #: the light's shadow map projected onto the scene: the stored depth at
+    #: each point's texel, linear and normalised over the view's range (1 = no caster); bg 0
 
     @classmethod
     def parse(cls, value: str | AOV) -> AOV:

@@ -53,6 +53,12 @@ void main() {
     f_out = vec4(vec3(visibility), 1.0);
 #elif OUTPUT == OUTPUT_NORMAL
     f_out = vec4(n_ws, 1.0);
+#elif OUTPUT == OUTPUT_SHADOW_DEPTH
+    float stored = 1.0;
+#if SHADOWS
+    if (AOV_LIGHT < u_light_count.x) stored = shadow_map_depth(AOV_LIGHT, v_position_ws);
+#endif
+    f_out = vec4(vec3(stored), 1.0);
 #elif OUTPUT == OUTPUT_TANGENT
     // The tangent frame's T as the shader uses it: Gram-Schmidt against the vertex normal.
     vec3 t_ws = v_tangent_ws.xyz - normal_ws * dot(normal_ws, v_tangent_ws.xyz);

@@ -177,3 +177,30 @@ int shadow_cascade(int i, vec3 position_ws) {
         if (view_depth <= u_shadow_views[light.info.z + k].extent.z) return k;
     return -1;
 }
+
+// The shadow map as this point's lookup sees it, for the shadow-depth debug view: the depth
+// stored at the point's texel (nearest), linear and normalised over the view's depth range, so
+// 1 = no caster. Uses the view shadow_visibility would (the cube face, the cascade).
+float shadow_map_depth(int i, vec3 position_ws) {
+    Light light = u_lights[i];
+    if (light.info.w == 0) return 1.0;
+    int v = light.info.z;
+    if (light.info.x == LIGHT_POINT) {
+        v += cube_face(position_ws - light.position_ws.xyz);
+    } else if (light.info.x == LIGHT_DIRECTIONAL) {
+        int k = shadow_cascade(i, position_ws);
+        if (k < 0) return 1.0;
+        v += k;
+    }
+    ShadowView view = u_shadow_views[v];
+    vec4 uvz = view_uvz(view.clip_from_world, position_ws);
+    if (uvz.w <= 0.0 || any(greaterThan(abs(uvz.xy - 0.5), vec2(0.5)))) return 1.0;
+    ShadowCoord sc;
+    sc.near = view.depth.x;
+    sc.far = view.depth.y;
+    sc.ortho = view.depth.w > 0.5;
+    sc.texel = view.depth.z;
+    sc.tile = view.tile;
+    float z = texture(u_shadow_depth, atlas_uv(sc, uvz.xy)).r;
+    return clamp((linear_depth(sc, z) - sc.near) / (sc.far - sc.near), 0.0, 1.0);
+}
