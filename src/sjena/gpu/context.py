@@ -11,6 +11,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import os
+import uuid
 from dataclasses import dataclass
 
 import moderngl
@@ -108,7 +109,8 @@ def egl_devices() -> list[dict] | None:
 
     glcontext picks among exactly these by index. Each entry has ``index`` and, where the driver
     exposes EGL_EXT_device_query strings, ``extensions``, ``drm_device`` (the /dev/dri/card node)
-    and ``drm_render_node`` (the /dev/dri/renderD node), where it names them.
+    and ``drm_render_node`` (the /dev/dri/renderD node), where it names them, and
+    ``device_uuid`` (EGL_EXT_device_persistent_id; on NVIDIA the GPU UUID nvidia-smi shows).
     """
     name = ctypes.util.find_library("EGL") or "libEGL.so.1"
     try:
@@ -131,7 +133,12 @@ def egl_devices() -> list[dict] | None:
     addr = get_proc(b"eglQueryDeviceStringEXT")
     query_string = (ctypes.CFUNCTYPE(ctypes.c_char_p, ctypes.c_void_p, ctypes.c_int)(addr)
                     if addr else None)
+    addr = get_proc(b"eglQueryDeviceBinaryEXT")
+    query_binary = (ctypes.CFUNCTYPE(ctypes.c_uint, ctypes.c_void_p, ctypes.c_int, ctypes.c_int,
+                                     ctypes.c_void_p, ctypes.POINTER(ctypes.c_int))(addr)
+                    if addr else None)
     egl_extensions, egl_drm_device_file, egl_drm_render_node_file = 0x3055, 0x3233, 0x3377
+    egl_device_uuid = 0x335C
     out = []
     for k in range(n.value):
         entry = {"index": k}
@@ -145,6 +152,11 @@ def egl_devices() -> list[dict] | None:
             if "EGL_EXT_device_drm_render_node" in names:
                 node = query_string(devices[k], egl_drm_render_node_file)
                 entry["drm_render_node"] = node.decode() if node else None
+            if "EGL_EXT_device_persistent_id" in names and query_binary is not None:
+                buf, size = (ctypes.c_ubyte * 16)(), ctypes.c_int(0)
+                if query_binary(devices[k], egl_device_uuid, 16, buf, ctypes.byref(size)) and (
+                        size.value == 16):
+                    entry["device_uuid"] = str(uuid.UUID(bytes=bytes(buf)))
         out.append(entry)
     return out
 
