@@ -82,12 +82,25 @@ def test_cuda_ids_map_across_differing_orders(sysfs, cuda, egl):
     assert f"EGL device {egl}" in m.reason and m.pci_bus_id in m.reason
 
 
+def test_uuids_match_where_no_drm_node_is_visible(tmp_path):
+    """As in a container on an H100 (driver 580): EGL names no DRM node but has the UUID."""
+    egl = [{"index": 0, "extensions": "EGL_EXT_device_persistent_id",
+            "device_uuid": "bbbb"},
+           {"index": 1, "extensions": "EGL_EXT_device_persistent_id",
+            "device_uuid": "AAAA"}]
+    for cuda, want in (("0", 1), ("1", 0), ("GPU-bbbb", 0)):
+        m = egl_index_for_cuda(cuda, gpus=parse_nvidia_smi(SMI), devices=egl,
+                               sysfs=tmp_path / "no-sysfs")
+        assert m.matched and m.egl_index == want and "UUID GPU-" in m.reason
+
+
 def test_unmatched_falls_back_to_the_index_and_says_so(sysfs, tmp_path):
     gpus = parse_nvidia_smi(SMI)
     no_drm = [{"index": 0, "extensions": ""}, {"index": 1, "extensions": ""}]
     m = egl_index_for_cuda("1", gpus=gpus, devices=no_drm, sysfs=sysfs)
     assert not m.matched and m.egl_index == 1 and m.pci_bus_id == "0000:86:00.0"
-    assert "no EGL device at its PCI address" in m.reason and "as is" in m.reason
+    assert "no EGL device has its UUID GPU-bbbb or its PCI address" in m.reason
+    assert "as is" in m.reason
     m = egl_index_for_cuda("3", gpus=gpus, devices=EGL, sysfs=sysfs)
     assert not m.matched and m.egl_index == 3 and "lists no GPU 3" in m.reason
     m = egl_index_for_cuda("1", gpus=[], devices=EGL, sysfs=sysfs)

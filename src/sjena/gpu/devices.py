@@ -1,18 +1,20 @@
 """Which EGL device is which GPU: CUDA (and Ray) GPU ids mapped to EGL device indices.
 
 A scheduler hands a process a GPU by its CUDA id (``CUDA_VISIBLE_DEVICES``, Ray's
-``get_gpu_ids()``), but sjena opens GPUs through EGL, whose device order is the driver's own. The
-identity both sides share is the PCI address:
+accelerator ids), but sjena opens GPUs through EGL, whose device order is the driver's own.
+``nvidia-smi --query-gpu=index,uuid,pci.bus_id`` gives each CUDA index its UUID and PCI address
+(nvidia-smi numbers GPUs in PCI order, as CUDA does with ``CUDA_DEVICE_ORDER=PCI_BUS_ID`` and, on
+machines of identical GPUs, by default). The EGL device is then found by, in turn:
 
-* ``nvidia-smi --query-gpu=index,uuid,pci.bus_id`` gives each CUDA index and UUID its PCI address
-  (nvidia-smi numbers GPUs in PCI order, as CUDA does with ``CUDA_DEVICE_ORDER=PCI_BUS_ID`` and,
-  on machines of identical GPUs, by default);
-* an EGL device with ``EGL_EXT_device_drm`` names its DRM node (``/dev/dri/card1``,
-  ``/dev/dri/renderD129``), and ``/sys/class/drm/<node>/device`` is a symlink to the PCI device,
-  whose name is the PCI address.
+1. its UUID: an EGL device with ``EGL_EXT_device_persistent_id`` reports its device UUID, which
+   NVIDIA's driver makes the GPU UUID of nvidia-smi (seen on an H100, driver 580, in a container
+   that shows no DRM nodes);
+2. its PCI address: an EGL device with ``EGL_EXT_device_drm`` names its DRM node
+   (``/dev/dri/card1``, ``/dev/dri/renderD129``), and ``/sys/class/drm/<node>/device`` is a
+   symlink to the PCI device, whose name is the PCI address.
 
-Where either side is missing (no nvidia-smi, no DRM node in the container) the mapping says so and
-uses the CUDA index as the EGL index, which is right only when both orders agree.
+Where neither works (no nvidia-smi; neither id exposed) the mapping says so and uses the CUDA
+index as the EGL index, which is right only when both orders agree.
 """
 
 from __future__ import annotations
@@ -116,6 +118,12 @@ def egl_pci_bus_ids(devices: Sequence[dict], sysfs: str | os.PathLike = "/sys"
     return out
 
 
+def _uuid(value: str) -> str:
+    """``GPU-0d13de3c-...`` (nvidia-smi) and ``0d13de3c-...`` (EGL) -> the bare lowercase UUID."""
+    v = value.strip().lower()
+    return v[4:] if v.startswith("gpu-") else v
+
+
 def gpu_egl_devices(devices: Sequence[dict] | None) -> list[int]:
     """Indices of the EGL devices that are hardware (not Mesa's llvmpipe software device)."""
     return [d["index"] for d in devices or []
@@ -151,13 +159,19 @@ def egl_index_for_cuda(cuda_id: str | int, *, gpus: Sequence[NvidiaGPU] | None =
     if gpu is None:
         return fallback("nvidia-smi is missing or does not list it" if not gpus
                         else f"nvidia-smi lists no GPU {cid}")
+    by_uuid = {_uuid(d["device_uuid"]): d["index"] for d in devices if d.get("device_uuid")}
+    if _uuid(gpu.uuid) in by_uuid:
+        index = by_uuid[_uuid(gpu.uuid)]
+        return DeviceMatch(cid, index, gpu.pci_bus_id, True,
+                           f"CUDA GPU {cid} -> EGL device {index} (UUID {gpu.uuid})")
     by_bus = {bus: index for index, bus in egl_pci_bus_ids(devices, sysfs).items()}
-    if gpu.pci_bus_id not in by_bus:
-        return fallback(f"no EGL device at its PCI address {gpu.pci_bus_id} (EGL devices name "
-                        f"{len(by_bus)} PCI address(es) through their DRM nodes)")
-    index = by_bus[gpu.pci_bus_id]
-    return DeviceMatch(cid, index, gpu.pci_bus_id, True,
-                       f"CUDA GPU {cid} -> EGL device {index} (PCI {gpu.pci_bus_id})")
+    if gpu.pci_bus_id in by_bus:
+        index = by_bus[gpu.pci_bus_id]
+        return DeviceMatch(cid, index, gpu.pci_bus_id, True,
+                           f"CUDA GPU {cid} -> EGL device {index} (PCI {gpu.pci_bus_id})")
+    return fallback(f"no EGL device has its UUID {gpu.uuid} or its PCI address "
+                    f"{gpu.pci_bus_id} (EGL devices report {len(by_uuid)} UUID(s) and "
+                    f"{len(by_bus)} PCI address(es) through their DRM nodes)")
 
 
 def cuda_visible_devices(env: dict | None = None) -> list[str] | None:
