@@ -783,6 +783,9 @@ def targets(results: dict, rat: dict, gpu: str) -> list[dict]:
         ("H100", "shadows 1920x1080: GPU ms per frame < 0.25",
          _get(results, "shadows", "sizes", "1920x1080", "render_many", "gpu_ms"), "<", 0.25,
          "ms"),
+        ("H100", "shadows 1920x1080, map re-rendered every frame: GPU ms < 0.25",
+         _get(results, "shadows", "sizes", "1920x1080", "render_many_map_every_frame",
+              "gpu_ms"), "<", 0.25, "ms"),
         ("H100", "100k shadowed cubes 1920x1080, spot (map cached): >= 240 fps",
          _get(many, "spot_map_cached", "fps"), ">=", 240.0, "fps"),
         ("H100", "100k shadowed cubes 1920x1080, spot (map every frame): >= 240 fps",
@@ -822,8 +825,11 @@ def format_report(rep: dict, cfg: Config) -> str:
              "| benchmark | case | fps | GPU ms | CPU ms | notes |", "| --- | --- | --- | --- | "
              "--- | --- |"]
 
+    software = "llvmpipe" in (m.get("gpu") or "").lower()
+
     def row(bench, case, fps=None, gpu=None, cpu=None, notes=""):
-        lines.append(f"| {bench} | {case} | {_f(fps)} | {_f(gpu, 2)} | {_f(cpu, 3)} | {notes} |")
+        g = "n/m" if software and gpu is not None else _f(gpu, 2)
+        lines.append(f"| {bench} | {case} | {_f(fps)} | {g} | {_f(cpu, 3)} | {notes} |")
 
     def err(name):
         if "error" in res.get(name, {}):
@@ -867,6 +873,10 @@ def format_report(rep: dict, cfg: Config) -> str:
                     row("many", f"N={int(n):,} {res['many']['size']} {text}", x["fps"],
                         x["gpu_ms"], x["cpu_ms"], f"build {x['build_s']:.2f} s, first frame "
                         f"{x['first_frame_s']:.2f} s")
+    if "many" in res and res["many"].get("skipped"):
+        sk = res["many"]["skipped"]
+        row("many", "N=" + ", ".join(f"{n:,}" for n in sk["counts"]) + " skipped",
+            notes=sk["reason"])
     if "cpu" in res and not err("cpu"):
         for n, d in res["cpu"]["counts"].items():
             for label in ("static", "camera_moves", "one_node_moves"):
@@ -882,6 +892,10 @@ def format_report(rep: dict, cfg: Config) -> str:
                      f"{_f(s['to_exit_s']['median'], 2)} s, `import sjena` alone "
                      f"{_f(s['import_only_s']['median'], 2)} s, peak RSS "
                      f"{_f(s['peak_rss_mb'])} MiB (median of {s['runs']})")
+    if software:
+        lines += ["", "GPU ms n/m (not meaningful): llvmpipe's timer queries time the commands' "
+                  "submission, not its threads' rasterising (the JSON keeps the values); CPU ms "
+                  "include llvmpipe's vertex processing, done inside each draw call."]
     mem_rows = []
     for name in ORDER:
         d = res.get(name, {})
@@ -923,9 +937,12 @@ def format_report(rep: dict, cfg: Config) -> str:
             lines.append(f"| sjena {k.replace('/', ' / ')} | " + " | ".join(vals) + " |")
     lines += ["", "| target | for | measured | met |", "| --- | --- | --- | --- |"]
     for t in rep["targets"]:
-        met = "not measured" if t["met"] is None else ("yes" if t["met"] else "NO")
-        if not t["applies_here"] and t["met"] is not None:
-            met += f" (a {t['platform']} target)"
+        if t["met"] is None:
+            met = "not measured"
+        elif not t["applies_here"]:
+            met = f"not judged here ({t['platform']} target)"
+        else:
+            met = "yes" if t["met"] else "NO"
         lines.append(f"| {t['target']} | {t['platform']} | {_f(t['value'], 2)} {t['unit']} | "
                      f"{met} |")
     if rep["failures"]:
