@@ -35,8 +35,7 @@ class LocalOptions:
     """How the local backend runs a job.
 
     Attributes:
-        workers: worker processes; None for one per GPU, or :func:`default_cpu_workers` on a
-            machine without one.
+        workers: worker processes; None for :func:`default_workers`.
         devices: EGL device indices handed to the workers in turn; None to choose: the GPUs
             of ``CUDA_VISIBLE_DEVICES`` where it is set (mapped to EGL devices by PCI
             address), else every hardware EGL device, else the default device (llvmpipe).
@@ -57,9 +56,14 @@ class LocalOptions:
             raise InputError(f"prefetch: expected an integer >= 1, got {self.prefetch}")
 
 
-def default_cpu_workers() -> int:
-    """Worker processes on llvmpipe: one per two cores (llvmpipe threads each frame itself)."""
-    return max(1, (os.cpu_count() or 1) // 2)
+def default_workers(gpus: int) -> int:
+    """One worker per two cores, and at least one per GPU.
+
+    On llvmpipe each worker threads its frames over the cores anyway. On a GPU a worker's own CPU
+    work (PNG encoding, read-back) bounds it: on an H100 with 16 cores, 1, 2, 4 and 8 workers on
+    the one GPU rendered 31, 56, 102 and 183 views/s (README, Performance).
+    """
+    return max(gpus, (os.cpu_count() or 1) // 2, 1)
 
 
 def choose_devices(options: LocalOptions, log: Log) -> tuple[list[int | None], bool]:
@@ -83,7 +87,7 @@ def choose_devices(options: LocalOptions, log: Log) -> tuple[list[int | None], b
             gpu = bool(devices)
             if not gpu:
                 devices = [None]
-    count = options.workers or (len(devices) if gpu else default_cpu_workers())
+    count = options.workers or default_workers(len(devices) if gpu else 0)
     return [devices[k % len(devices)] for k in range(count)], gpu
 
 

@@ -224,8 +224,8 @@ def demo(out_dir, size, device):
 @cli.command()
 @click.argument("job", type=click.Path(dir_okay=False))
 @click.option("-j", "--workers", type=int, default=None,
-              help="Worker processes (with --ray: actors). Default: one per GPU; on a CPU "
-                   "machine one per two cores.")
+              help="Worker processes, spread over the GPUs (with --ray: actors). Default: one "
+                   "per two cores, at least one per GPU (with --ray: one per GPU).")
 @click.option("--devices", default=None, metavar="0,1,...",
               help="EGL devices for the workers, in turn (default: $CUDA_VISIBLE_DEVICES mapped "
                    "by PCI address, else every GPU).")
