@@ -5,6 +5,7 @@ and the table. Nothing here asserts a speed: benchmarks are run on demand (docs/
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -58,12 +59,25 @@ def test_quick_suite_runs_every_benchmark(quick):
         assert text in proc.stdout
 
 
-def test_soak_verdict_fails_on_growth():
-    sys.path.insert(0, str(RUN.parent))
+def _load_run():
+    """benchmarks/run.py as a module, leaving sys.path and sys.modules as they were (it puts
+    benchmarks/ on the path for its `common` module)."""
+    path, modules = list(sys.path), set(sys.modules)
     try:
-        import run
+        spec = importlib.util.spec_from_file_location("sjena_benchmarks_run", RUN)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module  # dataclasses look their module up there
+        spec.loader.exec_module(module)
+        return module
     finally:
-        sys.path.remove(str(RUN.parent))
+        sys.path[:] = path
+        for name in set(sys.modules) - modules:
+            if name in ("common", "sjena_benchmarks_run"):
+                del sys.modules[name]
+
+
+def test_soak_verdict_fails_on_growth():
+    run = _load_run()
     flat = [{"frame": k, "rss_mb": 100.0 + 0.1 * k, "gpu_mb": None} for k in range(1, 6)]
     assert run.soak_verdict(flat)["passed"]
     grown = [{"frame": 1, "rss_mb": 100.0, "gpu_mb": 50.0},
