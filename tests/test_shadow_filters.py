@@ -237,3 +237,13 @@ def test_shadow_depth_aov_is_the_stored_depth(renderer):
     caster_lit = lit & (ref["object_id"] > 0)  # the box, slab and sphere: in the map
     assert np.median(np.abs(stored[caster_lit] - own[caster_lit])) < 2e-3
     assert (stored[shadowed] < own[shadowed] - 1e-3).mean() > 0.99
+
+
+def test_shadow_map_aov_lays_the_maps_across_the_frame(renderer):
+    scene = _scene(PointLight(position=(0, 2.5, 0), shadow=ShadowSettings(map_size=64)))
+    maps = renderer.shadow_maps(scene)
+    frame = renderer.render(scene, (6 * 64, 64), aov="shadow_map")
+    assert frame.shape == (64, 384)
+    assert np.abs(frame - np.hstack(maps)).max() < 1e-5  # texel for texel at this size
+    spot = renderer.render(_scene(_spot(map_size=256)), (100, 80), aov="shadow_map")
+    assert (spot < 1).mean() > 0.05 and (spot == 1).mean() > 0.1

@@ -82,6 +82,8 @@ class AOV(enum.IntEnum):
     TANGENT = 5  #: world-space tangent of the shading frame (bitangent: w cross(N, T)); bg 0
     SHADOW_DEPTH = 6  #: the light's shadow map projected onto the scene: the stored depth at
     #: each point's texel, linear and normalised over the view's range (1 = no caster); bg 0
+    SHADOW_MAP = 7  #: the light's shadow maps themselves, side by side across the frame, linear
+    #: depth normalised (1 = no caster); 0 where the light has none
 
     @classmethod
     def parse(cls, value: str | AOV) -> AOV:
@@ -324,8 +326,6 @@ class Renderer:
         self._depth_sampler: moderngl.Sampler | None = None
         self._moments: tuple | None = None  # (atlas, scratch, fbo, scratch fbo, sampler)
         self._targets: dict[tuple, moderngl.Framebuffer] = {}
-        self._blur_vao = self.ctx.vertex_array(
-            self.programs.get("common/fullscreen.vert", "shadow_mapping/moment_blur.frag"), [])
         # A ring of timer queries: a frame's GPU time is read a few frames later, when it is
         # ready, so that timing does not stall the pipeline.
         self._queries = [self.ctx.query(time=True) for _ in range(QUERIES_IN_FLIGHT)]
@@ -341,6 +341,7 @@ class Renderer:
             _ = q.elapsed
         prime.release()
         self._forward_programs: dict[tuple, moderngl.Program] = {}
+        self._fullscreen_vaos: dict[int, moderngl.VertexArray] = {}
         self.last_stats = FrameStats()
         self.last_views: list[ShadowView] = []
         self._light_views: dict[int, list[ShadowView]] = {}
@@ -426,7 +427,10 @@ class Renderer:
         w, h = fbo.size
         with self._queries[slot]:
             filters = self._shadow_pass(scene, state, settings, w / h, stats)
-            self._forward_pass(fbo, scene, state, settings, filters, stats)
+            if settings.aov is AOV.SHADOW_MAP:
+                self._show_maps(fbo, settings.aov_light)
+            else:
+                self._forward_pass(fbo, scene, state, settings, filters, stats)
         stats.cpu_ms = (time.perf_counter() - t0) * 1e3
         self.last_stats = stats
         return stats
@@ -627,7 +631,7 @@ class Renderer:
                     src.use(0)
                     prog["u_tile"].value = (x, y, s, radius)
                     prog["u_direction"].value = direction
-                    self._blur_vao.render(moderngl.TRIANGLES, vertices=3)
+                    self._fullscreen_vao(prog).render(moderngl.TRIANGLES, vertices=3)
         atlas.build_mipmaps()
 
     def _forward_pass(self, fbo, scene, state, settings, filters, stats) -> None:
@@ -681,6 +685,31 @@ class Renderer:
             if group.mirrored:
                 ctx.front_face = "ccw"
             stats.draw_calls += 1
+
+    def _show_maps(self, fbo: moderngl.Framebuffer, light: int) -> None:
+        """The shadow-map debug view (shaders/shadow_mapping/show_map.frag) into ``fbo``."""
+        prog = self.programs.get("common/fullscreen.vert", "shadow_mapping/show_map.frag",
+                                 {"MAX_LIGHTS": MAX_LIGHTS, "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS})
+        fbo.use()
+        self.ctx.viewport = (0, 0, *fbo.size)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self.ctx.enable_only(moderngl.NOTHING)
+        for name, binding in (("LightBlock", LIGHT_BINDING), ("ShadowBlock", SHADOW_BINDING)):
+            if prog.get(name, None) is not None:
+                prog[name].binding = binding
+        self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
+        self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
+        self._depth_sampler.use(UNIT_SHADOW_DEPTH)
+        _set(prog, "u_shadow_depth", UNIT_SHADOW_DEPTH)
+        _set(prog, "u_light", light)
+        self._fullscreen_vao(prog).render(moderngl.TRIANGLES, vertices=3)
+
+    def _fullscreen_vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
+        """An attribute-less vertex array for a full-screen pass with ``prog``."""
+        vao = self._fullscreen_vaos.get(prog.glo)
+        if vao is None:
+            vao = self._fullscreen_vaos[prog.glo] = self.ctx.vertex_array(prog, [])
+        return vao
 
     def _forward_program(self, settings: RenderSettings, filters, light_count: int
                          ) -> moderngl.Program:

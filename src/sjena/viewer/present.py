@@ -41,6 +41,7 @@ class Display(enum.IntEnum):
 #: AOVs whose display the PNG conventions of `sjena render` define; others are clamped.
 _DISPLAY_OF_AOV = {"COLOR": Display.COPY, "VISIBILITY": Display.GREY, "NORMAL": Display.SIGNED,
                    "TANGENT": Display.SIGNED, "SHADOW_DEPTH": Display.GREY,
+                   "SHADOW_MAP": Display.GREY,
                    "DEPTH": Display.DEPTH, "CASCADE": Display.INDEX}
 
 
