@@ -48,6 +48,16 @@ def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None)
     return scene
 
 
+def make_folder(path) -> Path:
+    """Create an output folder (and its parents), or one clear error."""
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise SjenaError(f"{folder}: cannot create output folder ({e.strerror})") from None
+    return folder
+
+
 def _load(name: str):
     from .. import load_scene
 
@@ -204,11 +214,7 @@ def demo(out_dir, size, device):
     from ..render.output import save
 
     w, h = _parse_size(size)
-    folder = Path(out_dir)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise SjenaError(f"{folder}: cannot create output folder ({e.strerror})") from None
+    folder = make_folder(out_dir)
     r = _renderer(device)
     jobs = [("cubes", "normal-map", "normal_map"), ("shadows", "shadows", "shadows")]
     for scene_name, toggle, stem in tqdm(jobs, desc="demo", unit="figure"):

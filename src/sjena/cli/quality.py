@@ -4,11 +4,10 @@ against it. Registered on the ``sjena`` group in :mod:`sjena.cli.main`."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import click
 
-from ..errors import InputError, SjenaError
+from ..errors import InputError
 
 REFERENCE_AOVS = ["visibility"]
 
@@ -132,7 +131,7 @@ crops of one shadow edge per filter at the 2048 map, with the references).
               help="EGL device index (default: $SJENA_EGL_DEVICE or 0).")
 def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades, device):
     from .. import quality as q
-    from .main import _renderer
+    from .main import _renderer, make_folder
 
     w, h = _parse_size(size)
     _samples(samples)
@@ -146,11 +145,7 @@ def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades
     index = _light(sc, light_index)
     if cc is not None and not any(type(li).__name__ == "DirectionalLight" for li in sc.lights):
         raise InputError(f"--cascades: scene {sc.name!r} has no directional light")
-    folder = Path(out_dir)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise SjenaError(f"{folder}: cannot create output folder ({e.strerror})") from None
+    folder = make_folder(out_dir)
     renderer = _renderer(device)
     limit = renderer.info.max_shadow_map_size
     if max(ms) > limit:
