@@ -374,6 +374,9 @@ def load_export(path: Path) -> tuple[dict, dict]:
     return meta, arrays
 
 
+# look_at and perspective repeat sjena.scene.transforms on purpose: pyrender_bench.py runs in
+# pyrender's own environment (numpy < 2, no moderngl), where `import sjena` fails, and the raw
+# floor must not lean on sjena's code at all.
 def look_at(eye, target, up) -> np.ndarray:
     """view_from_world, right-handed, looking down -z (as sjena.scene.transforms.look_at)."""
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
