@@ -113,6 +113,16 @@ def _per_ray(name: str, value, n: int, allow_inf: bool) -> np.ndarray:
     return a
 
 
+def _ray_args(origins, dirs, tnear, tfar):
+    """Validated (origins, dirs, tnear, tfar) arrays of a ray query."""
+    o = _rays_arg("origins", origins)
+    d = _rays_arg("dirs", dirs, len(o))
+    if len(o) and not d.any(axis=1).all():
+        raise InputError("dirs: contains a zero vector")
+    return (o, d, _per_ray("tnear", tnear, len(o), allow_inf=False),
+            _per_ray("tfar", tfar, len(o), allow_inf=True))
+
+
 def _size_arg(name: str, value) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise InputError(f"{name}: expected a positive integer, got {value!r}")
@@ -331,13 +341,8 @@ class RayScene:
                 but must be non-zero.
             tnear, tfar: numbers or (N,) arrays, ``0 <= tnear``, ``tfar`` may be inf.
         """
-        o = _rays_arg("origins", origins)
-        d = _rays_arg("dirs", dirs, len(o))
+        o, d, tn, tfr = _ray_args(origins, dirs, tnear, tfar)
         n = len(o)
-        if n and not d.any(axis=1).all():
-            raise InputError("dirs: contains a zero vector")
-        tn = _per_ray("tnear", tnear, n, allow_inf=False)
-        tfr = _per_ray("tfar", tfar, n, allow_inf=True)
         out = Hits.empty(n)
         if self._embree is None:
             return out
@@ -397,13 +402,8 @@ class RayScene:
 
         ``tfar`` is in units of ``dirs`` (pass unit dirs and a distance in metres).
         """
-        o = _rays_arg("origins", origins)
-        d = _rays_arg("dirs", dirs, len(o))
+        o, d, tn, tfr = _ray_args(origins, dirs, tnear, tfar)
         n = len(o)
-        if n and not d.any(axis=1).all():
-            raise InputError("dirs: contains a zero vector")
-        tn = _per_ray("tnear", tnear, n, allow_inf=False)
-        tfr = _per_ray("tfar", tfar, n, allow_inf=True)
         out = np.zeros(n, bool)
         if self._embree is None:
             return out
