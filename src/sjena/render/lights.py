@@ -46,6 +46,41 @@ def light_size(light: Light) -> float:
     return float(light.radius_m)
 
 
+def static_info(lights: list[Light], assigned: dict[int, tuple[int, int]]) -> tuple:
+    """The integers of each light that shape the shader's control flow, one tuple per light:
+    ``((type, filter id, first view, view count), (PCF radius, taps, blocker taps, 0))``.
+
+    They fill both ``Light.info`` in the ``LightBlock`` and, through :func:`static_defines`,
+    compile-time constants of the forward program: branches on a light's type and filter and
+    loops over its views and taps then fold away. A software rasteriser (llvmpipe) runs every
+    side of a branch and every iteration up to a bound it cannot see (measured on ``shadows``
+    at 640x480: the shadow lookup cost 60 ms a frame with them in the uniform buffer, 3 ms as
+    constants). The tuple is also the program's cache key: it changes only when a light's
+    type, filter, views or tap counts do.
+    """
+    out = []
+    for i, light in enumerate(lights):
+        s = light.shadow
+        first, count = assigned.get(i, (0, 0))
+        radius = s.pcf_radius if s.filter is ShadowFilter.PCF else 0
+        out.append(((int(light_type(light)), int(s.filter), first, count),
+                    (int(radius), int(s.taps), int(s.blocker_taps), 0)))
+    return tuple(out)
+
+
+def static_defines(info: tuple) -> dict:
+    """``LIGHT_STATIC_INFO`` / ``LIGHT_STATIC_LOOPS``: :func:`static_info` as GLSL ivec4 array
+    constructors for shaders/common/lights.glsl (one zero row when there is no light)."""
+    rows = info or (((0, 0, 0, 0), (0, 0, 0, 0)),)
+
+    def array(k: int) -> str:
+        items = ", ".join("ivec4({}, {}, {}, {})".format(*r[k]) for r in rows)
+        return f"ivec4[{len(rows)}]({items})"
+
+    return {"LIGHT_STATIC_INFO": array(0), "LIGHT_STATIC_LOOPS": array(1),
+            "LIGHT_STATIC_COUNT": len(rows)}
+
+
 def pack_lights(lights: list[Light], assigned: dict[int, tuple[int, int]],
                 max_receiver_slope: float) -> bytes:
     """std140 bytes of ``LightBlock``. ``assigned`` maps light index -> (first view, count)."""
@@ -53,6 +88,7 @@ def pack_lights(lights: list[Light], assigned: dict[int, tuple[int, int]],
         raise InputError(f"scene has {len(lights)} lights; at most {MAX_LIGHTS} are supported")
     data = np.zeros((MAX_LIGHTS, _LIGHT_VEC4S, 4), dtype=np.float32)
     info = data.view(np.int32)  # the ivec4 row shares the buffer
+    static = static_info(lights, assigned)
     for i, light in enumerate(lights):
         row = data[i]
         kind = light_type(light)
@@ -71,8 +107,7 @@ def pack_lights(lights: list[Light], assigned: dict[int, tuple[int, int]],
         else:
             row[5, :2] = (-2.0, -1.0)  # every direction inside the "cone"
         s = light.shadow
-        first, count = assigned.get(i, (0, 0))
-        info[i, 6] = (int(kind), int(s.filter), first, count)
+        info[i, 6] = static[i][0]
         row[7] = (s.constant_bias_m, s.normal_offset_texels, max_receiver_slope,
                   light_size(light))
         radius = s.pcf_radius if s.filter is ShadowFilter.PCF else s.disc_radius_texels

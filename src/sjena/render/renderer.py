@@ -35,6 +35,8 @@ from .lights import (
     light_type,
     pack_lights,
     pack_views,
+    static_defines,
+    static_info,
 )
 from .shadow_mapping import (
     MAX_RECEIVER_SLOPE,
@@ -426,11 +428,11 @@ class Renderer:
         self._query_owner[slot] = stats
         w, h = fbo.size
         with self._queries[slot]:
-            filters = self._shadow_pass(scene, state, settings, w / h, stats)
+            static = self._shadow_pass(scene, state, settings, w / h, stats)
             if settings.aov is AOV.SHADOW_MAP:
                 self._show_maps(fbo, settings.aov_light)
             else:
-                self._forward_pass(fbo, scene, state, settings, filters, stats)
+                self._forward_pass(fbo, scene, state, settings, static, stats)
         stats.cpu_ms = (time.perf_counter() - t0) * 1e3
         self.last_stats = stats
         return stats
@@ -548,7 +550,9 @@ class Renderer:
         return side, views, keys
 
     def _shadow_pass(self, scene: Scene, state: _SceneState, settings: RenderSettings,
-                     aspect: float, stats: FrameStats) -> set[ShadowFilter]:
+                     aspect: float, stats: FrameStats) -> tuple:
+        """Render the shadow maps that changed; returns the lights' static_info (which also
+        says which filters the frame uses)."""
         side, views, keys = self._plan_views(scene, state, settings, aspect)
         self._light_views = views
         flat = [v for i in sorted(views) for v in views[i]]
@@ -559,6 +563,7 @@ class Renderer:
             k += len(views[i])
         self.shadow_ubo.write(pack_views(flat, side))
         self.light_ubo.write(pack_lights(scene.lights, assigned, MAX_RECEIVER_SLOPE))
+        static = static_info(scene.lights, assigned)
         filters = {scene.lights[i].shadow.filter for i in views}
         moments = ShadowFilter.EVSM in filters
         reallocated = self._atlas is None or self._atlas.size != (side, side) or (
@@ -570,7 +575,7 @@ class Renderer:
         stale = [i for i in sorted(views)
                  if state.shadow_keys.get(i, (None,))[0] != keys[i]]
         if not stale:
-            return filters  # every map is as the last frame left it
+            return static  # every map is as the last frame left it
         ctx = self.ctx
         atlas_fbo.use()
         prog = self.programs.get("shadow_mapping/shadow_depth.vert",
@@ -611,7 +616,7 @@ class Renderer:
         self._atlas_owner = state
         if moments:
             self._blur_moments(scene, {i: views[i] for i in stale})
-        return filters
+        return static
 
     def _blur_moments(self, scene: Scene, views: dict[int, list[ShadowView]]) -> None:
         """Separable Gaussian over each EVSM tile (atlas -> scratch -> atlas), then mipmaps."""
@@ -634,7 +639,7 @@ class Renderer:
                     self._fullscreen_vao(prog).render(moderngl.TRIANGLES, vertices=3)
         atlas.build_mipmaps()
 
-    def _forward_pass(self, fbo, scene, state, settings, filters, stats) -> None:
+    def _forward_pass(self, fbo, scene, state, settings, static, stats) -> None:
         ctx = self.ctx
         w, h = fbo.size
         fbo.use()
@@ -665,7 +670,7 @@ class Renderer:
                  if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
             sampler.use(UNIT_MOMENT_ATLAS)
 
-        prog = self._forward_program(settings, filters, len(scene.lights))
+        prog = self._forward_program(settings, static)
         for group in state.forward.values():
             mat = group.material
             _set(prog, "u_ambient", mat.ambient)
@@ -711,21 +716,26 @@ class Renderer:
             vao = self._fullscreen_vaos[prog.glo] = self.ctx.vertex_array(prog, [])
         return vao
 
-    def _forward_program(self, settings: RenderSettings, filters, light_count: int
-                         ) -> moderngl.Program:
+    def _forward_program(self, settings: RenderSettings, static: tuple) -> moderngl.Program:
         """The forward program of a frame's variant, compiled once (looked up by a short key,
-        so the per-frame cost does not include building and sorting define dicts)."""
-        mask = sum(1 << int(f) for f in filters)
-        key = (settings.normal_mapping, settings.aov, settings.aov_light, mask, light_count)
+        so the per-frame cost does not include building and sorting define dicts). ``static``:
+        the lights' :func:`~sjena.render.lights.static_info`."""
+        key = (settings.normal_mapping, settings.aov, settings.aov_light, static)
         prog = self._forward_programs.get(key)
         if prog is not None:
             return prog
+        # Filters of the lights that have maps (a view count > 0).
+        mask = 0
+        for (_, filter_id, _, count), _ in static:
+            if count:
+                mask |= 1 << filter_id
+        light_count = len(static)
         defines = {
             "MAX_LIGHTS": MAX_LIGHTS,
             "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS,
             "LIGHT_COUNT": light_count,
             "NORMAL_MAPPING": settings.normal_mapping,
-            "SHADOWS": bool(filters),
+            "SHADOWS": mask != 0,
             "SHADOW_FILTERS": mask,
             "AOV_LIGHT": settings.aov_light,
             **SHADER_CONSTANTS,
@@ -733,6 +743,7 @@ class Renderer:
             **{f"LIGHT_{t.name}": int(t) for t in LightType},
             **enum_defines(AOV, "OUTPUT", settings.aov),
             **normal_mapping.SHADER_DEFINES,
+            **static_defines(static),
         }
         prog = self.programs.get("forward/forward.vert", "forward/forward.frag", defines)
         for name, binding in (("FrameBlock", FRAME_BINDING), ("LightBlock", LIGHT_BINDING),

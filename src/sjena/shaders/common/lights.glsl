@@ -32,3 +32,22 @@ layout(std140) uniform LightBlock {
 layout(std140) uniform ShadowBlock {
     ShadowView u_shadow_views[MAX_SHADOW_VIEWS];
 };
+
+#ifdef LIGHT_STATIC_INFO
+// The integers of lights.py's static_info as compile-time constants (the forward program is
+// built per set of them): every branch on a light's type or filter and every loop over its views
+// or taps folds away, which a software rasteriser cannot do for values in a uniform buffer.
+const ivec4 c_light_info[LIGHT_STATIC_COUNT] = LIGHT_STATIC_INFO;
+// x PCF radius (texels), y disc taps, z blocker taps
+const ivec4 c_light_loops[LIGHT_STATIC_COUNT] = LIGHT_STATIC_LOOPS;
+
+// Light i with its static integers from the constants (i itself a constant: loops over lights
+// unroll, LIGHT_COUNT being a define too).
+Light light_at(int i) {
+    Light light = u_lights[i];
+    light.info = c_light_info[i];
+    if (light.info.y == SHADOW_FILTER_PCF) light.filter_params.x = float(c_light_loops[i].x);
+    light.filter_params.yz = vec2(c_light_loops[i].yz);
+    return light;
+}
+#endif

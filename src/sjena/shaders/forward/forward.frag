@@ -86,7 +86,7 @@ void main() {
     // LIGHT_COUNT, the scene's light count, is a define: the loop unrolls and every uniform-block
     // offset is a constant (on llvmpipe a dynamic index made each fragment gather whole structs).
     for (int i = 0; i < LIGHT_COUNT; ++i) {
-        Light light = u_lights[i];
+        Light light = light_at(i);
         vec3 light_dir_ws = light.info.x == LIGHT_DIRECTIONAL
             ? -light.direction_ws.xyz : normalize(light.position_ws.xyz - v_position_ws);
         // Smooth spotlight cone between the outer and inner half-angles; outside: ambient only.

@@ -137,7 +137,7 @@ int cube_face(vec3 d) {
 // dpdx_ws, dpdy_ws: screen-space derivatives of the position, taken by the caller in uniform
 // control flow (derivatives inside the per-light branches would be undefined).
 float shadow_visibility(int i, vec3 position_ws, vec3 normal_ws, vec3 dpdx_ws, vec3 dpdy_ws) {
-    Light light = u_lights[i];
+    Light light = light_at(i);
     int first = light.info.z, count = light.info.w;
     if (count == 0) return 1.0;
     int type = light.info.x;
@@ -170,7 +170,7 @@ float shadow_visibility(int i, vec3 position_ws, vec3 normal_ws, vec3 dpdx_ws, v
 
 // Index of the cascade shading a point (-1 none), for the cascade debug view.
 int shadow_cascade(int i, vec3 position_ws) {
-    Light light = u_lights[i];
+    Light light = light_at(i);
     if (light.info.x != LIGHT_DIRECTIONAL || light.info.w == 0) return -1;
     float view_depth = -(u_view_from_world * vec4(position_ws, 1.0)).z;
     for (int k = 0; k < light.info.w; ++k)
@@ -182,7 +182,7 @@ int shadow_cascade(int i, vec3 position_ws) {
 // stored at the point's texel (nearest), linear and normalised over the view's depth range, so
 // 1 = no caster. Uses the view shadow_visibility would (the cube face, the cascade).
 float shadow_map_depth(int i, vec3 position_ws) {
-    Light light = u_lights[i];
+    Light light = light_at(i);
     if (light.info.w == 0) return 1.0;
     int v = light.info.z;
     if (light.info.x == LIGHT_POINT) {
