@@ -30,13 +30,16 @@ def _scene(map_size=MAP, filter="hard"):
 _rays, _hit_plane = pixel_rays, hit_plane
 
 
-def test_hard_filter_is_the_nearest_texel_depth_comparison(renderer):
-    """Every visible ground point is lit iff the shadow-map texel it projects to (nearest) sees
-    the ground, not the occluder: the seed's comparison, computed independently in numpy."""
+def test_hard_filter_is_the_half_level_of_binomial_filtered_texel_votes(renderer):
+    """Every visible ground point is lit iff at least half the weight of its 3 x 3 texel
+    neighbourhood, weighted (1 2 1)^2 / 16 around the point as four bilinear taps half a texel
+    off it give, sees the ground rather than the occluder: computed independently in numpy from
+    the texel centres' rays."""
     scene = _scene()
     light = scene.lights[0]
     w, h = 160, 160
     vis = renderer.render(scene, (w, h), aov="visibility")
+    assert set(np.unique(vis)) <= {0.0, 1.0}
 
     sf = spot_views(light, scene.caster_corners(), [(0, 0, MAP)])[0]
     view, light_clip = sf.view_from_world, sf.clip_from_world
@@ -53,25 +56,37 @@ def test_hard_filter_is_the_nearest_texel_depth_comparison(renderer):
     q = p_ground + np.array([0, 1.0, 0]) * offset[..., None]
     qc = np.concatenate([q, np.ones(q.shape[:2] + (1,))], axis=-1) @ light_clip.T
     uv = qc[..., :2] / qc[..., 3:] * 0.5 + 0.5
-    texel = np.floor(uv * MAP)
-    centre_uv = (texel + 0.5) / MAP
-    # What the texel centre sees from the light: its ray from the light meets y = 1 inside the
-    # occluder?  (inverse projection of the texel centre at the near plane.)
     inv_light = np.linalg.inv(light_clip)
-    ndc = np.concatenate([centre_uv * 2 - 1, np.full(uv.shape[:2] + (1,), -1.0),
-                          np.ones(uv.shape[:2] + (1,))], axis=-1) @ inv_light.T
-    start = ndc[..., :3] / ndc[..., 3:]
-    direction = start - np.asarray(light.position)
-    t = (1.0 - light.position[1]) / direction[..., 1]
-    at_occ = np.asarray(light.position) + direction * t[..., None]
-    blocked = (np.abs(at_occ[..., 0] - 0.4) < 0.5) & (np.abs(at_occ[..., 2] - 0.1) < 0.5)
-    expected = np.where(blocked, 0.0, 1.0)
 
-    frac = uv * MAP - texel
-    clear = ((np.abs(frac - 0.5) < 0.45).all(axis=-1) & ~sees_occluder
+    def blocked(texel):
+        """Whether texel (integer x, y) centre's ray from the light meets the occluder (y = 1)."""
+        centre_uv = (np.clip(texel, 0, MAP - 1) + 0.5) / MAP
+        ndc = np.concatenate([centre_uv * 2 - 1, np.full(centre_uv.shape[:-1] + (1,), -1.0),
+                              np.ones(centre_uv.shape[:-1] + (1,))], axis=-1) @ inv_light.T
+        direction = ndc[..., :3] / ndc[..., 3:] - np.asarray(light.position)
+        t = (1.0 - light.position[1]) / direction[..., 1]
+        at_occ = np.asarray(light.position) + direction * t[..., None]
+        return (np.abs(at_occ[..., 0] - 0.4) < 0.5) & (np.abs(at_occ[..., 2] - 0.1) < 0.5)
+
+    # Four bilinear compares at uv +- half a texel: each weighs the 2 x 2 texels around its tap.
+    lit = np.zeros(uv.shape[:2])
+    for sx in (-0.5, 0.5):
+        for sy in (-0.5, 0.5):
+            st = uv * MAP + np.array([sx, sy]) - 0.5
+            base = np.floor(st)
+            f = st - base
+            for dx in (0, 1):
+                for dy in (0, 1):
+                    wx = f[..., 0] if dx else 1 - f[..., 0]
+                    wy = f[..., 1] if dy else 1 - f[..., 1]
+                    lit += 0.25 * wx * wy * ~blocked(base + np.array([dx, dy]))
+    expected = np.where(lit >= 0.5, 1.0, 0.0)
+
+    # Away from the half level (the sampler's filter weights are rounded), off the occluder.
+    clear = ((np.abs(lit - 0.5) > 0.03) & ~sees_occluder
              & (np.abs(p_ground[..., [0, 2]]) < 1.9).all(axis=-1))
     assert clear.sum() > 0.5 * w * h
-    assert blocked[clear].any() and (~blocked[clear]).any()
+    assert (expected[clear] == 0).any() and (expected[clear] == 1).any()
     wrong = np.abs(vis[clear] - expected[clear]) > 1e-6
     assert wrong.sum() == 0, f"{wrong.sum()} of {clear.sum()} pixels disagree"
     # The occluder's own top face faces the light with nothing above it: lit.

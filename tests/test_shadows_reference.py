@@ -37,9 +37,22 @@ def test_hard_filter_at_2048_meets_the_foundation_targets(renderer, reference):
     ref, mask = reference
     m = rc.shadow_metrics(_render(renderer, "hard"), ref["visibility"], mask)
     assert m["boundary_pixels"] > 3000
-    assert m["acne"] < 0.001, m  # truly lit, rendered darker than 0.9: under 0.1 %
-    assert m["leak"] < 0.002, m  # truly shadowed, rendered brighter than 0.5: under 0.2 %
-    assert m["outline_error"] < 0.1, m  # misclassified pixels per boundary pixel
+    # The shadow-quality targets (issue 3), measured 0.008 %, 0.078 %, 0.019 px: the edge is
+    # the half level of binomial-filtered texel votes (the nearest texel alone: 0.014 %,
+    # 0.138 %, 0.035 px).
+    assert m["acne"] < 0.0005, m  # truly lit, rendered darker than 0.9: under 0.05 %
+    assert m["leak"] < 0.001, m  # truly shadowed, rendered brighter than 0.5: under 0.1 %
+    assert m["outline_error"] < 0.05, m  # misclassified pixels per boundary pixel
+
+
+def test_evsm_default_does_not_leak(renderer, reference):
+    """EVSM's default exponents (40, 40): the negative warp bounds the light bleeding at
+    edges (measured: leak 0.064 %; at (40, 5) 0.188 %)."""
+    ref, mask = reference
+    m = rc.shadow_metrics(_render(renderer, "evsm"), ref["visibility"], mask)
+    assert m["leak"] < 0.001, m
+    assert m["outline_error"] < 0.04, m
+    assert m["acne"] < 0.002, m  # the footprint-filtered edge: about a pixel wide
 
 
 def test_pcf_default_has_no_leak_or_shifted_outline(renderer, reference):

@@ -91,10 +91,15 @@ class ShadowSettings:
         blocker_taps: taps of the PCSS blocker search, 1 .. 64. Default 16.
         max_penumbra_texels: largest PCSS filter radius, texels, in (0, 64]. Default 24.
         evsm_exponents: EVSM warp exponents (positive, negative), each in (0, 42] (fp32 range).
-            Default (40, 5).
+            Default (40, 40): both warps as steep as 32-bit moments allow (Lauritzen & McCool
+            2008). The negative warp bounds the light that the positive one's bound lets bleed
+            through at a shadow edge; at 5 it hardly did (on ``shadows``, 2048: leak 0.188 %
+            at (40, 5), 0.064 % at (40, 40)).
         evsm_blur_texels: EVSM separable Gaussian blur radius, texels, 0 .. 8. Default 1.
         light_bleeding: EVSM light-bleeding reduction: probabilities below it become 0, the rest
-            rescale to [0, 1], in [0, 1). Default 0.3.
+            rescale to [0, 1], in [0, 1). Default 0.1: with both warps at 40 the Chebyshev
+            bound is tight and only a little is left to cut (0.3 made lit pixels beside edges
+            darker; measured in docs/shadow_mapping.md).
         evsm_anisotropy: anisotropic filtering of the EVSM moments, 1..16. Default 1: on Mesa's
             llvmpipe 16x makes a 1080p frame 20x slower (measured); raise it on a GPU.
         constant_bias_m: depth bias in metres along the light ray, >= 0. Default 0.002.
@@ -116,9 +121,9 @@ class ShadowSettings:
     taps: int = 16
     blocker_taps: int = 16
     max_penumbra_texels: float = 24.0
-    evsm_exponents: tuple = (40.0, 5.0)
+    evsm_exponents: tuple = (40.0, 40.0)
     evsm_blur_texels: int = 1
-    light_bleeding: float = 0.3
+    light_bleeding: float = 0.1
     evsm_anisotropy: float = 1.0
     constant_bias_m: float = 0.002
     slope_scale: float = 1.5

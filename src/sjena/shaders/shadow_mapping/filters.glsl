@@ -3,11 +3,21 @@
 // from the same enum, compiles in only the filters the frame uses.
 #define SHADOW_FILTER_USED(f) ((SHADOW_FILTERS & (1 << (f))) != 0)
 
-// The seed's test: one texel, lit or not. Sampling exactly at the texel centre makes the bilinear
-// compare return that single texel's result.
+// A hard (binary) shadow whose edge is placed to a fraction of a texel. The seed's test, the
+// nearest texel compared once, puts the edge on the texel staircase: up to half a texel off,
+// the error that dominated on `shadows` (misclassified pixels on both sides of every edge, in
+// equal numbers). Here the texels' lit/shadowed votes are low-pass filtered first, by four
+// bilinear compares half a texel off the point (a 3x3 binomial kernel, weights (1 2 1)^2 / 16),
+// and the result is thresholded at 1/2: the half-level isoline of the filtered samples, which for
+// a straight edge follows its true position between texel centres instead of the staircase
+// (edge reconstruction by level sets of the interpolated occupancy, as in marching squares;
+// measured in docs/shadow_mapping.md). Features under about a texel wide and sharp corners
+// are rounded by as much.
 float shadow_hard(ShadowCoord sc) {
-    vec2 centre = (floor(sc.uv / sc.texel) + 0.5) * sc.texel;
-    return shadow_compare(sc, centre);
+    vec2 h = 0.5 * sc.texel * vec2(1.0, -1.0);
+    float lit = shadow_compare(sc, sc.uv - h.xx) + shadow_compare(sc, sc.uv + h.xy)
+              + shadow_compare(sc, sc.uv - h.xy) + shadow_compare(sc, sc.uv + h.xx);
+    return lit >= 2.0 ? 1.0 : 0.0;
 }
 
 // Percentage-closer filtering (Reeves, Salesin, Cook 1987) over a (2r+1)^2 grid of bilinear
