@@ -58,7 +58,9 @@ def _define_block(defines: tuple) -> str:
     return "\n".join(lines)
 
 
-@functools.lru_cache(maxsize=256)
+# Bounded like the renderer's program cache: composed forward sources are ~40 KB each, and a
+# session trying many settings makes hundreds of variants (composing one again takes ~1 ms).
+@functools.lru_cache(maxsize=64)
 def _compose_cached(path: str, defines: tuple) -> tuple[str, tuple[str, ...]]:
     files: list[str] = []  # index = the source-string number used in #line
 
@@ -122,10 +124,13 @@ class ProgramCache:
         key = (vertex, fragment, tuple(sorted((defines or {}).items())))
         prog = self._programs.get(key)
         if prog is None:
-            prog = self._programs[key] = self._build(vertex, fragment, defines or {})
+            prog = self._programs[key] = self.build(vertex, fragment, defines or {})
         return prog
 
-    def _build(self, vertex: str, fragment: str | None, defines: dict) -> moderngl.Program:
+    def build(self, vertex: str, fragment: str | None, defines: dict) -> moderngl.Program:
+        """Compile and link a program without caching it: the caller owns (and releases) it.
+        For families of variants too many to keep (the forward pass's, kept by the renderer in
+        a bounded cache)."""
         stages = {"vertex_shader": compose(vertex, defines)}
         if fragment is not None:
             stages["fragment_shader"] = compose(fragment, defines)

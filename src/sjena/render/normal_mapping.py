@@ -160,10 +160,34 @@ def _set_matrix(prog: moderngl.Program, name: str, m: np.ndarray) -> None:
         member.write(np.ascontiguousarray(m.T, dtype=np.float32).tobytes())
 
 
+def material_defines(material: Material, enabled: bool) -> tuple[tuple[str, int], ...]:
+    """The ``MATERIAL_*`` defines of the kind of material ``material`` is, with normal mapping
+    ``enabled`` or not: which maps it has and how they are encoded. The forward program is built
+    per kind (and cached), so that a surface runs only the map code it needs: on a software
+    rasteriser every side of a branch on a uniform runs (measured on ``shadows`` at 640x480,
+    llvmpipe: the normal-map path cost the whole frame 15 ms with uniform flags, though only the
+    cubes have a normal map). Hashable: part of the program's cache key."""
+    has_map = enabled and material.normal_map is not None
+    p = material.parallax if enabled else None
+    return (
+        ("MATERIAL_COLOR_MAP", int(material.color_map is not None)),
+        ("MATERIAL_NORMAL_MAP", int(has_map)),
+        ("MATERIAL_NORMAL_MAP_SPACE",
+         int(ShaderSpace[material.normal_map_space.name]) if has_map else 0),
+        ("MATERIAL_NORMAL_MAP_ENCODING",
+         int(ShaderEncoding[material.normal_map_encoding.name]) if has_map else 0),
+        ("MATERIAL_SPECULAR_AA", int(has_map and material.specular_aa)),
+        ("MATERIAL_PARALLAX", int(p is not None)),
+        ("MATERIAL_PARALLAX_HEIGHT_IN_ALPHA", int(p is not None and p.height_map is None)),
+        ("MATERIAL_PARALLAX_SELF_SHADOW", int(p is not None and p.self_shadow)),
+    )
+
+
 def bind(prog: moderngl.Program, material: Material, resources: ResourceCache, unit: int,
          enabled: bool) -> None:
     """Set ``prog``'s surface-map uniforms for ``material`` and bind its maps (the normal map to
-    ``unit``, the height map and normal moments to this module's units)."""
+    ``unit``, the height map and normal moments to this module's units). Which of them the
+    program uses is fixed by :func:`material_defines`; the values are set here."""
     _set_matrix(prog, "u_color_map_transform",
                 _IDENTITY3 if material.color_map_transform is None
                 else material.color_map_transform)
@@ -171,22 +195,17 @@ def bind(prog: moderngl.Program, material: Material, resources: ResourceCache, u
                  else material.normal_map_transform)
     _set_matrix(prog, "u_normal_map_transform", normal_xf)
     has_map = enabled and material.normal_map is not None
-    _set(prog, "u_has_normal_map", has_map)
     # Every sampler gets its own unit even when unused: two sampler types on one unit (these
     # and the shadow atlas's sampler2DShadow on unit 0) make draws fail (GL 3.3 core, 2.11.7).
     _set(prog, "u_height_map", UNIT_HEIGHT_MAP)
     _set(prog, "u_normal_moments", UNIT_NORMAL_MOMENTS)
     _bind_parallax(prog, material, resources, enabled)
     if not has_map:
-        _set(prog, "u_specular_aa", False)
         return
     resources.texture(material.normal_map).use(unit)
     _set(prog, "u_normal_map_strength", material.normal_map_strength)
     _set(prog, "u_normal_map_green_sign", GREEN_SIGN[material.normal_map_convention])
-    _set(prog, "u_normal_map_space", int(ShaderSpace[material.normal_map_space.name]))
-    _set(prog, "u_normal_map_encoding", int(ShaderEncoding[material.normal_map_encoding.name]))
     _set_matrix(prog, "u_normal_map_rotation", tilt_rotation(material.normal_map_transform))
-    _set(prog, "u_specular_aa", material.specular_aa)
     if material.specular_aa and prog.get("u_normal_moments", None) is not None:
         _moments.get(resources, material.normal_map, material).use(UNIT_NORMAL_MOMENTS)
 
@@ -194,17 +213,12 @@ def bind(prog: moderngl.Program, material: Material, resources: ResourceCache, u
 def _bind_parallax(prog: moderngl.Program, material: Material, resources: ResourceCache,
                    enabled: bool) -> None:
     p = material.parallax
-    on = enabled and p is not None
-    _set(prog, "u_parallax", on)
-    if not on:
+    if not enabled or p is None:
         return
-    in_alpha = p.height_map is None
-    _set(prog, "u_parallax_height_in_alpha", in_alpha)
-    if not in_alpha and prog.get("u_height_map", None) is not None:
+    if p.height_map is not None and prog.get("u_height_map", None) is not None:
         resources.texture(p.height_map).use(UNIT_HEIGHT_MAP)
     _set(prog, "u_parallax_depth", p.depth)
     _set(prog, "u_parallax_min_steps", p.min_steps)
     _set(prog, "u_parallax_max_steps", p.max_steps)
-    _set(prog, "u_parallax_self_shadow", p.self_shadow)
     _set(prog, "u_parallax_shadow_steps", p.shadow_steps)
     _set(prog, "u_parallax_shadow_softness", p.shadow_softness)

@@ -9,6 +9,7 @@ instanced draw call.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import dataclasses
 import enum
@@ -57,6 +58,8 @@ UNIT_NORMAL_MAP = 2
 UNIT_SHADOW_DEPTH = 3
 UNIT_MOMENT_ATLAS = 4
 QUERIES_IN_FLIGHT = 4
+#: Forward-program variants kept compiled (least recently used beyond this are released).
+DEFAULT_PROGRAM_CACHE_SIZE = 64
 GL_DEPTH_CLAMP = 0x864F
 
 #: Constants of the shadow shaders, kept here so that no number hides in GLSL.
@@ -157,8 +160,32 @@ def _check_size(size) -> tuple[int, int]:
     return w, h
 
 
+#: Per-instance attributes: transforms, and for the forward pass the material's values (so that
+#: objects differing only in colour share one draw). Formats and names, in buffer order.
+_INSTANCE_FORMAT = (("16f", "a_world_from_object"), ("9f", "a_normal_from_object"))
+_MATERIAL_FORMAT = (("4f", "a_ambient_shininess"), ("3f", "a_diffuse"), ("3f", "a_specular"),
+                    ("2f", "a_uv_scale"))
+
+
+def material_row(material: Material) -> np.ndarray:
+    """A material's per-instance values in _MATERIAL_FORMAT order (12 floats)."""
+    return np.array([*material.ambient, material.shininess, *material.diffuse,
+                     *material.specular, *material.uv_scale], dtype=np.float32)
+
+
+def batch_key(material: Material) -> tuple:
+    """What of a material one instanced draw must share: its maps and their settings. The rest
+    (colours, shininess, uv scale) travels per instance."""
+    m = material
+    return (m.color_map, m.normal_map, m.normal_map_strength, m.normal_map_convention,
+            m.normal_map_space, m.normal_map_encoding, m.specular_aa, m.parallax,
+            _hashable(m.color_map_transform), _hashable(m.normal_map_transform))
+
+
 class _Group:
-    """One instanced draw: a mesh, a material and the instances' transforms on the GPU."""
+    """One instanced draw: a mesh, a kind of material (``material``: the first of the group's
+    materials, whose maps and map settings every one shares) and the instances' transforms and
+    material values on the GPU. Caster groups (``material`` None) hold transforms only."""
 
     def __init__(self, ctx: moderngl.Context, mesh: Mesh, material: Material | None,
                  mirrored: bool = False):
@@ -167,32 +194,47 @@ class _Group:
         self.material = material
         self.mirrored = mirrored
         self.matrices = np.zeros((0, 4, 4))
+        self.materials = np.zeros((0, 12), dtype=np.float32)
         self.buffer: moderngl.Buffer | None = None
         self.vaos: dict[int, moderngl.VertexArray] = {}
+        self._defines: dict[bool, tuple] = {}
 
-    def set_instances(self, matrices: np.ndarray) -> None:
+    def defines(self, maps_on: bool) -> tuple:
+        """The group's MATERIAL_* defines (its program variant), computed once per setting of
+        RenderSettings.normal_mapping."""
+        d = self._defines.get(maps_on)
+        if d is None:
+            d = self._defines[maps_on] = normal_mapping.material_defines(self.material, maps_on)
+        return d
+
+    def set_instances(self, matrices: np.ndarray, materials: np.ndarray | None = None) -> None:
+        materials = self.materials if materials is None else materials
         if self.buffer is not None and matrices.shape == self.matrices.shape and np.array_equal(
-                matrices, self.matrices):
+                matrices, self.matrices) and np.array_equal(materials, self.materials):
             return
         m = matrices.astype(np.float32)
         # Column-major mat4 per instance, then the normal matrix inv(M3)^T as column-major mat3,
         # whose bytes are those of inv(M3) row-major.
-        world = m.transpose(0, 2, 1).reshape(-1, 16)
-        normal = np.linalg.inv(matrices[:, :3, :3]).astype(np.float32).reshape(-1, 9)
-        data = np.hstack([world, normal]).astype(np.float32).tobytes()
+        columns = [m.transpose(0, 2, 1).reshape(-1, 16),
+                   np.linalg.inv(matrices[:, :3, :3]).astype(np.float32).reshape(-1, 9)]
+        if self.material is not None:
+            columns.append(materials)
+        data = np.hstack(columns).astype(np.float32).tobytes()
         if self.buffer is not None and self.buffer.size == len(data):
             self.buffer.write(data)
         else:
             self.release_buffers()
             self.buffer = self.ctx.buffer(data)
         self.matrices = matrices.copy()
+        self.materials = materials.copy()
 
     def vao(self, prog: moderngl.Program, mesh_gpu) -> moderngl.VertexArray:
         vao = self.vaos.get(prog.glo)
         if vao is None:
+            layout = _INSTANCE_FORMAT + (_MATERIAL_FORMAT if self.material is not None else ())
             content = [_content(prog, mesh_gpu.vbo, VERTEX_FORMAT.split(), VERTEX_ATTRIBUTES, ""),
-                       _content(prog, self.buffer, ["16f", "9f"],
-                                ("a_world_from_object", "a_normal_from_object"), "/i")]
+                       _content(prog, self.buffer, [f for f, _ in layout],
+                                tuple(n for _, n in layout), "/i")]
             vao = self.vaos[prog.glo] = self.ctx.vertex_array(
                 prog, content, index_buffer=mesh_gpu.ibo, index_element_size=4)
         return vao
@@ -241,35 +283,45 @@ class _SceneState:
             return False
         fwd: dict[tuple, list] = {}
         cast: dict[tuple, list] = {}
+        first_material: dict[tuple, Material] = {}
         items = scene.draw_items()
         for item in items:
             m = item.world_from_object
             # Mirroring transforms reverse the winding: they are drawn as their own group with
             # clockwise front faces, so that culling keeps their outside.
             mirrored = np.linalg.det(m[:, :3, :3]) < 0
+            kind = batch_key(item.material)
+            first_material.setdefault(kind, item.material)
+            row = material_row(item.material)
             for flag in (False, True):
                 sel = m[mirrored] if flag else m[~mirrored]
                 if len(sel):
-                    fwd.setdefault((item.mesh, item.material, flag), []).append(sel)
+                    fwd.setdefault((item.mesh, kind, flag), []).append(
+                        (sel, np.broadcast_to(row, (len(sel), len(row)))))
             if item.casts_shadows:
-                cast.setdefault((item.mesh, None, False), []).append(m)
-        # Draws sorted by material, so that consecutive draws share textures.
+                cast.setdefault((item.mesh, None, False), []).append((m, None))
+        # Draws sorted by program variant, then kind of material (consecutive draws share
+        # textures), then mesh.
+        order = {kind: (normal_mapping.material_defines(mat, True), k)
+                 for k, (kind, mat) in enumerate(first_material.items())}
         self._sync(self.forward, dict(sorted(fwd.items(), key=lambda kv: (
-            id(kv[0][1]), kv[0][2], id(kv[0][0])))))
-        self._sync(self.casters, cast)
+            order[kv[0][1]], kv[0][2], id(kv[0][0])))), first_material)
+        self._sync(self.casters, cast, {})
         self.caster_corners = scene.corners(casters_only=True, items=items)
         self.version = version
         self.shadow_keys.clear()
         return True
 
-    def _sync(self, groups: dict, wanted: dict) -> None:
+    def _sync(self, groups: dict, wanted: dict, materials: dict) -> None:
         for key in [k for k in groups if k not in wanted]:
             groups.pop(key).release_buffers()
-        for key, mats in wanted.items():
+        for key, parts in wanted.items():
             g = groups.get(key)
             if g is None:
-                g = groups[key] = _Group(self.ctx, key[0], key[1], key[2])
-            g.set_instances(np.concatenate(mats, axis=0))
+                g = groups[key] = _Group(self.ctx, key[0], materials.get(key[1]), key[2])
+            matrices = np.concatenate([p[0] for p in parts], axis=0)
+            rows = None if g.material is None else np.concatenate([p[1] for p in parts], axis=0)
+            g.set_instances(matrices, rows)
         ordered = {k: groups[k] for k in wanted}
         groups.clear()
         groups.update(ordered)
@@ -289,10 +341,21 @@ class Renderer:
         device_index: EGL device for the headless context (see :func:`sjena.gpu.create_context`).
         max_anisotropy: cap on textures' anisotropic filtering, 1..16; default the driver's
             limit on a GPU and 1 on a software rasteriser (llvmpipe), where it is very slow.
+        program_cache_size: forward-program variants kept compiled, >= 1. A variant is built
+            per kind of material, set of light types/filters/tap counts and AOV (so that the
+            shader runs no code a surface does not need); beyond this many, the least recently
+            used is released and rebuilt when needed again, so memory stays bounded however
+            many settings are tried (the viewer's panel, the soak benchmark).
     """
 
     def __init__(self, ctx: moderngl.Context | None = None, device_index: int | None = None,
-                 max_anisotropy: float | None = None):
+                 max_anisotropy: float | None = None,
+                 program_cache_size: int = DEFAULT_PROGRAM_CACHE_SIZE):
+        if isinstance(program_cache_size, bool) or not isinstance(program_cache_size, int) or \
+                program_cache_size < 1:
+            raise InputError(f"program_cache_size: expected an integer >= 1, got "
+                             f"{program_cache_size!r}")
+        self._program_cache_size = program_cache_size
         self._max_anisotropy = max_anisotropy
         # A context it created is made current around every call, so that several renderers
         # (several contexts) in one process never draw with each other's objects; a context
@@ -342,7 +405,8 @@ class Renderer:
                 prime.clear()
             _ = q.elapsed
         prime.release()
-        self._forward_programs: dict[tuple, moderngl.Program] = {}
+        self._forward_programs: collections.OrderedDict[tuple, moderngl.Program] = \
+            collections.OrderedDict()
         self._fullscreen_vaos: dict[int, moderngl.VertexArray] = {}
         self.last_stats = FrameStats()
         self.last_views: list[ShadowView] = []
@@ -493,6 +557,9 @@ class Renderer:
         for state in list(self._scenes.values()):
             state.release()
         self._scenes.clear()
+        for prog in self._forward_programs.values():
+            prog.release()
+        self._forward_programs.clear()
         for fbo in self._targets.values():
             for a in [*fbo.color_attachments, fbo.depth_attachment]:
                 if a is not None:
@@ -670,15 +737,9 @@ class Renderer:
                  if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
             sampler.use(UNIT_MOMENT_ATLAS)
 
-        prog = self._forward_program(settings, static)
         for group in state.forward.values():
+            prog = self._forward_program(settings, static, group.defines(settings.normal_mapping))
             mat = group.material
-            _set(prog, "u_ambient", mat.ambient)
-            _set(prog, "u_diffuse", mat.diffuse)
-            _set(prog, "u_specular", mat.specular)
-            _set(prog, "u_shininess", mat.shininess)
-            _set(prog, "u_uv_scale", mat.uv_scale)
-            _set(prog, "u_has_color_map", mat.color_map is not None)
             if mat.color_map is not None:
                 self.resources.texture(mat.color_map).use(UNIT_COLOR_MAP)
             normal_mapping.bind(prog, mat, self.resources, UNIT_NORMAL_MAP,
@@ -716,13 +777,16 @@ class Renderer:
             vao = self._fullscreen_vaos[prog.glo] = self.ctx.vertex_array(prog, [])
         return vao
 
-    def _forward_program(self, settings: RenderSettings, static: tuple) -> moderngl.Program:
+    def _forward_program(self, settings: RenderSettings, static: tuple, material: tuple
+                         ) -> moderngl.Program:
         """The forward program of a frame's variant, compiled once (looked up by a short key,
         so the per-frame cost does not include building and sorting define dicts). ``static``:
-        the lights' :func:`~sjena.render.lights.static_info`."""
-        key = (settings.normal_mapping, settings.aov, settings.aov_light, static)
+        the lights' :func:`~sjena.render.lights.static_info`; ``material``: the kind of
+        material's :func:`~sjena.render.normal_mapping.material_defines`."""
+        key = (settings.aov, settings.aov_light, static, material)
         prog = self._forward_programs.get(key)
         if prog is not None:
+            self._forward_programs.move_to_end(key)
             return prog
         # Filters of the lights that have maps (a view count > 0).
         mask = 0
@@ -734,7 +798,6 @@ class Renderer:
             "MAX_LIGHTS": MAX_LIGHTS,
             "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS,
             "LIGHT_COUNT": light_count,
-            "NORMAL_MAPPING": settings.normal_mapping,
             "SHADOWS": mask != 0,
             "SHADOW_FILTERS": mask,
             "AOV_LIGHT": settings.aov_light,
@@ -744,8 +807,9 @@ class Renderer:
             **enum_defines(AOV, "OUTPUT", settings.aov),
             **normal_mapping.SHADER_DEFINES,
             **static_defines(static),
+            **dict(material),
         }
-        prog = self.programs.get("forward/forward.vert", "forward/forward.frag", defines)
+        prog = self.programs.build("forward/forward.vert", "forward/forward.frag", defines)
         for name, binding in (("FrameBlock", FRAME_BINDING), ("LightBlock", LIGHT_BINDING),
                               ("ShadowBlock", SHADOW_BINDING)):
             if name in prog:
@@ -755,7 +819,18 @@ class Renderer:
                            ("u_moment_atlas", UNIT_MOMENT_ATLAS)):
             _set(prog, name, unit)
         self._forward_programs[key] = prog
+        while len(self._forward_programs) > self._program_cache_size:
+            self._evict(self._forward_programs.popitem(last=False)[1])
         return prog
+
+    def _evict(self, prog: moderngl.Program) -> None:
+        """Release a forward program and the vertex arrays made for it."""
+        for state in self._scenes.values():
+            for group in state.forward.values():
+                vao = group.vaos.pop(prog.glo, None)
+                if vao is not None:
+                    vao.release()
+        prog.release()
 
     # ----------------------------------------------------------------------------------------
     # targets

@@ -352,7 +352,7 @@ class Parallax:
 
 
 @dataclass(eq=False)
-class Material:
+class Material(_Tracked):
     """Blinn-Phong material, as the seed's shader: ``Ma*La + Md*Ld*max(n.l, 0) + Ms*Ls*spec``.
 
     Attributes:
@@ -396,6 +396,14 @@ class Material:
     parallax: Parallax | None = None
     color_map_transform: np.ndarray | None = None
     normal_map_transform: np.ndarray | None = None
+
+    # Renderers copy a material's values into instance data (objects that differ only in colour
+    # share one draw), so assigning a field is a scene change like moving a node.
+    _tracked = frozenset({
+        "ambient", "diffuse", "specular", "shininess", "color_map", "normal_map",
+        "normal_map_strength", "normal_map_convention", "uv_scale", "normal_map_space",
+        "normal_map_encoding", "specular_aa", "parallax", "color_map_transform",
+        "normal_map_transform"})
 
     def __post_init__(self) -> None:
         n = self.name

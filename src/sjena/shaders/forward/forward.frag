@@ -1,7 +1,8 @@
 #version 330 core
 // Scene pass fragment stage: normal mapping, Blinn-Phong per light, shadow lookup, AOVs.
-// Defines: MAX_LIGHTS, LIGHT_COUNT, SHADOW_FILTERS (+ the filter ids), OUTPUT (+ values),
-// NORMAL_MAPPING, SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows).
+// Defines: MAX_LIGHTS, LIGHT_COUNT, LIGHT_STATIC_* (lights.py), SHADOW_FILTERS (+ the filter
+// ids), OUTPUT (+ values), SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows),
+// MATERIAL_* (the kind of material: which maps it has, normal_mapping.material_defines).
 #include "../common/frame.glsl"
 #include "../common/lights.glsl"
 #include "../common/color.glsl"
@@ -15,13 +16,11 @@ in vec3 v_normal_ws;
 in vec4 v_tangent_ws;
 in vec2 v_uv;
 flat in mat3 v_normal_from_object;
+flat in vec4 v_ambient_shininess;  // Ma, shininess
+flat in vec3 v_diffuse;            // Md
+flat in vec3 v_specular;           // Ms
 
-uniform vec3 u_ambient;           // Ma
-uniform vec3 u_diffuse;           // Md
-uniform vec3 u_specular;          // Ms
-uniform float u_shininess;
-uniform bool u_has_color_map;
-uniform sampler2D u_color_map;    // sRGB internal format: texels arrive linear
+uniform sampler2D u_color_map;     // sRGB internal format: texels arrive linear
 
 out vec4 f_out;
 
@@ -76,10 +75,10 @@ void main() {
     s.position_ws = v_position_ws;
     s.normal_ws = n_ws;
     s.view_dir_ws = normalize(u_camera_pos_ws.xyz - v_position_ws);
-    s.ambient = u_ambient;
-    s.diffuse = u_diffuse;
-    s.specular = u_specular;
-    s.shininess = u_shininess;
+    s.ambient = v_ambient_shininess.rgb;
+    s.diffuse = v_diffuse;
+    s.specular = v_specular;
+    s.shininess = v_ambient_shininess.a;
     apply_specular_aa(s, mc);
 
     vec3 color = vec3(0.0);
@@ -99,7 +98,9 @@ void main() {
                              light.specular.rgb, lit);
     }
     // The seed multiplies the whole lit colour by the colour map; so do we.
-    if (u_has_color_map) color *= color_map_texel(u_color_map, mc);
+#if MATERIAL_COLOR_MAP
+    color *= color_map_texel(u_color_map, mc);
+#endif
     f_out = vec4(srgb_from_linear(color), 1.0);
 #endif
 }

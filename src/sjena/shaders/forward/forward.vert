@@ -1,5 +1,7 @@
 #version 330 core
-// Scene pass vertex stage: object -> world, with per-instance transforms (instanced draws).
+// Scene pass vertex stage: object -> world, with per-instance transforms and material values
+// (instanced draws: objects that share a mesh and a kind of material are one draw, whatever
+// their colours).
 #include "../common/frame.glsl"
 
 in vec3 a_position_os;
@@ -8,14 +10,19 @@ in vec2 a_uv;
 in vec4 a_tangent_os;           // xyz tangent, w handedness
 in mat4 a_world_from_object;    // per instance
 in mat3 a_normal_from_object;   // per instance: inverse transpose of the upper 3x3
-
-uniform vec2 u_uv_scale;
+in vec4 a_ambient_shininess;    // per instance: the material's Ma (rgb) and shininess (a)
+in vec3 a_diffuse;              // per instance: Md
+in vec3 a_specular;             // per instance: Ms
+in vec2 a_uv_scale;             // per instance: the material's uv scale
 
 out vec3 v_position_ws;
 out vec3 v_normal_ws;
 out vec4 v_tangent_ws;
 out vec2 v_uv;
 flat out mat3 v_normal_from_object;  // for object-space normal maps
+flat out vec4 v_ambient_shininess;
+flat out vec3 v_diffuse;
+flat out vec3 v_specular;
 
 void main() {
     vec4 position_ws = a_world_from_object * vec4(a_position_os, 1.0);
@@ -26,7 +33,10 @@ void main() {
     // matrix itself; a mirroring transform flips the frame's handedness.
     float mirror = determinant(world_from_object) < 0.0 ? -1.0 : 1.0;
     v_tangent_ws = vec4(world_from_object * a_tangent_os.xyz, a_tangent_os.w * mirror);
-    v_uv = a_uv * u_uv_scale;
+    v_uv = a_uv * a_uv_scale;
     v_normal_from_object = a_normal_from_object;
+    v_ambient_shininess = a_ambient_shininess;
+    v_diffuse = a_diffuse;
+    v_specular = a_specular;
     gl_Position = u_clip_from_world * position_ws;
 }

@@ -4,20 +4,21 @@
 // relief depth is in texture widths whatever the mesh's uv scale. Needs surface_maps.glsl.
 #include "surface_maps.glsl"
 
-uniform bool u_parallax;                 // this material has parallax occlusion mapping
-uniform bool u_parallax_height_in_alpha; // height = the normal map's alpha, else u_height_map.r
+// MATERIAL_PARALLAX: this material has parallax occlusion mapping; MATERIAL_PARALLAX_HEIGHT_IN_ALPHA:
+// its height is the normal map's alpha, else u_height_map.r; MATERIAL_PARALLAX_SELF_SHADOW.
 uniform sampler2D u_height_map;          // linear, sampled through u_normal_map_transform
 uniform float u_parallax_depth;          // relief from height 1 to 0, texture widths (u-units)
 uniform int u_parallax_min_steps;        // layers for a ray along the normal
 uniform int u_parallax_max_steps;        // layers at grazing incidence
-uniform bool u_parallax_self_shadow;
 uniform int u_parallax_shadow_steps;
 uniform float u_parallax_shadow_softness;  // relief fraction over which occluded light fades
 
 float relief_height(MapCoords mc) {
-    return u_parallax_height_in_alpha
-        ? sample_map(u_normal_map, u_normal_map_transform, mc).a
-        : sample_map(u_height_map, u_normal_map_transform, mc).r;
+#if MATERIAL_PARALLAX_HEIGHT_IN_ALPHA
+    return sample_map(u_normal_map, u_normal_map_transform, mc).a;
+#else
+    return sample_map(u_height_map, u_normal_map_transform, mc).r;
+#endif
 }
 
 // uv change of a world-space vector in the triangle's plane, through the dual basis of
@@ -44,8 +45,7 @@ vec2 relief_span(MapCoords mc, vec3 dir_ws) {
 // Moves mc.uv to where the view ray first meets the height field: a linear search over layers
 // of equal depth, then the secant through the last two samples (exact for a planar relief).
 void apply_parallax(inout MapCoords mc, vec3 view_dir_ws) {
-#if NORMAL_MAPPING
-    if (!u_parallax) return;
+#if MATERIAL_PARALLAX
     vec2 span = relief_span(mc, view_dir_ws);
     float cos_n = clamp(dot(view_dir_ws, mc.normal_ws), 0.0, 1.0);
     int steps = int(mix(float(u_parallax_max_steps), float(u_parallax_min_steps), cos_n) + 0.5);
@@ -77,8 +77,8 @@ void apply_parallax(inout MapCoords mc, vec3 view_dir_ws) {
 // fades the light over u_parallax_shadow_softness of the relief (Tatarchuk 2006's soft shadow,
 // with a linear ramp).
 float parallax_light(MapCoords mc, vec3 light_dir_ws) {
-#if NORMAL_MAPPING
-    if (!u_parallax || !u_parallax_self_shadow || mc.depth <= 0.0) return 1.0;
+#if MATERIAL_PARALLAX && MATERIAL_PARALLAX_SELF_SHADOW
+    if (mc.depth <= 0.0) return 1.0;
     vec2 span = -relief_span(mc, light_dir_ws) * mc.depth;  // from the hit point up to t = 0
     vec2 uv0 = mc.uv;
     float rise = 0.0;

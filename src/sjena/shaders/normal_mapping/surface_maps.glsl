@@ -1,14 +1,12 @@
 // Where a material's maps are sampled, and the normal they give: the hooks forward.frag calls.
 // Needs the defines of sjena/render/normal_mapping.py (NORMAL_MAP_SPACE_*, NORMAL_MAP_ENCODING_*,
-// SURFACE_MAPS_MIN_UV_AREA) and NORMAL_MAPPING.
+// SURFACE_MAPS_MIN_UV_AREA) and the material's MATERIAL_* defines (material_defines there: the
+// program is built per kind of material, so that a surface without a map runs no map code).
 #include "normal_mapping.glsl"
 
-uniform bool u_has_normal_map;
 uniform sampler2D u_normal_map;      // linear
 uniform float u_normal_map_strength;
 uniform float u_normal_map_green_sign;
-uniform int u_normal_map_space;      // NORMAL_MAP_SPACE_*
-uniform int u_normal_map_encoding;   // NORMAL_MAP_ENCODING_*
 uniform mat3 u_normal_map_transform; // mesh uv -> normal-map uv (KHR_texture_transform)
 uniform mat2 u_normal_map_rotation;  // map tilt (xy) -> tilt along the mesh's u and v
 uniform mat3 u_color_map_transform;  // mesh uv -> colour-map uv
@@ -62,17 +60,20 @@ vec3 color_map_texel(sampler2D tex, MapCoords mc) {
 
 // The shading normal: the map's vector through its frame, or the vertex normal.
 vec3 mapped_normal_ws(MapCoords mc, vec4 tangent_ws, mat3 normal_from_object) {
-#if NORMAL_MAPPING
-    if (u_has_normal_map) {
-        vec4 texel = sample_map(u_normal_map, u_normal_map_transform, mc);
-        if (u_normal_map_space == NORMAL_MAP_SPACE_OBJECT)
-            return normalize(normal_from_object * (texel.rgb * 2.0 - 1.0));
-        vec3 n_ts = u_normal_map_encoding == NORMAL_MAP_ENCODING_XY
-            ? decode_normal_xy(texel.rg, u_normal_map_strength, u_normal_map_green_sign)
-            : decode_normal_ts(texel.rgb, u_normal_map_strength, u_normal_map_green_sign);
-        n_ts.xy = u_normal_map_rotation * n_ts.xy;
-        return perturb_normal_ws(mc.normal_ws, tangent_ws, n_ts);
-    }
+#if MATERIAL_NORMAL_MAP
+    vec4 texel = sample_map(u_normal_map, u_normal_map_transform, mc);
+#if MATERIAL_NORMAL_MAP_SPACE == NORMAL_MAP_SPACE_OBJECT
+    return normalize(normal_from_object * (texel.rgb * 2.0 - 1.0));
+#elif MATERIAL_NORMAL_MAP_ENCODING == NORMAL_MAP_ENCODING_XY
+    vec3 n_ts = decode_normal_xy(texel.rg, u_normal_map_strength, u_normal_map_green_sign);
+#else
+    vec3 n_ts = decode_normal_ts(texel.rgb, u_normal_map_strength, u_normal_map_green_sign);
 #endif
+#if MATERIAL_NORMAL_MAP_SPACE != NORMAL_MAP_SPACE_OBJECT
+    n_ts.xy = u_normal_map_rotation * n_ts.xy;
+    return perturb_normal_ws(mc.normal_ws, tangent_ws, n_ts);
+#endif
+#else
     return mc.normal_ws;
+#endif
 }
