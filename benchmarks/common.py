@@ -257,7 +257,9 @@ def many_scene(n: int, light: str, seed: int = 1):
 def distinct_scene(count: int = 100, seed: int = 3):
     """``count`` distinct Nodes (own transform, own Material) sharing three meshes (cube, sphere,
     torus), a quarter of the materials with the brick colour and normal maps, on the
-    ``shadows`` ground under its spot light: the realistic many-objects case, one draw each."""
+    ``shadows`` ground under its spot light: the realistic many-objects case. sjena draws them
+    as one instanced draw per mesh and kind of material (6, and 1 for the ground): colours and
+    shininess travel per instance."""
     from sjena import Material, Node
     from sjena.geometry.primitives import cube, torus, uv_sphere
     from sjena.scene import transforms as tf

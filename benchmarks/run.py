@@ -86,18 +86,12 @@ class Config:
     soak_every: int
     soak_size: tuple = (160, 120)
     many_counts_given: bool = False
-    #: The soak renderer's forward-program cache (Renderer(program_cache_size=)); None: the
-    #: default. The soak's settings make a few hundred program variants: the full run's first
-    #: sample (frame 1,000) comes after the default cache has filled; the quick run's (frame 20)
-    #: would not, so it keeps fewer, filling during the warm-up, and checks that eviction
-    #: bounds memory.
-    soak_program_cache: int | None = None
 
     @classmethod
     def make(cls, quick: bool) -> Config:
         if quick:
             return cls(True, [(96, 72), (160, 120)], 0.2, 3, 6, [100, 1000], (160, 90),
-                       [100], 10, 1, 200, 20, soak_program_cache=8)
+                       [100], 10, 1, 200, 20)
         return cls(False, [(640, 480), (1920, 1080)], 3.0, 10, 3000,
                    [1_000, 10_000, 100_000, 1_000_000], (1920, 1080), [100, 1000], 300, 3,
                    10_000, 1_000)
@@ -486,8 +480,7 @@ def bench_soak(cfg: Config) -> dict:
     from sjena.scene import transforms as tf
     from sjena.textures.procedural import normal_map_from_height
 
-    r = _renderer(**({} if cfg.soak_program_cache is None else
-                     {"program_cache_size": cfg.soak_program_cache}))
+    r = _renderer()
     w, h = cfg.soak_size
     with r._current():
         fbo = r.ctx.framebuffer([r.ctx.renderbuffer((w, h), 4)], r.ctx.depth_renderbuffer((w, h)))
@@ -557,6 +550,12 @@ def bench_soak(cfg: Config) -> dict:
         r.render_to(fbo, scene)
     while extra:
         scene.nodes.remove(extra.pop())
+    if cfg.quick:
+        # The full run's first 1,000 frames fill the caches (a few hundred program variants,
+        # the renderer keeping 64) before its first sample; the quick run's first sample comes
+        # at frame 20, so it runs its whole sequence once first and measures a second pass.
+        for k in range(cfg.soak_frames):
+            r.render_to(fbo, scene, configure(k))
     samples = []
     t0 = time.perf_counter()
     for k in range(cfg.soak_frames):

@@ -49,7 +49,9 @@ def test_quick_suite_runs_every_benchmark(quick):
             assert row[label]["fps"] > 0 and row[label]["frames"] >= 3
         assert row["sun_cascades_every_frame"]["maps_rendered_per_frame"] == 4.0
     cpu = res["cpu"]["counts"]["100"]
-    assert cpu["static"]["draw_calls"] >= 100 and cpu["static"]["cpu_ms"]["median"] > 0
+    # 100 nodes of 3 meshes and 2 kinds of material (with or without the brick maps), plus the
+    # ground: 7 instanced draws once colours travel per instance (one per node before).
+    assert cpu["static"]["draw_calls"] == 7 and cpu["static"]["cpu_ms"]["median"] > 0
     assert cpu["profile_static"] and cpu["profile_one_node_moves"]
     assert res["startup"]["to_first_image_s"]["median"] > 0
     soak = res["soak"]
