@@ -185,40 +185,46 @@ def material_defines(material: Material, enabled: bool) -> tuple[tuple[str, int]
 
 def bind(prog: moderngl.Program, material: Material, resources: ResourceCache, unit: int,
          enabled: bool) -> None:
-    """Set ``prog``'s surface-map uniforms for ``material`` and bind its maps (the normal map to
-    ``unit``, the height map and normal moments to this module's units). Which of them the
-    program uses is fixed by :func:`material_defines`; the values are set here."""
+    """Set ``prog``'s surface-map uniforms for ``material`` and bind its maps (see
+    :func:`bind_textures`). Which of them the program uses is fixed by
+    :func:`material_defines`; the values are set here. A program keeps them: the renderer calls
+    this only when another kind of material was drawn with ``prog`` last."""
     _set_matrix(prog, "u_color_map_transform",
                 _IDENTITY3 if material.color_map_transform is None
                 else material.color_map_transform)
     normal_xf = (_IDENTITY3 if material.normal_map_transform is None
                  else material.normal_map_transform)
     _set_matrix(prog, "u_normal_map_transform", normal_xf)
-    has_map = enabled and material.normal_map is not None
     # Every sampler gets its own unit even when unused: two sampler types on one unit (these
     # and the shadow atlas's sampler2DShadow on unit 0) make draws fail (GL 3.3 core, 2.11.7).
     _set(prog, "u_height_map", UNIT_HEIGHT_MAP)
     _set(prog, "u_normal_moments", UNIT_NORMAL_MOMENTS)
-    _bind_parallax(prog, material, resources, enabled)
-    if not has_map:
+    p = material.parallax
+    if enabled and p is not None:
+        _set(prog, "u_parallax_depth", p.depth)
+        _set(prog, "u_parallax_min_steps", p.min_steps)
+        _set(prog, "u_parallax_max_steps", p.max_steps)
+        _set(prog, "u_parallax_shadow_steps", p.shadow_steps)
+        _set(prog, "u_parallax_shadow_softness", p.shadow_softness)
+    if enabled and material.normal_map is not None:
+        _set(prog, "u_normal_map_strength", material.normal_map_strength)
+        _set(prog, "u_normal_map_green_sign", GREEN_SIGN[material.normal_map_convention])
+        _set_matrix(prog, "u_normal_map_rotation", tilt_rotation(material.normal_map_transform))
+    bind_textures(prog, material, resources, unit, enabled)
+
+
+def bind_textures(prog: moderngl.Program, material: Material, resources: ResourceCache,
+                  unit: int, enabled: bool) -> None:
+    """Bind ``material``'s surface maps for a draw with ``prog``: the normal map to ``unit``,
+    the height map and normal moments to this module's units (texture units are the context's,
+    so every draw binds its own)."""
+    if not enabled:
+        return
+    p = material.parallax
+    if p is not None and p.height_map is not None and prog.get("u_height_map", None) is not None:
+        resources.texture(p.height_map).use(UNIT_HEIGHT_MAP)
+    if material.normal_map is None:
         return
     resources.texture(material.normal_map).use(unit)
-    _set(prog, "u_normal_map_strength", material.normal_map_strength)
-    _set(prog, "u_normal_map_green_sign", GREEN_SIGN[material.normal_map_convention])
-    _set_matrix(prog, "u_normal_map_rotation", tilt_rotation(material.normal_map_transform))
     if material.specular_aa and prog.get("u_normal_moments", None) is not None:
         _moments.get(resources, material.normal_map, material).use(UNIT_NORMAL_MOMENTS)
-
-
-def _bind_parallax(prog: moderngl.Program, material: Material, resources: ResourceCache,
-                   enabled: bool) -> None:
-    p = material.parallax
-    if not enabled or p is None:
-        return
-    if p.height_map is not None and prog.get("u_height_map", None) is not None:
-        resources.texture(p.height_map).use(UNIT_HEIGHT_MAP)
-    _set(prog, "u_parallax_depth", p.depth)
-    _set(prog, "u_parallax_min_steps", p.min_steps)
-    _set(prog, "u_parallax_max_steps", p.max_steps)
-    _set(prog, "u_parallax_shadow_steps", p.shadow_steps)
-    _set(prog, "u_parallax_shadow_softness", p.shadow_softness)

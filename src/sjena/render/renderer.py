@@ -13,6 +13,7 @@ import collections
 import contextlib
 import dataclasses
 import enum
+import functools
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -198,6 +199,10 @@ class _Group:
         self.buffer: moderngl.Buffer | None = None
         self.vaos: dict[int, moderngl.VertexArray] = {}
         self._defines: dict[bool, tuple] = {}
+        #: (frame variant) -> (program, the renderer's program-cache key): the per-frame lookup
+        #: without rebuilding or hashing the whole variant key per draw.
+        self.programs: dict[tuple, tuple] = {}
+        self.kind: tuple | None = None  # batch_key of the materials drawn (forward groups)
 
     def defines(self, maps_on: bool) -> tuple:
         """The group's MATERIAL_* defines (its program variant), computed once per setting of
@@ -284,6 +289,7 @@ class _SceneState:
         fwd: dict[tuple, list] = {}
         cast: dict[tuple, list] = {}
         first_material: dict[tuple, Material] = {}
+        kinds: dict[tuple, tuple] = {}
         items = scene.draw_items()
         for item in items:
             m = item.world_from_object
@@ -291,6 +297,7 @@ class _SceneState:
             # clockwise front faces, so that culling keeps their outside.
             mirrored = np.linalg.det(m[:, :3, :3]) < 0
             kind = batch_key(item.material)
+            kind = kinds.setdefault(kind, kind)  # one object per kind: groups compare by `is`
             first_material.setdefault(kind, item.material)
             row = material_row(item.material)
             for flag in (False, True):
@@ -319,6 +326,7 @@ class _SceneState:
             g = groups.get(key)
             if g is None:
                 g = groups[key] = _Group(self.ctx, key[0], materials.get(key[1]), key[2])
+                g.kind = key[1]
             matrices = np.concatenate([p[0] for p in parts], axis=0)
             rows = None if g.material is None else np.concatenate([p[1] for p in parts], axis=0)
             g.set_instances(matrices, rows)
@@ -407,6 +415,10 @@ class Renderer:
         prime.release()
         self._forward_programs: collections.OrderedDict[tuple, moderngl.Program] = \
             collections.OrderedDict()
+        self._last_program_key: tuple | None = None
+        self._bound_kind: dict[int, tuple] = {}  # program glo -> kind of material last bound
+        self._frame_key: tuple | None = None  # what the frame block holds
+        self._plan: tuple | None = None  # (state, key, result) of the last shadow-view plan
         self._fullscreen_vaos: dict[int, moderngl.VertexArray] = {}
         self.last_stats = FrameStats()
         self.last_views: list[ShadowView] = []
@@ -620,6 +632,24 @@ class Renderer:
                      aspect: float, stats: FrameStats) -> tuple:
         """Render the shadow maps that changed; returns the lights' static_info (which also
         says which filters the frame uses)."""
+        # Nothing the maps and the light/shadow blocks are made of changed since this scene's
+        # last frame (lights by value, the scene graph's version, for cascades the camera):
+        # reuse all of it, with no Python work per light or view.
+        plan_key = (tuple(_value_key(light) for light in scene.lights), settings.shadows,
+                    state.version, round(aspect, 9),
+                    _value_key(scene.camera) if any(
+                        light_type(light) is LightType.DIRECTIONAL for light in scene.lights)
+                    else None)
+        plan = self._plan
+        if plan is not None and plan[0] is state and self._atlas_owner is state and \
+                plan[1] == plan_key:
+            stats.shadow_maps = plan[3]
+            return plan[2]
+        static, stats.shadow_maps = self._update_shadows(scene, state, settings, aspect, stats)
+        self._plan = (state, plan_key, static, stats.shadow_maps)
+        return static
+
+    def _update_shadows(self, scene, state, settings, aspect, stats) -> tuple[tuple, int]:
         side, views, keys = self._plan_views(scene, state, settings, aspect)
         self._light_views = views
         flat = [v for i in sorted(views) for v in views[i]]
@@ -642,7 +672,8 @@ class Renderer:
         stale = [i for i in sorted(views)
                  if state.shadow_keys.get(i, (None,))[0] != keys[i]]
         if not stale:
-            return static  # every map is as the last frame left it
+            self._atlas_owner = state
+            return static, len(flat)  # every map is as the last frame left it
         ctx = self.ctx
         atlas_fbo.use()
         prog = self.programs.get("shadow_mapping/shadow_depth.vert",
@@ -683,7 +714,7 @@ class Renderer:
         self._atlas_owner = state
         if moments:
             self._blur_moments(scene, {i: views[i] for i in stale})
-        return static
+        return static, len(flat)
 
     def _blur_moments(self, scene: Scene, views: dict[int, list[ShadowView]]) -> None:
         """Separable Gaussian over each EVSM tile (atlas -> scratch -> atlas), then mipmaps."""
@@ -712,19 +743,21 @@ class Renderer:
         fbo.use()
         ctx.viewport = (0, 0, w, h)
         if settings.aov is AOV.COLOR:
-            bg = np.asarray(scene.background)
-            bg = np.where(bg <= 0.0031308, 12.92 * bg, 1.055 * np.power(bg, 1 / 2.4) - 0.055)
-            fbo.clear(*np.clip(bg, 0, 1), 1.0, depth=1.0)
+            fbo.clear(*_srgb_background(tuple(scene.background)), 1.0, depth=1.0)
         else:
             background = -1.0 if settings.aov is AOV.CASCADE else 0.0
             fbo.clear(background, background, background, 0.0, depth=1.0)
         ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
 
-        view = scene.camera.view_from_world()
-        clip = scene.camera.clip_from_view(w / h) @ view
-        self.frame_ubo.write(np.concatenate([
-            clip.T.reshape(-1), view.T.reshape(-1), [*scene.camera.eye, 1.0]]).astype(
-                np.float32).tobytes())
+        # The frame block changes only with the camera and the aspect ratio.
+        frame_key = (_value_key(scene.camera), w, h)
+        if frame_key != self._frame_key:
+            view = scene.camera.view_from_world()
+            clip = scene.camera.clip_from_view(w / h) @ view
+            self.frame_ubo.write(np.concatenate([
+                clip.T.reshape(-1), view.T.reshape(-1), [*scene.camera.eye, 1.0]]).astype(
+                    np.float32).tobytes())
+            self._frame_key = frame_key
         self.frame_ubo.bind_to_uniform_block(FRAME_BINDING)
         self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
         self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
@@ -737,13 +770,29 @@ class Renderer:
                  if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
             sampler.use(UNIT_MOMENT_ATLAS)
 
+        variant = (settings.aov, settings.aov_light, static, settings.normal_mapping)
+        programs = self._forward_programs
         for group in state.forward.values():
-            prog = self._forward_program(settings, static, group.defines(settings.normal_mapping))
+            cached = group.programs.get(variant)
+            if cached is None:
+                prog = self._forward_program(settings, static,
+                                             group.defines(settings.normal_mapping))
+                cached = group.programs[variant] = (prog, self._last_program_key)
+            else:
+                programs.move_to_end(cached[1])  # keep the LRU order true
+            prog = cached[0]
             mat = group.material
             if mat.color_map is not None:
                 self.resources.texture(mat.color_map).use(UNIT_COLOR_MAP)
-            normal_mapping.bind(prog, mat, self.resources, UNIT_NORMAL_MAP,
-                                settings.normal_mapping)
+            # A program keeps its uniforms: set them only when another kind of material (other
+            # maps, map settings) was drawn with it last.
+            if self._bound_kind.get(prog.glo) is not group.kind:
+                normal_mapping.bind(prog, mat, self.resources, UNIT_NORMAL_MAP,
+                                    settings.normal_mapping)
+                self._bound_kind[prog.glo] = group.kind
+            else:
+                normal_mapping.bind_textures(prog, mat, self.resources, UNIT_NORMAL_MAP,
+                                             settings.normal_mapping)
             if group.mirrored:
                 ctx.front_face = "cw"
             vao = group.vao(prog, self.resources.mesh(group.mesh))
@@ -784,6 +833,7 @@ class Renderer:
         the lights' :func:`~sjena.render.lights.static_info`; ``material``: the kind of
         material's :func:`~sjena.render.normal_mapping.material_defines`."""
         key = (settings.aov, settings.aov_light, static, material)
+        self._last_program_key = key
         prog = self._forward_programs.get(key)
         if prog is not None:
             self._forward_programs.move_to_end(key)
@@ -824,12 +874,15 @@ class Renderer:
         return prog
 
     def _evict(self, prog: moderngl.Program) -> None:
-        """Release a forward program and the vertex arrays made for it."""
+        """Release a forward program and the vertex arrays and lookups made for it."""
         for state in self._scenes.values():
             for group in state.forward.values():
                 vao = group.vaos.pop(prog.glo, None)
                 if vao is not None:
                     vao.release()
+                for variant in [v for v, c in group.programs.items() if c[0] is prog]:
+                    del group.programs[variant]
+        self._bound_kind.pop(prog.glo, None)
         prog.release()
 
     # ----------------------------------------------------------------------------------------
@@ -882,10 +935,23 @@ class Renderer:
         return fbo
 
 
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
 def _value_key(obj) -> tuple:
     """A hashable snapshot of a light's or camera's fields, to tell whether it changed (arrays
     assigned to a field are compared by value)."""
-    return tuple(_hashable(getattr(obj, f.name)) for f in dataclasses.fields(obj))
+    names = _FIELD_NAMES.get(type(obj))
+    if names is None:
+        names = _FIELD_NAMES[type(obj)] = tuple(f.name for f in dataclasses.fields(obj))
+    return (type(obj), *(_hashable(getattr(obj, n)) for n in names))
+
+
+@functools.lru_cache(maxsize=16)
+def _srgb_background(bg: tuple) -> tuple:
+    """A linear background colour as the sRGB clear colour of a colour target."""
+    c = np.clip(np.asarray(bg, dtype=np.float64), 0.0, 1.0)
+    return tuple(np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055))
 
 
 def _hashable(v):
