@@ -121,3 +121,20 @@ def test_bad_program_cache_size_is_a_clear_error(bad):
 
     with pytest.raises(InputError, match="program_cache_size"):
         Renderer(program_cache_size=bad)
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_draw_order_follows_the_scene_not_object_addresses(renderer, reverse):
+    """Coplanar surfaces resolve equal depths by draw order, so the order must be the same in
+    every process: meshes of one kind of material are drawn in order of first appearance
+    (one of the two orders here disagrees with the meshes' addresses)."""
+    meshes = [quad_mesh(0.5), quad_mesh(0.25)]
+    if reverse:
+        meshes.reverse()
+    scene = _scene(_materials())
+    for node, mesh in zip(scene.nodes, [meshes[0], meshes[1], meshes[0], meshes[1]],
+                          strict=True):
+        node.mesh = mesh
+    renderer.render(scene, SIZE, shadows=False)
+    drawn = [g.mesh for g in renderer._scenes[scene].forward.values()]
+    assert drawn == meshes

@@ -290,12 +290,14 @@ class _SceneState:
         cast: dict[tuple, list] = {}
         first_material: dict[tuple, Material] = {}
         kinds: dict[tuple, tuple] = {}
+        mesh_rank: dict[int, int] = {}  # meshes in order of first appearance
         items = scene.draw_items()
         for item in items:
             m = item.world_from_object
             # Mirroring transforms reverse the winding: they are drawn as their own group with
             # clockwise front faces, so that culling keeps their outside.
             mirrored = np.linalg.det(m[:, :3, :3]) < 0
+            mesh_rank.setdefault(id(item.mesh), len(mesh_rank))
             kind = batch_key(item.material)
             kind = kinds.setdefault(kind, kind)  # one object per kind: groups compare by `is`
             first_material.setdefault(kind, item.material)
@@ -308,11 +310,14 @@ class _SceneState:
             if item.casts_shadows:
                 cast.setdefault((item.mesh, None, False), []).append((m, None))
         # Draws sorted by program variant, then kind of material (consecutive draws share
-        # textures), then mesh.
+        # textures), then mesh; ties in the order of first appearance in the scene, never by
+        # object address: coplanar surfaces (a box standing on the ground) resolve their equal
+        # depths by draw order, so an order that changed from process to process changed
+        # pixels (batch jobs split over workers must render byte-identical files).
         order = {kind: (normal_mapping.material_defines(mat, True), k)
                  for k, (kind, mat) in enumerate(first_material.items())}
         self._sync(self.forward, dict(sorted(fwd.items(), key=lambda kv: (
-            order[kv[0][1]], kv[0][2], id(kv[0][0])))), first_material)
+            order[kv[0][1]], kv[0][2], mesh_rank[id(kv[0][0])]))), first_material)
         self._sync(self.casters, cast, {})
         self.caster_corners = scene.corners(casters_only=True, items=items)
         self.version = version
