@@ -25,9 +25,20 @@ from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
 from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT, ReleaseQueue, ResourceCache
 from ..gpu.shaders import ProgramCache, enum_defines
-from ..scene.model import Material, Mesh, Scene, geometry_version
+from ..scene.model import (
+    Material,
+    Mesh,
+    Node,
+    Scene,
+    geometry_version,
+    instance_matrices,
+    item_corners,
+    moves_since,
+    world_boxes,
+)
 from . import normal_mapping
 from .cascades import cascade_views
+from .culling import boxes_outside, frustum_planes
 from .lights import (
     LIGHT_BLOCK_BYTES,
     MAX_LIGHTS,
@@ -127,10 +138,13 @@ class FrameStats:
     """One frame's figures. ``cpu_ms``: time spent in Python and GL calls; ``gpu_ms``: GPU time
     by timer query, read when first asked for (asking waits for that frame's GPU work, so
     pipelined rendering reads it a few frames late); ``shadow_maps``: maps in use, of which
-    ``shadow_maps_rendered`` were re-rendered this frame (the rest were unchanged)."""
+    ``shadow_maps_rendered`` were re-rendered this frame (the rest were unchanged);
+    ``culled``: instanced draws skipped because the group's world box lies outside the camera's
+    frustum (forward pass) or a shadow view's (depth pass)."""
 
     cpu_ms: float = 0.0
     draw_calls: int = 0
+    culled: int = 0
     shadow_maps: int = 0
     shadow_maps_rendered: int = 0
     extra: dict = field(default_factory=dict)
@@ -196,6 +210,10 @@ class _Group:
         self.mirrored = mirrored
         self.matrices = np.zeros((0, 4, 4))
         self.materials = np.zeros((0, 12), dtype=np.float32)
+        # World boxes of each instance and their union: frustum culling is per group (one draw).
+        self.lo_ws = self.hi_ws = np.zeros((0, 3))
+        self.bounds_lo_ws = self.bounds_hi_ws = np.zeros(3)
+        self.slot = 0  # the group's row in its _SceneState's bounds arrays
         self.buffer: moderngl.Buffer | None = None
         self.vaos: dict[int, moderngl.VertexArray] = {}
         self._defines: dict[bool, tuple] = {}
@@ -212,19 +230,26 @@ class _Group:
             d = self._defines[maps_on] = normal_mapping.material_defines(self.material, maps_on)
         return d
 
+    def _rows(self, matrices: np.ndarray, materials: np.ndarray) -> bytes:
+        """The buffer bytes of instances: a column-major mat4 each, then the normal matrix
+        inv(M3)^T as column-major mat3, whose bytes are those of inv(M3) row-major, then (forward
+        groups) the material's values."""
+        columns = [matrices.astype(np.float32).transpose(0, 2, 1).reshape(-1, 16),
+                   np.linalg.inv(matrices[:, :3, :3]).astype(np.float32).reshape(-1, 9)]
+        if self.material is not None:
+            columns.append(materials)
+        return np.hstack(columns).astype(np.float32).tobytes()
+
+    @property
+    def row_bytes(self) -> int:
+        return 4 * (16 + 9 + (12 if self.material is not None else 0))
+
     def set_instances(self, matrices: np.ndarray, materials: np.ndarray | None = None) -> None:
         materials = self.materials if materials is None else materials
         if self.buffer is not None and matrices.shape == self.matrices.shape and np.array_equal(
                 matrices, self.matrices) and np.array_equal(materials, self.materials):
             return
-        m = matrices.astype(np.float32)
-        # Column-major mat4 per instance, then the normal matrix inv(M3)^T as column-major mat3,
-        # whose bytes are those of inv(M3) row-major.
-        columns = [m.transpose(0, 2, 1).reshape(-1, 16),
-                   np.linalg.inv(matrices[:, :3, :3]).astype(np.float32).reshape(-1, 9)]
-        if self.material is not None:
-            columns.append(materials)
-        data = np.hstack(columns).astype(np.float32).tobytes()
+        data = self._rows(matrices, materials)
         if self.buffer is not None and self.buffer.size == len(data):
             self.buffer.write(data)
         else:
@@ -232,6 +257,21 @@ class _Group:
             self.buffer = self.ctx.buffer(data)
         self.matrices = matrices.copy()
         self.materials = materials.copy()
+        self.lo_ws, self.hi_ws = world_boxes(self.mesh, self.matrices)
+        self.update_bounds()
+
+    def write_rows(self, start: int, matrices: np.ndarray) -> None:
+        """New transforms for instances ``start ..`` (their material values unchanged): only
+        their bytes are sent, by a partial buffer write. Call :meth:`update_bounds` after."""
+        end = start + len(matrices)
+        self.matrices[start:end] = matrices
+        self.buffer.write(self._rows(matrices, self.materials[start:end]),
+                          offset=start * self.row_bytes)
+        self.lo_ws[start:end], self.hi_ws[start:end] = world_boxes(self.mesh, matrices)
+
+    def update_bounds(self) -> None:
+        self.bounds_lo_ws = self.lo_ws.min(axis=0)
+        self.bounds_hi_ws = self.hi_ws.max(axis=0)
 
     def vao(self, prog: moderngl.Program, mesh_gpu) -> moderngl.VertexArray:
         vao = self.vaos.get(prog.glo)
@@ -269,9 +309,32 @@ def _content(prog, buffer, formats, names, suffix):
     return (buffer, " ".join(fmt) + suffix, *used)
 
 
+class _ItemSlots:
+    """Where one draw item's instances live after a full resync: its rows in forward groups
+    (one part per winding, with the instance indices that went there), its rows in its caster
+    group, and its points in the state's caster corners."""
+
+    __slots__ = ("caster", "corners", "count", "forward", "mesh", "mirrored")
+
+    def __init__(self, mesh: Mesh, count: int, mirrored: np.ndarray):
+        self.mesh = mesh
+        self.count = count
+        self.mirrored = mirrored
+        self.forward: list[tuple[_Group, int, np.ndarray]] = []  # (group, first row, indices)
+        self.caster: tuple[_Group, int] | None = None  # (group, first row)
+        self.corners: tuple[int, int] | None = None  # rows of caster_corners
+
+
+#: Incremental caster moves a state remembers for its shadow maps; a light whose maps are older
+#: than the oldest re-renders them all.
+CASTER_MOVES_KEPT = 64
+
+
 class _SceneState:
-    """GPU-side state of one scene: instanced groups for the forward and shadow passes, rebuilt
-    only when the scene graph changed (:func:`sjena.scene.model.geometry_version`)."""
+    """GPU-side state of one scene: instanced groups for the forward and shadow passes, kept in
+    step with the scene graph (:func:`sjena.scene.model.geometry_version`). When every change
+    since the last sync was a node moved (:func:`sjena.scene.model.moves_since`), only the moved
+    subtrees' rows are rewritten; anything else rebuilds all of it."""
 
     def __init__(self, ctx: moderngl.Context):
         self.ctx = ctx
@@ -279,36 +342,134 @@ class _SceneState:
         self.casters: dict[tuple, _Group] = {}
         self.version = -1
         self.caster_corners = np.zeros((0, 3))
-        self.shadow_keys: dict[int, tuple] = {}  # light index -> what its maps were made from
+        #: light index -> (what its maps were made from, its views, caster_epoch when drawn)
+        self.shadow_keys: dict[int, tuple] = {}
+        self.caster_epoch = 0  # moves on every change of a caster's transforms
+        #: (epoch, lo, hi): world boxes, before and after, of the casters moved at that epoch
+        self.caster_moves: collections.deque = collections.deque()
+        self.moves_from = 0  # every caster change after this epoch is in caster_moves
+        self.bounds_epoch = 0  # moves whenever a group's world box may have changed
+        self.full_resyncs = 0  # how often update() rebuilt everything (the tests count them)
+        self.rows_rewritten = 0  # instance rows rewritten by incremental updates, in all
+        # The pre-order node tree of the last full resync, each position's world_from_local,
+        # where each node appears, and the item slots by position.
+        self._nodes: list[Node] = []
+        self._parents: list[int] = []
+        self._ends: list[int] = []
+        self._worlds: list[np.ndarray] = []
+        self._positions: dict[Node, list[int]] = {}
+        self._items: dict[int, _ItemSlots] = {}
+        self._forward_bounds = self._caster_bounds = (np.zeros((0, 3)), np.zeros((0, 3)))
+        self._visible: tuple | None = None  # (camera key, bounds epoch, groups drawn)
 
     def update(self, scene: Scene) -> bool:
-        """Resync with the scene graph if it changed; True if it did."""
+        """Bring the state up to date with the scene graph; True if anything changed."""
         version = geometry_version()
         if version == self.version:
             return False
+        moved = moves_since(self.version) if self.version >= 0 else None
+        if moved is None or not self._move(moved):
+            self._resync(scene)
+        self.version = version
+        return True
+
+    def _move(self, moved: list[Node]) -> bool:
+        """Rewrite the rows of the moved nodes' subtrees. False, with nothing changed, when that
+        cannot do: an item's instance count or a winding (mirrored or not) changed."""
+        positions = sorted({p for node in moved for p in self._positions.get(node, ())})
+        # Phase 1: every new world matrix and item transform, checked before anything changes.
+        worlds: dict[int, np.ndarray] = {}
+        changes: list[tuple[_ItemSlots, np.ndarray]] = []
+        done_to = -1
+        for p in positions:
+            if p < done_to:
+                continue  # inside a subtree already redone
+            done_to = self._ends[p]
+            for q in range(p, done_to):
+                parent = self._parents[q]
+                # A subtree's root keeps its parent's old world; the rest take the new ones.
+                parent_world = (worlds[parent] if parent >= p else
+                                self._worlds[parent] if parent >= 0 else np.eye(4))
+                node = self._nodes[q]
+                worlds[q] = parent_world @ node.transform
+                slots = self._items.get(q)
+                if slots is None:
+                    continue
+                m = instance_matrices(node, worlds[q])
+                if len(m) != slots.count or not np.array_equal(
+                        np.linalg.det(m[:, :3, :3]) < 0, slots.mirrored):
+                    return False  # other group sizes or another winding: regroup
+                changes.append((slots, m))
+        # Phase 2: write them.
+        for q, w in worlds.items():
+            self._worlds[q] = w
+        touched: dict[_Group, None] = {}
+        moved_lo, moved_hi = [], []
+        for slots, m in changes:
+            for group, start, sel in slots.forward:
+                group.write_rows(start, m[sel])
+                touched[group] = None
+            if slots.caster is not None:
+                group, start = slots.caster
+                end = start + slots.count
+                moved_lo.append(group.lo_ws[start:end].min(axis=0))  # where it was
+                moved_hi.append(group.hi_ws[start:end].max(axis=0))
+                group.write_rows(start, m)
+                moved_lo.append(group.lo_ws[start:end].min(axis=0))  # where it is
+                moved_hi.append(group.hi_ws[start:end].max(axis=0))
+                touched[group] = None
+                c0, c1 = slots.corners
+                self.caster_corners[c0:c1] = item_corners(slots.mesh, m)
+            self.rows_rewritten += slots.count * (1 + (slots.caster is not None))
+        for group in touched:
+            group.update_bounds()
+            lo, hi = self._caster_bounds if group.material is None else self._forward_bounds
+            lo[group.slot], hi[group.slot] = group.bounds_lo_ws, group.bounds_hi_ws
+        if touched:
+            self.bounds_epoch += 1
+        if moved_lo:
+            self.caster_epoch += 1
+            self.caster_moves.append((self.caster_epoch, np.array(moved_lo), np.array(moved_hi)))
+            if len(self.caster_moves) > CASTER_MOVES_KEPT:
+                self.moves_from = self.caster_moves.popleft()[0]
+        return True
+
+    def _resync(self, scene: Scene) -> None:
+        """Rebuild everything from the scene graph: items, groups, slots, caster bounds."""
+        self.full_resyncs += 1
+        nodes, parents, ends, worlds = scene.preorder()
         fwd: dict[tuple, list] = {}
         cast: dict[tuple, list] = {}
         first_material: dict[tuple, Material] = {}
         kinds: dict[tuple, tuple] = {}
         mesh_rank: dict[int, int] = {}  # meshes in order of first appearance
-        items = scene.draw_items()
-        for item in items:
-            m = item.world_from_object
+        items: dict[int, _ItemSlots] = {}
+        corners = [np.zeros((0, 3))]
+        n_corners = 0
+        for q, node in enumerate(nodes):
+            if node.mesh is None:
+                continue
+            m = instance_matrices(node, worlds[q])
             # Mirroring transforms reverse the winding: they are drawn as their own group with
             # clockwise front faces, so that culling keeps their outside.
             mirrored = np.linalg.det(m[:, :3, :3]) < 0
-            mesh_rank.setdefault(id(item.mesh), len(mesh_rank))
-            kind = batch_key(item.material)
+            slots = items[q] = _ItemSlots(node.mesh, len(m), mirrored)
+            mesh_rank.setdefault(id(node.mesh), len(mesh_rank))
+            kind = batch_key(node.material)
             kind = kinds.setdefault(kind, kind)  # one object per kind: groups compare by `is`
-            first_material.setdefault(kind, item.material)
-            row = material_row(item.material)
+            first_material.setdefault(kind, node.material)
+            row = material_row(node.material)
             for flag in (False, True):
-                sel = m[mirrored] if flag else m[~mirrored]
+                sel = np.flatnonzero(mirrored == flag)
                 if len(sel):
-                    fwd.setdefault((item.mesh, kind, flag), []).append(
-                        (sel, np.broadcast_to(row, (len(sel), len(row)))))
-            if item.casts_shadows:
-                cast.setdefault((item.mesh, None, False), []).append((m, None))
+                    fwd.setdefault((node.mesh, kind, flag), []).append(
+                        (m[sel], np.broadcast_to(row, (len(sel), len(row))), slots, sel))
+            if node.casts_shadows:
+                cast.setdefault((node.mesh, None, False), []).append((m, None, slots, None))
+                c = item_corners(node.mesh, m)
+                slots.corners = (n_corners, n_corners + len(c))
+                corners.append(c)
+                n_corners += len(c)
         # Draws sorted by program variant, then kind of material (consecutive draws share
         # textures), then mesh; ties in the order of first appearance in the scene, never by
         # object address: coplanar surfaces (a box standing on the ground) resolve their equal
@@ -319,31 +480,97 @@ class _SceneState:
         self._sync(self.forward, dict(sorted(fwd.items(), key=lambda kv: (
             order[kv[0][1]], kv[0][2], mesh_rank[id(kv[0][0])]))), first_material)
         self._sync(self.casters, cast, {})
-        self.caster_corners = scene.corners(casters_only=True, items=items)
-        self.version = version
+        self.caster_corners = np.concatenate(corners)
+        self._nodes, self._parents, self._ends, self._worlds = nodes, parents, ends, worlds
+        self._positions = {}
+        for q, node in enumerate(nodes):
+            self._positions.setdefault(node, []).append(q)
+        self._items = items
+        self._forward_bounds = _stacked_bounds(self.forward)
+        self._caster_bounds = _stacked_bounds(self.casters)
+        self.bounds_epoch += 1
         self.shadow_keys.clear()
-        return True
+        self.caster_epoch += 1
+        self.caster_moves.clear()
+        self.moves_from = self.caster_epoch
 
     def _sync(self, groups: dict, wanted: dict, materials: dict) -> None:
         for key in [k for k in groups if k not in wanted]:
             groups.pop(key).release_buffers()
-        for key, parts in wanted.items():
+        for slot, (key, parts) in enumerate(wanted.items()):
             g = groups.get(key)
             if g is None:
                 g = groups[key] = _Group(self.ctx, key[0], materials.get(key[1]), key[2])
                 g.kind = key[1]
+            g.slot = slot
             matrices = np.concatenate([p[0] for p in parts], axis=0)
             rows = None if g.material is None else np.concatenate([p[1] for p in parts], axis=0)
             g.set_instances(matrices, rows)
+            start = 0
+            for part_matrices, _, slots, sel in parts:
+                if sel is None:
+                    slots.caster = (g, start)
+                else:
+                    slots.forward.append((g, start, sel))
+                start += len(part_matrices)
         ordered = {k: groups[k] for k in wanted}
         groups.clear()
         groups.update(ordered)
+
+    def visible_forward(self, camera_key: tuple, clip_from_world) -> list[_Group]:
+        """The forward groups whose world box meets the camera's frustum (``clip_from_world``:
+        a function giving its matrix, called only when the answer is not cached)."""
+        cached = self._visible
+        if cached is not None and cached[0] == camera_key and cached[1] == self.bounds_epoch:
+            return cached[2]
+        outside = boxes_outside(frustum_planes(clip_from_world()), *self._forward_bounds)
+        drawn = [g for g, out in zip(self.forward.values(), outside, strict=True) if not out]
+        self._visible = (camera_key, self.bounds_epoch, drawn)
+        return drawn
+
+    def visible_casters(self, view: ShadowView) -> list[_Group]:
+        """The caster groups whose world box meets a shadow view's frustum; for orthographic
+        (cascade) views, which draw with depth clamping, the near plane is not a bound."""
+        planes = frustum_planes(view.clip_from_world, near=not view.ortho)
+        outside = boxes_outside(planes, *self._caster_bounds)
+        return [g for g, out in zip(self.casters.values(), outside, strict=True) if not out]
+
+    def stale_views(self, light: int, key: tuple, views: list[ShadowView]) -> list[int]:
+        """Which of a light's views must be redrawn: all of them unless its stored maps were made
+        from the same key; then those whose view changed (spot and point views are fitted to
+        the casters' bounds) or whose frustum holds the box of a caster that moved since, before
+        or after the move."""
+        cached = self.shadow_keys.get(light)
+        if cached is None or cached[0] != key or cached[2] < self.moves_from:
+            return list(range(len(views)))
+        _, old_views, epoch = cached
+        moves = [mv for mv in self.caster_moves if mv[0] > epoch]
+        if not moves:
+            return []
+        lo = np.concatenate([mv[1] for mv in moves])
+        hi = np.concatenate([mv[2] for mv in moves])
+        return [k for k, (v, old) in enumerate(zip(views, old_views, strict=True))
+                if not _same_view(v, old) or not boxes_outside(
+                    frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi).all()]
 
     def release(self) -> None:
         for g in [*self.forward.values(), *self.casters.values()]:
             g.release_buffers()
         self.forward.clear()
         self.casters.clear()
+
+
+def _stacked_bounds(groups: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The groups' world boxes as two (G, 3) arrays in draw order (one culling test per frame)."""
+    gs = list(groups.values())
+    return (np.array([g.bounds_lo_ws for g in gs]).reshape(-1, 3),
+            np.array([g.bounds_hi_ws for g in gs]).reshape(-1, 3))
+
+
+def _same_view(a: ShadowView, b: ShadowView) -> bool:
+    return (a.tile == b.tile and a.ortho == b.ortho and a.near == b.near and a.far == b.far
+            and np.array_equal(a.view_from_world, b.view_from_world)
+            and np.array_equal(a.clip_from_view, b.clip_from_view))
 
 
 class Renderer:
@@ -616,14 +843,17 @@ class Renderer:
             light = scene.lights[i]
             own = [t for t, o in zip(tiles, owners, strict=True) if o == i]
             kind = light_type(light)
-            # What this light's maps depend on besides the scene graph (its version is checked
-            # by the caller): the light itself, its tiles, and for cascades the camera.
+            # What this light's maps depend on besides the casters (state.stale_views checks
+            # those): the light itself, its tiles, and for cascades the camera.
             key = (kind, _value_key(light), tuple(own), side)
             if kind is LightType.DIRECTIONAL:
                 key += (_value_key(scene.camera), round(aspect, 9))
             keys[i] = key
             cached = state.shadow_keys.get(i)
-            if cached is not None and cached[0] == key:
+            # Spot and point views are fitted to the casters' bounds: stored ones do only while
+            # no caster moved. Cascades are fitted to the camera alone.
+            if cached is not None and cached[0] == key and (
+                    cached[2] == state.caster_epoch or kind is LightType.DIRECTIONAL):
                 views[i] = cached[1]
             elif kind is LightType.SPOT:
                 views[i] = spot_views(light, casters, own)
@@ -638,10 +868,10 @@ class Renderer:
         """Render the shadow maps that changed; returns the lights' static_info (which also
         says which filters the frame uses)."""
         # Nothing the maps and the light/shadow blocks are made of changed since this scene's
-        # last frame (lights by value, the scene graph's version, for cascades the camera):
-        # reuse all of it, with no Python work per light or view.
+        # last frame (lights by value, the casters' transforms, for cascades the camera): reuse
+        # all of it, with no Python work per light or view. Moving a non-caster keeps it.
         plan_key = (tuple(_value_key(light) for light in scene.lights), settings.shadows,
-                    state.version, round(aspect, 9),
+                    state.caster_epoch, round(aspect, 9),
                     _value_key(scene.camera) if any(
                         light_type(light) is LightType.DIRECTIONAL for light in scene.lights)
                     else None)
@@ -674,8 +904,13 @@ class Renderer:
         stats.shadow_maps = len(flat)
         if reallocated or self._atlas_owner is not state:
             state.shadow_keys.clear()  # the atlas holds nothing of this scene's
-        stale = [i for i in sorted(views)
-                 if state.shadow_keys.get(i, (None,))[0] != keys[i]]
+        stale: dict[int, list[int]] = {}  # light -> the indices of its views to redraw
+        for i in sorted(views):
+            redraw = state.stale_views(i, keys[i], views[i])
+            if redraw:
+                stale[i] = redraw
+            else:  # its maps are as they were, up to the casters' latest moves
+                state.shadow_keys[i] = (keys[i], views[i], state.caster_epoch)
         if not stale:
             self._atlas_owner = state
             return static, len(flat)  # every map is as the last frame left it
@@ -684,10 +919,10 @@ class Renderer:
         prog = self.programs.get("shadow_mapping/shadow_depth.vert",
                                  "shadow_mapping/shadow_depth.frag", {"SHADOW_MOMENTS": moments})
         ctx.enable_only(moderngl.DEPTH_TEST)
-        for i in stale:
+        for i, redraw in stale.items():
             light = scene.lights[i]
             ctx.polygon_offset = (light.shadow.slope_scale, light.shadow.offset_units)
-            for view in views[i]:
+            for view in (views[i][k] for k in redraw):
                 x, y, s = view.tile
                 # Orthographic (cascade) views pancake casters in front of their near plane.
                 if view.ortho:
@@ -708,17 +943,20 @@ class Renderer:
                     _set(prog, "u_depth_range", (view.near, view.far))
                     _set(prog, "u_ortho", view.ortho)
                     _set(prog, "u_exponents", light.shadow.evsm_exponents)
-                for group in state.casters.values():
+                drawn = state.visible_casters(view)
+                for group in drawn:
                     vao = group.vao(prog, self.resources.mesh(group.mesh))
                     vao.render(moderngl.TRIANGLES, instances=group.count)
                     stats.draw_calls += 1
+                stats.culled += len(state.casters) - len(drawn)
                 stats.shadow_maps_rendered += 1
-            state.shadow_keys[i] = (keys[i], views[i])
+            state.shadow_keys[i] = (keys[i], views[i], state.caster_epoch)
         ctx.polygon_offset = (0.0, 0.0)
         ctx.disable_direct(GL_DEPTH_CLAMP)
         self._atlas_owner = state
         if moments:
-            self._blur_moments(scene, {i: views[i] for i in stale})
+            self._blur_moments(scene, {i: [views[i][k] for k in redraw]
+                                       for i, redraw in stale.items()})
         return static, len(flat)
 
     def _blur_moments(self, scene: Scene, views: dict[int, list[ShadowView]]) -> None:
@@ -777,7 +1015,10 @@ class Renderer:
 
         variant = (settings.aov, settings.aov_light, static, settings.normal_mapping)
         programs = self._forward_programs
-        for group in state.forward.values():
+        # Frustum culling per group (one instanced draw), not per instance: see culling.py.
+        drawn = state.visible_forward(frame_key, lambda: scene.camera.clip_from_world(w / h))
+        stats.culled += len(state.forward) - len(drawn)
+        for group in drawn:
             cached = group.programs.get(variant)
             if cached is None:
                 prog = self._forward_program(settings, static,

@@ -7,8 +7,10 @@ validates its input and raises :class:`~sjena.errors.InputError` naming the fiel
 
 from __future__ import annotations
 
+import collections
 import enum
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,7 +25,17 @@ from . import transforms as tf
 # made through the API bumps one counter: assigning a Node field, or adding/removing nodes. A
 # renderer resyncs only when the counter moved. Numpy arrays edited in place are not seen: assign
 # a new array, or call Scene.touch(). Meshes and textures are treated as immutable once drawn.
+#
+# The commonest change, a node moved (its ``transform`` or ``instances`` assigned), is also
+# written to a move log: (the version it made, a weak reference to the node). A renderer that
+# finds every version since its last sync in the log updates just those nodes (and their
+# descendants); any other change, or a gap (the log is bounded), makes it resync in full. The log
+# is process-wide like the counter, and each renderer's state reads it from its own version, so
+# several scenes and renderers share it without consuming each other's entries.
 _geometry_version = 0
+#: Moves kept; a renderer that falls further behind than this resyncs in full.
+MOVE_LOG_LENGTH = 4096
+_move_log: collections.deque = collections.deque(maxlen=MOVE_LOG_LENGTH)
 
 
 def geometry_version() -> int:
@@ -31,9 +43,33 @@ def geometry_version() -> int:
     return _geometry_version
 
 
-def _touch() -> None:
+def moves_since(version: int) -> list[Node] | None:
+    """The nodes moved after ``version`` (transform or instances assigned; a node moved twice
+    comes twice, one since garbage-collected not at all), if every change since then was such
+    a move and the log still holds them all; else None (a full resync is needed)."""
+    n = _geometry_version - version
+    if n < 0 or n > len(_move_log):
+        return None
+    if n == 0:
+        return []
+    log = _move_log
+    # Versions in the log are strictly increasing, so n entries spanning version + 1 .. now are
+    # exactly the changes since ``version``.
+    if log[-1][0] != _geometry_version or log[-n][0] != version + 1:
+        return None
+    out = []
+    for k in range(len(log) - n, len(log)):
+        node = log[k][1]()
+        if node is not None:
+            out.append(node)
+    return out
+
+
+def _touch(moved: Node | None = None) -> None:
     global _geometry_version
     _geometry_version += 1
+    if moved is not None:
+        _move_log.append((_geometry_version, weakref.ref(moved)))
 
 
 class TrackedList(list):
@@ -54,15 +90,17 @@ class TrackedList(list):
 
 
 class _Tracked:
-    """Assigning one of ``_tracked`` bumps the geometry version; lists become TrackedLists."""
+    """Assigning one of ``_tracked`` bumps the geometry version; lists become TrackedLists.
+    Assigning one of ``_moves`` (a subset) is also logged as a move of this object."""
 
     _tracked: frozenset = frozenset()
+    _moves: frozenset = frozenset()
 
     def __setattr__(self, name, value):
         if name in self._tracked:
             if type(value) is list:
                 value = TrackedList(value)
-            _touch()
+            _touch(self if name in self._moves else None)
         object.__setattr__(self, name, value)
 
 
@@ -644,6 +682,7 @@ class Node(_Tracked):
 
     _tracked = frozenset({"mesh", "material", "transform", "children", "casts_shadows",
                           "instances"})
+    _moves = frozenset({"transform", "instances"})
 
     def __post_init__(self) -> None:
         t = np.asarray(self.transform, dtype=np.float64)
@@ -667,6 +706,39 @@ class Node(_Tracked):
     def add(self, child: Node) -> Node:
         self.children.append(child)
         return child
+
+
+def instance_matrices(node: Node, world_from_local: np.ndarray) -> np.ndarray:
+    """The world_from_object matrices a node with a mesh draws: (1, 4, 4), or (K, 4, 4) with
+    ``instances``."""
+    return world_from_local[None] if node.instances is None else world_from_local @ node.instances
+
+
+def world_boxes(mesh: Mesh, world_from_object: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World-space boxes (lo, hi), (K, 3) each, of a mesh drawn at K affine transforms: the box's
+    centre transformed plus |M| times its half extent (Arvo, "Transforming axis-aligned bounding
+    boxes", Graphics Gems 1990), exact for the transformed box's own bounds."""
+    a, b = mesh.bounds()
+    centre, half = (a + b) / 2, (b - a) / 2
+    m = world_from_object
+    c = m[:, :3, :3] @ centre + m[:, :3, 3]
+    e = np.abs(m[:, :3, :3]) @ half
+    return c - e, c + e
+
+
+def item_corners(mesh: Mesh, world_from_object: np.ndarray) -> np.ndarray:
+    """World points bounding a mesh drawn at K transforms (see :meth:`Scene.corners`): the 8
+    corners of each instance's box, or for K > 64 those of the box around all of them."""
+    a, b = mesh.bounds()
+    m = world_from_object
+    if len(m) > 64:
+        lo, hi = world_boxes(mesh, m)
+        a, b = lo.min(axis=0), hi.max(axis=0)
+        m = np.eye(4)[None]
+    corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1])
+                        for z in (a[2], b[2])])
+    w = np.einsum("kij,nj->kni", m[:, :3, :3], corners) + m[:, None, :3, 3]
+    return w.reshape(-1, 3)
 
 
 @dataclass(frozen=True)
@@ -709,21 +781,35 @@ class Scene(_Tracked):
         """Tell renderers that something changed in place (a transform array edited, say)."""
         _touch()
 
-    def draw_items(self) -> list[DrawItem]:
-        """Flatten the node hierarchy into world-space draw items."""
-        out: list[DrawItem] = []
+    def preorder(self) -> tuple[list[Node], list[int], list[int], list[np.ndarray]]:
+        """The node tree in pre-order (a node reached along two paths appears twice): the nodes,
+        each one's parent position (-1 for a top node), the end of its subtree (its descendants
+        are the positions after it, up to but excluding the end) and its world_from_local."""
+        nodes: list[Node] = []
+        parents: list[int] = []
+        ends: list[int] = []
+        worlds: list[np.ndarray] = []
 
-        def walk(node: Node, parent: np.ndarray) -> None:
-            world = parent @ node.transform
-            if node.mesh is not None:
-                mats = world[None] if node.instances is None else world @ node.instances
-                out.append(DrawItem(node.mesh, node.material, mats, node.casts_shadows, node))
+        def walk(node: Node, parent: int, parent_world: np.ndarray) -> None:
+            p = len(nodes)
+            world = parent_world @ node.transform
+            nodes.append(node)
+            parents.append(parent)
+            ends.append(-1)
+            worlds.append(world)
             for c in node.children:
-                walk(c, world)
+                walk(c, p, world)
+            ends[p] = len(nodes)
 
         for n in self.nodes:
-            walk(n, np.eye(4))
-        return out
+            walk(n, -1, np.eye(4))
+        return nodes, parents, ends, worlds
+
+    def draw_items(self) -> list[DrawItem]:
+        """Flatten the node hierarchy into world-space draw items."""
+        nodes, _, _, worlds = self.preorder()
+        return [DrawItem(n.mesh, n.material, instance_matrices(n, w), n.casts_shadows, n)
+                for n, w in zip(nodes, worlds, strict=True) if n.mesh is not None]
 
     def corners(self, casters_only: bool = False, items: list[DrawItem] | None = None
                 ) -> np.ndarray:
@@ -734,19 +820,7 @@ class Scene(_Tracked):
         for item in self.draw_items() if items is None else items:
             if casters_only and not item.casts_shadows:
                 continue
-            a, b = item.mesh.bounds()
-            m = item.world_from_object
-            if len(m) > 64:
-                # World box of each instance (Arvo 1990: centre + |M| * half extent), then union.
-                centre, half = (a + b) / 2, (b - a) / 2
-                c = m[:, :3, :3] @ centre + m[:, :3, 3]
-                e = np.abs(m[:, :3, :3]) @ half
-                a, b = (c - e).min(axis=0), (c + e).max(axis=0)
-                m = np.eye(4)[None]
-            corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1])
-                                for z in (a[2], b[2])])
-            w = np.einsum("kij,nj->kni", m[:, :3, :3], corners) + m[:, None, :3, 3]
-            out.append(w.reshape(-1, 3))
+            out.append(item_corners(item.mesh, item.world_from_object))
         return np.concatenate(out)
 
     def caster_corners(self) -> np.ndarray:

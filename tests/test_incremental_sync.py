@@ -1,0 +1,305 @@
+"""Moving nodes updates only what moved (incremental resync), shadow maps are redrawn only when a
+caster in their frusta moved, and whole draw groups outside a frustum are culled. Every image is
+checked against an independent expectation (numpy geometry, the ray-cast reference) and against
+a fresh renderer, which syncs the scene in full."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sjena import DirectionalLight, Renderer, ShadowSettings
+from sjena.geometry.primitives import cube
+from sjena.reference import raycast as rc
+from sjena.render.culling import boxes_outside, frustum_planes
+from sjena.scene import model
+from sjena.scene import transforms as tf
+from sjena.scene.builtin import shadows
+from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
+
+from .scenes import hit_plane, pixel_rays, quad_mesh
+
+HALF = 0.3  # half side of the moved quads
+
+
+@pytest.fixture(scope="module")
+def fresh():
+    """A second renderer: what a full sync of the same scene draws."""
+    r = Renderer()
+    yield r
+    r.release()
+
+
+def _state(renderer, scene):
+    return renderer._scenes[scene]
+
+
+def _top_down(nodes, shadows_light=None) -> Scene:
+    cam = Camera(eye=(0.0, 3.0, 0.0001), target=(0, 0, 0), up=(0, 0, -1), fov_y_deg=40.0,
+                 near=0.1, far=20.0)
+    light = shadows_light or SpotLight(position=(0, 4, 0), direction=(0, -1, 0),
+                                       outer_cone_deg=60, inner_cone_deg=50)
+    return Scene(nodes, [light], cam, background=(0, 0, 0))
+
+
+def _quad_mask(scene, w, h, centres, half=HALF, y=0.0):
+    """Which pixels' rays meet a quad of side 2 * half at height y around one of ``centres``
+    (numpy, from the camera alone), and which lie within a pixel's footprint of an edge."""
+    a, b = pixel_rays(scene, w, h)
+    p = hit_plane(a, b, y)
+    inside = np.zeros((h, w), bool)
+    near_edge = np.zeros((h, w), bool)
+    footprint = 2 * 3.0 * np.tan(np.radians(20.0)) / h * 1.5
+    for cx, cz in centres:
+        d = np.maximum(np.abs(p[..., 0] - cx), np.abs(p[..., 2] - cz)) - half
+        inside |= d < 0
+        near_edge |= np.abs(d) < footprint
+    return inside, near_edge
+
+
+def test_moving_a_node_rewrites_only_its_rows_and_shows_it_at_the_new_place(renderer, fresh):
+    quads = [Node(quad_mesh(HALF), Material(), tf.translation((x, 0, -0.6)), name=f"q{x}")
+             for x in (-0.7, 0.0, 0.7)]
+    scene = _top_down(quads)
+    w, h = 96, 96
+    renderer.render(scene, (w, h), aov="depth")
+    state = _state(renderer, scene)
+    full, rows = state.full_resyncs, state.rows_rewritten
+    quads[1].transform = tf.translation((0.2, 0.0, 0.6))
+    depth = renderer.render(scene, (w, h), aov="depth")
+    assert state.full_resyncs == full  # no regrouping, no full walk
+    assert state.rows_rewritten == rows + 2  # its forward row and its caster row
+    inside, edge = _quad_mask(scene, w, h, [(-0.7, -0.6), (0.2, 0.6), (0.7, -0.6)])
+    assert np.array_equal((depth > 0)[~edge], inside[~edge])
+    assert np.array_equal(depth, fresh.render(scene, (w, h), aov="depth"))
+    assert np.array_equal(renderer.render(scene, (w, h)), fresh.render(scene, (w, h)))
+
+
+def test_moving_a_parent_moves_its_children(renderer, fresh):
+    child = Node(quad_mesh(HALF), Material(), tf.translation((0.4, 0, 0)), name="child")
+    grandchild = Node(quad_mesh(HALF), Material(), tf.translation((0, 0, 0.8)), name="grand")
+    child.add(grandchild)
+    parent = Node(transform=tf.translation((-0.6, 0, -0.6)), children=[child], name="parent")
+    still = Node(quad_mesh(HALF), Material(), tf.translation((0.7, 0, -0.7)), name="still")
+    scene = _top_down([parent, still])
+    w, h = 96, 96
+    renderer.render(scene, (w, h), aov="depth")
+    state = _state(renderer, scene)
+    full = state.full_resyncs
+    parent.transform = tf.translation((-0.9, 0, -0.2))
+    depth = renderer.render(scene, (w, h), aov="depth")
+    assert state.full_resyncs == full
+    inside, edge = _quad_mask(scene, w, h, [(-0.5, -0.2), (-0.5, 0.6), (0.7, -0.7)])
+    assert np.array_equal((depth > 0)[~edge], inside[~edge])
+    assert np.array_equal(depth, fresh.render(scene, (w, h), aov="depth"))
+    # A child moved under a moved parent in the same frame: both taken, once each.
+    parent.transform = tf.translation((-0.6, 0, -0.6))
+    child.transform = tf.translation((0.5, 0, 0.1))
+    depth = renderer.render(scene, (w, h), aov="depth")
+    assert state.full_resyncs == full
+    inside, edge = _quad_mask(scene, w, h, [(-0.1, -0.5), (-0.1, 0.3), (0.7, -0.7)])
+    assert np.array_equal((depth > 0)[~edge], inside[~edge])
+
+
+def test_same_shape_instances_update_in_place_and_other_changes_resync(renderer, fresh):
+    node = Node(quad_mesh(HALF), Material(), instances=np.stack(
+        [tf.translation((x, 0, 0)) for x in (-0.6, 0.6)]), name="pair")
+    scene = _top_down([node])
+    w, h = 80, 80
+    renderer.render(scene, (w, h), aov="depth")
+    state = _state(renderer, scene)
+    full = state.full_resyncs
+    node.instances = np.stack([tf.translation((x, 0, 0.5)) for x in (-0.6, 0.6)])
+    depth = renderer.render(scene, (w, h), aov="depth")
+    assert state.full_resyncs == full
+    inside, edge = _quad_mask(scene, w, h, [(-0.6, 0.5), (0.6, 0.5)])
+    assert np.array_equal((depth > 0)[~edge], inside[~edge])
+    # Another count of instances: the groups change size, so everything is rebuilt.
+    node.instances = np.stack([tf.translation((x, 0, 0)) for x in (-0.6, 0.0, 0.6)])
+    depth = renderer.render(scene, (w, h), aov="depth")
+    assert state.full_resyncs == full + 1
+    assert np.array_equal(depth, fresh.render(scene, (w, h), aov="depth"))
+    # A mirroring transform moves the item to the clockwise group: rebuilt, outside kept.
+    node.transform = tf.scaling((-1, 1, 1))
+    depth = renderer.render(scene, (w, h), aov="depth")
+    assert state.full_resyncs == full + 2
+    inside, edge = _quad_mask(scene, w, h, [(-0.6, 0.0), (0.0, 0.0), (0.6, 0.0)])
+    assert np.array_equal((depth > 0)[~edge], inside[~edge])
+    # Scene.touch() (after an in-place edit) always rebuilds in full.
+    node.transform[0, 3] = 0.1
+    scene.touch()
+    renderer.render(scene, (w, h), aov="depth")
+    assert state.full_resyncs == full + 3
+    # More moves than the log keeps: the state cannot know what moved, and rebuilds.
+    for _ in range(model.MOVE_LOG_LENGTH + 1):
+        node.transform = tf.translation((0.0, 0, 0.2))
+    depth = renderer.render(scene, (w, h), aov="depth")
+    assert state.full_resyncs == full + 4
+    assert np.array_equal(depth, fresh.render(scene, (w, h), aov="depth"))
+
+
+def test_moves_since_reads_the_log_from_any_version():
+    a, b = Node(name="a"), Node(name="b")
+    v = model.geometry_version()
+    a.transform = np.eye(4)
+    b.instances = None
+    assert model.moves_since(v) == [a, b]
+    assert model.moves_since(v + 1) == [b]
+    assert model.moves_since(model.geometry_version()) == []
+    a.children = []  # not a move
+    assert model.moves_since(v) is None
+    assert model.moves_since(model.geometry_version()) == []
+
+
+def test_moving_a_non_caster_keeps_the_maps_and_moving_a_caster_moves_its_shadow(renderer):
+    scene = shadows()
+    for light in scene.lights:
+        light.shadow = dataclasses.replace(light.shadow, filter="hard")
+    w, h = 480, 270
+    renderer.render(scene, (w, h), aov="visibility")
+    state = _state(renderer, scene)
+    full = state.full_resyncs
+    ground = scene.nodes[0]
+    assert not ground.casts_shadows
+    ground.transform = tf.translation((0.0, 0.0, 0.01))
+    renderer.render(scene, (w, h), aov="visibility")
+    assert renderer.last_stats.shadow_maps_rendered == 0
+    assert state.full_resyncs == full
+
+    before = rc.visibility(scene, w, h)
+    pillar = next(n for n in scene.nodes if n.name == "pillar")
+    pillar.transform = tf.translation((-1.0, 1.5, 2.0)) @ tf.scaling((0.5, 3, 0.5))
+    vis = renderer.render(scene, (w, h), aov="visibility")
+    assert renderer.last_stats.shadow_maps_rendered == 1
+    assert state.full_resyncs == full
+    after = rc.visibility(scene, w, h)
+    mask = rc.scored_mask(after, n_dot_l_min=0.1) & rc.scored_mask(before, n_dot_l_min=0.1)
+    m = rc.shadow_metrics(vis, after["visibility"], mask)
+    assert m["leak"] < 0.005 and m["acne"] < 0.005 and m["outline_error"] < 0.3, m
+    # The shadow did move: the old truth is far from what was drawn.
+    changed = mask & (before["visibility"] != after["visibility"])
+    assert changed.sum() > 500
+    assert ((vis[changed] >= 0.5) == (after["visibility"][changed] >= 0.5)).mean() > 0.97
+
+
+def test_cascades_redraw_only_for_casters_in_their_frusta(renderer, fresh):
+    scene = shadows()
+    sun = DirectionalLight(direction=(1, -1, -0.5), shadow=ShadowSettings(map_size=256))
+    scene.lights = [sun]
+    far_box = Node(cube(1.0), Material(), tf.translation((0, 0.5, 400.0)), name="far")
+    scene.add(far_box)
+    w, h = 96, 64
+    renderer.render(scene, (w, h), aov="visibility")
+    state = _state(renderer, scene)
+    full = state.full_resyncs
+    views = renderer.last_views
+    far_box.transform = tf.translation((0, 0.5, 410.0))  # outside every cascade, before and after
+    for v in views:
+        lo, hi = np.array([[-0.5, 0, 399.5]]), np.array([[0.5, 1, 410.5]])
+        assert boxes_outside(frustum_planes(v.clip_from_world, near=False), lo, hi).all()
+    vis_before = renderer.render(scene, (w, h), aov="visibility")
+    assert renderer.last_stats.shadow_maps_rendered == 0
+    # Moved far toward the sun but into the cascades' side planes: in front of their near
+    # planes, still drawn (depth clamping flattens it onto the near plane), so redrawn.
+    centre = np.array([0.0, 0.5, 0.0])
+    far_box.transform = tf.translation(centre - 60.0 * np.asarray(sun.direction))
+    vis = renderer.render(scene, (w, h), aov="visibility")
+    assert renderer.last_stats.shadow_maps_rendered > 0
+    assert state.full_resyncs == full
+    assert np.array_equal(vis, fresh.render(scene, (w, h), aov="visibility"))
+    assert (vis < vis_before - 0.5).sum() > 10  # its shadow falls where there was light
+
+
+def test_two_scenes_and_two_renderers_follow_their_own_moves(renderer, fresh):
+    def make(x):
+        q = Node(quad_mesh(HALF), Material(), tf.translation((x, 0, 0)), name="q")
+        return _top_down([q, Node(quad_mesh(HALF), Material(), tf.translation((0, 0, 0.7)))])
+
+    scenes = [make(-0.5), make(0.5)]
+    other = Renderer()
+    try:
+        w, h = 64, 64
+        for r in (renderer, other):
+            for s in scenes:
+                r.render(s, (w, h), aov="depth")
+        counts = {(id(r), id(s)): _state(r, s).full_resyncs
+                  for r in (renderer, other) for s in scenes}
+        for step in range(4):
+            scene = scenes[step % 2]
+            scene.nodes[0].transform = tf.translation((0.1 * step - 0.6, 0, -0.5))
+            if step == 2:
+                scenes[1].nodes[1].transform = tf.translation((0.4, 0, 0.6))
+            for r in (other, renderer) if step % 2 else (renderer, other):
+                for s in scenes:
+                    depth = r.render(s, (w, h), aov="depth")
+                    assert np.array_equal(depth, fresh.render(s, (w, h), aov="depth"))
+                    centres = [tuple(n.transform[[0, 2], 3]) for n in s.nodes]
+                    inside, edge = _quad_mask(s, w, h, centres)
+                    assert np.array_equal((depth > 0)[~edge], inside[~edge])
+        assert counts == {(id(r), id(s)): _state(r, s).full_resyncs
+                          for r in (renderer, other) for s in scenes}
+    finally:
+        other.release()
+
+
+def test_a_group_behind_the_camera_is_not_drawn(renderer, fresh):
+    seen = Node(quad_mesh(HALF), Material(), name="seen")
+    behind = Node(cube(0.5), Material(diffuse=(1, 0, 0)), tf.translation((0, 5.0, 0)),
+                  name="behind")  # above the eye, which looks down
+    scene = _top_down([seen, behind])
+    alone = _top_down([Node(quad_mesh(HALF), Material())])
+    w, h = 64, 64
+    img = renderer.render(scene, (w, h), shadows=False)
+    stats = renderer.last_stats
+    assert (stats.draw_calls, stats.culled) == (1, 1)
+    assert np.array_equal(img, fresh.render(alone, (w, h), shadows=False))
+    # Moved into view (an incremental update refreshes the group's box): drawn again.
+    behind.transform = tf.translation((0.6, 0.5, 0.6))
+    img = renderer.render(scene, (w, h), shadows=False)
+    assert (renderer.last_stats.draw_calls, renderer.last_stats.culled) == (2, 0)
+    assert np.array_equal(img, fresh.render(scene, (w, h), shadows=False))
+    # Its top face (y = 0.75) where numpy puts it, at view depth 3 - 0.75 (looking straight down).
+    depth = renderer.render(scene, (w, h), aov="depth", shadows=False)
+    top, edge = _quad_mask(scene, w, h, [(0.6, 0.6)], half=0.25, y=0.75)
+    assert (top & ~edge).sum() > 20
+    assert np.allclose(depth[top & ~edge], 2.25, atol=1e-3)
+
+
+def test_a_caster_group_outside_the_light_is_not_drawn_into_its_map(renderer, fresh):
+    """A spot light cut to 20 degrees sees the quad below it; a cube far to the side lies
+    outside its frustum, so the depth pass skips its group."""
+    light = SpotLight(position=(0, 4, 0), direction=(0, -1, 0), outer_cone_deg=20,
+                      inner_cone_deg=15)
+    ground = Node(quad_mesh(1.0), Material(), tf.translation((0, -0.5, 0)), name="ground")
+    side = Node(cube(0.5), Material(), tf.translation((6.0, 0.0, 0.0)), name="side")
+    scene = _top_down([ground, side], light)
+    alone = _top_down([Node(quad_mesh(1.0), Material(), tf.translation((0, -0.5, 0)))], light)
+    w, h = 64, 64
+    vis = renderer.render(scene, (w, h), aov="visibility")
+    assert renderer.last_stats.shadow_maps_rendered == 1
+    # Forward: the quad drawn, the cube off screen; depth pass: the quad drawn, the cube culled.
+    assert (renderer.last_stats.draw_calls, renderer.last_stats.culled) == (2, 2)
+    assert np.array_equal(vis, fresh.render(alone, (w, h), aov="visibility"))
+
+
+def test_per_frame_work_with_one_node_moving_does_not_grow_with_the_object_count(renderer):
+    """The sync's work is counted, not timed: rows rewritten per frame and full resyncs are the
+    same for 10 and 300 objects."""
+    per_count = []
+    for count in (10, 300):
+        rng = np.random.default_rng(1)
+        nodes = [Node(cube(0.1), Material(diffuse=tuple(rng.uniform(0, 1, 3))),
+                      tf.translation((*rng.uniform(-1, 1, 2), 0.0)), name=f"n{k}")
+                 for k in range(count)]
+        scene = _top_down(nodes)
+        renderer.render(scene, (32, 32))
+        state = _state(renderer, scene)
+        full, rows = state.full_resyncs, state.rows_rewritten
+        walks = []
+        original = scene.preorder
+        scene.preorder = lambda original=original, walks=walks: walks.append(1) or original()
+        for k in range(5):
+            nodes[k].transform = tf.translation((0.0, 0.0, 0.1 * k))
+            renderer.render(scene, (32, 32))
+        per_count.append((state.full_resyncs - full, state.rows_rewritten - rows, len(walks)))
+    assert per_count == [(0, 10, 0), (0, 10, 0)]
