@@ -552,7 +552,7 @@ def bench_soak(cfg: Config) -> dict:
         scene.nodes.remove(extra.pop())
     if cfg.quick:
         # The full run's first 1,000 frames fill the caches (a few hundred program variants,
-        # the renderer keeping 64) before its first sample; the quick run's first sample comes
+        # the renderer keeping 32) before its first sample; the quick run's first sample comes
         # at frame 20, so it runs its whole sequence once first and measures a second pass.
         for k in range(cfg.soak_frames):
             r.render_to(fbo, scene, configure(k))

@@ -71,7 +71,12 @@ UNIT_SHADOW_DEPTH = 3
 UNIT_MOMENT_ATLAS = 4
 QUERIES_IN_FLIGHT = 4
 #: Forward-program variants kept compiled (least recently used beyond this are released).
-DEFAULT_PROGRAM_CACHE_SIZE = 64
+#: A frame needs one per kind of material (few: kinds differ by map flags, not by textures), so
+#: 32 leaves room for several settings; the soak benchmark (hundreds of variants) measured RSS
+#: flat after its first 1,000 frames with 32 (-0.7 %) and still growing with 64 (+10.6 % by
+#: frame 10,000, the cache not yet full): llvmpipe keeps each program's machine code in host
+#: memory.
+DEFAULT_PROGRAM_CACHE_SIZE = 32
 GL_DEPTH_CLAMP = 0x864F
 
 #: Constants of the shadow shaders, kept here so that no number hides in GLSL.
