@@ -41,6 +41,11 @@ import time
 from datetime import date
 from pathlib import Path
 
+try:
+    from common import cpu_model
+except ImportError:  # imported as benchmarks.batch_determinism
+    from .common import cpu_model
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
@@ -150,14 +155,7 @@ def _blas() -> dict:
 
 
 def _machine(renderer) -> dict:
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = cpu_model()
     out = {"host": platform.node(), "cpu": cpu, "cpus": os.cpu_count(),
            "python": sys.version.split()[0], **_blas()}
     if renderer is not None:

@@ -28,6 +28,17 @@ LLVMPIPE_NO_GPU_MEMORY = ("llvmpipe renders on the CPU: it has no GPU memory of 
                           "textures and buffers are host memory, counted in RSS")
 
 
+def cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo ("" where there is none), for reports."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return ""
+
+
 def rss_mb() -> float:
     """Resident set size of this process now, MiB."""
     with open("/proc/self/statm") as f:

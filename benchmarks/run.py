@@ -664,14 +664,7 @@ def _json_default(o):
 # ---------------------------------------------------------------------------------------------
 # the parent: run the workers, derive ratios and targets, print, write
 def machine_info() -> dict:
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = common.cpu_model()
     return {"date": datetime.datetime.now().isoformat(timespec="seconds"),
             "host": platform.node(), "cpu": cpu, "cpus": os.cpu_count(),
             "python": sys.version.split()[0], "numpy": np.__version__,
