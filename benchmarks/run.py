@@ -348,8 +348,25 @@ def bench_cpu(cfg: Config) -> dict:
     """CPU ms per frame of Renderer.render_to for distinct objects (own node, own material,
     three shared meshes) into a 64x64 target, ctx.finish() between frames (outside the
     timing): nothing changing; the camera moving; one node moving per frame."""
+    import moderngl
+
     from sjena.render.renderer import RenderSettings
 
+    # Time inside VertexArray.render, to report cpu_ms without it: llvmpipe does the vertex
+    # work inside each draw call, so on it only the rest is the renderer's own CPU cost. This
+    # worker process runs this benchmark alone, so wrapping the method here touches nothing
+    # else.
+    in_draws = [0.0]
+    draw = moderngl.VertexArray.render
+
+    def timed_draw(self, *args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return draw(self, *args, **kwargs)
+        finally:
+            in_draws[0] += time.perf_counter() - t
+
+    moderngl.VertexArray.render = timed_draw
     r = _renderer()
     out = {"gpu": r.info.renderer, "counts": {}}
     with r._current():
@@ -365,15 +382,18 @@ def bench_cpu(cfg: Config) -> dict:
         rows = {}
 
         def frames(label, before=None, n=cfg.cpu_frames, scene=scene, rows=rows):
-            stats = []
+            stats, outside = [], []
             for k in range(n):
                 if before is not None:
                     before(k)
+                in_draws[0] = 0.0
                 s = r.render_to(fbo, scene, settings)
+                outside.append(s.cpu_ms - in_draws[0] * 1e3)
                 with r._current():
                     r.ctx.finish()
                 stats.append(s)
             rows[label] = {"cpu_ms": common.summary([s.cpu_ms for s in stats]),
+                           "outside_draw_calls_ms": common.summary(outside),
                            "draw_calls": stats[-1].draw_calls,
                            "maps_rendered_per_frame": float(np.mean(
                                [s.shadow_maps_rendered for s in stats]))}
@@ -882,7 +902,8 @@ def format_report(rep: dict, cfg: Config) -> str:
                 x = d[label]
                 row("cpu", f"{n} distinct objects, {label.replace('_', ' ')}",
                     cpu=x["cpu_ms"]["median"], notes=f"{x['draw_calls']} draws, "
-                    f"{x['maps_rendered_per_frame']:.2f} maps/frame")
+                    f"{x['maps_rendered_per_frame']:.2f} maps/frame, outside the draw calls "
+                    f"{_f(x['outside_draw_calls_ms']['median'], 3)} ms")
     if "startup" in res and not err("startup"):
         s = res["startup"]
         lines.append("")
