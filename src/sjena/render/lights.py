@@ -81,14 +81,13 @@ def static_defines(info: tuple) -> dict:
             "LIGHT_STATIC_COUNT": len(rows)}
 
 
-def pack_lights(lights: list[Light], assigned: dict[int, tuple[int, int]],
-                max_receiver_slope: float) -> bytes:
-    """std140 bytes of ``LightBlock``. ``assigned`` maps light index -> (first view, count)."""
+def pack_lights(lights: list[Light], static: tuple, max_receiver_slope: float) -> bytes:
+    """std140 bytes of ``LightBlock``. ``static``: the lights' :func:`static_info` (their
+    ``info`` rows, so that the block and the program's constants come from one tuple)."""
     if len(lights) > MAX_LIGHTS:
         raise InputError(f"scene has {len(lights)} lights; at most {MAX_LIGHTS} are supported")
     data = np.zeros((MAX_LIGHTS, _LIGHT_VEC4S, 4), dtype=np.float32)
     info = data.view(np.int32)  # the ivec4 row shares the buffer
-    static = static_info(lights, assigned)
     for i, light in enumerate(lights):
         row = data[i]
         kind = light_type(light)

@@ -652,7 +652,6 @@ class Renderer:
         prime.release()
         self._forward_programs: collections.OrderedDict[tuple, moderngl.Program] = \
             collections.OrderedDict()
-        self._last_program_key: tuple | None = None
         self._bound_kind: dict[int, tuple] = {}  # program glo -> kind of material last bound
         self._frame_key: tuple | None = None  # what the frame block holds
         self._plan: tuple | None = None  # (state, key, result) of the last shadow-view plan
@@ -740,12 +739,15 @@ class Renderer:
         stats = FrameStats(_query=self._queries[slot])
         self._query_owner[slot] = stats
         w, h = fbo.size
+        # The camera's field values, once per frame: the cascades' plan, the frame block and the
+        # culling result are each reused while they stay the same.
+        camera_key = _value_key(scene.camera)
         with self._queries[slot]:
-            static = self._shadow_pass(scene, state, settings, w / h, stats)
+            static = self._shadow_pass(scene, state, settings, w / h, camera_key, stats)
             if settings.aov is AOV.SHADOW_MAP:
                 self._show_maps(fbo, settings.aov_light)
             else:
-                self._forward_pass(fbo, scene, state, settings, static, stats)
+                self._forward_pass(fbo, scene, state, settings, static, camera_key, stats)
         stats.cpu_ms = (time.perf_counter() - t0) * 1e3
         self.last_stats = stats
         return stats
@@ -821,7 +823,7 @@ class Renderer:
     # ----------------------------------------------------------------------------------------
     # passes
     def _plan_views(self, scene: Scene, state: _SceneState, settings: RenderSettings,
-                    aspect: float):
+                    aspect: float, camera_key: tuple):
         """Shadow views of every shadowed light, packed into one atlas."""
         shadowed = [i for i, light in enumerate(scene.lights)
                     if settings.shadows and light.casts_shadows]
@@ -852,7 +854,7 @@ class Renderer:
             # those): the light itself, its tiles, and for cascades the camera.
             key = (kind, _value_key(light), tuple(own), side)
             if kind is LightType.DIRECTIONAL:
-                key += (_value_key(scene.camera), round(aspect, 9))
+                key += (camera_key, round(aspect, 9))
             keys[i] = key
             cached = state.shadow_keys.get(i)
             # Spot and point views are fitted to the casters' bounds: stored ones do only while
@@ -869,7 +871,7 @@ class Renderer:
         return side, views, keys
 
     def _shadow_pass(self, scene: Scene, state: _SceneState, settings: RenderSettings,
-                     aspect: float, stats: FrameStats) -> tuple:
+                     aspect: float, camera_key: tuple, stats: FrameStats) -> tuple:
         """Render the shadow maps that changed; returns the lights' static_info (which also
         says which filters the frame uses)."""
         # Nothing the maps and the light/shadow blocks are made of changed since this scene's
@@ -877,7 +879,7 @@ class Renderer:
         # all of it, with no Python work per light or view. Moving a non-caster keeps it.
         plan_key = (tuple(_value_key(light) for light in scene.lights), settings.shadows,
                     state.caster_epoch, round(aspect, 9),
-                    _value_key(scene.camera) if any(
+                    camera_key if any(
                         light_type(light) is LightType.DIRECTIONAL for light in scene.lights)
                     else None)
         plan = self._plan
@@ -885,12 +887,14 @@ class Renderer:
                 plan[1] == plan_key:
             stats.shadow_maps = plan[3]
             return plan[2]
-        static, stats.shadow_maps = self._update_shadows(scene, state, settings, aspect, stats)
+        static, stats.shadow_maps = self._update_shadows(scene, state, settings, aspect,
+                                                         camera_key, stats)
         self._plan = (state, plan_key, static, stats.shadow_maps)
         return static
 
-    def _update_shadows(self, scene, state, settings, aspect, stats) -> tuple[tuple, int]:
-        side, views, keys = self._plan_views(scene, state, settings, aspect)
+    def _update_shadows(self, scene, state, settings, aspect, camera_key, stats
+                        ) -> tuple[tuple, int]:
+        side, views, keys = self._plan_views(scene, state, settings, aspect, camera_key)
         self._light_views = views
         flat = [v for i in sorted(views) for v in views[i]]
         self.last_views = flat
@@ -899,8 +903,8 @@ class Renderer:
             assigned[i] = (k, len(views[i]))
             k += len(views[i])
         self.shadow_ubo.write(pack_views(flat, side))
-        self.light_ubo.write(pack_lights(scene.lights, assigned, MAX_RECEIVER_SLOPE))
         static = static_info(scene.lights, assigned)
+        self.light_ubo.write(pack_lights(scene.lights, static, MAX_RECEIVER_SLOPE))
         filters = {scene.lights[i].shadow.filter for i in views}
         moments = ShadowFilter.EVSM in filters
         reallocated = self._atlas is None or self._atlas.size != (side, side) or (
@@ -985,7 +989,7 @@ class Renderer:
                     self._fullscreen_vao(prog).render(moderngl.TRIANGLES, vertices=3)
         atlas.build_mipmaps()
 
-    def _forward_pass(self, fbo, scene, state, settings, static, stats) -> None:
+    def _forward_pass(self, fbo, scene, state, settings, static, camera_key, stats) -> None:
         ctx = self.ctx
         w, h = fbo.size
         fbo.use()
@@ -998,7 +1002,7 @@ class Renderer:
         ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
 
         # The frame block changes only with the camera and the aspect ratio.
-        frame_key = (_value_key(scene.camera), w, h)
+        frame_key = (camera_key, w, h)
         if frame_key != self._frame_key:
             view = scene.camera.view_from_world()
             clip = scene.camera.clip_from_view(w / h) @ view
@@ -1026,9 +1030,8 @@ class Renderer:
         for group in drawn:
             cached = group.programs.get(variant)
             if cached is None:
-                prog = self._forward_program(settings, static,
-                                             group.defines(settings.normal_mapping))
-                cached = group.programs[variant] = (prog, self._last_program_key)
+                cached = group.programs[variant] = self._forward_program(
+                    settings, static, group.defines(settings.normal_mapping))
             else:
                 programs.move_to_end(cached[1])  # keep the LRU order true
             prog = cached[0]
@@ -1078,17 +1081,16 @@ class Renderer:
         return vao
 
     def _forward_program(self, settings: RenderSettings, static: tuple, material: tuple
-                         ) -> moderngl.Program:
-        """The forward program of a frame's variant, compiled once (looked up by a short key,
-        so the per-frame cost does not include building and sorting define dicts). ``static``:
-        the lights' :func:`~sjena.render.lights.static_info`; ``material``: the kind of
-        material's :func:`~sjena.render.normal_mapping.material_defines`."""
+                         ) -> tuple[moderngl.Program, tuple]:
+        """The forward program of a frame's variant and its key in the program cache, compiled
+        once (groups keep both, so the per-frame cost does not include building define dicts).
+        ``static``: the lights' :func:`~sjena.render.lights.static_info`; ``material``: the
+        kind of material's :func:`~sjena.render.normal_mapping.material_defines`."""
         key = (settings.aov, settings.aov_light, static, material)
-        self._last_program_key = key
         prog = self._forward_programs.get(key)
         if prog is not None:
             self._forward_programs.move_to_end(key)
-            return prog
+            return prog, key
         # Filters of the lights that have maps (a view count > 0).
         mask = 0
         for (_, filter_id, _, count), _ in static:
@@ -1122,7 +1124,7 @@ class Renderer:
         self._forward_programs[key] = prog
         while len(self._forward_programs) > self._program_cache_size:
             self._evict(self._forward_programs.popitem(last=False)[1])
-        return prog
+        return prog, key
 
     def _evict(self, prog: moderngl.Program) -> None:
         """Release a forward program and the vertex arrays and lookups made for it."""
