@@ -119,6 +119,7 @@ def test_compare_and_demo(tmp_path):
      ["exceeds this GPU's limit"]),
     (["render", "shadows", "-o", "{d}/x.png", "--shadow-map-size", "4"], ["map_size"]),
     (["render", "shadows", "-o", "{d}/x.png", "--pcf-radius", "-1"], ["pcf_radius"]),
+    (["render", "shadows", "-o", "{d}/x.png", "--edge-sharpness", "0.5"], ["edge_sharpness"]),
     (["compare", "shadows", "--toggle", "colour", "-o", "{d}/x.png"], ["colour"]),
     (["compare", "shadows", "--toggle", "shadows", "-o", "{d}/x.npy"], [".png"]),
     (["bogus-command"], ["bogus-command"]),

@@ -30,17 +30,12 @@ def _scene(map_size=MAP, filter="hard"):
 _rays, _hit_plane = pixel_rays, hit_plane
 
 
-def test_hard_filter_is_the_half_level_of_binomial_filtered_texel_votes(renderer):
-    """Every visible ground point is lit iff at least half the weight of its 3 x 3 texel
-    neighbourhood, weighted (1 2 1)^2 / 16 around the point as four bilinear taps half a texel
-    off it give, sees the ground rather than the occluder: computed independently in numpy from
-    the texel centres' rays."""
-    scene = _scene()
+def _binomial_votes(scene, w, h):
+    """For each pixel, numpy's weight of lit texels around the ground point it sees: the 3 x 3
+    texel neighbourhood weighted (1 2 1)^2 / 16 around the point, as four bilinear taps half a
+    texel off it give, each texel lit iff its centre's ray from the light misses the occluder.
+    Returns (votes, ground points, sees_occluder)."""
     light = scene.lights[0]
-    w, h = 160, 160
-    vis = renderer.render(scene, (w, h), aov="visibility")
-    assert set(np.unique(vis)) <= {0.0, 1.0}
-
     sf = spot_views(light, scene.caster_corners(), [(0, 0, MAP)])[0]
     view, light_clip = sf.view_from_world, sf.clip_from_world
     a, b = _rays(scene, w, h)
@@ -80,6 +75,17 @@ def test_hard_filter_is_the_half_level_of_binomial_filtered_texel_votes(renderer
                     wx = f[..., 0] if dx else 1 - f[..., 0]
                     wy = f[..., 1] if dy else 1 - f[..., 1]
                     lit += 0.25 * wx * wy * ~blocked(base + np.array([dx, dy]))
+    return lit, p_ground, sees_occluder
+
+
+def test_hard_filter_is_the_half_level_of_binomial_filtered_texel_votes(renderer):
+    """Every visible ground point is lit iff at least half the binomial weight of its texels
+    sees the ground rather than the occluder (numpy, from the texel centres' rays)."""
+    scene = _scene()
+    w, h = 160, 160
+    vis = renderer.render(scene, (w, h), aov="visibility")
+    assert set(np.unique(vis)) <= {0.0, 1.0}
+    lit, p_ground, sees_occluder = _binomial_votes(scene, w, h)
     expected = np.where(lit >= 0.5, 1.0, 0.0)
 
     # Away from the half level (the sampler's filter weights are rounded), off the occluder.
@@ -91,6 +97,25 @@ def test_hard_filter_is_the_half_level_of_binomial_filtered_texel_votes(renderer
     assert wrong.sum() == 0, f"{wrong.sum()} of {clear.sum()} pixels disagree"
     # The occluder's own top face faces the light with nothing above it: lit.
     assert (vis[sees_occluder] == 1.0).all()
+
+
+@pytest.mark.parametrize("sharpness", [1.0, 3.0])
+def test_pcf_radius_0_is_the_binomial_vote_sharpened_about_its_half_level(renderer, sharpness):
+    """PCF radius 0 is the same four taps as the hard filter, not thresholded but narrowed
+    ``edge_sharpness`` times about 1/2: clamp((votes - 1/2) s + 1/2, 0, 1) (numpy)."""
+    scene = _scene(filter="pcf")
+    scene.lights[0].shadow = dataclasses.replace(scene.lights[0].shadow,
+                                                 edge_sharpness=sharpness)
+    w, h = 160, 160
+    vis = renderer.render(scene, (w, h), aov="visibility")
+    lit, p_ground, sees_occluder = _binomial_votes(scene, w, h)
+    expected = np.clip((lit - 0.5) * sharpness + 0.5, 0.0, 1.0)
+    on = ~sees_occluder & (np.abs(p_ground[..., [0, 2]]) < 1.9).all(axis=-1)
+    partial = on & (expected > 0.05) & (expected < 0.95)
+    assert partial.sum() > 100  # a 16-texel map: many pixels inside the transition
+    # The sampler rounds its bilinear weights (8 bits of fraction on common hardware).
+    err = np.abs(vis[on] - expected[on])
+    assert err.max() < 0.02 * sharpness, err.max()
 
 
 def test_pcf_is_fractional_only_near_edges_and_bounded(renderer):
@@ -145,6 +170,7 @@ def test_ambient_only_in_shadow_and_outside_the_cone(renderer):
 @pytest.mark.parametrize("bad", [
     {"map_size": 8}, {"map_size": 2048.5}, {"constant_bias_m": -0.1},
     {"normal_offset_texels": float("nan")}, {"filter": "blurry"}, {"pcf_radius": 99},
+    {"edge_sharpness": 0.5}, {"edge_sharpness": float("nan")},
 ])
 def test_bad_shadow_settings_raise_input_errors(bad):
     with pytest.raises(InputError):

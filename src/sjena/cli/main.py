@@ -33,7 +33,8 @@ def _renderer(device: int | None):
     return Renderer(device_index=device)
 
 
-def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None):
+def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None,
+               edge_sharpness=None):
     """Apply the command line's shadow options to every light of ``scene``."""
     changes = {}
     if shadow_map_size is not None:
@@ -42,6 +43,8 @@ def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None)
         changes["filter"] = shadow_filter
     if pcf_radius is not None:
         changes["pcf_radius"] = pcf_radius
+    if edge_sharpness is not None:
+        changes["edge_sharpness"] = edge_sharpness
     if changes:
         for light in scene.lights:
             light.shadow = dataclasses.replace(light.shadow, **changes)
@@ -74,7 +77,11 @@ shadow_options = [
     click.option("--shadow-filter", type=click.Choice(FILTER_CHOICES), default=None,
                  help="Shadow filter for every light (default pcf)."),
     click.option("--pcf-radius", type=int, default=None,
-                 help="PCF kernel radius in texels, 0..8 (default 0: one bilinear compare)."),
+                 help="PCF kernel radius in texels, 0..8 (default 0: four bilinear compares, "
+                      "a 3x3 binomial)."),
+    click.option("--edge-sharpness", type=float, default=None,
+                 help="Narrow the PCF, Poisson and EVSM edge this many times about its half "
+                      "level, 1..16 (default 3; 1: the filter as it is)."),
 ]
 
 
@@ -108,7 +115,7 @@ def cli():
               help="Light whose visibility, cascades or shadow map the AOV shows.")
 @device_option
 def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shadow_filter,
-           pcf_radius, aov, light_index, device):
+           pcf_radius, edge_sharpness, aov, light_index, device):
     """Render SCENE (a built-in name or a scene file, see `sjena scenes`) to OUTPUT."""
     import numpy as np
 
@@ -118,7 +125,7 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
     loaded, size, aov, no_normal_map, no_shadows = scene_with_defaults(
         scene, size, aov, no_normal_map, no_shadows)
     w, h = _parse_size(size)
-    sc = _configure(loaded, shadow_map_size, shadow_filter, pcf_radius)
+    sc = _configure(loaded, shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
     if not 0 <= light_index < max(len(sc.lights), 1):
         raise InputError(f"--light: scene has {len(sc.lights)} light(s), got {light_index}")
     r = _renderer(device)
@@ -143,7 +150,8 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
 @size_option
 @_with(shadow_options)
 @device_option
-def compare(scene, toggle, output, size, shadow_map_size, shadow_filter, pcf_radius, device):
+def compare(scene, toggle, output, size, shadow_map_size, shadow_filter, pcf_radius,
+            edge_sharpness, device):
     """Render SCENE with a technique off and on, side by side, labelled."""
     from ..render.output import check_output_path, save
 
@@ -151,7 +159,7 @@ def compare(scene, toggle, output, size, shadow_map_size, shadow_filter, pcf_rad
     out = check_output_path(output)
     if out.suffix.lower() != ".png":
         raise InputError(f"{out}: compare writes a picture; give a .png name")
-    sc = _configure(_load(scene), shadow_map_size, shadow_filter, pcf_radius)
+    sc = _configure(_load(scene), shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
     figure = _compare(_renderer(device), sc, toggle, (w, h))
     save(out, figure, "color")
     click.echo(f"wrote {out}")

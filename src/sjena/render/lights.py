@@ -15,7 +15,7 @@ from .shadow_mapping import ShadowFilter, ShadowView
 #: Size of the uniform arrays; defines in the shaders, so one program serves any count.
 MAX_LIGHTS = 8
 MAX_SHADOW_VIEWS = 32
-_LIGHT_VEC4S = 10
+_LIGHT_VEC4S = 11
 _VIEW_VEC4S = 4 + 3  # one mat4, three vec4
 LIGHT_BLOCK_BYTES = MAX_LIGHTS * _LIGHT_VEC4S * 16 + 16
 SHADOW_BLOCK_BYTES = MAX_SHADOW_VIEWS * _VIEW_VEC4S * 16
@@ -113,6 +113,7 @@ def pack_lights(lights: list[Light], static: tuple, max_receiver_slope: float) -
         row[8] = (radius, s.taps, s.blocker_taps, s.max_penumbra_texels)
         blend = light.cascades.blend_fraction if kind is LightType.DIRECTIONAL else 0.0
         row[9] = (*s.evsm_exponents, s.light_bleeding, blend)
+        row[10, 0] = s.edge_sharpness
     count = np.array([len(lights), 0, 0, 0], dtype=np.int32)
     return data.tobytes() + count.tobytes()
 

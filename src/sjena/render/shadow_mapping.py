@@ -47,7 +47,7 @@ class ShadowFilter(enum.IntEnum):
     """Shadow filters. Values become ``SHADOW_FILTER_*`` defines and the per-light filter id."""
 
     HARD = 0  #: one nearest-texel comparison, the seed's shadow test
-    PCF = 1  #: percentage-closer filtering: (2r+1)^2 bilinear hardware comparisons
+    PCF = 1  #: percentage-closer filtering: (2r+2)^2 bilinear hardware comparisons
     POISSON = 2  #: a Vogel disc of taps, rotated per pixel by interleaved gradient noise
     PCSS = 3  #: percentage-closer soft shadows: blocker search, penumbra from the light size
     EVSM = 4  #: exponential variance shadow maps: blurred, mipmapped moments, Chebyshev bound
@@ -84,9 +84,17 @@ class ShadowSettings:
         map_size: side of each square shadow map in texels (per cube face, per cascade),
             16 .. the GPU's limit. Default 2048.
         filter: the :class:`ShadowFilter`. Default PCF.
-        pcf_radius: PCF kernel radius in texels (a (2r+1)^2 grid of bilinear taps), 0 .. 8.
-            Default 0: one bilinear (2x2) compare, the sharpest filtered edge.
+        pcf_radius: PCF kernel radius in texels: a (2r+2)^2 grid of bilinear compares one texel
+            apart at half-texel offsets, reaching r + 1.5 texels from the point, 0 .. 8.
+            Default 0: four compares, a 3x3 binomial (one compare places edges less well).
         disc_radius_texels: Poisson/Vogel disc radius in texels, in (0, 32]. Default 1.5.
+        edge_sharpness: how many times the PCF, Poisson and EVSM filters' transition is narrowed
+            about its half level (``clamp((v - 1/2) s + 1/2, 0, 1)``), in [1, 16]; 1 leaves the
+            filter as it is. Default 3: the transition of a wide kernel (which places the edge
+            well) over a third of its texels. On ``shadows`` at 2048 and 1920x1080 lit pixels
+            rendered darker than 0.9 beside edges fall from 0.120 % to 0.033 % (Poisson) and
+            0.124 % to 0.037 % (EVSM) and the outline does not move (docs/shadow_mapping.md).
+            PCSS is left alone: its penumbra is the light's.
         taps: taps of the Poisson disc and of the PCSS filter, 1 .. 64. Default 16.
         blocker_taps: taps of the PCSS blocker search, 1 .. 64. Default 16.
         max_penumbra_texels: largest PCSS filter radius, texels, in (0, 64]. Default 24.
@@ -118,6 +126,7 @@ class ShadowSettings:
     filter: ShadowFilter = ShadowFilter.PCF
     pcf_radius: int = 0
     disc_radius_texels: float = 1.5
+    edge_sharpness: float = 3.0
     taps: int = 16
     blocker_taps: int = 16
     max_penumbra_texels: float = 24.0
@@ -140,6 +149,7 @@ class ShadowSettings:
                 f"shadow map_size: expected at least {MIN_SHADOW_MAP_SIZE}, got {self.map_size}")
         _check_int("pcf_radius", self.pcf_radius, 0, 8)
         _check_num("disc_radius_texels", self.disc_radius_texels, 0.0, 32.0, lo_open=True)
+        _check_num("edge_sharpness", self.edge_sharpness, 1.0, 16.0)
         _check_int("taps", self.taps, 1, 64)
         _check_int("blocker_taps", self.blocker_taps, 1, 64)
         _check_num("max_penumbra_texels", self.max_penumbra_texels, 0.0, 64.0, lo_open=True)

@@ -14,6 +14,7 @@ struct Light {
     vec4 filter_params;  // x PCF radius / disc radius (texels), y taps, z blocker taps,
                          // w max penumbra (texels)
     vec4 evsm;           // x, y exponents (+, -), z light bleeding, w cascade blend fraction
+    vec4 edge;           // x edge sharpness of the PCF, Poisson and EVSM filters (>= 1)
 };
 
 struct ShadowView {

@@ -3,31 +3,33 @@
 // from the same enum, compiles in only the filters the frame uses.
 #define SHADOW_FILTER_USED(f) ((SHADOW_FILTERS & (1 << (f))) != 0)
 
+// Percentage-closer filtering (Reeves, Salesin, Cook 1987) over a (2r+2)^2 grid of bilinear
+// compares one texel apart, centred on the point (half-texel offsets): a box of compares
+// convolved with the hardware tent. r = 0 is four compares half a texel off, a 3x3 binomial of
+// the texels' lit/shadowed votes (weights (1 2 1)^2 / 16). The smallest kernel is that one, not
+// a single bilinear compare: one compare's half-level isoline bends towards texel centres at
+// every corner of the staircase, the binomial's follows a straight edge between texel centres
+// (on `shadows`, 2048: shadowed pixels rendered lit 0.119 % with one compare, 0.078 % with four;
+// docs/shadow_mapping.md).
+float shadow_pcf(ShadowCoord sc, int r) {
+    float sum = 0.0;
+    for (int y = 0; y <= 2 * r + 1; ++y)
+        for (int x = 0; x <= 2 * r + 1; ++x)
+            sum += shadow_compare(sc, sc.uv + (vec2(x, y) - (float(r) + 0.5)) * sc.texel);
+    return sum / float((2 * r + 2) * (2 * r + 2));
+}
+
 // A hard (binary) shadow whose edge is placed to a fraction of a texel. The seed's test, the
 // nearest texel compared once, puts the edge on the texel staircase: up to half a texel off,
 // the error that dominated on `shadows` (misclassified pixels on both sides of every edge, in
-// equal numbers). Here the texels' lit/shadowed votes are low-pass filtered first, by four
-// bilinear compares half a texel off the point (a 3x3 binomial kernel, weights (1 2 1)^2 / 16),
-// and the result is thresholded at 1/2: the half-level isoline of the filtered samples, which for
-// a straight edge follows its true position between texel centres instead of the staircase
-// (edge reconstruction by level sets of the interpolated occupancy, as in marching squares;
-// measured in docs/shadow_mapping.md). Features under about a texel wide and sharp corners
-// are rounded by as much.
+// equal numbers). Here the smallest PCF kernel low-pass filters the votes and the result is
+// thresholded at 1/2: the half-level isoline of the filtered samples, which for a straight edge
+// follows its true position between texel centres instead of the staircase (edge reconstruction
+// by level sets of the interpolated occupancy, as in marching squares; measured in
+// docs/shadow_mapping.md). Features under about a texel wide and sharp corners are rounded by
+// as much.
 float shadow_hard(ShadowCoord sc) {
-    vec2 h = 0.5 * sc.texel * vec2(1.0, -1.0);
-    float lit = shadow_compare(sc, sc.uv - h.xx) + shadow_compare(sc, sc.uv + h.xy)
-              + shadow_compare(sc, sc.uv - h.xy) + shadow_compare(sc, sc.uv + h.xx);
-    return lit >= 2.0 ? 1.0 : 0.0;
-}
-
-// Percentage-closer filtering (Reeves, Salesin, Cook 1987) over a (2r+1)^2 grid of bilinear
-// compares one texel apart: a box of compares convolved with the hardware tent.
-float shadow_pcf(ShadowCoord sc, int r) {
-    float sum = 0.0;
-    for (int y = -r; y <= r; ++y)
-        for (int x = -r; x <= r; ++x)
-            sum += shadow_compare(sc, sc.uv + vec2(x, y) * sc.texel);
-    return sum / float((2 * r + 1) * (2 * r + 1));
+    return shadow_pcf(sc, 0) >= 0.5 ? 1.0 : 0.0;
 }
 
 // `taps` bilinear compares on a Vogel disc of radius `radius_uv`, rotated per pixel: the same
@@ -114,22 +116,32 @@ float shadow_evsm(ShadowCoord sc, Light light) {
     return min(p_pos, p_neg);
 }
 
+// Narrows a fixed filter's transition `sharpness` times about its half level, where the filter
+// places the edge: the outline stays, the ramp across it shortens. A wide kernel places an edge
+// between texel centres more accurately than a narrow one, but spreads it over more texels;
+// sharpening keeps the first and undoes the second. The same kind of remap as light-bleeding
+// reduction, applied symmetrically (measured in docs/shadow_mapping.md).
+float sharpen_edge(float visibility, float sharpness) {
+    return clamp((visibility - 0.5) * sharpness + 0.5, 0.0, 1.0);
+}
+
 float shadow_filter(ShadowCoord sc, Light light) {
     int id = light.info.y;
+    float sharpness = light.edge.x;
 #if SHADOW_FILTER_USED(SHADOW_FILTER_HARD)
     if (id == SHADOW_FILTER_HARD) return shadow_hard(sc);
 #endif
 #if SHADOW_FILTER_USED(SHADOW_FILTER_PCF)
-    if (id == SHADOW_FILTER_PCF) return shadow_pcf(sc, int(light.filter_params.x));
+    if (id == SHADOW_FILTER_PCF) return sharpen_edge(shadow_pcf(sc, int(light.filter_params.x)), sharpness);
 #endif
 #if SHADOW_FILTER_USED(SHADOW_FILTER_POISSON)
-    if (id == SHADOW_FILTER_POISSON) return shadow_poisson(sc, light);
+    if (id == SHADOW_FILTER_POISSON) return sharpen_edge(shadow_poisson(sc, light), sharpness);
 #endif
 #if SHADOW_FILTER_USED(SHADOW_FILTER_PCSS)
     if (id == SHADOW_FILTER_PCSS) return shadow_pcss(sc, light);
 #endif
 #if SHADOW_FILTER_USED(SHADOW_FILTER_EVSM)
-    if (id == SHADOW_FILTER_EVSM) return shadow_evsm(sc, light);
+    if (id == SHADOW_FILTER_EVSM) return sharpen_edge(shadow_evsm(sc, light), sharpness);
 #endif
     return 1.0;
 }
