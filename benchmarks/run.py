@@ -272,7 +272,10 @@ def _pyrender_python(args) -> tuple[list[str], dict, str]:
     env.pop("PYTHONHOME", None)
     if args.pyrender_site:
         env["PYTHONPATH"] = os.pathsep.join([args.pyrender_site, str(HERE)])
-        return [sys.executable], env, f"--pyrender-site {args.pyrender_site}"
+        # -S: without the interpreter's own site-packages. On the GPU machine python3 is a venv
+        # holding scipy built for numpy 2, which trimesh imports and which then fails on the
+        # site's numpy 1.26 ("module 'numpy' has no attribute 'long'").
+        return [sys.executable, "-S"], env, f"--pyrender-site {args.pyrender_site}"
     py = PYRENDER_VENV / "bin" / "python"
     if not py.exists():
         _log(f"creating {PYRENDER_VENV} (pyrender 0.1.45, numpy<2, PyOpenGL 3.1.0)")

@@ -1,0 +1,243 @@
+"""What the GPU's raster pipeline itself costs, apart from sjena: floors for the GPU targets.
+
+On the GPU machine the H100's figures came out far above the targets' (1080p `shadows` in about
+1 ms of GPU time where the target is 0.25 ms), and so did the raw-moderngl floor. This probe
+times, by timer query on the same EGL context type sjena uses, passes that any renderer needs and
+nothing else:
+
+* ``clear``: clearing a 1920x1080 RGBA8 + depth framebuffer;
+* ``fullscreen_flat``: one full-screen triangle, a constant colour (the cost of touching every
+  pixel once through the fragment pipeline);
+* ``fullscreen_alu``: the same with ``ALU_ITERATIONS`` of arithmetic per pixel;
+* ``compute_alu``: the same arithmetic in a compute shader writing the same image (GL 4.3; the
+  device notes report fragment work far slower than compute on this GPU);
+* ``cubes_depth``: N instanced cubes (24 vertices, 12 triangles each), depth only, the minimal
+  vertex shader: the geometry front end's rate;
+* ``cubes_varyings``: the same with 8 vec4 varyings into a fragment shader that sums them: what
+  the forward pass's interpolants cost.
+
+Run: ``python benchmarks/gpu_probe.py [--out probe.json] [--cubes 100000]``. Prints a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+W, H = 1920, 1080
+ALU_ITERATIONS = 64
+REPEATS = 30
+
+FULLSCREEN_VS = """#version 330 core
+void main() {
+    vec2 p = vec2((gl_VertexID << 1) & 2, gl_VertexID & 2);
+    gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
+}"""
+FLAT_FS = """#version 330 core
+out vec4 f_color;
+void main() { f_color = vec4(0.2, 0.4, 0.6, 1.0); }"""
+ALU_BODY = f"""
+    vec2 p = pixel / vec2({W}.0, {H}.0);
+    vec3 c = vec3(p, 0.5);
+    for (int i = 0; i < {ALU_ITERATIONS}; ++i) c = fract(c * 1.37 + sin(c.yzx * 3.1) * 0.25);
+"""
+ALU_FS = """#version 330 core
+out vec4 f_color;
+void main() {
+    vec2 pixel = gl_FragCoord.xy;
+@BODY@
+    f_color = vec4(c, 1.0);
+}""".replace("@BODY@", ALU_BODY)
+ALU_CS = """#version 430 core
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(rgba8, binding = 0) writeonly uniform image2D u_out;
+void main() {
+    ivec2 ij = ivec2(gl_GlobalInvocationID.xy);
+    if (ij.x >= @W@ || ij.y >= @H@) return;
+    vec2 pixel = vec2(ij) + 0.5;
+@BODY@
+    imageStore(u_out, ij, vec4(c, 1.0));
+}""".replace("@W@", str(W)).replace("@H@", str(H)).replace("@BODY@", ALU_BODY)
+CUBE_VS = """#version 330 core
+uniform mat4 u_clip_from_world;
+in vec3 in_position;
+in vec4 in_model_0; in vec4 in_model_1; in vec4 in_model_2; in vec4 in_model_3;
+#ifdef VARYINGS
+out vec4 v_a[8];
+#endif
+void main() {
+    mat4 model = mat4(in_model_0, in_model_1, in_model_2, in_model_3);
+    vec4 p = model * vec4(in_position, 1.0);
+#ifdef VARYINGS
+    for (int i = 0; i < 8; ++i) v_a[i] = p * float(i + 1);
+#endif
+    gl_Position = u_clip_from_world * p;
+}"""
+CUBE_FS = """#version 330 core
+#ifdef VARYINGS
+in vec4 v_a[8];
+#endif
+out vec4 f_color;
+void main() {
+    vec4 s = vec4(0.0);
+#ifdef VARYINGS
+    for (int i = 0; i < 8; ++i) s += v_a[i];
+#endif
+    f_color = vec4(fract(s.xyz), 1.0);
+}"""
+
+
+def _with_define(src: str, define: str | None) -> str:
+    if not define:
+        return src
+    first, rest = src.split("\n", 1)
+    return f"{first}\n#define {define}\n{rest}"
+
+
+def _time(ctx, fn, repeats: int = REPEATS) -> float:
+    """Median GPU milliseconds of ``fn`` over ``repeats`` timer queries (after a warm-up)."""
+    fn()
+    ctx.finish()
+    out = []
+    for _ in range(repeats):
+        q = ctx.query(time=True)
+        with q:
+            fn()
+        ctx.finish()
+        out.append(q.elapsed / 1e6)
+    return statistics.median(out)
+
+
+def _cube_instances(n: int) -> np.ndarray:
+    side = int(np.ceil(np.sqrt(n)))
+    k = np.arange(n)
+    m = np.zeros((n, 4, 4), dtype=np.float32)
+    m[:, 0, 0] = m[:, 1, 1] = m[:, 2, 2] = 0.5
+    m[:, 3, 3] = 1.0
+    m[:, 3, 0] = (k % side) * 1.25 - side * 0.625  # column-major: translation in row 3
+    m[:, 3, 2] = (k // side) * 1.25 - side * 0.625
+    return m.reshape(n, 16)
+
+
+def _cube() -> tuple[np.ndarray, np.ndarray]:
+    from sjena.geometry.primitives import cube
+
+    mesh = cube(1.0)
+    return (np.ascontiguousarray(mesh.positions, dtype=np.float32),
+            np.ascontiguousarray(mesh.indices, dtype=np.uint32))
+
+
+def _view(n: int) -> np.ndarray:
+    from sjena.scene import transforms as tf
+
+    half = 0.625 * np.ceil(np.sqrt(n))
+    view = tf.look_at((1.35 * half, 1.05 * half, 1.35 * half), (0, 0, 0), (0, 1, 0))
+    proj = tf.perspective(45.0, W / H, 0.05 * half, 6.0 * half)
+    return (proj @ view).astype(np.float32)
+
+
+def probe(cubes: int) -> dict:
+    import moderngl
+
+    from sjena.gpu.context import create_context
+
+    try:  # compute shaders need 4.3; sjena itself asks for 3.3 core, which NVIDIA gives as 3.3
+        ctx = moderngl.create_context(standalone=True, backend="egl", require=430)
+    except Exception:
+        ctx = create_context()
+    out = {"renderer": ctx.info["GL_RENDERER"], "gl_version": ctx.info["GL_VERSION"],
+           "version_code": ctx.version_code, "size": [W, H], "cubes": cubes,
+           "alu_iterations": ALU_ITERATIONS, "ms": {}}
+    fbo = ctx.framebuffer([ctx.texture((W, H), 4)], ctx.depth_renderbuffer((W, H)))
+    fbo.use()
+    ctx.viewport = (0, 0, W, H)
+    empty = ctx.vertex_array(ctx.program(vertex_shader=FULLSCREEN_VS, fragment_shader=FLAT_FS), [])
+    alu = ctx.vertex_array(ctx.program(vertex_shader=FULLSCREEN_VS, fragment_shader=ALU_FS), [])
+    ms = out["ms"]
+    ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+    ms["clear"] = _time(ctx, lambda: fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0))
+    ms["fullscreen_flat"] = _time(ctx, lambda: empty.render(moderngl.TRIANGLES, vertices=3))
+    ms["fullscreen_alu"] = _time(ctx, lambda: alu.render(moderngl.TRIANGLES, vertices=3))
+    try:
+        cs = ctx.compute_shader(ALU_CS)
+        img = ctx.texture((W, H), 4)
+        img.bind_to_image(0, read=False, write=True)
+        ms["compute_alu"] = _time(ctx, lambda: cs.run((W + 7) // 8, (H + 7) // 8))
+    except Exception as e:  # a GL 3.3 context has no compute shaders: say so in the table
+        out["compute_error"] = f"{type(e).__name__}: {str(e).splitlines()[0][:120]}"
+
+    positions, indices = _cube()
+    vbo, ibo = ctx.buffer(positions), ctx.buffer(indices)
+    inst = ctx.buffer(_cube_instances(cubes))
+    clip = _view(cubes)
+    ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+    for name, define, color in (("cubes_depth", None, False),
+                                ("cubes_varyings", "VARYINGS", True)):
+        prog = ctx.program(vertex_shader=_with_define(CUBE_VS, define),
+                           fragment_shader=_with_define(CUBE_FS, define))
+        prog["u_clip_from_world"].write(clip.T.tobytes())
+        vao = ctx.vertex_array(prog, [(vbo, "3f", "in_position"),
+                                      (inst, "4f 4f 4f 4f/i", "in_model_0", "in_model_1",
+                                       "in_model_2", "in_model_3")], index_buffer=ibo,
+                               index_element_size=4)
+        fbo.color_mask = (color,) * 4
+
+        def draw(vao=vao):
+            fbo.clear(depth=1.0)
+            vao.render(moderngl.TRIANGLES, instances=cubes)
+        ms[name] = _time(ctx, draw)
+    fbo.color_mask = (True,) * 4
+    ms["cubes_clear_only"] = _time(ctx, lambda: fbo.clear(depth=1.0))
+    return out
+
+
+def sjena_passes(cubes: int) -> dict:
+    """sjena's own GPU ms per frame (``FrameStats.gpu_ms``, maps cached) on ``shadows`` and on
+    ``many`` with ``cubes`` cubes at 1920x1080: full shading, normal maps off, shadows off, and
+    the visibility AOV (shadow lookup without the lighting)."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from common import many_scene
+    from sjena import Renderer
+    from sjena.scene.builtin import load
+
+    r = Renderer()
+    out = {}
+    cases = {"full": {}, "no_normal_map": {"normal_mapping": False},
+             "no_shadows": {"shadows": False}, "visibility_aov": {"aov": "visibility"}}
+    for name, scene in (("shadows", load("shadows")), (f"many_{cubes}", many_scene(cubes, "spot"))):
+        for case, kw in cases.items():
+            times = []
+            for _ in range(12):
+                r.render(scene, (W, H), **kw)
+                times.append(r.last_stats.gpu_ms)
+            out[f"{name} {case}"] = statistics.median(times[2:])
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, help="write the figures as JSON here")
+    ap.add_argument("--cubes", type=int, default=100_000)
+    args = ap.parse_args(argv)
+    res = probe(args.cubes)
+    res["sjena_ms"] = sjena_passes(args.cubes)
+    print(f"## GPU probe: {res['renderer']}, {res['gl_version']}, {W}x{H}")
+    print("| pass | GPU ms |\n| --- | --- |")
+    for k, v in res["ms"].items():
+        print(f"| {k} | {v:.3f} |")
+    for k, v in res["sjena_ms"].items():
+        print(f"| sjena {k} | {v:.3f} |")
+    if "compute_error" in res:
+        print(f"compute shader: {res['compute_error']}")
+    if args.out:
+        args.out.write_text(json.dumps(res, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
