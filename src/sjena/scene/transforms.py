@@ -46,18 +46,33 @@ def rotation(axis, angle_deg: float) -> np.ndarray:
     return m
 
 
+def _cross(a: list, b: list) -> list:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _unit(v: list) -> list:
+    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return [c / n for c in v]
+
+
 def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
-    """``view_from_world`` for a camera at ``eye`` looking at ``target``."""
-    eye, target, up = _vec3(eye), _vec3(target), _vec3(up)
-    forward = normalize(target - eye)
-    right = np.cross(forward, up)
-    if np.linalg.norm(right) < 1e-9:  # looking along up: pick any perpendicular
-        right = np.cross(forward, [1.0, 0.0, 0.0] if abs(forward[0]) < 0.9 else [0.0, 0.0, 1.0])
-    right = normalize(right)
-    true_up = np.cross(right, forward)
+    """``view_from_world`` for a camera at ``eye`` looking at ``target``.
+
+    On plain floats: it runs once or more per frame, and ``np.cross`` on 3-vectors cost about
+    70 us a call (measured on the 2-core CPU machine), most of a moving camera's frame."""
+    e, t, u = _vec3(eye).tolist(), _vec3(target).tolist(), _vec3(up).tolist()
+    forward = _unit([t[0] - e[0], t[1] - e[1], t[2] - e[2]])
+    right = _cross(forward, u)
+    if math.sqrt(sum(c * c for c in right)) < 1e-9:  # looking along up: any perpendicular
+        right = _cross(forward, [1.0, 0.0, 0.0] if abs(forward[0]) < 0.9 else [0.0, 0.0, 1.0])
+    right = _unit(right)
+    true_up = _cross(right, forward)
+    back = [-c for c in forward]
     m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = right, true_up, -forward
-    m[:3, 3] = -m[:3, :3] @ eye
+    m[0, :3], m[1, :3], m[2, :3] = right, true_up, back
+    m[:3, 3] = [-(right[0] * e[0] + right[1] * e[1] + right[2] * e[2]),
+                -(true_up[0] * e[0] + true_up[1] * e[1] + true_up[2] * e[2]),
+                -(back[0] * e[0] + back[1] * e[1] + back[2] * e[2])]
     return m
 
 
