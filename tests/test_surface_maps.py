@@ -346,3 +346,28 @@ def test_specular_aa_keeps_distant_brightness_within_5_percent(specular_aa_numbe
     ref, with_aa, without = specular_aa_numbers
     assert abs(with_aa / ref - 1) < 0.05, (with_aa, ref)
     assert abs(without / ref - 1) > 0.10, (without, ref)  # the problem it solves is real
+
+
+@pytest.mark.parametrize("mirror", [1.0, -1.0])
+def test_vertex_normals_take_the_inverse_transpose_under_skew_scale_and_mirror(renderer, mirror):
+    """The normal AOV of a sphere scaled unevenly (and mirrored) equals the embree reference's
+    shading normals, which it transforms by inv(M)^T in numpy (the renderer derives the normal
+    matrix from the model matrix on the GPU)."""
+    from sjena.geometry.primitives import uv_sphere
+    from sjena.reference import raycast as rc
+    from sjena.scene.model import Camera, Node, Scene, SpotLight
+
+    model = (tf.rotation((0.3, 1, 0.2), 35.0) @ tf.scaling((1.6 * mirror, 0.9, 0.5))
+             @ tf.rotation((1, 0, 0), 20.0))
+    light = SpotLight.aimed((3, 4, 2), (0, 0, 0), outer_cone_deg=60, casts_shadows=False)
+    scene = Scene([Node(uv_sphere(1.0, 48, 24), Material(), model)], [light],
+                  Camera(eye=(0.5, 1.0, 4.0), target=(0, 0, 0)))
+    w, h = 96, 80
+    n_gl = renderer.render(scene, (w, h), aov="normal")
+    ref = rc.visibility(scene, w, h, 0)
+    inside = rc.scored_mask(ref, n_dot_l_min=-2.0)  # hit, away from the silhouette
+    assert inside.sum() > 1500
+    # Up to a degree apart: the GPU interpolates the transformed normals before normalising,
+    # the reference after (a wrong matrix is tens of degrees off, a wrong sign 180).
+    angle = _angle_deg(n_gl[inside], ref["normal_ws"][inside])
+    assert angle.max() < 2.0 and angle.mean() < 0.25, (angle.max(), angle.mean())

@@ -182,7 +182,7 @@ def _check_size(size) -> tuple[int, int]:
 
 #: Per-instance attributes: transforms, and for the forward pass the material's values (so that
 #: objects differing only in colour share one draw). Formats and names, in buffer order.
-_INSTANCE_FORMAT = (("16f", "a_world_from_object"), ("9f", "a_normal_from_object"))
+_INSTANCE_FORMAT = (("16f", "a_world_from_object"),)
 _MATERIAL_FORMAT = (("4f", "a_ambient_shininess"), ("3f", "a_diffuse"), ("3f", "a_specular"),
                     ("2f", "a_uv_scale"))
 
@@ -236,18 +236,16 @@ class _Group:
         return d
 
     def _rows(self, matrices: np.ndarray, materials: np.ndarray) -> bytes:
-        """The buffer bytes of instances: a column-major mat4 each, then the normal matrix
-        inv(M3)^T as column-major mat3, whose bytes are those of inv(M3) row-major, then (forward
-        groups) the material's values."""
-        columns = [matrices.astype(np.float32).transpose(0, 2, 1).reshape(-1, 16),
-                   np.linalg.inv(matrices[:, :3, :3]).astype(np.float32).reshape(-1, 9)]
+        """The buffer bytes of instances: a column-major mat4 each, then (forward groups) the
+        material's values. The vertex stage derives the normal matrix from the mat4."""
+        columns = [matrices.astype(np.float32).transpose(0, 2, 1).reshape(-1, 16)]
         if self.material is not None:
             columns.append(materials)
         return np.hstack(columns).astype(np.float32).tobytes()
 
     @property
     def row_bytes(self) -> int:
-        return 4 * (16 + 9 + (12 if self.material is not None else 0))
+        return 4 * (16 + (12 if self.material is not None else 0))
 
     def set_instances(self, matrices: np.ndarray, materials: np.ndarray | None = None) -> None:
         materials = self.materials if materials is None else materials

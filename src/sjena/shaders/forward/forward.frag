@@ -4,6 +4,7 @@
 // ids), OUTPUT (+ values), SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows),
 // MATERIAL_* (the kind of material: which maps it has, normal_mapping.material_defines).
 #include "../common/frame.glsl"
+#include "../normal_mapping/material_kind.glsl"
 #include "../common/lights.glsl"
 #include "../common/color.glsl"
 #include "../common/blinn_phong.glsl"
@@ -15,7 +16,11 @@ in vec3 v_position_ws;
 in vec3 v_normal_ws;
 in vec4 v_tangent_ws;
 in vec2 v_uv;
-flat in mat3 v_normal_from_object;
+#if OBJECT_SPACE_NORMAL_MAP
+flat in mat3 v_normal_from_object;  // world from object, for normals (times |det|)
+#else
+const mat3 v_normal_from_object = mat3(1.0);  // unused: no object-space normal map
+#endif
 flat in vec4 v_ambient_shininess;  // Ma, shininess
 flat in vec3 v_diffuse;            // Md
 flat in vec3 v_specular;           // Ms
