@@ -3,8 +3,8 @@
 What any moderngl program must do to draw the ``shadows`` scene with a spot-light shadow, and
 nothing more: per frame a depth pass from the spot light into a 2048 depth texture (casters only,
 one draw per object, slope-scaled polygon offset), then a lit pass (Blinn-Phong, the spot cone,
-a ``sampler2DShadow`` lookup with linear filtering: one bilinear 2x2 PCF compare, as sjena's
-default PCF radius 0), one draw per object with its model matrix and colour as uniforms, sRGB
+a ``sampler2DShadow`` lookup with linear filtering: one bilinear 2x2 PCF compare, where sjena's
+default PCF takes four), one draw per object with its model matrix and colour as uniforms, sRGB
 encoded in the shader, and the same readback as ``sjena.Renderer.render`` (3 bytes a pixel,
 flipped to row 0 at the top, into a numpy array). No textures, no normal maps, no caching: it
 does less shading work per pixel than sjena and re-renders the shadow map every frame.
