@@ -652,6 +652,7 @@ class Renderer:
             collections.OrderedDict()
         self._bound_kind: dict[int, tuple] = {}  # program glo -> kind of material last bound
         self._frame_key: tuple | None = None  # what the frame block holds
+        self._frame_clip: np.ndarray | None = None  # its clip_from_world (culling reuses it)
         self._plan: tuple | None = None  # (state, key, result) of the last shadow-view plan
         self._fullscreen_vaos: dict[int, moderngl.VertexArray] = {}
         self.last_stats = FrameStats()
@@ -1007,7 +1008,7 @@ class Renderer:
             self.frame_ubo.write(np.concatenate([
                 clip.T.reshape(-1), view.T.reshape(-1), [*scene.camera.eye, 1.0]]).astype(
                     np.float32).tobytes())
-            self._frame_key = frame_key
+            self._frame_key, self._frame_clip = frame_key, clip
         self.frame_ubo.bind_to_uniform_block(FRAME_BINDING)
         self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
         self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
@@ -1023,7 +1024,7 @@ class Renderer:
         variant = (settings.aov, settings.aov_light, static, settings.normal_mapping)
         programs = self._forward_programs
         # Frustum culling per group (one instanced draw), not per instance: see culling.py.
-        drawn = state.visible_forward(frame_key, lambda: scene.camera.clip_from_world(w / h))
+        drawn = state.visible_forward(frame_key, lambda: self._frame_clip)
         stats.culled += len(state.forward) - len(drawn)
         for group in drawn:
             cached = group.programs.get(variant)
