@@ -16,7 +16,8 @@ nothing else:
 * ``cubes_varyings``: the same with 8 vec4 varyings into a fragment shader that sums them: what
   the forward pass's interpolants cost.
 
-Run: ``python benchmarks/gpu_probe.py [--out probe.json] [--cubes 100000]``. Prints a table.
+Run: ``python benchmarks/gpu_probe.py [--out probe.json] [--cubes 100000] [--quick]``. Prints a
+table; ``--quick`` (a 160x90 target, 100 cubes, 3 repeats) only proves that it runs.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-W, H = 1920, 1080
+SIZE = (1920, 1080)
 ALU_ITERATIONS = 64
 REPEATS = 30
 
@@ -42,11 +43,12 @@ FLAT_FS = """#version 330 core
 out vec4 f_color;
 void main() { f_color = vec4(0.2, 0.4, 0.6, 1.0); }"""
 ALU_BODY = f"""
-    vec2 p = pixel / vec2({W}.0, {H}.0);
+    vec2 p = pixel / vec2(u_size);
     vec3 c = vec3(p, 0.5);
     for (int i = 0; i < {ALU_ITERATIONS}; ++i) c = fract(c * 1.37 + sin(c.yzx * 3.1) * 0.25);
 """
 ALU_FS = """#version 330 core
+uniform ivec2 u_size;
 out vec4 f_color;
 void main() {
     vec2 pixel = gl_FragCoord.xy;
@@ -56,13 +58,14 @@ void main() {
 ALU_CS = """#version 430 core
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(rgba8, binding = 0) writeonly uniform image2D u_out;
+uniform ivec2 u_size;
 void main() {
     ivec2 ij = ivec2(gl_GlobalInvocationID.xy);
-    if (ij.x >= @W@ || ij.y >= @H@) return;
+    if (ij.x >= u_size.x || ij.y >= u_size.y) return;
     vec2 pixel = vec2(ij) + 0.5;
 @BODY@
     imageStore(u_out, ij, vec4(c, 1.0));
-}""".replace("@W@", str(W)).replace("@H@", str(H)).replace("@BODY@", ALU_BODY)
+}""".replace("@BODY@", ALU_BODY)
 CUBE_VS = """#version 330 core
 uniform mat4 u_clip_from_world;
 in vec3 in_position;
@@ -99,7 +102,7 @@ def _with_define(src: str, define: str | None) -> str:
     return f"{first}\n#define {define}\n{rest}"
 
 
-def _time(ctx, fn, repeats: int = REPEATS) -> float:
+def _time(ctx, fn, repeats: int) -> float:
     """Median GPU milliseconds of ``fn`` over ``repeats`` timer queries (after a warm-up)."""
     fn()
     ctx.finish()
@@ -132,16 +135,16 @@ def _cube() -> tuple[np.ndarray, np.ndarray]:
             np.ascontiguousarray(mesh.indices, dtype=np.uint32))
 
 
-def _view(n: int) -> np.ndarray:
+def _view(n: int, aspect: float) -> np.ndarray:
     from sjena.scene import transforms as tf
 
     half = 0.625 * np.ceil(np.sqrt(n))
     view = tf.look_at((1.35 * half, 1.05 * half, 1.35 * half), (0, 0, 0), (0, 1, 0))
-    proj = tf.perspective(45.0, W / H, 0.05 * half, 6.0 * half)
+    proj = tf.perspective(45.0, aspect, 0.05 * half, 6.0 * half)
     return (proj @ view).astype(np.float32)
 
 
-def probe(cubes: int) -> dict:
+def probe(cubes: int, size=SIZE, repeats: int = REPEATS) -> dict:
     import moderngl
 
     from sjena.gpu.context import create_context
@@ -151,30 +154,40 @@ def probe(cubes: int) -> dict:
     except Exception:
         ctx = create_context()
     out = {"renderer": ctx.info["GL_RENDERER"], "gl_version": ctx.info["GL_VERSION"],
-           "version_code": ctx.version_code, "size": [W, H], "cubes": cubes,
+           "version_code": ctx.version_code, "size": list(size), "cubes": cubes,
            "alu_iterations": ALU_ITERATIONS, "ms": {}}
-    fbo = ctx.framebuffer([ctx.texture((W, H), 4)], ctx.depth_renderbuffer((W, H)))
+    w, h = size
+    fbo = ctx.framebuffer([ctx.texture((w, h), 4)], ctx.depth_renderbuffer((w, h)))
     fbo.use()
-    ctx.viewport = (0, 0, W, H)
+    ctx.viewport = (0, 0, w, h)
     empty = ctx.vertex_array(ctx.program(vertex_shader=FULLSCREEN_VS, fragment_shader=FLAT_FS), [])
-    alu = ctx.vertex_array(ctx.program(vertex_shader=FULLSCREEN_VS, fragment_shader=ALU_FS), [])
+    alu_prog = ctx.program(vertex_shader=FULLSCREEN_VS, fragment_shader=ALU_FS)
+    alu_prog["u_size"].value = (w, h)
+    alu = ctx.vertex_array(alu_prog, [])
     ms = out["ms"]
     ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-    ms["clear"] = _time(ctx, lambda: fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0))
-    ms["fullscreen_flat"] = _time(ctx, lambda: empty.render(moderngl.TRIANGLES, vertices=3))
-    ms["fullscreen_alu"] = _time(ctx, lambda: alu.render(moderngl.TRIANGLES, vertices=3))
+    ms["clear"] = _time(ctx, lambda: fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0), repeats)
+    ms["fullscreen_flat"] = _time(ctx, lambda: empty.render(moderngl.TRIANGLES, vertices=3),
+                                  repeats)
+    ms["fullscreen_alu"] = _time(ctx, lambda: alu.render(moderngl.TRIANGLES, vertices=3), repeats)
     try:
         cs = ctx.compute_shader(ALU_CS)
-        img = ctx.texture((W, H), 4)
+        cs["u_size"].value = (w, h)
+        img = ctx.texture((w, h), 4)
         img.bind_to_image(0, read=False, write=True)
-        ms["compute_alu"] = _time(ctx, lambda: cs.run((W + 7) // 8, (H + 7) // 8))
+        ms["compute_alu"] = _time(ctx, lambda: cs.run((w + 7) // 8, (h + 7) // 8), repeats)
+        # The same work both ways: the compute image must equal the fragment pass's.
+        alu.render(moderngl.TRIANGLES, vertices=3)
+        frag = np.frombuffer(fbo.read(components=4), np.uint8).astype(int)
+        comp = np.frombuffer(img.read(), np.uint8).astype(int)
+        out["compute_vs_fragment_max_diff"] = int(np.abs(frag - comp).max())
     except Exception as e:  # a GL 3.3 context has no compute shaders: say so in the table
         out["compute_error"] = f"{type(e).__name__}: {str(e).splitlines()[0][:120]}"
 
     positions, indices = _cube()
     vbo, ibo = ctx.buffer(positions), ctx.buffer(indices)
     inst = ctx.buffer(_cube_instances(cubes))
-    clip = _view(cubes)
+    clip = _view(cubes, w / h)
     ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
     for name, define, color in (("cubes_depth", None, False),
                                 ("cubes_varyings", "VARYINGS", True)):
@@ -190,15 +203,15 @@ def probe(cubes: int) -> dict:
         def draw(vao=vao):
             fbo.clear(depth=1.0)
             vao.render(moderngl.TRIANGLES, instances=cubes)
-        ms[name] = _time(ctx, draw)
+        ms[name] = _time(ctx, draw, repeats)
     fbo.color_mask = (True,) * 4
-    ms["cubes_clear_only"] = _time(ctx, lambda: fbo.clear(depth=1.0))
+    ms["cubes_clear_only"] = _time(ctx, lambda: fbo.clear(depth=1.0), repeats)
     return out
 
 
-def sjena_passes(cubes: int) -> dict:
+def sjena_passes(cubes: int, size=SIZE, frames: int = 12) -> dict:
     """sjena's own GPU ms per frame (``FrameStats.gpu_ms``, maps cached) on ``shadows`` and on
-    ``many`` with ``cubes`` cubes at 1920x1080: full shading, normal maps off, shadows off, and
+    ``many`` with ``cubes`` cubes at ``size``: full shading, normal maps off, shadows off, and
     the visibility AOV (shadow lookup without the lighting)."""
     sys.path.insert(0, str(Path(__file__).parent))
     from common import many_scene
@@ -212,10 +225,10 @@ def sjena_passes(cubes: int) -> dict:
     for name, scene in (("shadows", load("shadows")), (f"many_{cubes}", many_scene(cubes, "spot"))):
         for case, kw in cases.items():
             times = []
-            for _ in range(12):
-                r.render(scene, (W, H), **kw)
+            for _ in range(frames):
+                r.render(scene, size, **kw)
                 times.append(r.last_stats.gpu_ms)
-            out[f"{name} {case}"] = statistics.median(times[2:])
+            out[f"{name} {case}"] = statistics.median(times[2:])  # after two warm-up frames
     return out
 
 
@@ -223,10 +236,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, help="write the figures as JSON here")
     ap.add_argument("--cubes", type=int, default=100_000)
+    ap.add_argument("--quick", action="store_true", help="160x90, 100 cubes, 3 repeats")
     args = ap.parse_args(argv)
-    res = probe(args.cubes)
-    res["sjena_ms"] = sjena_passes(args.cubes)
-    print(f"## GPU probe: {res['renderer']}, {res['gl_version']}, {W}x{H}")
+    size, cubes, repeats = ((160, 90), 100, 3) if args.quick else (SIZE, args.cubes, REPEATS)
+    res = probe(cubes, size, repeats)
+    res["sjena_ms"] = sjena_passes(cubes, size, frames=4 if args.quick else 12)
+    print(f"## GPU probe: {res['renderer']}, {res['gl_version']}, {size[0]}x{size[1]}")
     print("| pass | GPU ms |\n| --- | --- |")
     for k, v in res["ms"].items():
         print(f"| {k} | {v:.3f} |")

@@ -8,7 +8,8 @@
 # The machine: x86-64, Python 3.12 (python3) with numpy 2.x, an NVIDIA driver, no internet.
 # Steps: unpack the GL loader .debs (glvnd) into /, install the sjena wheels into /tmp/site and
 # pyrender's (numpy < 2) into /tmp/pyrender-site, check that EGL gives the NVIDIA renderer
-# (retrying with the driver's glvnd vendor file), then run benchmarks/run.py with a time limit
+# (retrying with the driver's glvnd vendor file), time the pipeline's floors
+# (benchmarks/gpu_probe.py), then run benchmarks/run.py with a time limit
 # that leaves the results in $OUT even if it is hit (run.py writes its JSON after every
 # benchmark). Extra arguments go to run.py (e.g. --only shadows,many).
 # SKIP_GL_DEBS=1 leaves the system's GL libraries alone (trying the script elsewhere).
@@ -55,6 +56,12 @@ if ! grep -qiE "^renderer.*nvidia" "$OUT/sjena_info.txt"; then
     fi
 fi
 command -v nvidia-smi >/dev/null && nvidia-smi >"$OUT/nvidia_smi.txt" 2>&1
+
+# The raster pipeline's own floors beside sjena's passes (benchmarks/gpu_probe.py), first: it
+# takes under a minute and explains the suite's GPU figures.
+echo "== gpu_probe.py"
+timeout 120 "$PY" benchmarks/gpu_probe.py --out "$OUT/probe.json" | tee "$OUT/probe.md" ||
+    echo "gpu_probe.py failed (exit ${PIPESTATUS[0]})"
 
 left=$((LIMIT_S - ($(date +%s) - t0)))
 echo "== run.py (limit ${left} s)"

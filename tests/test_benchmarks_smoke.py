@@ -93,3 +93,21 @@ def test_unknown_benchmark_is_a_usage_error():
     proc = subprocess.run([sys.executable, str(RUN), "--only", "nosuch"], capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 2 and "unknown benchmark" in proc.stderr
+
+
+def test_gpu_probe_quick_runs_and_times_the_same_work_both_ways(tmp_path):
+    """benchmarks/gpu_probe.py (run on the GPU machine by gpu_run.sh) works end to end: every
+    pass timed, sjena's passes timed, and the compute shader computes the image the fragment
+    pass does (so the two timings are of the same work)."""
+    out = tmp_path / "probe.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "gpu_probe.py"), "--quick",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    res = json.loads(out.read_text())
+    assert set(res["ms"]) >= {"clear", "fullscreen_flat", "fullscreen_alu", "cubes_depth",
+                              "cubes_varyings", "cubes_clear_only"}
+    assert all(v >= 0 for v in res["ms"].values())
+    assert len(res["sjena_ms"]) == 8 and all(v >= 0 for v in res["sjena_ms"].values())
+    if res["version_code"] >= 430:  # Mesa's llvmpipe gives 4.5
+        assert "compute_alu" in res["ms"] and res["compute_vs_fragment_max_diff"] <= 2
+    assert "| fullscreen_alu |" in proc.stdout
