@@ -46,7 +46,7 @@ CUBE_FACE_MARGIN_TEXELS = 8
 class ShadowFilter(enum.IntEnum):
     """Shadow filters. Values become ``SHADOW_FILTER_*`` defines and the per-light filter id."""
 
-    HARD = 0  #: one nearest-texel comparison, the seed's shadow test
+    HARD = 0  #: binary: the half level of four bilinear compares (the seed's test, between texels)
     PCF = 1  #: percentage-closer filtering: (2r+2)^2 bilinear hardware comparisons
     POISSON = 2  #: a Vogel disc of taps, rotated per pixel by interleaved gradient noise
     PCSS = 3  #: percentage-closer soft shadows: blocker search, penumbra from the light size
