@@ -811,13 +811,12 @@ class Scene(_Tracked):
         return [DrawItem(n.mesh, n.material, instance_matrices(n, w), n.casts_shadows, n)
                 for n, w in zip(nodes, worlds, strict=True) if n.mesh is not None]
 
-    def corners(self, casters_only: bool = False, items: list[DrawItem] | None = None
-                ) -> np.ndarray:
+    def corners(self, casters_only: bool = False) -> np.ndarray:
         """World points bounding everything drawn: the corners of each instance's box, or, for
         an item of more than 64 instances, the corners of the box around all of them (8 points
         rather than 8 per instance, which is what frustum fitting can afford)."""
         out = [np.zeros((0, 3))]
-        for item in self.draw_items() if items is None else items:
+        for item in self.draw_items():
             if casters_only and not item.casts_shadows:
                 continue
             out.append(item_corners(item.mesh, item.world_from_object))
