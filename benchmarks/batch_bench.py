@@ -23,6 +23,11 @@ import time
 from datetime import date
 from pathlib import Path
 
+try:
+    from common import job_arguments
+except ImportError:  # imported as benchmarks.batch_bench
+    from .common import job_arguments
+
 JOB = """\
 scene = "{scene}"
 size = [{width}, {height}]
@@ -41,9 +46,7 @@ count = {views}
 
 def _args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--views", type=int, default=1000, help="views in the job (default 1000)")
-    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
-    p.add_argument("--scene", default="shadows", help="scene (default shadows)")
+    job_arguments(p, views=1000)
     p.add_argument("--workers", default="1,2,4", help="worker counts to run (default 1,2,4)")
     p.add_argument("--devices", default=None, help="EGL devices for the workers, as sjena batch")
     p.add_argument("--folder", default=None,

@@ -42,9 +42,9 @@ from datetime import date
 from pathlib import Path
 
 try:
-    from common import cpu_model
+    from common import cpu_model, job_arguments
 except ImportError:  # imported as benchmarks.batch_determinism
-    from .common import cpu_model
+    from .common import cpu_model, job_arguments
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -77,9 +77,7 @@ MAX_PIXELS_LISTED = 16
 
 def _args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--views", type=int, default=48, help="views in the job (default 48)")
-    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
-    p.add_argument("--scene", default="shadows", help="scene (default shadows)")
+    job_arguments(p, views=48)
     p.add_argument("--aovs", default="color,visibility", help="default color,visibility")
     p.add_argument("--runs", default="1,1,2,4",
                    help="worker count per run, optionally N:VAR=VALUE,... (default 1,1,2,4)")

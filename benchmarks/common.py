@@ -176,6 +176,15 @@ def orbit(camera, count: int, turns: float = 1.0):
     return out
 
 
+def job_arguments(parser, views: int) -> None:
+    """The options saying which batch job to render, shared by batch_bench.py and
+    batch_determinism.py: --views, --size, --scene."""
+    parser.add_argument("--views", type=int, default=views,
+                        help=f"views in the job (default {views})")
+    parser.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
+    parser.add_argument("--scene", default="shadows", help="scene (default shadows)")
+
+
 def brick_material():
     """The brick material of the built-in scenes (sjena.textures.procedural.brick_textures)."""
     from sjena import Material
@@ -391,16 +400,23 @@ def load_export(path: Path) -> tuple[dict, dict]:
 # pyrender's own environment (numpy < 2, no moderngl), where `import sjena` fails, and the raw
 # floor must not lean on sjena's code at all.
 def look_at(eye, target, up) -> np.ndarray:
-    """view_from_world, right-handed, looking down -z (as sjena.scene.transforms.look_at)."""
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
-    f = target - eye
-    f /= np.linalg.norm(f)
-    s = np.cross(f, up)
-    s /= np.linalg.norm(s)
-    u = np.cross(s, f)
+    """view_from_world, right-handed, looking down -z (as sjena.scene.transforms.look_at, and
+    like it on plain floats: the raw floor builds one per frame, and np.cross on 3-vectors costs
+    tens of microseconds a call)."""
+    e, t, u = (np.asarray(v, dtype=np.float64).tolist() for v in (eye, target, up))
+
+    def cross(a, b):
+        return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+    def unit(v):
+        n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        return [c / n for c in v]
+
+    f = unit([t[0] - e[0], t[1] - e[1], t[2] - e[2]])
+    s = unit(cross(f, u))
     m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
-    m[:3, 3] = -m[:3, :3] @ eye
+    m[0, :3], m[1, :3], m[2, :3] = s, cross(s, f), [-c for c in f]
+    m[:3, 3] = -m[:3, :3] @ np.asarray(e)
     return m
 
 
