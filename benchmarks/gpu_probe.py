@@ -16,6 +16,12 @@ nothing else:
 * ``cubes_varyings``: the same with 8 vec4 varyings into a fragment shader that sums them: what
   the forward pass's interpolants cost.
 
+And the readback at 640x480 RGB8, wall ms per frame of a clear, a read into one of two pixel
+buffers and the copy of the other into numpy (render_many's pattern): with moderngl's buffers
+(``GL_DYNAMIC_DRAW``, the only usage moderngl asks for) and with ``GL_STREAM_READ`` buffers made
+through EGL's ``glBufferData``, the usage NVIDIA's PBO readback guidance names. Beside them,
+sjena's ``shadows`` at 640x480: render_many's wall ms per frame and render_to's without readback.
+
 Run: ``python benchmarks/gpu_probe.py [--out probe.json] [--cubes 100000] [--quick]``. Prints a
 table; ``--quick`` (a 160x90 target, 100 cubes, 3 repeats) only proves that it runs.
 """
@@ -209,6 +215,88 @@ def probe(cubes: int, size=SIZE, repeats: int = REPEATS) -> dict:
     return out
 
 
+def _stream_read_buffer(ctx, nbytes: int):
+    """A ``GL_STREAM_READ`` pixel-pack buffer wrapped as a moderngl Buffer (moderngl's own
+    buffers are ``GL_STATIC_DRAW`` or ``GL_DYNAMIC_DRAW``)."""
+    import ctypes
+
+    egl = ctypes.CDLL("libEGL.so.1")
+    egl.eglGetProcAddress.restype = ctypes.c_void_p
+    egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
+
+    def gl(name, *args):
+        return ctypes.CFUNCTYPE(None, *args)(egl.eglGetProcAddress(name))
+
+    gen = gl(b"glGenBuffers", ctypes.c_int, ctypes.POINTER(ctypes.c_uint))
+    bind = gl(b"glBindBuffer", ctypes.c_uint, ctypes.c_uint)
+    data = gl(b"glBufferData", ctypes.c_uint, ctypes.c_ssize_t, ctypes.c_void_p, ctypes.c_uint)
+    pixel_pack, stream_read = 0x88EB, 0x88E1
+    name = ctypes.c_uint(0)
+    gen(1, ctypes.byref(name))
+    bind(pixel_pack, name.value)
+    data(pixel_pack, nbytes, None, stream_read)
+    bind(pixel_pack, 0)
+    return ctx.external_buffer(name.value, nbytes)
+
+
+def readback(size=(640, 480), frames: int = 400) -> dict:
+    """Wall ms per frame of clear + read into one of two PBOs + copy of the other into numpy."""
+    import time
+
+    import moderngl
+
+    from sjena import Renderer
+    from sjena.scene.builtin import load
+
+    out = {}
+    ctx = moderngl.create_context(standalone=True, backend="egl")
+    w, h = size
+    nbytes = w * h * 3
+    fbo = ctx.simple_framebuffer((w, h))
+    fbo.use()
+    kinds = {"dynamic_draw": lambda: ctx.buffer(reserve=nbytes, dynamic=True)}
+    try:
+        _stream_read_buffer(ctx, 16).release()
+        kinds["stream_read"] = lambda: _stream_read_buffer(ctx, nbytes)
+    except Exception as e:
+        out["stream_read_error"] = f"{type(e).__name__}: {e}"
+    for label, make in kinds.items():
+        pbos = [make(), make()]
+        img = np.empty((h, w, 3), np.uint8)
+
+        def frame(k, pbos=pbos, img=img):
+            fbo.clear(k % 255 / 255, 0.3, 0.5, 1.0)
+            fbo.read_into(pbos[k % 2], components=3, alignment=1)
+            if k:
+                pbos[(k - 1) % 2].read_into(img)
+        for k in range(10):
+            frame(k)
+        t = time.perf_counter()
+        for k in range(frames):
+            frame(k)
+        out[f"pbo_{label}"] = (time.perf_counter() - t) / frames * 1e3
+        if int(img[0, 0, 1]) != round(0.3 * 255):
+            out[f"pbo_{label}_wrong_pixel"] = img[0, 0].tolist()
+    ctx.release()
+
+    r = Renderer()
+    scene = load("shadows")
+    list(r.render_many(scene, [scene.camera] * 10, size))
+    t = time.perf_counter()
+    for _ in r.render_many(scene, [scene.camera] * frames, size):
+        pass
+    out["sjena_render_many"] = (time.perf_counter() - t) / frames * 1e3
+    fbo = r.ctx.simple_framebuffer(size)
+    for _ in range(10):
+        r.render_to(fbo, scene)
+    t = time.perf_counter()
+    for _ in range(frames):
+        r.render_to(fbo, scene)
+    r.ctx.finish()
+    out["sjena_render_to_no_readback"] = (time.perf_counter() - t) / frames * 1e3
+    return out
+
+
 def sjena_passes(cubes: int, size=SIZE, frames: int = 12) -> dict:
     """sjena's own GPU ms per frame (``FrameStats.gpu_ms``, maps cached) on ``shadows`` and on
     ``many`` with ``cubes`` cubes at ``size``: full shading, normal maps off, shadows off, and
@@ -241,12 +329,16 @@ def main(argv=None) -> int:
     size, cubes, repeats = ((160, 90), 100, 3) if args.quick else (SIZE, args.cubes, REPEATS)
     res = probe(cubes, size, repeats)
     res["sjena_ms"] = sjena_passes(cubes, size, frames=4 if args.quick else 12)
+    res["readback_wall_ms"] = readback((64, 48) if args.quick else (640, 480),
+                                       frames=20 if args.quick else 400)
     print(f"## GPU probe: {res['renderer']}, {res['gl_version']}, {size[0]}x{size[1]}")
     print("| pass | GPU ms |\n| --- | --- |")
     for k, v in res["ms"].items():
         print(f"| {k} | {v:.3f} |")
     for k, v in res["sjena_ms"].items():
         print(f"| sjena {k} | {v:.3f} |")
+    for k, v in res["readback_wall_ms"].items():
+        print(f"| readback {k} (wall ms per frame) | {v if isinstance(v, str) else f'{v:.3f}'} |")
     if "compute_error" in res:
         print(f"compute shader: {res['compute_error']}")
     if args.out:
