@@ -8,6 +8,8 @@ nothing else:
 * ``clear``: clearing a 1920x1080 RGBA8 + depth framebuffer;
 * ``fullscreen_flat``: one full-screen triangle, a constant colour (the cost of touching every
   pixel once through the fragment pipeline);
+* ``fullscreen_gbuffer``: one full-screen triangle into three targets (two RGBA16F, one RGBA8),
+  what a deferred renderer's G-buffer pass costs per pixel before any geometry;
 * ``fullscreen_alu``: the same with ``ALU_ITERATIONS`` of arithmetic per pixel;
 * ``compute_alu``: the same arithmetic in a compute shader writing the same image (GL 4.3; the
   device notes report fragment work far slower than compute on this GPU);
@@ -48,6 +50,15 @@ void main() {
 FLAT_FS = """#version 330 core
 out vec4 f_color;
 void main() { f_color = vec4(0.2, 0.4, 0.6, 1.0); }"""
+GBUFFER_FS = """#version 330 core
+layout(location = 0) out vec4 f_normal;
+layout(location = 1) out vec4 f_position;
+layout(location = 2) out vec4 f_albedo;
+void main() {
+    f_normal = vec4(0.0, 1.0, 0.0, 1.0);
+    f_position = vec4(gl_FragCoord.xyz, 1.0);
+    f_albedo = vec4(0.5, 0.5, 0.5, 1.0);
+}"""
 ALU_BODY = f"""
     vec2 p = pixel / vec2(u_size);
     vec3 c = vec3(p, 0.5);
@@ -175,6 +186,14 @@ def probe(cubes: int, size=SIZE, repeats: int = REPEATS) -> dict:
     ms["clear"] = _time(ctx, lambda: fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0), repeats)
     ms["fullscreen_flat"] = _time(ctx, lambda: empty.render(moderngl.TRIANGLES, vertices=3),
                                   repeats)
+    gbuffer = ctx.framebuffer([ctx.texture((w, h), 4, dtype="f2"),
+                               ctx.texture((w, h), 4, dtype="f2"), ctx.texture((w, h), 4)])
+    gb_vao = ctx.vertex_array(ctx.program(vertex_shader=FULLSCREEN_VS, fragment_shader=GBUFFER_FS),
+                              [])
+    gbuffer.use()
+    ms["fullscreen_gbuffer"] = _time(ctx, lambda: gb_vao.render(moderngl.TRIANGLES, vertices=3),
+                                     repeats)
+    fbo.use()
     ms["fullscreen_alu"] = _time(ctx, lambda: alu.render(moderngl.TRIANGLES, vertices=3), repeats)
     try:
         cs = ctx.compute_shader(ALU_CS)
