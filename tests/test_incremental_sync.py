@@ -303,3 +303,37 @@ def test_per_frame_work_with_one_node_moving_does_not_grow_with_the_object_count
             renderer.render(scene, (32, 32))
         per_count.append((state.full_resyncs - full, state.rows_rewritten - rows, len(walks)))
     assert per_count == [(0, 10, 0), (0, 10, 0)]
+
+
+def _atlas_depth(r) -> np.ndarray:
+    with r._current():
+        return np.frombuffer(r._atlas.read(), dtype=np.float32).copy()
+
+
+@pytest.mark.parametrize("light", ["spot", "sun", "evsm"])
+def test_a_moved_caster_redraws_only_its_footprint_and_the_map_equals_a_full_redraw(
+        renderer, fresh, light):
+    """The depth pass after one caster moved is scissored to the texels its box covers before
+    and after the move; the atlas must come out equal to a fresh renderer's full redraw."""
+    scene = shadows()
+    if light == "sun":
+        scene.lights = [DirectionalLight(direction=(1, -1, -0.5),
+                                         shadow=ShadowSettings(map_size=512))]
+    else:
+        scene.lights[0].shadow = dataclasses.replace(
+            scene.lights[0].shadow, map_size=512, filter="evsm" if light == "evsm" else "pcf")
+    size = (96, 64)
+    renderer.render(scene, size)
+    full_texels = renderer.last_stats.shadow_texels_rendered
+    assert full_texels == renderer.last_stats.shadow_maps_rendered * 512 * 512
+    cube_node = next(n for n in scene.nodes if n.name == "cube_0_0")
+    cube_node.transform = tf.translation((0.15, 0.0, 0.1)) @ cube_node.transform
+    renderer.render(scene, size)
+    stats = renderer.last_stats
+    assert stats.shadow_maps_rendered >= 1
+    if light == "evsm":  # blurred and mipmapped per tile: redrawn whole
+        assert stats.shadow_texels_rendered == stats.shadow_maps_rendered * 512 * 512
+    else:
+        assert 0 < stats.shadow_texels_rendered < 0.25 * stats.shadow_maps_rendered * 512 * 512
+    fresh.render(scene, size)
+    assert np.array_equal(_atlas_depth(renderer), _atlas_depth(fresh))

@@ -143,7 +143,9 @@ class FrameStats:
     """One frame's figures. ``cpu_ms``: time spent in Python and GL calls; ``gpu_ms``: GPU time
     by timer query, read when first asked for (asking waits for that frame's GPU work, so
     pipelined rendering reads it a few frames late); ``shadow_maps``: maps in use, of which
-    ``shadow_maps_rendered`` were re-rendered this frame (the rest were unchanged);
+    ``shadow_maps_rendered`` were re-rendered this frame (the rest were unchanged), over
+    ``shadow_texels_rendered`` texels (a map that only a moved caster changed is redrawn within
+    the caster's footprint, before and after the move);
     ``culled``: instanced draws skipped because the group's world box lies outside the camera's
     frustum (forward pass) or a shadow view's (depth pass)."""
 
@@ -152,6 +154,7 @@ class FrameStats:
     culled: int = 0
     shadow_maps: int = 0
     shadow_maps_rendered: int = 0
+    shadow_texels_rendered: int = 0
     extra: dict = field(default_factory=dict)
     _query: object = field(default=None, repr=False)
     _gpu_ms: float | None = field(default=None, repr=False)
@@ -538,23 +541,31 @@ class _SceneState:
         outside = boxes_outside(planes, *self._caster_bounds)
         return [g for g, out in zip(self.casters.values(), outside, strict=True) if not out]
 
-    def stale_views(self, light: int, key: tuple, views: list[ShadowView]) -> list[int]:
-        """Which of a light's views must be redrawn: all of them unless its stored maps were made
-        from the same key; then those whose view changed (spot and point views are fitted to
-        the casters' bounds) or whose frustum holds the box of a caster that moved since, before
-        or after the move."""
+    def stale_views(self, light: int, key: tuple, views: list[ShadowView]
+                    ) -> list[tuple[int, tuple[int, int, int, int] | None]]:
+        """Which of a light's views must be redrawn, and where: all of them, whole, unless its
+        stored maps were made from the same key; then those whose view changed (spot and point
+        views are fitted to the casters' bounds), whole, and those whose frustum holds the box
+        of a caster that moved since (before or after the move), within the texels those boxes
+        cover (:func:`_moved_texels`; None: the whole tile)."""
         cached = self.shadow_keys.get(light)
         if cached is None or cached[0] != key or cached[2] < self.moves_from:
-            return list(range(len(views)))
+            return [(k, None) for k in range(len(views))]
         _, old_views, epoch = cached
         moves = [mv for mv in self.caster_moves if mv[0] > epoch]
         if not moves:
             return []
         lo = np.concatenate([mv[1] for mv in moves])
         hi = np.concatenate([mv[2] for mv in moves])
-        return [k for k, (v, old) in enumerate(zip(views, old_views, strict=True))
-                if not _same_view(v, old) or not boxes_outside(
-                    frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi).all()]
+        redraw = []
+        for k, (v, old) in enumerate(zip(views, old_views, strict=True)):
+            if not _same_view(v, old):
+                redraw.append((k, None))
+                continue
+            inside = ~boxes_outside(frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi)
+            if inside.any():
+                redraw.append((k, _moved_texels(v, lo[inside], hi[inside])))
+        return redraw
 
     def release(self) -> None:
         for g in [*self.forward.values(), *self.casters.values()]:
@@ -568,6 +579,30 @@ def _stacked_bounds(groups: dict) -> tuple[np.ndarray, np.ndarray]:
     gs = list(groups.values())
     return (np.array([g.bounds_lo_ws for g in gs]).reshape(-1, 3),
             np.array([g.bounds_hi_ws for g in gs]).reshape(-1, 3))
+
+
+def _moved_texels(view: ShadowView, lo: np.ndarray, hi: np.ndarray
+                  ) -> tuple[int, int, int, int] | None:
+    """The atlas rectangle (x, y, width, height) of ``view``'s tile that world boxes ``lo``/``hi``
+    can cover, or None for the whole tile. A texel's stored depth changes only where a moved
+    caster covers it, before or after the move, and a box projects inside the hull of its
+    projected corners while every corner lies in front of the light (w > 0: perspective keeps
+    segments straight there); one texel of margin on each side covers the rasteriser's
+    texel-centre rule. Orthographic (cascade) views clamp depth, not xy: the same holds."""
+    corners = np.stack([np.where(np.array(bits, bool), hi, lo) for bits in
+                        ((0, 0, 0), (0, 0, 1), (0, 1, 0), (0, 1, 1),
+                         (1, 0, 0), (1, 0, 1), (1, 1, 0), (1, 1, 1))]).reshape(-1, 3)
+    clip = corners @ view.clip_from_world[:, :3].T + view.clip_from_world[:, 3]
+    w = clip[:, 3]
+    if (w <= 1e-9).any():
+        return None  # a box reaches behind the light: its projection is unbounded
+    x, y, size = view.tile
+    uv = (clip[:, :2] / w[:, None] * 0.5 + 0.5) * size
+    u0, v0 = np.clip(np.floor(uv.min(axis=0)) - 1, 0, size).astype(int)
+    u1, v1 = np.clip(np.ceil(uv.max(axis=0)) + 1, 0, size).astype(int)
+    if u0 == 0 and v0 == 0 and u1 == size and v1 == size:
+        return None
+    return int(x + u0), int(y + v0), int(u1 - u0), int(v1 - v0)
 
 
 def _same_view(a: ShadowView, b: ShadowView) -> bool:
@@ -912,7 +947,8 @@ class Renderer:
         stats.shadow_maps = len(flat)
         if reallocated or self._atlas_owner is not state:
             state.shadow_keys.clear()  # the atlas holds nothing of this scene's
-        stale: dict[int, list[int]] = {}  # light -> the indices of its views to redraw
+        # light -> its views to redraw: (index, the atlas rectangle to redraw or None: all)
+        stale: dict[int, list[tuple[int, tuple | None]]] = {}
         for i in sorted(views):
             redraw = state.stale_views(i, keys[i], views[i])
             if redraw:
@@ -930,8 +966,12 @@ class Renderer:
         for i, redraw in stale.items():
             light = scene.lights[i]
             ctx.polygon_offset = (light.shadow.slope_scale, light.shadow.offset_units)
-            for view in (views[i][k] for k in redraw):
+            # EVSM tiles are blurred and mipmapped as a whole after drawing: redrawn whole.
+            evsm = light.shadow.filter is ShadowFilter.EVSM
+            for k, rect in redraw:
+                view = views[i][k]
                 x, y, s = view.tile
+                rect = (x, y, s, s) if rect is None or evsm else rect
                 # Orthographic (cascade) views pancake casters in front of their near plane.
                 if view.ortho:
                     ctx.enable_direct(GL_DEPTH_CLAMP)
@@ -941,10 +981,12 @@ class Renderer:
                 if moments:
                     pos, neg = (float(np.exp(c)) for c in light.shadow.evsm_exponents)
                     atlas_fbo.clear(pos, pos * pos, -1.0 / neg, 1.0 / (neg * neg), depth=1.0,
-                                    viewport=(x, y, s, s))
+                                    viewport=rect)
                 else:
-                    atlas_fbo.clear(depth=1.0, viewport=(x, y, s, s))
+                    atlas_fbo.clear(depth=1.0, viewport=rect)
                 ctx.viewport = (x, y, s, s)
+                # Only the texels the moved casters cover change; the rest stay as drawn.
+                atlas_fbo.scissor = rect
                 prog["u_clip_from_world"].write(
                     view.clip_from_world.T.astype(np.float32).tobytes())
                 if moments:
@@ -958,12 +1000,14 @@ class Renderer:
                     stats.draw_calls += 1
                 stats.culled += len(state.casters) - len(drawn)
                 stats.shadow_maps_rendered += 1
+                stats.shadow_texels_rendered += rect[2] * rect[3]
+            atlas_fbo.scissor = None
             state.shadow_keys[i] = (keys[i], views[i], state.caster_epoch)
         ctx.polygon_offset = (0.0, 0.0)
         ctx.disable_direct(GL_DEPTH_CLAMP)
         self._atlas_owner = state
         if moments:
-            self._blur_moments(scene, {i: [views[i][k] for k in redraw]
+            self._blur_moments(scene, {i: [views[i][k] for k, _ in redraw]
                                        for i, redraw in stale.items()})
         return static, len(flat)
 
