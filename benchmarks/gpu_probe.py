@@ -20,8 +20,8 @@ nothing else:
 
 And the readback at 640x480 RGB8, wall ms per frame of a clear, a read into one of two pixel
 buffers and the copy of the other into numpy (render_many's pattern): with moderngl's buffers
-(``GL_DYNAMIC_DRAW``, the only usage moderngl asks for) and with ``GL_STREAM_READ`` buffers made
-through EGL's ``glBufferData``, the usage NVIDIA's PBO readback guidance names. Beside them,
+(``GL_DYNAMIC_DRAW``) and with the ``GL_STREAM_READ`` ones render_many uses
+(sjena.gpu.readback). Beside them,
 sjena's ``shadows`` at 640x480: render_many's wall ms per frame and render_to's without readback.
 
 Run: ``python benchmarks/gpu_probe.py [--out probe.json] [--cubes 100000] [--quick]``. Prints a
@@ -234,30 +234,6 @@ def probe(cubes: int, size=SIZE, repeats: int = REPEATS) -> dict:
     return out
 
 
-def _stream_read_buffer(ctx, nbytes: int):
-    """A ``GL_STREAM_READ`` pixel-pack buffer wrapped as a moderngl Buffer (moderngl's own
-    buffers are ``GL_STATIC_DRAW`` or ``GL_DYNAMIC_DRAW``)."""
-    import ctypes
-
-    egl = ctypes.CDLL("libEGL.so.1")
-    egl.eglGetProcAddress.restype = ctypes.c_void_p
-    egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
-
-    def gl(name, *args):
-        return ctypes.CFUNCTYPE(None, *args)(egl.eglGetProcAddress(name))
-
-    gen = gl(b"glGenBuffers", ctypes.c_int, ctypes.POINTER(ctypes.c_uint))
-    bind = gl(b"glBindBuffer", ctypes.c_uint, ctypes.c_uint)
-    data = gl(b"glBufferData", ctypes.c_uint, ctypes.c_ssize_t, ctypes.c_void_p, ctypes.c_uint)
-    pixel_pack, stream_read = 0x88EB, 0x88E1
-    name = ctypes.c_uint(0)
-    gen(1, ctypes.byref(name))
-    bind(pixel_pack, name.value)
-    data(pixel_pack, nbytes, None, stream_read)
-    bind(pixel_pack, 0)
-    return ctx.external_buffer(name.value, nbytes)
-
-
 def readback(size=(640, 480), frames: int = 400) -> dict:
     """Wall ms per frame of clear + read into one of two PBOs + copy of the other into numpy."""
     import time
@@ -265,6 +241,7 @@ def readback(size=(640, 480), frames: int = 400) -> dict:
     import moderngl
 
     from sjena import Renderer
+    from sjena.gpu.readback import ReadbackBuffer
     from sjena.scene.builtin import load
 
     out = {}
@@ -273,14 +250,8 @@ def readback(size=(640, 480), frames: int = 400) -> dict:
     nbytes = w * h * 3
     fbo = ctx.simple_framebuffer((w, h))
     fbo.use()
-    kinds = {"dynamic_draw": lambda: ctx.buffer(reserve=nbytes, dynamic=True)}
-    try:
-        _stream_read_buffer(ctx, 16).release()
-        kinds["stream_read"] = lambda: _stream_read_buffer(ctx, nbytes)
-    except Exception as e:
-        out["stream_read_error"] = f"{type(e).__name__}: {e}"
-    for label, make in kinds.items():
-        pbos = [make(), make()]
+    for label, stream_read in (("dynamic_draw", False), ("stream_read", True)):
+        pbos = [ReadbackBuffer(ctx, nbytes, stream_read).buffer for _ in range(2)]
         img = np.empty((h, w, 3), np.uint8)
 
         def frame(k, pbos=pbos, img=img):
