@@ -290,7 +290,7 @@ def readback(size=(640, 480), frames: int = 400) -> dict:
 def sjena_passes(cubes: int, size=SIZE, frames: int = 12) -> dict:
     """sjena's own GPU ms per frame (``FrameStats.gpu_ms``, maps cached) on ``shadows`` and on
     ``many`` with ``cubes`` cubes at ``size``: full shading, normal maps off, shadows off, and
-    the visibility AOV (shadow lookup without the lighting)."""
+    the visibility AOV (shadow lookup without the lighting), and the depth AOV without shadows."""
     sys.path.insert(0, str(Path(__file__).parent))
     from common import many_scene
     from sjena import Renderer
@@ -298,8 +298,11 @@ def sjena_passes(cubes: int, size=SIZE, frames: int = 12) -> dict:
 
     r = Renderer()
     out = {}
+    # depth_aov: the same geometry with next to no fragment work (view depth out, no shadows):
+    # the scene's raster floor, what a deferred path's geometry pass could not go below.
     cases = {"full": {}, "no_normal_map": {"normal_mapping": False},
-             "no_shadows": {"shadows": False}, "visibility_aov": {"aov": "visibility"}}
+             "no_shadows": {"shadows": False}, "visibility_aov": {"aov": "visibility"},
+             "depth_aov": {"aov": "depth", "shadows": False}}
     for name, scene in (("shadows", load("shadows")), (f"many_{cubes}", many_scene(cubes, "spot"))):
         for case, kw in cases.items():
             times = []
