@@ -5,7 +5,7 @@ On the GPU machine the H100's figures came out far above the targets' (1080p `sh
 times, by timer query on the same EGL context type sjena uses, passes that any renderer needs and
 nothing else:
 
-* ``clear``: clearing a 1920x1080 RGBA8 + depth framebuffer;
+* ``clear``: clearing a 1920x1080 RGBA8 + depth framebuffer (and each of the two alone);
 * ``fullscreen_flat``: one full-screen triangle, a constant colour (the cost of touching every
   pixel once through the fragment pipeline);
 * ``fullscreen_gbuffer``: one full-screen triangle into three targets (two RGBA16F, one RGBA8),
@@ -184,6 +184,12 @@ def probe(cubes: int, size=SIZE, repeats: int = REPEATS) -> dict:
     ms = out["ms"]
     ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
     ms["clear"] = _time(ctx, lambda: fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0), repeats)
+    # The same clear split: the colour target alone, the depth buffer alone.
+    color_only = ctx.framebuffer([ctx.texture((w, h), 4)])
+    depth_only = ctx.framebuffer(depth_attachment=ctx.depth_renderbuffer((w, h)))
+    ms["clear_color_only"] = _time(ctx, lambda: color_only.clear(0.0, 0.0, 0.0, 1.0), repeats)
+    ms["clear_depth_only"] = _time(ctx, lambda: depth_only.clear(depth=1.0), repeats)
+    fbo.use()
     ms["fullscreen_flat"] = _time(ctx, lambda: empty.render(moderngl.TRIANGLES, vertices=3),
                                   repeats)
     gbuffer = ctx.framebuffer([ctx.texture((w, h), 4, dtype="f2"),

@@ -22,6 +22,9 @@ import sys
 import time
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+# pyrender imports pyglet for its Viewer class; pyglet's default platform loads X11 libraries
+# (libXrender), which a GPU server need not have: its EGL "headless" platform needs none.
+os.environ.setdefault("PYGLET_HEADLESS", "true")
 
 import numpy as np  # noqa: E402
 

@@ -268,7 +268,7 @@ def bench_raw(cfg: Config) -> dict:
 
 def _pyrender_python(args) -> tuple[list[str], dict, str]:
     """(python command, environment, how it was provided) for pyrender_bench.py."""
-    env = dict(os.environ, PYOPENGL_PLATFORM="egl")
+    env = dict(os.environ, PYOPENGL_PLATFORM="egl", PYGLET_HEADLESS="true")
     env.pop("PYTHONHOME", None)
     if args.pyrender_site:
         env["PYTHONPATH"] = os.pathsep.join([args.pyrender_site, str(HERE)])
