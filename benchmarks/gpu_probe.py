@@ -19,9 +19,9 @@ nothing else:
   the forward pass's interpolants cost.
 
 And the readback at 640x480 RGB8, wall ms per frame of a clear, a read into one of two pixel
-buffers and the copy of the other into numpy (render_many's pattern): with moderngl's buffers
-(``GL_DYNAMIC_DRAW``) and with the ``GL_STREAM_READ`` ones render_many uses
-(sjena.gpu.readback). Beside them,
+buffers and the copy of the other into numpy (render_many's pattern, moderngl's
+``GL_DYNAMIC_DRAW`` buffers; ``GL_STREAM_READ`` ones, made through EGL, measured the same on the
+H100: docs/performance.md). Beside them,
 sjena's ``shadows`` at 640x480: render_many's wall ms per frame and render_to's without readback.
 
 Run: ``python benchmarks/gpu_probe.py [--out probe.json] [--cubes 100000] [--quick]``. Prints a
@@ -247,7 +247,6 @@ def readback(size=(640, 480), frames: int = 400) -> dict:
     import moderngl
 
     from sjena import Renderer
-    from sjena.gpu.readback import ReadbackBuffer
     from sjena.scene.builtin import load
 
     out = {}
@@ -256,23 +255,22 @@ def readback(size=(640, 480), frames: int = 400) -> dict:
     nbytes = w * h * 3
     fbo = ctx.simple_framebuffer((w, h))
     fbo.use()
-    for label, stream_read in (("dynamic_draw", False), ("stream_read", True)):
-        pbos = [ReadbackBuffer(ctx, nbytes, stream_read).buffer for _ in range(2)]
-        img = np.empty((h, w, 3), np.uint8)
+    pbos = [ctx.buffer(reserve=nbytes, dynamic=True) for _ in range(2)]
+    img = np.empty((h, w, 3), np.uint8)
 
-        def frame(k, pbos=pbos, img=img):
-            fbo.clear(k % 255 / 255, 0.3, 0.5, 1.0)
-            fbo.read_into(pbos[k % 2], components=3, alignment=1)
-            if k:
-                pbos[(k - 1) % 2].read_into(img)
-        for k in range(10):
-            frame(k)
-        t = time.perf_counter()
-        for k in range(frames):
-            frame(k)
-        out[f"pbo_{label}"] = (time.perf_counter() - t) / frames * 1e3
-        if int(img[0, 0, 1]) != round(0.3 * 255):
-            out[f"pbo_{label}_wrong_pixel"] = img[0, 0].tolist()
+    def frame(k):
+        fbo.clear(k % 255 / 255, 0.3, 0.5, 1.0)
+        fbo.read_into(pbos[k % 2], components=3, alignment=1)
+        if k:
+            pbos[(k - 1) % 2].read_into(img)
+    for k in range(10):
+        frame(k)
+    t = time.perf_counter()
+    for k in range(frames):
+        frame(k)
+    out["pbo_dynamic_draw"] = (time.perf_counter() - t) / frames * 1e3
+    if int(img[0, 0, 1]) != round(0.3 * 255):
+        out["pbo_wrong_pixel"] = img[0, 0].tolist()
     ctx.release()
 
     r = Renderer()

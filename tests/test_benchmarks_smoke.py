@@ -104,10 +104,14 @@ def test_gpu_probe_quick_runs_and_times_the_same_work_both_ways(tmp_path):
                            "--out", str(out)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
     res = json.loads(out.read_text())
-    assert set(res["ms"]) >= {"clear", "fullscreen_flat", "fullscreen_alu", "cubes_depth",
+    assert set(res["ms"]) >= {"clear", "clear_color_only", "clear_depth_only", "fullscreen_flat",
+                              "fullscreen_gbuffer", "fullscreen_alu", "cubes_depth",
                               "cubes_varyings", "cubes_clear_only"}
     assert all(v >= 0 for v in res["ms"].values())
-    assert len(res["sjena_ms"]) == 8 and all(v >= 0 for v in res["sjena_ms"].values())
+    assert len(res["sjena_ms"]) == 10 and all(v >= 0 for v in res["sjena_ms"].values())
+    rb = res["readback_wall_ms"]
+    assert set(rb) == {"pbo_dynamic_draw", "sjena_render_many", "sjena_render_to_no_readback"}
+    assert all(v > 0 for v in rb.values())  # (a wrong pixel read back adds a key)
     if res["version_code"] >= 430:  # Mesa's llvmpipe gives 4.5
         assert "compute_alu" in res["ms"] and res["compute_vs_fragment_max_diff"] <= 2
     assert "| fullscreen_alu |" in proc.stdout

@@ -3,7 +3,6 @@
 import dataclasses
 
 import numpy as np
-import pytest
 
 from sjena import DirectionalLight, ShadowSettings
 from sjena.geometry.primitives import cube
@@ -112,25 +111,3 @@ def test_several_renderers_interleave(renderer):
     other.release()
     other.release()  # twice is harmless
     assert np.array_equal(renderer.render(scene, (64, 48)), a)
-
-
-@pytest.mark.parametrize("stream_read", [True, False])
-def test_readback_buffers_of_both_kinds_read_what_the_framebuffer_holds(renderer, stream_read):
-    """render_many's pixel buffers: GL_STREAM_READ ones made through EGL, and moderngl's."""
-    from sjena.gpu.readback import ReadbackBuffer
-
-    with renderer._current():
-        ctx = renderer.ctx
-        pixels = np.random.default_rng(3).integers(0, 256, (5, 7, 4), dtype=np.uint8)
-        tex = ctx.texture((7, 5), 4, pixels.tobytes())
-        fbo = ctx.framebuffer([tex])
-        buf = ReadbackBuffer(ctx, 7 * 5 * 3, stream_read=stream_read)
-        assert (buf._name is not None) == stream_read
-        fbo.read_into(buf.buffer, components=3, alignment=1)
-        out = np.empty((5, 7, 3), np.uint8)
-        buf.buffer.read_into(out)
-        assert np.array_equal(out, pixels[:, :, :3])
-        buf.release()
-        assert buf._name is None
-        fbo.release()
-        tex.release()

@@ -23,7 +23,6 @@ import numpy as np
 
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
-from ..gpu.readback import ReadbackBuffer
 from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT, ReleaseQueue, ResourceCache
 from ..gpu.shaders import ProgramCache, enum_defines
 from ..scene.model import (
@@ -801,16 +800,16 @@ class Renderer:
         nbytes = w * h * comps * itemsize
         with self._current():
             fbo = self._target(w, h, color)
-            # GL_STREAM_READ buffers on sjena's own (EGL) context: gpu/readback.py says why.
-            pbos = [ReadbackBuffer(self.ctx, nbytes, stream_read=self._owns_ctx)
-                    for _ in range(2)]
+            # moderngl's DYNAMIC_DRAW usage: GL_STREAM_READ buffers (made through EGL) measured
+            # no faster on the H100 (benchmarks/gpu_probe.py, docs/performance.md).
+            pbos = [self.ctx.buffer(reserve=nbytes, dynamic=True) for _ in range(2)]
         original = scene.camera
         pending: list[int] = []
 
         def take(k: int) -> np.ndarray:
             img = np.empty((h, w, comps), dtype=np.uint8 if color else np.float32)
             with self._current():
-                pbos[k].buffer.read_into(img)
+                pbos[k].read_into(img)
             img = img[::-1]
             return np.ascontiguousarray(img if comps == 3 else img[:, :, 0])
 
@@ -819,8 +818,7 @@ class Renderer:
                 scene.camera = cam
                 with self._current():
                     self._render_to(fbo, scene, settings)
-                    fbo.read_into(pbos[n % 2].buffer, components=comps, dtype=dtype,
-                                  alignment=1)
+                    fbo.read_into(pbos[n % 2], components=comps, dtype=dtype, alignment=1)
                 pending.append(n % 2)
                 if len(pending) == 2:
                     yield take(pending.pop(0))
