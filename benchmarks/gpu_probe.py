@@ -16,7 +16,15 @@ nothing else:
 * ``cubes_depth``: N instanced cubes (24 vertices, 12 triangles each), depth only, the minimal
   vertex shader: the geometry front end's rate;
 * ``cubes_varyings``: the same with 8 vec4 varyings into a fragment shader that sums them: what
-  the forward pass's interpolants cost.
+  the forward pass's interpolants cost;
+* ``compute_raster_cubes_depth``: the same cubes' depth rasterised in compute shaders instead
+  (GL 4.3): a clear, then one invocation per triangle that projects it, culls back faces and
+  writes each covered pixel's depth with ``imageAtomicMin`` (the visibility-buffer idea, here
+  depth only: Kenzel et al., "A high-performance software graphics pipeline architecture for
+  the GPU", SIGGRAPH 2018, and Unreal's Nanite rasterise small triangles this way). What a
+  renderer that leaves this GPU's few graphics SMs would pay for visibility. Its depth image is
+  compared with the raster pass's (coverage agreement, depth difference), so the time is for the
+  same work.
 
 And the readback at 640x480 RGB8, wall ms per frame of a clear, a read into one of two pixel
 buffers and the copy of the other into numpy (render_many's pattern, moderngl's
@@ -110,6 +118,64 @@ void main() {
 #endif
     f_color = vec4(fract(s.xyz), 1.0);
 }"""
+
+
+RASTER_CLEAR_CS = """#version 430 core
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(r32ui, binding = 0) writeonly uniform uimage2D u_depth;
+uniform ivec2 u_size;
+void main() {
+    ivec2 ij = ivec2(gl_GlobalInvocationID.xy);
+    if (ij.x < u_size.x && ij.y < u_size.y) imageStore(u_depth, ij, uvec4(0xFFFFFFFFu));
+}"""
+RASTER_CS = """#version 430 core
+layout(local_size_x = 64) in;
+layout(std430, binding = 0) readonly buffer Positions { float positions[]; };
+layout(std430, binding = 1) readonly buffer Indices { uint indices[]; };
+layout(std430, binding = 2) readonly buffer Instances { mat4 world_from_object[]; };
+layout(std430, binding = 3) buffer Counters { uint skipped; uint overflow; };
+layout(r32ui, binding = 0) uniform uimage2D u_depth;
+uniform mat4 u_clip_from_world;
+uniform ivec2 u_size;
+uniform uint u_triangles;   // per instance
+uniform uint u_instances;
+uniform int u_max_span;     // larger screen boxes are counted, not drawn (the cubes are small)
+
+vec4 clip_vertex(mat4 m, uint i) {
+    return m * vec4(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u], 1.0);
+}
+vec3 window(vec4 c) {
+    return vec3((c.xy / c.w * 0.5 + 0.5) * vec2(u_size), c.z / c.w * 0.5 + 0.5);
+}
+float edge(vec3 a, vec3 b, vec2 p) { return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x); }
+
+void main() {
+    uint t = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
+    if (t >= u_triangles * u_instances) return;
+    uint instance = t / u_triangles, tri = t % u_triangles;
+    mat4 m = u_clip_from_world * world_from_object[instance];
+    vec4 c0 = clip_vertex(m, indices[3u * tri]);
+    vec4 c1 = clip_vertex(m, indices[3u * tri + 1u]);
+    vec4 c2 = clip_vertex(m, indices[3u * tri + 2u]);
+    if (c0.w <= 0.0 || c1.w <= 0.0 || c2.w <= 0.0) { atomicAdd(skipped, 1u); return; }
+    vec3 p0 = window(c0), p1 = window(c1), p2 = window(c2);
+    float area = edge(p0, p1, p2.xy);
+    if (area <= 0.0) return;  // back-facing (counter-clockwise fronts) or degenerate
+    ivec2 lo = max(ivec2(floor(min(min(p0.xy, p1.xy), p2.xy))), ivec2(0));
+    ivec2 hi = min(ivec2(ceil(max(max(p0.xy, p1.xy), p2.xy))), u_size - 1);
+    if (hi.x - lo.x > u_max_span || hi.y - lo.y > u_max_span) { atomicAdd(overflow, 1u); return; }
+    for (int y = lo.y; y <= hi.y; ++y) {
+        for (int x = lo.x; x <= hi.x; ++x) {
+            vec2 p = vec2(x, y) + 0.5;  // pixel centre, as the rasteriser samples
+            float w0 = edge(p1, p2, p), w1 = edge(p2, p0, p), w2 = edge(p0, p1, p);
+            if (w0 < 0.0 || w1 < 0.0 || w2 < 0.0) continue;
+            float z = (w0 * p0.z + w1 * p1.z + w2 * p2.z) / area;
+            // Non-negative floats order as their bits do: atomicMin on the bits is a depth test.
+            if (z >= 0.0 && z <= 1.0) imageAtomicMin(u_depth, ivec2(x, y), floatBitsToUint(z));
+        }
+    }
+}"""
+RASTER_MAX_SPAN = 64
 
 
 def _with_define(src: str, define: str | None) -> str:
@@ -220,6 +286,7 @@ def probe(cubes: int, size=SIZE, repeats: int = REPEATS) -> dict:
     inst = ctx.buffer(_cube_instances(cubes))
     clip = _view(cubes, w / h)
     ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+    draws = {}
     for name, define, color in (("cubes_depth", None, False),
                                 ("cubes_varyings", "VARYINGS", True)):
         prog = ctx.program(vertex_shader=_with_define(CUBE_VS, define),
@@ -235,9 +302,59 @@ def probe(cubes: int, size=SIZE, repeats: int = REPEATS) -> dict:
             fbo.clear(depth=1.0)
             vao.render(moderngl.TRIANGLES, instances=cubes)
         ms[name] = _time(ctx, draw, repeats)
+        draws[name] = draw
     fbo.color_mask = (True,) * 4
     ms["cubes_clear_only"] = _time(ctx, lambda: fbo.clear(depth=1.0), repeats)
+    if "compute_alu" in ms:  # a GL 4.3 context
+        fbo.color_mask = (False,) * 4
+        draws["cubes_depth"]()
+        fbo.color_mask = (True,) * 4
+        raster_depth = np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"),
+                                     np.float32).reshape(h, w)
+        out["compute_raster"] = _compute_raster(ctx, cubes, clip, positions, indices, inst,
+                                                raster_depth, ms, repeats)
     return out
+
+
+def _compute_raster(ctx, cubes, clip, positions, indices, inst, raster_depth, ms, repeats):
+    """Time RASTER_CS on the cubes and compare its depth image with the raster pass's."""
+    h, w = raster_depth.shape
+    clear = ctx.compute_shader(RASTER_CLEAR_CS)
+    clear["u_size"].value = (w, h)
+    cs = ctx.compute_shader(RASTER_CS)
+    cs["u_clip_from_world"].write(clip.T.tobytes())
+    cs["u_size"].value = (w, h)
+    triangles = indices.size // 3
+    cs["u_triangles"].value = triangles
+    cs["u_instances"].value = cubes
+    cs["u_max_span"].value = RASTER_MAX_SPAN
+    depth = ctx.texture((w, h), 1, dtype="u4")
+    depth.bind_to_image(0, read=True, write=True)
+    counters = ctx.buffer(reserve=8)
+    for binding, buf in enumerate((ctx.buffer(positions), ctx.buffer(indices), inst, counters)):
+        buf.bind_to_storage_buffer(binding)
+    groups = -(-triangles * cubes // 64)
+    gx = min(groups, 65535)
+    gy = -(-groups // gx)
+
+    def frame():
+        clear.run(-(-w // 8), -(-h // 8))
+        ctx.memory_barrier()  # the clear's image stores before the depth tests read them
+        cs.run(gx, gy)
+        ctx.memory_barrier()
+    ms["compute_raster_cubes_depth"] = _time(ctx, frame, repeats)
+    counters.write(np.zeros(2, np.uint32).tobytes())
+    frame()
+    ctx.finish()
+    bits = np.frombuffer(depth.read(), np.uint32).reshape(h, w)
+    mine = np.where(bits == 0xFFFFFFFF, 1.0, bits.view(np.float32))
+    both = (mine < 1.0) & (raster_depth < 1.0)
+    skipped, overflow = (int(v) for v in np.frombuffer(counters.read(), np.uint32))
+    return {"coverage_agreement": float(((mine < 1.0) == (raster_depth < 1.0)).mean()),
+            "covered_fraction": float((raster_depth < 1.0).mean()),
+            "depth_diff_p999": float(np.percentile(np.abs(mine - raster_depth)[both], 99.9))
+            if both.any() else None,
+            "triangles_behind_the_eye": skipped, "triangles_too_large": overflow}
 
 
 def readback(size=(640, 480), frames: int = 400) -> dict:
@@ -336,6 +453,10 @@ def main(argv=None) -> int:
         print(f"| sjena {k} | {v:.3f} |")
     for k, v in res["readback_wall_ms"].items():
         print(f"| readback {k} (wall ms per frame) | {v if isinstance(v, str) else f'{v:.3f}'} |")
+    if "compute_raster" in res:
+        print("compute raster against the raster pass: " + ", ".join(
+            f"{k} {v:.5g}" if isinstance(v, float) else f"{k} {v}"
+            for k, v in res["compute_raster"].items()))
     if "compute_error" in res:
         print(f"compute shader: {res['compute_error']}")
     if args.out:

@@ -114,4 +114,9 @@ def test_gpu_probe_quick_runs_and_times_the_same_work_both_ways(tmp_path):
     assert all(v > 0 for v in rb.values())  # (a wrong pixel read back adds a key)
     if res["version_code"] >= 430:  # Mesa's llvmpipe gives 4.5
         assert "compute_alu" in res["ms"] and res["compute_vs_fragment_max_diff"] <= 2
+        # The compute rasteriser draws the depth image the raster pipeline draws.
+        cr = res["compute_raster"]
+        assert "compute_raster_cubes_depth" in res["ms"]
+        assert cr["covered_fraction"] > 0.05 and cr["coverage_agreement"] > 0.999, cr
+        assert cr["depth_diff_p999"] < 1e-5 and cr["triangles_too_large"] == 0, cr
     assert "| fullscreen_alu |" in proc.stdout
