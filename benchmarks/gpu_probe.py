@@ -80,17 +80,24 @@ void main() {
 @BODY@
     f_color = vec4(c, 1.0);
 }""".replace("@BODY@", ALU_BODY)
-ALU_CS = """#version 430 core
+
+
+def _pixel_cs(image: str, body: str) -> str:
+    """A compute shader of one invocation per pixel ``ij`` of a ``u_size`` image, 8x8 groups."""
+    return f"""#version 430 core
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(rgba8, binding = 0) writeonly uniform image2D u_out;
+{image}
 uniform ivec2 u_size;
-void main() {
+void main() {{
     ivec2 ij = ivec2(gl_GlobalInvocationID.xy);
     if (ij.x >= u_size.x || ij.y >= u_size.y) return;
-    vec2 pixel = vec2(ij) + 0.5;
-@BODY@
-    imageStore(u_out, ij, vec4(c, 1.0));
-}""".replace("@BODY@", ALU_BODY)
+{body}
+}}"""
+
+
+ALU_CS = _pixel_cs("layout(rgba8, binding = 0) writeonly uniform image2D u_out;",
+                   "    vec2 pixel = vec2(ij) + 0.5;" + ALU_BODY
+                   + "    imageStore(u_out, ij, vec4(c, 1.0));")
 CUBE_VS = """#version 330 core
 uniform mat4 u_clip_from_world;
 in vec3 in_position;
@@ -120,14 +127,8 @@ void main() {
 }"""
 
 
-RASTER_CLEAR_CS = """#version 430 core
-layout(local_size_x = 8, local_size_y = 8) in;
-layout(r32ui, binding = 0) writeonly uniform uimage2D u_depth;
-uniform ivec2 u_size;
-void main() {
-    ivec2 ij = ivec2(gl_GlobalInvocationID.xy);
-    if (ij.x < u_size.x && ij.y < u_size.y) imageStore(u_depth, ij, uvec4(0xFFFFFFFFu));
-}"""
+RASTER_CLEAR_CS = _pixel_cs("layout(r32ui, binding = 0) writeonly uniform uimage2D u_depth;",
+                            "    imageStore(u_depth, ij, uvec4(0xFFFFFFFFu));")
 RASTER_CS = """#version 430 core
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Positions { float positions[]; };
