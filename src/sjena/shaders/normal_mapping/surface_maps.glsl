@@ -22,23 +22,24 @@ struct MapCoords {
     float depth;     // parallax hit depth as a fraction of the relief (0: on the polygon)
 };
 
-MapCoords surface_coords(vec3 position_ws, vec3 normal_ws, vec2 uv) {
+// duv_dx, duv_dy, dp_dx_ws, dp_dy_ws: the uv's and the position's screen derivatives (the
+// caller's: the hardware's in a fragment shader, analytic ones in the visibility-buffer pass).
+MapCoords surface_coords(vec3 normal_ws, vec2 uv, vec2 duv_dx, vec2 duv_dy, vec3 dp_dx_ws,
+                         vec3 dp_dy_ws) {
     MapCoords mc;
     mc.uv = uv;
-    mc.duv_dx = dFdx(uv);
-    mc.duv_dy = dFdy(uv);
+    mc.duv_dx = duv_dx;
+    mc.duv_dy = duv_dy;
     mc.normal_ws = normal_ws;
     mc.depth = 0.0;
     // P is affine in uv over a triangle, so screen differences satisfy dP = [dP/du dP/dv] duv
     // exactly; solving that 2x2 system gives the triangle's Jacobian (Mikkelsen, "Bump mapping
     // unparametrized surfaces on the GPU", 2010, uses the same screen-space construction).
-    vec3 dp_dx = dFdx(position_ws);
-    vec3 dp_dy = dFdy(position_ws);
     float det = mc.duv_dx.x * mc.duv_dy.y - mc.duv_dy.x * mc.duv_dx.y;
     float scale = max(dot(mc.duv_dx, mc.duv_dx), dot(mc.duv_dy, mc.duv_dy));
     if (abs(det) > SURFACE_MAPS_MIN_UV_AREA * scale) {
-        mc.dp_du_ws = (dp_dx * mc.duv_dy.y - dp_dy * mc.duv_dx.y) / det;
-        mc.dp_dv_ws = (dp_dy * mc.duv_dx.x - dp_dx * mc.duv_dy.x) / det;
+        mc.dp_du_ws = (dp_dx_ws * mc.duv_dy.y - dp_dy_ws * mc.duv_dx.y) / det;
+        mc.dp_dv_ws = (dp_dy_ws * mc.duv_dx.x - dp_dx_ws * mc.duv_dy.x) / det;
     } else {
         mc.dp_du_ws = vec3(0.0);
         mc.dp_dv_ws = vec3(0.0);

@@ -35,7 +35,7 @@ float shadow_hard(ShadowCoord sc) {
 // `taps` bilinear compares on a Vogel disc of radius `radius_uv`, rotated per pixel: the same
 // disc everywhere would band; a rotated one turns banding into fine noise.
 float shadow_disc(ShadowCoord sc, int taps, float radius_uv) {
-    float angle = TWO_PI * interleaved_gradient_noise(gl_FragCoord.xy);
+    float angle = TWO_PI * interleaved_gradient_noise(SHADE_PIXEL);
     float sum = 0.0;
     for (int k = 0; k < taps; ++k)
         sum += shadow_compare(sc, sc.uv + vogel_disc(k, taps, angle) * radius_uv);
@@ -66,7 +66,7 @@ float shadow_pcss(ShadowCoord sc, Light light) {
     float search_ws = sc.ortho ? (d_r - sc.near) * size : size * (d_r - sc.near) / d_r;
     float search_uv = clamp(search_ws / view_width_ws(sc, sc.ortho ? d_r : sc.near),
                             sc.texel, max_uv);
-    float angle = TWO_PI * interleaved_gradient_noise(gl_FragCoord.xy);
+    float angle = TWO_PI * interleaved_gradient_noise(SHADE_PIXEL);
     int blocker_taps = int(light.filter_params.z);
     float blocker_sum = 0.0, blockers = 0.0;
     for (int k = 0; k < blocker_taps; ++k) {

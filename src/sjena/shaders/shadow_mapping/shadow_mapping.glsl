@@ -1,9 +1,9 @@
 // Shadow lookup for one light: choose its view (cube face, cascade), offset, project, bias,
-// filter. Needs lights.glsl and frame.glsl. All depth maps live in one atlas, bound twice:
-// u_shadow_atlas with a comparison sampler (GL_LEQUAL, bilinear: each fetch returns the
-// weighted fraction of the 2x2 texels whose stored depth >= the reference, 1 = lit), and
-// u_shadow_depth with a plain sampler for raw depths (the PCSS blocker search). EVSM moments live
-// in u_moment_atlas, same tiles, blurred and mipmapped.
+// filter. Needs lights.glsl, frame.glsl and SHADE_PIXEL (the pixel centre, for per-pixel noise).
+// All depth maps live in one atlas, bound twice: u_shadow_atlas with a comparison sampler
+// (GL_LEQUAL, bilinear: each fetch returns the weighted fraction of the 2x2 texels whose stored
+// depth >= the reference, 1 = lit), and u_shadow_depth with a plain sampler for raw depths (the
+// PCSS blocker search). EVSM moments live in u_moment_atlas, same tiles, blurred and mipmapped.
 uniform sampler2DShadow u_shadow_atlas;
 uniform sampler2D u_shadow_depth;
 uniform sampler2D u_moment_atlas;
