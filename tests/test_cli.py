@@ -91,6 +91,11 @@ def test_render_options(tmp_path):
     _ok(sjena("render", "cubes", "-o", n2, "--size", "64x48", "--aov", "normal",
               "--no-normal-map"))
     assert np.abs(np.load(n1) - np.load(n2)).max() > 0.1
+    # The compute pipeline: the same image up to rasterisation rounding at triangle edges.
+    comp = tmp_path / "comp.npy"
+    _ok(sjena("render", "shadows", "-o", comp, "--size", "64x48", "--aov", "visibility",
+              "--pipeline", "compute"))
+    assert (np.abs(np.load(comp) - a) > 0.02).mean() < 0.01
 
 
 def test_compare_and_demo(tmp_path):

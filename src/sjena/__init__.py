@@ -10,7 +10,7 @@ For many frames keep a :class:`Renderer`: it holds the context, programs and GPU
 from __future__ import annotations
 
 from .errors import GPUError, InputError, OutputError, SjenaError
-from .render.renderer import AOV, FrameStats, Renderer, RenderSettings
+from .render.renderer import AOV, FrameStats, Pipeline, Renderer, RenderSettings
 from .render.shadow_mapping import CascadeSettings, ShadowFilter, ShadowSettings
 from .scene import (
     Camera,
@@ -52,17 +52,18 @@ def load_scene(name_or_scene) -> Scene:
 
 
 def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",
-           normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0):
+           normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
+           pipeline: str | Pipeline = "raster"):
     """Render a scene (or a built-in scene's name) to a numpy array; see :meth:`Renderer.render`."""
     return default_renderer().render(load_scene(scene), size=size, aov=aov,
                                      normal_mapping=normal_mapping, shadows=shadows,
-                                     aov_light=aov_light)
+                                     aov_light=aov_light, pipeline=pipeline)
 
 
 __all__ = [
     "AOV", "CascadeSettings", "Camera", "ColorSpace", "DirectionalLight", "FrameStats",
     "GPUError", "InputError", "Light", "Material", "Mesh", "Node", "NormalMapConvention",
-    "OutputError", "PointLight", "RenderSettings", "Renderer", "Scene", "ShadowFilter",
+    "OutputError", "Pipeline", "PointLight", "RenderSettings", "Renderer", "Scene", "ShadowFilter",
     "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer", "load_scene",
     "render",
 ]

@@ -113,9 +113,14 @@ def cli():
                    "(shadow-depth), or its shadow map(s) themselves, side by side (shadow-map).")
 @click.option("--light", "light_index", type=int, default=0, show_default=True,
               help="Light whose visibility, cascades or shadow map the AOV shows.")
+@click.option("--pipeline", type=click.Choice(["raster", "compute"]), default="raster",
+              show_default=True,
+              help="Camera pass: draw calls (raster), or a visibility buffer rasterised and "
+                   "shaded in compute shaders (compute: OpenGL 4.3, faster on GPUs with few "
+                   "graphics units such as the H100, slower on llvmpipe).")
 @device_option
 def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shadow_filter,
-           pcf_radius, edge_sharpness, aov, light_index, device):
+           pcf_radius, edge_sharpness, aov, light_index, pipeline, device):
     """Render SCENE (a built-in name or a scene file, see `sjena scenes`) to OUTPUT."""
     import numpy as np
 
@@ -136,7 +141,7 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
         click.echo(f"wrote {out} ({len(maps)} shadow map(s) of {maps[0].shape[0]}^2)")
         return
     img = r.render(sc, (w, h), aov=aov.replace("-", "_"), normal_mapping=not no_normal_map,
-                   shadows=not no_shadows, aov_light=light_index)
+                   shadows=not no_shadows, aov_light=light_index, pipeline=pipeline)
     save(out, img, "visibility" if aov == "shadow-depth" else aov, far=sc.camera.far)
     click.echo(f"wrote {out} ({w}x{h} {aov})")
 

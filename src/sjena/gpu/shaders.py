@@ -145,5 +145,24 @@ class ProgramCache:
             # A shader bug is the package's, not the user's: say so in full, not in one line.
             raise RuntimeError("\n".join(parts)) from None
 
+    def compute(self, path: str, defines: dict | None = None) -> moderngl.ComputeShader:
+        """A compute shader, compiled once per (path, defines)."""
+        key = (path, None, tuple(sorted((defines or {}).items())))
+        cs = self._programs.get(key)
+        if cs is None:
+            cs = self._programs[key] = self.build_compute(path, defines or {})
+        return cs
+
+    def build_compute(self, path: str, defines: dict) -> moderngl.ComputeShader:
+        """Compile a compute shader without caching it (as :meth:`build`)."""
+        src = compose(path, defines)
+        try:
+            return self.ctx.compute_shader(src)
+        except moderngl.Error as e:
+            files = ", ".join(f"{i}={f}" for i, f in enumerate(source_files(path, defines)))
+            raise RuntimeError("\n".join([f"GLSL compile error in {path}:", str(e),
+                                          f"--- compute_shader (#line file numbers: {files})",
+                                          numbered(src)])) from None
+
     def __len__(self) -> int:
         return len(self._programs)

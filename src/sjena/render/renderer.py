@@ -36,7 +36,7 @@ from ..scene.model import (
     moves_since,
     world_boxes,
 )
-from . import normal_mapping
+from . import normal_mapping, visibility_buffer
 from .cascades import cascade_views
 from .culling import boxes_outside, frustum_planes
 from .lights import (
@@ -118,6 +118,28 @@ class AOV(enum.IntEnum):
             raise InputError(f"unknown aov {value!r}: expected one of {names}") from None
 
 
+class Pipeline(enum.Enum):
+    """How the camera pass finds and shades surfaces (the shadow maps are rasterised either way).
+
+    Both shade with the same code (shaders/forward/shade.glsl) and give the same images up to
+    rasterisation rounding at triangle edges; they differ in where the GPU spends its time."""
+
+    RASTER = "raster"  #: instanced draw calls through the graphics pipeline (the default)
+    COMPUTE = "compute"  #: a visibility buffer rasterised and shaded in compute shaders
+    #: (OpenGL 4.3; render/visibility_buffer.py): faster where the graphics pipeline is a small
+    #: part of the GPU (the H100), slower on llvmpipe
+
+    @classmethod
+    def parse(cls, value: str | Pipeline) -> Pipeline:
+        if isinstance(value, Pipeline):
+            return value
+        try:
+            return cls(str(value).lower())
+        except ValueError:
+            names = "|".join(m.value for m in cls)
+            raise InputError(f"unknown pipeline {value!r}: expected one of {names}") from None
+
+
 @dataclass(frozen=True)
 class RenderSettings:
     """Frame-wide switches (per-light shadow settings live on each light).
@@ -127,15 +149,18 @@ class RenderSettings:
         shadows: render and apply shadow maps (off: every light reaches everything in its cone).
         aov: what to output.
         aov_light: index of the light whose visibility the ``visibility`` AOV shows.
+        pipeline: how the camera pass runs (:class:`Pipeline`, or its name).
     """
 
     normal_mapping: bool = True
     shadows: bool = True
     aov: AOV = AOV.COLOR
     aov_light: int = 0
+    pipeline: Pipeline = Pipeline.RASTER
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "aov", AOV.parse(self.aov))
+        object.__setattr__(self, "pipeline", Pipeline.parse(self.pipeline))
 
 
 @dataclass
@@ -690,6 +715,7 @@ class Renderer:
         self._frame_clip: np.ndarray | None = None  # its clip_from_world (culling reuses it)
         self._plan: tuple | None = None  # (state, key, result) of the last shadow-view plan
         self._fullscreen_vaos: dict[int, moderngl.VertexArray] = {}
+        self._vis: visibility_buffer.VisibilityBuffer | None = None  # made on first use
         self.last_stats = FrameStats()
         self.last_views: list[ShadowView] = []
         self._light_views: dict[int, list[ShadowView]] = {}
@@ -698,15 +724,16 @@ class Renderer:
     # ----------------------------------------------------------------------------------------
     # public API
     def render(self, scene: Scene, size=(640, 480), aov: str | AOV = "color",
-               normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0
-               ) -> np.ndarray:
+               normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
+               pipeline: str | Pipeline = Pipeline.RASTER) -> np.ndarray:
         """Render ``scene`` and read it back.
 
         Returns (H, W, 3) uint8 sRGB for ``color``; float32 (H, W) for ``visibility``,
         ``depth`` and ``cascade``, (H, W, 3) for ``normal``. Row 0 is the top of the image;
         pixel (r, c) samples the camera ray through its centre (no multisampling).
+        ``pipeline``: see :class:`Pipeline`.
         """
-        settings = RenderSettings(normal_mapping, shadows, aov, aov_light)
+        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline)
         w, h = _check_size(size)
         with self._current():
             fbo = self._target(w, h, settings.aov is AOV.COLOR)
@@ -787,12 +814,13 @@ class Renderer:
         return stats
 
     def render_many(self, scene: Scene, cameras, size=(640, 480), aov: str | AOV = "color",
-                    normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0):
+                    normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
+                    pipeline: str | Pipeline = Pipeline.RASTER):
         """Render ``scene`` from each camera in turn, yielding arrays as :meth:`render` returns
         them, in order. Frames are pipelined: frame n is read back (asynchronously, into one of
         two pixel buffers) while frame n + 1 renders, so the GPU never waits for Python. Shadow
         maps of lights that did not change are rendered once."""
-        settings = RenderSettings(normal_mapping, shadows, aov, aov_light)
+        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline)
         w, h = _check_size(size)
         color = settings.aov is AOV.COLOR
         comps = 3 if color or settings.aov in (AOV.NORMAL, AOV.TANGENT) else 1
@@ -847,6 +875,8 @@ class Renderer:
         for prog in self._forward_programs.values():
             prog.release()
         self._forward_programs.clear()
+        if self._vis is not None:
+            self._vis.release()
         for fbo in self._targets.values():
             for a in [*fbo.color_attachments, fbo.depth_attachment]:
                 if a is not None:
@@ -1037,14 +1067,17 @@ class Renderer:
     def _forward_pass(self, fbo, scene, state, settings, static, camera_key, stats) -> None:
         ctx = self.ctx
         w, h = fbo.size
-        fbo.use()
-        ctx.viewport = (0, 0, w, h)
+        compute = settings.pipeline is Pipeline.COMPUTE
         if settings.aov is AOV.COLOR:
-            fbo.clear(*_srgb_background(tuple(scene.background)), 1.0, depth=1.0)
+            background = (*_srgb_background(tuple(scene.background)), 1.0)
         else:
-            background = -1.0 if settings.aov is AOV.CASCADE else 0.0
-            fbo.clear(background, background, background, 0.0, depth=1.0)
-        ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+            value = -1.0 if settings.aov is AOV.CASCADE else 0.0
+            background = (value, value, value, 0.0)
+        if not compute:
+            fbo.use()
+            ctx.viewport = (0, 0, w, h)
+            fbo.clear(*background, depth=1.0)
+            ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
 
         # The frame block changes only with the camera and the aspect ratio.
         frame_key = (camera_key, w, h)
@@ -1067,12 +1100,19 @@ class Renderer:
                  if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
             sampler.use(UNIT_MOMENT_ATLAS)
 
-        variant = (settings.aov, settings.aov_light, static, settings.normal_mapping)
+        variant = (settings.aov, settings.aov_light, static, settings.normal_mapping,
+                   settings.pipeline)
         programs = self._forward_programs
         # Frustum culling per group (one instanced draw), not per instance: see culling.py.
         drawn = state.visible_forward(frame_key, lambda: self._frame_clip)
         stats.culled += len(state.forward) - len(drawn)
-        for group in drawn:
+        if compute:
+            if self._vis is None:
+                self._vis = visibility_buffer.VisibilityBuffer(ctx, self.programs)
+            image = self._vis.output(fbo, settings.aov is not AOV.COLOR)
+            self._vis.rasterize(drawn, [self.resources.mesh(g.mesh) for g in drawn], (w, h),
+                                image, background)
+        for k, group in enumerate(drawn):
             cached = group.programs.get(variant)
             if cached is None:
                 cached = group.programs[variant] = self._forward_program(
@@ -1092,13 +1132,19 @@ class Renderer:
             else:
                 normal_mapping.bind_textures(prog, mat, self.resources, UNIT_NORMAL_MAP,
                                              settings.normal_mapping)
-            if group.mirrored:
-                ctx.front_face = "cw"
-            vao = group.vao(prog, self.resources.mesh(group.mesh))
-            vao.render(moderngl.TRIANGLES, instances=group.count)
-            if group.mirrored:
-                ctx.front_face = "ccw"
+            if compute:
+                self._vis.shade(prog, k, image)
+            else:
+                if group.mirrored:
+                    ctx.front_face = "cw"
+                vao = group.vao(prog, self.resources.mesh(group.mesh))
+                vao.render(moderngl.TRIANGLES, instances=group.count)
+                if group.mirrored:
+                    ctx.front_face = "ccw"
             stats.draw_calls += 1
+        if compute:
+            self._vis.finish()
+            self._vis.present(fbo, image)
 
     def _show_maps(self, fbo: moderngl.Framebuffer, light: int) -> None:
         """The shadow-map debug view (shaders/shadow_mapping/show_map.frag) into ``fbo``."""
@@ -1131,7 +1177,7 @@ class Renderer:
         once (groups keep both, so the per-frame cost does not include building define dicts).
         ``static``: the lights' :func:`~sjena.render.lights.static_info`; ``material``: the
         kind of material's :func:`~sjena.render.normal_mapping.material_defines`."""
-        key = (settings.aov, settings.aov_light, static, material)
+        key = (settings.aov, settings.aov_light, static, material, settings.pipeline)
         prog = self._forward_programs.get(key)
         if prog is not None:
             self._forward_programs.move_to_end(key)
@@ -1157,10 +1203,16 @@ class Renderer:
             **static_defines(static),
             **dict(material),
         }
-        prog = self.programs.build("forward/forward.vert", "forward/forward.frag", defines)
+        if settings.pipeline is Pipeline.COMPUTE:
+            visibility_buffer.check_supported(self.ctx)
+            prog = self.programs.build_compute("visibility_buffer/shade.comp", {
+                **defines, **visibility_buffer.SHADER_DEFINES,
+                "VB_OUT_FORMAT": visibility_buffer.out_format(settings.aov is not AOV.COLOR)})
+        else:
+            prog = self.programs.build("forward/forward.vert", "forward/forward.frag", defines)
         for name, binding in (("FrameBlock", FRAME_BINDING), ("LightBlock", LIGHT_BINDING),
                               ("ShadowBlock", SHADOW_BINDING)):
-            if name in prog:
+            if prog.get(name, None) is not None:
                 prog[name].binding = binding
         for name, unit in (("u_shadow_atlas", UNIT_SHADOW_ATLAS), ("u_color_map", UNIT_COLOR_MAP),
                            ("u_normal_map", UNIT_NORMAL_MAP), ("u_shadow_depth", UNIT_SHADOW_DEPTH),
@@ -1226,8 +1278,8 @@ class Renderer:
             max_w, max_h = self.ctx.info["GL_MAX_VIEWPORT_DIMS"]
             if w > max_w or h > max_h:
                 raise GPUError(f"size {w}x{h} exceeds this GPU's limit {max_w}x{max_h}")
-            attachment = (self.ctx.renderbuffer((w, h), 4) if color else
-                          self.ctx.renderbuffer((w, h), 4, dtype="f4"))
+            # Textures, not renderbuffers: the compute pipeline writes them as images.
+            attachment = self.ctx.texture((w, h), 4, dtype="f1" if color else "f4")
             fbo = self._targets[key] = self.ctx.framebuffer(
                 [attachment], self.ctx.depth_renderbuffer((w, h)))
         return fbo

@@ -1,0 +1,265 @@
+"""The compute pipeline's camera pass: a visibility buffer rasterised and shaded in compute shaders.
+
+``RenderSettings.pipeline = Pipeline.COMPUTE`` replaces the forward pass's draw calls with:
+
+1. ``clear.comp``: every pixel empty (depth 1, triangle id 0), the output at the background;
+2. per instanced group, ``raster_small.comp``: one invocation per triangle, which sets it up in
+   homogeneous coordinates (no clipping: Olano and Greer 1997) and walks its pixel box if that
+   is at most :data:`SMALL_TRIANGLE_SPAN` pixels a side; larger triangles are listed, and
+   ``raster_large.comp`` (an indirect dispatch, one workgroup per listed triangle and row slice)
+   spreads each over many invocations. This pass keeps each pixel's nearest depth (atomicMin);
+3. the same two again, writing the id of the triangle at exactly that depth (atomicMax on ties,
+   so the image does not depend on scheduling);
+4. per group, ``shade.comp``: each pixel of the group's triangles interpolates the vertex
+   attributes with exact perspective-correct barycentrics and analytic screen derivatives, and
+   calls the same ``forward/shade.glsl`` as the raster pass's fragment shader: normal mapping,
+   lights, shadow filters and every AOV are one code.
+
+Why: on GPUs whose graphics pipeline is a small part of the chip the raster path is bound by
+fixed-function work and the fragment stage. The H100 runs vertex and fragment shaders on a few of
+its SMs (NVIDIA H100 Tensor Core GPU Architecture whitepaper, 2022); its compute work runs on all
+132. The probe (benchmarks/gpu_probe.py) measured the same arithmetic 32x faster as a compute
+shader than as a fragment shader there. On llvmpipe both run on the same CPU cores and the
+raster pipeline is the faster one: that is why this is a setting, not the default.
+
+The shadow maps are still rendered by the raster depth pass (they are cached while their light
+and casters keep still), and the target's depth buffer is not written.
+"""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from ..errors import GPUError
+from ..gpu.resources import VERTEX_FORMAT
+
+#: Triangles whose pixel box spans more than this many pixels a side are rasterised by a
+#: workgroup each (raster_large.comp) instead of by their own invocation: one invocation walking
+#: a big box would keep its whole warp waiting.
+SMALL_TRIANGLE_SPAN = 16
+#: Row slices each large triangle is split into (the large path's dispatch y): a triangle
+#: covering the screen keeps this many workgroups busy.
+LARGE_TRIANGLE_SLICES = 32
+RASTER_GROUP_SIZE = 64  #: invocations (triangles) per workgroup of the small path
+LARGE_GROUP_SIZE = 64  #: invocations per workgroup of the large path (side by side on a row)
+TILE = 8  #: pixels a side of the clear and shading workgroups
+MAX_DISPATCH_GROUPS = 65535  #: per dispatch dimension (the GL 4.3 minimum, all drivers)
+
+#: Storage-buffer bindings and image units the shaders use.
+BINDINGS = {"VB_VERTICES": 0, "VB_INDICES": 1, "VB_INSTANCES": 2, "VB_LARGE": 3,
+            "VB_DISPATCH": 4}
+IMAGES = {"VB_IMAGE_DEPTH": 0, "VB_IMAGE_ID": 1, "VB_IMAGE_OUT": 2}
+PASS_DEPTH, PASS_ID = 0, 1
+VERTEX_FLOATS = sum(int(f[:-1]) for f in VERTEX_FORMAT.split())
+#: The compute pipeline needs compute shaders, storage buffers and image atomics: OpenGL 4.3.
+MIN_GL_VERSION = 430
+
+#: The defines every visibility-buffer shader is built with.
+SHADER_DEFINES = {
+    **BINDINGS, **IMAGES,
+    "VB_PASS_DEPTH": PASS_DEPTH, "VB_PASS_ID": PASS_ID,
+    "VB_VERTEX_FLOATS": f"{VERTEX_FLOATS}u",
+    "VB_SMALL_SPAN": SMALL_TRIANGLE_SPAN,
+    "VB_RASTER_GROUP": RASTER_GROUP_SIZE,
+    "VB_LARGE_GROUP": LARGE_GROUP_SIZE,
+    "VB_TILE": TILE,
+}
+
+
+def out_format(float_output: bool) -> str:
+    """The output image's GLSL format qualifier: uint8 colour, or float32 AOVs."""
+    return "rgba32f" if float_output else "rgba8"
+
+
+def check_supported(ctx: moderngl.Context) -> None:
+    if ctx.version_code < MIN_GL_VERSION:
+        v = ctx.version_code
+        raise GPUError(f"pipeline 'compute' needs OpenGL 4.3 (compute shaders, image atomics); "
+                       f"this context is {v // 100}.{v % 100 // 10}: use pipeline 'raster'")
+
+
+def _uniform(cs: moderngl.ComputeShader, name: str, value) -> None:
+    """Set a uniform the compiler kept (a pass variant may not use it)."""
+    member = cs.get(name, None)
+    if member is not None:
+        member.value = value
+
+
+def _grid(groups: int) -> tuple[int, int]:
+    """A 2D dispatch of at least ``groups`` workgroups within the per-dimension limit."""
+    x = min(max(groups, 1), MAX_DISPATCH_GROUPS)
+    return x, -(-groups // x)
+
+
+class VisibilityBuffer:
+    """The visibility images of one target size and the programs that fill them (one per
+    renderer; the shading programs are the renderer's, one per forward variant)."""
+
+    def __init__(self, ctx: moderngl.Context, programs):
+        check_supported(ctx)
+        self.ctx = ctx
+        self._programs = programs
+        self._size: tuple[int, int] | None = None
+        self._depth: moderngl.Texture | None = None
+        self._id: moderngl.Texture | None = None
+        self._large: moderngl.Buffer | None = None
+        self._dispatch: moderngl.Buffer | None = None
+        self._dispatch_reset = b""
+        self._out: dict[bool, tuple] = {}  # float output -> (texture, framebuffer) for blits
+        self.ranges: list[tuple] = []  # (group, mesh, id base, triangles) of the last frame
+        self._cs: dict[tuple, moderngl.ComputeShader] = {}
+
+    def _program(self, path: str, **defines) -> moderngl.ComputeShader:
+        # Looked up here first: the program cache builds and sorts a key, five times a frame.
+        key = (path, *defines.items())
+        cs = self._cs.get(key)
+        if cs is None:
+            cs = self._cs[key] = self._programs.compute(f"visibility_buffer/{path}",
+                                                        {**SHADER_DEFINES, **defines})
+        return cs
+
+    def _ensure(self, w: int, h: int) -> None:
+        if self._size == (w, h):
+            return
+        for tex in (self._depth, self._id):
+            if tex is not None:
+                tex.release()
+        self._depth = self.ctx.texture((w, h), 1, dtype="u4")
+        self._id = self.ctx.texture((w, h), 1, dtype="u4")
+        self._release_out()
+        self._size = (w, h)
+
+    def _release_out(self) -> None:
+        for tex, fbo in self._out.values():
+            fbo.release()
+            tex.release()
+        self._out.clear()
+
+    def output(self, fbo: moderngl.Framebuffer, float_output: bool) -> moderngl.Texture:
+        """The image the shading writes: ``fbo``'s own colour texture when it is one in the
+        output's format (the renderer's targets), else an internal one that :meth:`present`
+        copies into ``fbo`` (a window's framebuffer)."""
+        attachment = fbo.color_attachments[0] if fbo.color_attachments else None
+        dtype = "f4" if float_output else "f1"
+        if isinstance(attachment, moderngl.Texture) and attachment.components == 4 and \
+                attachment.dtype == dtype and attachment.size == fbo.size:
+            return attachment
+        out = self._out.get(float_output)
+        if out is None:
+            tex = self.ctx.texture(fbo.size, 4, dtype=dtype)
+            out = self._out[float_output] = (tex, self.ctx.framebuffer([tex]))
+        return out[0]
+
+    def present(self, fbo: moderngl.Framebuffer, image: moderngl.Texture) -> None:
+        """Copy the shaded image into ``fbo`` if it was not drawn there directly."""
+        for tex, own in self._out.values():
+            if tex is image:
+                self.ctx.copy_framebuffer(fbo, own)
+
+    def rasterize(self, groups: list, meshes: list, size: tuple[int, int],
+                  image: moderngl.Texture, background: tuple) -> None:
+        """Clear, then fill the depth and id images with ``groups`` (instanced forward groups;
+        ``meshes``: their MeshGPU). Records each group's id range for :meth:`shade`."""
+        ctx = self.ctx
+        w, h = size
+        self._ensure(w, h)
+        fmt = out_format(image.dtype == "f4")
+        self._depth.bind_to_image(IMAGES["VB_IMAGE_DEPTH"], read=True, write=True)
+        self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=True)
+        image.bind_to_image(IMAGES["VB_IMAGE_OUT"], read=False, write=True)
+        clear = self._program("clear.comp", VB_OUT_FORMAT=fmt)
+        clear["u_size"].value = (w, h)
+        clear["u_background"].value = tuple(background)
+        clear.run(-(-w // TILE), -(-h // TILE))
+
+        # Ids count from 1 (0: empty) over the groups' triangles, in draw order.
+        ranges, base = [], 0
+        for group, mesh in zip(groups, meshes, strict=True):
+            triangles = mesh.index_count // 3
+            # Each group's large-triangle list has room for all its triangles.
+            ranges.append((group, mesh, base, base, triangles))
+            base += triangles * group.count
+        if base >= 2 ** 32 - 1:
+            raise GPUError(f"pipeline 'compute': {base} triangles in one frame exceed the "
+                           "visibility buffer's 32-bit ids; use pipeline 'raster'")
+        self.ranges = []
+        if not ranges:
+            return
+        self._ensure_lists(base, len(ranges))
+        self._dispatch.write(self._dispatch_reset[:16 * len(ranges)])
+        self._large.bind_to_storage_buffer(BINDINGS["VB_LARGE"])
+        self._dispatch.bind_to_storage_buffer(BINDINGS["VB_DISPATCH"])
+        ctx.memory_barrier()  # the clear's stores before the depth tests' loads
+        for vb_pass in (PASS_DEPTH, PASS_ID):
+            small = self._program("raster_small.comp", VB_PASS=vb_pass)
+            large_cs = self._program("raster_large.comp", VB_PASS=vb_pass)
+            for k, (group, mesh, id_base, large_offset, triangles) in enumerate(ranges):
+                self._bind_group(group, mesh)
+                self._set_group(small, group, triangles, id_base, (w, h))
+                _uniform(small, "u_large_offset", large_offset)
+                _uniform(small, "u_group", k)
+                small.run(*_grid(-(-triangles * group.count // RASTER_GROUP_SIZE)))
+            # The listed triangles and their counts (the indirect dispatches) written above.
+            ctx.memory_barrier()
+            for k, (group, mesh, id_base, large_offset, triangles) in enumerate(ranges):
+                self._bind_group(group, mesh)
+                self._set_group(large_cs, group, triangles, id_base, (w, h))
+                _uniform(large_cs, "u_large_offset", large_offset)
+                large_cs.run_indirect(self._dispatch, 16 * k)
+            ctx.memory_barrier()  # every depth before the id pass compares with it
+        self.ranges = [(group, mesh, id_base, triangles)
+                       for group, mesh, id_base, _, triangles in ranges]
+
+    def _ensure_lists(self, large: int, groups: int) -> None:
+        need = max(4 * large, 4)
+        if self._large is None or self._large.size < need:
+            if self._large is not None:
+                self._large.release()
+            self._large = self.ctx.buffer(reserve=need)
+        if self._dispatch is None or self._dispatch.size < 16 * groups:
+            if self._dispatch is not None:
+                self._dispatch.release()
+            # (count, slices, 1, pad) per group: the large path's indirect dispatch.
+            self._dispatch_reset = np.tile(np.array([0, LARGE_TRIANGLE_SLICES, 1, 0], np.uint32),
+                                           max(groups, 1)).tobytes()
+            self._dispatch = self.ctx.buffer(self._dispatch_reset)
+
+    @staticmethod
+    def _bind_group(group, mesh) -> None:
+        mesh.vbo.bind_to_storage_buffer(BINDINGS["VB_VERTICES"])
+        mesh.ibo.bind_to_storage_buffer(BINDINGS["VB_INDICES"])
+        group.buffer.bind_to_storage_buffer(BINDINGS["VB_INSTANCES"])
+
+    @staticmethod
+    def _set_group(cs, group, triangles: int, id_base: int, size) -> None:
+        for name, value in (("u_triangles", triangles), ("u_instances", group.count),
+                            ("u_row_floats", group.row_bytes // 4), ("u_id_base", id_base),
+                            ("u_front_sign", -1.0 if group.mirrored else 1.0), ("u_size", size)):
+            _uniform(cs, name, value)
+
+    def shade(self, cs: moderngl.ComputeShader, k: int, image: moderngl.Texture) -> None:
+        """Shade the pixels of the ``k``-th group of the last :meth:`rasterize` with ``cs``
+        (its forward variant's shading program, uniforms and textures already bound)."""
+        group, mesh, id_base, triangles = self.ranges[k]
+        if k == 0:
+            self.ctx.memory_barrier()  # the ids, before any shading reads them
+            self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=False)
+            image.bind_to_image(IMAGES["VB_IMAGE_OUT"], read=False, write=True)
+        self._bind_group(group, mesh)
+        w, h = self._size
+        self._set_group(cs, group, triangles, id_base, (w, h))
+        cs.run(-(-w // TILE), -(-h // TILE))
+
+    def finish(self) -> None:
+        """Make the shaded image visible to what reads it next (a blit, a readback, a
+        texture fetch)."""
+        self.ctx.memory_barrier()
+
+    def release(self) -> None:
+        for obj in (self._depth, self._id, self._large, self._dispatch):
+            if obj is not None:
+                obj.release()
+        self._release_out()
+        self._depth = self._id = self._large = self._dispatch = None
+        self._size = None

@@ -1,0 +1,89 @@
+#version 430 core
+// Visibility buffer, shading: each pixel whose id belongs to this group's draw fetches its
+// triangle, interpolates what forward.vert would have output with the pixel's perspective-
+// correct barycentrics, and differentiates them analytically: the barycentrics of the
+// neighbouring pixel centres on the triangle's plane give exact screen derivatives, which the
+// fragment stage would approximate by differences over a 2x2 quad (Burns and Hunt, "The
+// visibility buffer: a cache-friendly approach to deferred shading", JCGT 2(2), 2013; Schied
+// and Dachsbacher, "Deferred attribute interpolation for memory-efficient deferred shading",
+// HPG 2015). Then forward/shade.glsl shades it, as it does every fragment of the raster pass.
+layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;
+#define SHADE_PIXEL (vec2(gl_GlobalInvocationID.xy) + 0.5)
+#include "../forward/shade.glsl"
+#include "triangle.glsl"
+
+layout(r32ui, binding = VB_IMAGE_ID) readonly uniform uimage2D u_vis_id;
+layout(VB_OUT_FORMAT, binding = VB_IMAGE_OUT) writeonly uniform image2D u_out;
+
+// Barycentrics of the triangle's plane at a pixel centre. Off the triangle they extrapolate it;
+// `valid` is false where that point lies behind the eye.
+vec3 plane_barycentrics(Triangle t, vec2 window_xy, out bool valid) {
+    vec3 e = triangle_e(t, window_xy);
+    float sum = e.x + e.y + e.z;
+    valid = sum > 0.0;
+    return e / (valid ? sum : 1.0);
+}
+
+// The change of the barycentrics one pixel along `step`: forward, or backward where the forward
+// neighbour's point on the plane is behind the eye.
+vec3 barycentric_step(Triangle t, vec2 p, vec3 b, vec2 step) {
+    bool valid;
+    vec3 ahead = plane_barycentrics(t, p + step, valid);
+    if (valid) return ahead - b;
+    vec3 behind = plane_barycentrics(t, p - step, valid);
+    return valid ? b - behind : vec3(0.0);
+}
+
+vec2 vertex_uv(uint v) { return vec2(vertex_float(v, 6u), vertex_float(v, 7u)); }
+vec4 vertex_tangent(uint v) { return vec4(vertex_vec3(v, 8u), vertex_float(v, 11u)); }
+float instance_float(uint instance, uint k) { return vb_instances[instance * u_row_floats + k]; }
+vec3 instance_vec3(uint instance, uint k) {
+    return vec3(instance_float(instance, k), instance_float(instance, k + 1u),
+                instance_float(instance, k + 2u));
+}
+
+void main() {
+    ivec2 ij = ivec2(gl_GlobalInvocationID.xy);
+    if (any(greaterThanEqual(ij, u_size))) return;
+    uint id = imageLoad(u_vis_id, ij).x;
+    if (id <= u_id_base || id - u_id_base > u_instances * u_triangles) return;
+    uint local = id - u_id_base - 1u;
+    uint instance = local / u_triangles, tri = local % u_triangles;
+    Triangle t;
+    setup_triangle(instance, tri, t);  // it passed in the raster pass, so it does here
+    vec2 p = SHADE_PIXEL;
+    bool valid;
+    vec3 b = plane_barycentrics(t, p, valid);
+    vec3 db_dx = barycentric_step(t, p, b, vec2(1.0, 0.0));
+    vec3 db_dy = barycentric_step(t, p, b, vec2(0.0, 1.0));
+    uvec3 v = t.vertex;
+
+    // forward.vert's transforms, applied to the interpolated object-space values (they are
+    // linear, so this equals interpolating the transformed vertices).
+    mat4 world_from_object4 = world_from_object(instance);
+    mat3 m = mat3(world_from_object4);
+    float mirror = determinant(m) < 0.0 ? -1.0 : 1.0;
+    mat3 normal_from_object = mirror * mat3(cross(m[1], m[2]), cross(m[2], m[0]),
+                                            cross(m[0], m[1]));
+    mat3 positions_os = mat3(vertex_vec3(v.x, 0u), vertex_vec3(v.y, 0u), vertex_vec3(v.z, 0u));
+    mat3 normals_os = mat3(vertex_vec3(v.x, 3u), vertex_vec3(v.y, 3u), vertex_vec3(v.z, 3u));
+    mat3x2 uvs = mat3x2(vertex_uv(v.x), vertex_uv(v.y), vertex_uv(v.z));
+    mat3x4 tangents_os = mat3x4(vertex_tangent(v.x), vertex_tangent(v.y), vertex_tangent(v.z));
+    vec2 uv_scale = vec2(instance_float(instance, 26u), instance_float(instance, 27u));
+
+    Fragment f;
+    f.position_ws = (world_from_object4 * vec4(positions_os * b, 1.0)).xyz;
+    f.normal_ws = normal_from_object * (normals_os * b);
+    vec4 tangent_os = tangents_os * b;
+    f.tangent_ws = vec4(m * tangent_os.xyz, tangent_os.w * mirror);
+    f.uv = (uvs * b) * uv_scale;
+    f.dp_dx_ws = m * (positions_os * db_dx);
+    f.dp_dy_ws = m * (positions_os * db_dy);
+    f.duv_dx = (uvs * db_dx) * uv_scale;
+    f.duv_dy = (uvs * db_dy) * uv_scale;
+    f.normal_from_object = normal_from_object;
+    f.ambient_shininess = vec4(instance_vec3(instance, 16u), instance_float(instance, 19u));
+    f.diffuse = instance_vec3(instance, 20u);
+    f.specular = instance_vec3(instance, 23u);
+    imageStore(u_out, ij, shade(f));
+}

@@ -1,0 +1,177 @@
+"""The compute pipeline (render/visibility_buffer.py) against exact ray casting (embree), the
+shadow-quality targets and analytic normals; and where it must agree with the raster pipeline
+(same shading code), with tolerances for rasterisation rounding at triangle edges."""
+
+import dataclasses
+
+import moderngl
+import numpy as np
+import pytest
+
+from sjena import Camera, Material, Renderer
+from sjena.errors import GPUError, InputError
+from sjena.reference import raycast as rc
+from sjena.render import visibility_buffer as vb
+from sjena.render.renderer import Pipeline, RenderSettings
+from sjena.scene import transforms as tf
+from sjena.scene.builtin import cubes, shadows
+from tests.test_reference import box_scene
+
+W, H = 1920, 1080
+
+
+def _view_depth(scene, ref, w, h):
+    view = scene.camera.view_from_world()
+    p = ref["position_ws"].reshape(h, w, 3)
+    return -(p @ view[2, :3] + view[2, 3])
+
+
+def _check_depth(renderer, scene, w, h, coverage=0.999):
+    """The compute pipeline's depth AOV against ray-cast hits: same pixels covered, same view
+    depth away from silhouettes."""
+    ref = rc.visibility(scene, w, h)
+    depth = renderer.render(scene, (w, h), aov="depth", pipeline="compute")
+    hit = ref["hit"]
+    assert ((depth > 0) == hit).mean() > coverage
+    both = hit & (depth > 0) & ~rc.silhouette_mask(ref["object_id"])
+    assert both.sum() > 0.2 * w * h
+    want = _view_depth(scene, ref, w, h)
+    err = np.abs(depth[both] - want[both])
+    assert err.max() < 1e-4 * want[both].max(), err.max()
+    return ref, depth
+
+
+def test_depth_matches_ray_casting_on_shadows(renderer):
+    _check_depth(renderer, shadows(), 640, 360)
+
+
+def test_triangles_crossing_the_eye_plane_need_no_clipping(renderer):
+    """A camera just above the ground, looking along it: the ground's two triangles have
+    vertices behind the eye, which homogeneous rasterisation handles without clipping (the
+    large path, whole-target box)."""
+    cam = Camera(eye=(0.0, 0.3, 0.0), target=(1.0, 0.25, 1.0), fov_y_deg=60, near=0.05)
+    scene = box_scene(camera=cam)
+    ref, depth = _check_depth(renderer, scene, 320, 240)
+    assert ref["hit"].mean() > 0.4  # the ground fills the lower part
+
+
+def test_mirrored_instances_face_the_right_way(renderer):
+    """A node scaled by -1 in x mirrors its triangles' winding: the compute pass must flip its
+    back-face test as the raster pass flips glFrontFace, else the box shows its inside."""
+    scene = box_scene()
+    scene.nodes[1].transform = tf.translation((0, 1.5, 0)) @ tf.scaling((-1.0, 1.0, 1.0))
+    _check_depth(renderer, scene, 320, 240)
+    ref = rc.visibility(scene, 320, 240)
+    n = renderer.render(scene, (320, 240), aov="normal", normal_mapping=False,
+                        pipeline="compute")
+    both = ref["hit"] & ~rc.silhouette_mask(ref["object_id"])
+    cos = np.einsum("ij,ij->i", n[both], ref["normal_ws"][both])
+    assert np.percentile(cos, 0.1) > 0.9999  # analytic interpolation, exact normals
+
+
+@pytest.fixture(scope="module")
+def shadows_reference():
+    ref = rc.visibility(shadows(), W, H)
+    return ref, rc.scored_mask(ref, n_dot_l_min=0.1)
+
+
+@pytest.mark.parametrize("filter, limits", [
+    # The raster pipeline's limits (test_shadows_reference.py): the same shading code, so the
+    # same quality.
+    ("hard", {"acne": 0.0005, "leak": 0.001, "outline_error": 0.05}),
+    ("pcf", {"acne": 0.005, "leak": 0.002, "outline_error": 0.1}),
+])
+def test_shadow_targets_hold_in_the_compute_pipeline(renderer, shadows_reference, filter,
+                                                     limits):
+    ref, mask = shadows_reference
+    scene = shadows()
+    for light in scene.lights:
+        light.shadow = dataclasses.replace(light.shadow, filter=filter, map_size=2048)
+    vis = renderer.render(scene, (W, H), aov="visibility", pipeline="compute")
+    m = rc.shadow_metrics(vis, ref["visibility"], mask)
+    assert m["boundary_pixels"] > 3000
+    for key, limit in limits.items():
+        assert m[key] < limit, m
+
+
+@pytest.mark.parametrize("scene_fn, aov", [
+    (shadows, "color"), (shadows, "normal"), (shadows, "tangent"), (shadows, "shadow_depth"),
+    (cubes, "color"), (cubes, "visibility"),
+])
+def test_agrees_with_the_raster_pipeline(renderer, scene_fn, aov):
+    """Every AOV runs the same shade() in both pipelines. They differ where the two
+    rasterisers round differently at triangle edges, and where texture lookups use the
+    analytic derivatives instead of the quad's differences (a slightly different mip level)."""
+    scene = scene_fn()
+    a = renderer.render(scene, (320, 240), aov=aov).astype(np.float64)
+    b = renderer.render(scene, (320, 240), aov=aov, pipeline="compute").astype(np.float64)
+    assert a.shape == b.shape
+    d = np.abs(a - b).reshape(240, 320, -1).max(axis=2)
+    tol = 3.0 if aov == "color" else 0.02
+    assert (d > tol).mean() < 0.002, (d > tol).mean()
+    assert np.median(d) <= (1.0 if aov == "color" else 1e-4)
+
+
+def test_deterministic_and_into_any_framebuffer(renderer):
+    """Ties in depth go to the larger triangle id, so repeated frames are bit-identical; a
+    framebuffer whose colour is a renderbuffer (a window's, say) gets the image by a copy."""
+    scene = cubes()
+    a = renderer.render(scene, (200, 150), pipeline="compute")
+    assert np.array_equal(a, renderer.render(scene, (200, 150), pipeline="compute"))
+    ctx = renderer.ctx
+    with renderer._current():
+        fbo = ctx.framebuffer([ctx.renderbuffer((200, 150), 4)], ctx.depth_renderbuffer((200, 150)))
+    renderer.render_to(fbo, scene, RenderSettings(pipeline=Pipeline.COMPUTE))
+    with renderer._current():
+        raw = np.frombuffer(fbo.read(components=3, alignment=1), np.uint8).reshape(150, 200, 3)
+        fbo.release()
+    assert np.array_equal(raw[::-1], a)
+
+
+def test_large_and_small_triangles_both_drawn(renderer):
+    """A quad filling the view (large path) behind many small cubes (small path), at a size
+    where the cubes' boxes stay under SMALL_TRIANGLE_SPAN pixels."""
+    scene = box_scene(camera=Camera(eye=(0, 9, 0.01), target=(0, 0, 0), fov_y_deg=70))
+    box = scene.nodes[1]
+    box.transform = tf.translation((0, 0.2, 0)) @ tf.scaling((0.1, 0.1, 0.1))
+    box.instances = np.array([tf.translation((x, 0, z)) for x in np.linspace(-3, 3, 7)
+                              for z in np.linspace(-3, 3, 7)])
+    _check_depth(renderer, scene, 160, 160)
+
+
+def test_pipeline_names_and_old_contexts():
+    assert Pipeline.parse("Compute") is Pipeline.COMPUTE
+    with pytest.raises(InputError, match="unknown pipeline 'vulkan': expected one of "
+                                          "raster|compute"):
+        RenderSettings(pipeline="vulkan")
+
+    class OldContext:
+        version_code = 410
+
+    with pytest.raises(GPUError, match=r"needs OpenGL 4.3 .* this context is 4.1: use "
+                                       r"pipeline 'raster'"):
+        vb.check_supported(OldContext())
+
+
+def test_release_frees_the_visibility_images():
+    r = Renderer()
+    scene = cubes()
+    r.render(scene, (64, 48), pipeline="compute")
+    images = (r._vis._depth, r._vis._id)
+    r.release()
+    assert all(isinstance(t, moderngl.Texture) for t in images)
+    assert r._vis._depth is None and r._vis._id is None
+
+
+def test_material_values_reach_the_shading():
+    """Per-instance colours travel in the group's rows: two instances of one mesh with
+    different diffuse colours shade differently in the compute pass as in the raster one."""
+    r = Renderer()
+    scene = box_scene()
+    scene.nodes[0].material = Material(diffuse=(0.9, 0.1, 0.1))
+    a = r.render(scene, (160, 120))
+    b = r.render(scene, (160, 120), pipeline="compute")
+    red = a[..., 0].astype(int) - a[..., 1]
+    assert (red > 40).mean() > 0.2
+    assert np.abs(a.astype(int) - b).max(axis=2).mean() < 0.5
+    r.release()
