@@ -171,6 +171,8 @@ def _measure_builtin(r, scene, size, cfg: Config, extras: bool) -> dict:
         out[label] = {"fps": count / dt, "frames": count, **_stats_summary(stats)}
 
     many("render_many", cams)
+    if r.ctx.version_code >= 430:
+        many("render_many_compute", cams, pipeline="compute")
     stats = []
     original = scene.camera
     t = time.perf_counter()
@@ -434,10 +436,14 @@ def bench_many(cfg: Config) -> dict:
     timed to ctx.finish(). Rows: spot (camera orbiting, map cached), spot with the map
     re-rendered every frame (light nudged), sun with 4 cascades (re-rendered every frame as the
     camera moves)."""
+    from sjena.render.renderer import RenderSettings
+
     r = _renderer()
     w, h = cfg.many_size
     with r._current():
-        fbo = r.ctx.framebuffer([r.ctx.renderbuffer((w, h), 4)], r.ctx.depth_renderbuffer((w, h)))
+        # A texture, as Renderer.render's targets: the compute pipeline writes it as an image.
+        fbo = r.ctx.framebuffer([r.ctx.texture((w, h), 4)], r.ctx.depth_renderbuffer((w, h)))
+        compute = r.ctx.version_code >= 430
     out = {"gpu": r.info.renderer, "size": _sz(cfg.many_size), "counts": {}}
     counts = cfg.many_counts
     if "llvmpipe" in r.info.renderer.lower() and not cfg.quick and not cfg.many_counts_given:
@@ -463,17 +469,22 @@ def bench_many(cfg: Config) -> dict:
             spf = _calibrate(lambda scene=scene: _frame(r, fbo, scene), 1)
             frames = common.frame_budget(spf, cfg.budget_s, 3, cfg.max_frames)
             cams = common.orbit(scene.camera, frames, turns=0.125)
-            modes = [("map_cached", False)] if light == "spot" else [("cascades_every_frame",
-                                                                      False)]
+            raster, compute_pipeline = RenderSettings(), RenderSettings(pipeline="compute")
+            modes = [("map_cached", False, raster)] if light == "spot" else [
+                ("cascades_every_frame", False, raster)]
             if light == "spot":
-                modes.append(("map_every_frame", True))
-            for label, nudge in modes:
+                modes.append(("map_every_frame", True, raster))
+            if compute:
+                modes.append((f"{modes[0][0]}_compute", False, compute_pipeline))
+            for label, nudge, settings in modes:
+                if settings is compute_pipeline:
+                    _frame(r, fbo, scene, settings)  # compile outside the timing
                 stats, times = [], []
                 seq = _jitter(scene.lights[0], cams) if nudge else iter(cams)
                 for cam in seq:
                     scene.camera = cam
                     t = time.perf_counter()
-                    stats.append(r.render_to(fbo, scene))
+                    stats.append(r.render_to(fbo, scene, settings))
                     with r._current():
                         r.ctx.finish()
                     times.append(time.perf_counter() - t)
@@ -784,8 +795,8 @@ def ratios(results: dict, cfg: Config) -> dict:
         raw = _get(results, "raw", "sizes", size, "two_pass", "fps")
         pyr = _get(results, "pyrender", "sizes", size, "fps")
         row = {}
-        for label in ("render_many", "render", "render_many_map_every_frame",
-                      "render_many_no_normal_map"):
+        for label in ("render_many", "render_many_compute", "render",
+                      "render_many_map_every_frame", "render_many_no_normal_map"):
             fps = _get(sj, label, "fps")
             row[f"{label}/raw"] = _ratio(fps, raw)
             row[f"{label}/pyrender"] = _ratio(fps, pyr)
@@ -808,8 +819,15 @@ def targets(results: dict, rat: dict, gpu: str) -> list[dict]:
         ("H100", "shadows 1920x1080, map re-rendered every frame: GPU ms < 0.25",
          _get(results, "shadows", "sizes", "1920x1080", "render_many_map_every_frame",
               "gpu_ms"), "<", 0.25, "ms"),
+        ("H100", "shadows 1920x1080, compute pipeline: GPU ms per frame < 0.25",
+         _get(results, "shadows", "sizes", "1920x1080", "render_many_compute", "gpu_ms"), "<",
+         0.25, "ms"),
         ("H100", "100k shadowed cubes 1920x1080, spot (map cached): >= 240 fps",
          _get(many, "spot_map_cached", "fps"), ">=", 240.0, "fps"),
+        ("H100", "100k shadowed cubes 1920x1080, spot (map cached), compute pipeline: "
+         ">= 240 fps", _get(many, "spot_map_cached_compute", "fps"), ">=", 240.0, "fps"),
+        ("H100", "100k shadowed cubes 1920x1080, sun 4 cascades, compute pipeline: >= 240 fps",
+         _get(many, "sun_cascades_every_frame_compute", "fps"), ">=", 240.0, "fps"),
         ("H100", "100k shadowed cubes 1920x1080, spot (map every frame): >= 240 fps",
          _get(many, "spot_map_every_frame", "fps"), ">=", 240.0, "fps"),
         ("H100", "100k shadowed cubes 1920x1080, sun 4 cascades: >= 240 fps",
@@ -866,6 +884,8 @@ def format_report(rep: dict, cfg: Config) -> str:
             continue
         for size, d in res[name]["sizes"].items():
             for label, text in (("render_many", "render_many, readback (map cached)"),
+                                ("render_many_compute",
+                                 "render_many, compute pipeline, readback (map cached)"),
                                 ("render", "render() per frame, readback"),
                                 ("render_many_map_every_frame",
                                  "render_many, map re-rendered every frame"),
@@ -889,7 +909,10 @@ def format_report(rep: dict, cfg: Config) -> str:
         for n, d in res["many"]["counts"].items():
             for label, text in (("spot_map_cached", "spot, map cached"),
                                 ("spot_map_every_frame", "spot, map every frame"),
-                                ("sun_cascades_every_frame", "sun, 4 cascades every frame")):
+                                ("spot_map_cached_compute", "spot, map cached, compute pipeline"),
+                                ("sun_cascades_every_frame", "sun, 4 cascades every frame"),
+                                ("sun_cascades_every_frame_compute",
+                                 "sun, 4 cascades every frame, compute pipeline")):
                 if label in d:
                     x = d[label]
                     row("many", f"N={int(n):,} {res['many']['size']} {text}", x["fps"],
