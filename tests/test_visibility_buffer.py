@@ -137,6 +137,14 @@ def test_large_and_small_triangles_both_drawn(renderer):
     box.instances = np.array([tf.translation((x, 0, z)) for x in np.linspace(-3, 3, 7)
                               for z in np.linspace(-3, 3, 7)])
     _check_depth(renderer, scene, 160, 160)
+    # Which path each group took: the large path's indirect dispatches (count, rows, 1).
+    vis = renderer._vis
+    with renderer._current():
+        dispatch = np.frombuffer(vis._dispatch.read(), np.uint32).reshape(-1, 4)
+    listed = {g.mesh.name: tuple(dispatch[k, :2]) for k, (g, *_) in enumerate(vis.ranges)}
+    assert listed["box"] == (0, 0)  # 49 boxes of a few pixels: all on the small path
+    count, rows = listed["ground"]
+    assert count == 2 and rows > 100  # the two halves of the quad: one row per workgroup
 
 
 def test_pipeline_names_and_old_contexts():

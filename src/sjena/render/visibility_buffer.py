@@ -6,8 +6,9 @@
 2. per instanced group, ``raster_small.comp``: one invocation per triangle, which sets it up in
    homogeneous coordinates (no clipping: Olano and Greer 1997) and walks its pixel box if that
    is at most :data:`SMALL_TRIANGLE_SPAN` pixels a side; larger triangles are listed, and
-   ``raster_large.comp`` (an indirect dispatch, one workgroup per listed triangle and row slice)
-   spreads each over many invocations. This pass keeps each pixel's nearest depth (atomicMin);
+   ``raster_large.comp`` (an indirect dispatch, one workgroup per listed triangle and row of its
+   box) spreads each over many invocations. This pass keeps each pixel's nearest depth
+   (atomicMin);
 3. the same two again, writing the id of the triangle at exactly that depth (atomicMax on ties,
    so the image does not depend on scheduling);
 4. per group, ``shade.comp``: each pixel of the group's triangles interpolates the vertex
@@ -38,11 +39,8 @@ from ..gpu.resources import VERTEX_FORMAT
 #: workgroup each (raster_large.comp) instead of by their own invocation: one invocation walking
 #: a big box would keep its whole warp waiting.
 SMALL_TRIANGLE_SPAN = 16
-#: Row slices each large triangle is split into (the large path's dispatch y): a triangle
-#: covering the screen keeps this many workgroups busy.
-LARGE_TRIANGLE_SLICES = 32
 RASTER_GROUP_SIZE = 64  #: invocations (triangles) per workgroup of the small path
-LARGE_GROUP_SIZE = 64  #: invocations per workgroup of the large path (side by side on a row)
+LARGE_GROUP_SIZE = 256  #: invocations per workgroup (one row) of the large path
 TILE = 8  #: pixels a side of the clear and shading workgroups
 MAX_DISPATCH_GROUPS = 65535  #: per dispatch dimension (the GL 4.3 minimum, all drivers)
 
@@ -212,7 +210,7 @@ class VisibilityBuffer:
                        for group, mesh, id_base, _, triangles in ranges]
 
     def _ensure_lists(self, large: int, groups: int) -> None:
-        need = max(4 * large, 4)
+        need = max(8 * large, 8)
         if self._large is None or self._large.size < need:
             if self._large is not None:
                 self._large.release()
@@ -220,8 +218,9 @@ class VisibilityBuffer:
         if self._dispatch is None or self._dispatch.size < 16 * groups:
             if self._dispatch is not None:
                 self._dispatch.release()
-            # (count, slices, 1, pad) per group: the large path's indirect dispatch.
-            self._dispatch_reset = np.tile(np.array([0, LARGE_TRIANGLE_SLICES, 1, 0], np.uint32),
+            # (count, rows, 1, pad) per group: the large path's indirect dispatch, both
+            # counted up by the small path.
+            self._dispatch_reset = np.tile(np.array([0, 0, 1, 0], np.uint32),
                                            max(groups, 1)).tobytes()
             self._dispatch = self.ctx.buffer(self._dispatch_reset)
 

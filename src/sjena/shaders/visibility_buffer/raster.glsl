@@ -11,9 +11,10 @@
 layout(r32ui, binding = VB_IMAGE_DEPTH) uniform coherent uimage2D u_vis_depth;
 layout(r32ui, binding = VB_IMAGE_ID) uniform coherent uimage2D u_vis_id;
 
-// Large triangles of this group (instance * u_triangles + triangle), from u_large_offset on;
-// vb_dispatch[u_group] is the indirect dispatch of the large path: (count, slices, 1).
-layout(std430, binding = VB_LARGE) buffer Large { uint vb_large[]; };
+// Large triangles of this group, from u_large_offset on: (instance * u_triangles + triangle,
+// rows of its pixel box). vb_dispatch[u_group] is the large path's indirect dispatch:
+// (count, the most rows of any, 1), one workgroup per listed triangle and row.
+layout(std430, binding = VB_LARGE) buffer Large { uvec2 vb_large[]; };
 layout(std430, binding = VB_DISPATCH) buffer Dispatch { uvec4 vb_dispatch[]; };
 uniform uint u_large_offset;
 uniform uint u_group;

@@ -19,7 +19,9 @@ void main() {
 #if VB_PASS == VB_PASS_DEPTH
         // The list has room for every triangle of the group: it cannot overflow. The id pass
         // finds the same triangles in it.
-        vb_large[u_large_offset + atomicAdd(vb_dispatch[u_group].x, 1u)] = local;
+        uint rows = uint(hi.y - lo.y + 1);
+        vb_large[u_large_offset + atomicAdd(vb_dispatch[u_group].x, 1u)] = uvec2(local, rows);
+        atomicMax(vb_dispatch[u_group].y, rows);
 #endif
         return;
     }
