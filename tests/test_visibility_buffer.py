@@ -137,14 +137,32 @@ def test_large_and_small_triangles_both_drawn(renderer):
     box.instances = np.array([tf.translation((x, 0, z)) for x in np.linspace(-3, 3, 7)
                               for z in np.linspace(-3, 3, 7)])
     _check_depth(renderer, scene, 160, 160)
-    # Which path each group took: the large path's indirect dispatches (count, rows, 1).
+    # Which path each group took: (chunks listed, overflowed, capacity) per group.
+    lists = _lists(renderer)
+    assert lists["box"][:2] == (0, 0)  # 49 boxes of a few pixels: all on the small path
+    count, overflowed, capacity = lists["ground"]
+    # The quad's two halves, each cut into 16-row chunks: many workgroups, not two.
+    assert count > 10 and not overflowed and count <= capacity
+
+
+def _lists(renderer):
     vis = renderer._vis
     with renderer._current():
-        dispatch = np.frombuffer(vis._dispatch.read(), np.uint32).reshape(-1, 4)
-    listed = {g.mesh.name: tuple(dispatch[k, :2]) for k, (g, *_) in enumerate(vis.ranges)}
-    assert listed["box"] == (0, 0)  # 49 boxes of a few pixels: all on the small path
-    count, rows = listed["ground"]
-    assert count == 2 and rows > 100  # the two halves of the quad: one row per workgroup
+        rows = np.frombuffer(vis._lists.read(), np.uint32).reshape(-1, 4)
+    return {g.mesh.name: tuple(int(v) for v in rows[k, :3]) for k, (g, *_) in
+            enumerate(vis.ranges)}
+
+
+def test_a_full_chunk_list_still_draws_every_triangle(renderer, monkeypatch):
+    """A list too small for the large triangles' chunks: the overflowing ones are rasterised
+    per invocation, and the id pass then does all of that group's large triangles so; the image
+    is still right."""
+    monkeypatch.setattr(vb, "MAX_CHUNKS_PER_GROUP", 3)
+    cam = Camera(eye=(0.0, 0.3, 0.0), target=(1.0, 0.25, 1.0), fov_y_deg=60, near=0.05)
+    scene = box_scene(camera=cam)
+    _check_depth(renderer, scene, 320, 240)
+    count, overflowed, capacity = _lists(renderer)["ground"]
+    assert overflowed == 1 and capacity == 3 and count > capacity
 
 
 def test_pipeline_names_and_old_contexts():

@@ -5,10 +5,10 @@
 1. ``clear.comp``: every pixel empty (depth 1, triangle id 0), the output at the background;
 2. per instanced group, ``raster_small.comp``: one invocation per triangle, which sets it up in
    homogeneous coordinates (no clipping: Olano and Greer 1997) and walks its pixel box if that
-   is at most :data:`SMALL_TRIANGLE_SPAN` pixels a side; larger triangles are listed, and
-   ``raster_large.comp`` (an indirect dispatch, one workgroup per listed triangle and row of its
-   box) spreads each over many invocations. This pass keeps each pixel's nearest depth
-   (atomicMin);
+   is at most :data:`SMALL_TRIANGLE_SPAN` pixels a side; a larger triangle lists the chunks of
+   its box (:data:`CHUNK_ROWS` x :data:`CHUNK_COLS` pixels), ``args.comp`` turns each group's
+   count into an indirect dispatch and ``raster_large.comp`` gives each chunk a workgroup.
+   This pass keeps each pixel's nearest depth (atomicMin);
 3. the same two again, writing the id of the triangle at exactly that depth (atomicMax on ties,
    so the image does not depend on scheduling);
 4. per group, ``shade.comp``: each pixel of the group's triangles interpolates the vertex
@@ -39,14 +39,20 @@ from ..gpu.resources import VERTEX_FORMAT
 #: workgroup each (raster_large.comp) instead of by their own invocation: one invocation walking
 #: a big box would keep its whole warp waiting.
 SMALL_TRIANGLE_SPAN = 16
+#: A large triangle's box is cut into chunks of this many rows and columns, one workgroup each
+#: (CHUNK_ROWS squared invocations, stepping across the columns): a triangle covering the
+#: 1080p screen makes 544 of them, one of 20 x 20 pixels two.
+CHUNK_ROWS, CHUNK_COLS = 16, 256
+#: Chunks a group's list holds at most (8 bytes each), fewer if its triangles cannot make so
+#: many. Beyond it the group's large triangles are rasterised per invocation (correct, slow).
+MAX_CHUNKS_PER_GROUP = 1 << 18
 RASTER_GROUP_SIZE = 64  #: invocations (triangles) per workgroup of the small path
-LARGE_GROUP_SIZE = 256  #: invocations per workgroup (one row) of the large path
 TILE = 8  #: pixels a side of the clear and shading workgroups
 MAX_DISPATCH_GROUPS = 65535  #: per dispatch dimension (the GL 4.3 minimum, all drivers)
 
 #: Storage-buffer bindings and image units the shaders use.
 BINDINGS = {"VB_VERTICES": 0, "VB_INDICES": 1, "VB_INSTANCES": 2, "VB_LARGE": 3,
-            "VB_DISPATCH": 4}
+            "VB_LISTS": 4, "VB_ARGS": 5}
 IMAGES = {"VB_IMAGE_DEPTH": 0, "VB_IMAGE_ID": 1, "VB_IMAGE_OUT": 2}
 PASS_DEPTH, PASS_ID = 0, 1
 VERTEX_FLOATS = sum(int(f[:-1]) for f in VERTEX_FORMAT.split())
@@ -60,7 +66,9 @@ SHADER_DEFINES = {
     "VB_VERTEX_FLOATS": f"{VERTEX_FLOATS}u",
     "VB_SMALL_SPAN": SMALL_TRIANGLE_SPAN,
     "VB_RASTER_GROUP": RASTER_GROUP_SIZE,
-    "VB_LARGE_GROUP": LARGE_GROUP_SIZE,
+    "VB_CHUNK_ROWS": CHUNK_ROWS,
+    "VB_CHUNK_COLS": CHUNK_COLS,
+    "VB_MAX_DISPATCH": MAX_DISPATCH_GROUPS,
     "VB_TILE": TILE,
 }
 
@@ -101,9 +109,9 @@ class VisibilityBuffer:
         self._size: tuple[int, int] | None = None
         self._depth: moderngl.Texture | None = None
         self._id: moderngl.Texture | None = None
-        self._large: moderngl.Buffer | None = None
-        self._dispatch: moderngl.Buffer | None = None
-        self._dispatch_reset = b""
+        self._large: moderngl.Buffer | None = None  # the groups' chunk lists
+        self._lists: moderngl.Buffer | None = None  # per group: count, overflowed, capacity
+        self._args: moderngl.Buffer | None = None  # per group: the large path's dispatch
         self._out: dict[bool, tuple] = {}  # float output -> (texture, framebuffer) for blits
         self.ranges: list[tuple] = []  # (group, mesh, id base, triangles) of the last frame
         self._cs: dict[tuple, moderngl.ComputeShader] = {}
@@ -171,23 +179,28 @@ class VisibilityBuffer:
         clear["u_background"].value = tuple(background)
         clear.run(-(-w // TILE), -(-h // TILE))
 
-        # Ids count from 1 (0: empty) over the groups' triangles, in draw order.
-        ranges, base = [], 0
+        # Ids count from 1 (0: empty) over the groups' triangles, in draw order. Each group's
+        # chunk list gets room for what its triangles can make, up to MAX_CHUNKS_PER_GROUP.
+        most_chunks = -(-h // CHUNK_ROWS) * -(-w // CHUNK_COLS)  # one triangle's at most
+        ranges, base, offset, lists = [], 0, 0, []
         for group, mesh in zip(groups, meshes, strict=True):
             triangles = mesh.index_count // 3
-            # Each group's large-triangle list has room for all its triangles.
-            ranges.append((group, mesh, base, base, triangles))
+            capacity = min(triangles * group.count * most_chunks, MAX_CHUNKS_PER_GROUP)
+            ranges.append((group, mesh, base, offset, triangles))
+            lists.append((0, 0, capacity, 0))
             base += triangles * group.count
+            offset += capacity
         if base >= 2 ** 32 - 1:
             raise GPUError(f"pipeline 'compute': {base} triangles in one frame exceed the "
                            "visibility buffer's 32-bit ids; use pipeline 'raster'")
         self.ranges = []
         if not ranges:
             return
-        self._ensure_lists(base, len(ranges))
-        self._dispatch.write(self._dispatch_reset[:16 * len(ranges)])
+        self._ensure_lists(offset, len(ranges))
+        self._lists.write(np.array(lists, np.uint32).tobytes())
         self._large.bind_to_storage_buffer(BINDINGS["VB_LARGE"])
-        self._dispatch.bind_to_storage_buffer(BINDINGS["VB_DISPATCH"])
+        self._lists.bind_to_storage_buffer(BINDINGS["VB_LISTS"])
+        self._args.bind_to_storage_buffer(BINDINGS["VB_ARGS"])
         ctx.memory_barrier()  # the clear's stores before the depth tests' loads
         for vb_pass in (PASS_DEPTH, PASS_ID):
             small = self._program("raster_small.comp", VB_PASS=vb_pass)
@@ -198,31 +211,34 @@ class VisibilityBuffer:
                 _uniform(small, "u_large_offset", large_offset)
                 _uniform(small, "u_group", k)
                 small.run(*_grid(-(-triangles * group.count // RASTER_GROUP_SIZE)))
-            # The listed triangles and their counts (the indirect dispatches) written above.
-            ctx.memory_barrier()
+            ctx.memory_barrier()  # the lists and their counts, written just above
+            if vb_pass == PASS_DEPTH:
+                args = self._program("args.comp")
+                args["u_groups"].value = len(ranges)
+                args.run(-(-len(ranges) // 64))
+                ctx.memory_barrier()  # the indirect dispatches' arguments
             for k, (group, mesh, id_base, large_offset, triangles) in enumerate(ranges):
                 self._bind_group(group, mesh)
                 self._set_group(large_cs, group, triangles, id_base, (w, h))
                 _uniform(large_cs, "u_large_offset", large_offset)
-                large_cs.run_indirect(self._dispatch, 16 * k)
+                _uniform(large_cs, "u_group", k)
+                large_cs.run_indirect(self._args, 16 * k)
             ctx.memory_barrier()  # every depth before the id pass compares with it
         self.ranges = [(group, mesh, id_base, triangles)
                        for group, mesh, id_base, _, triangles in ranges]
 
-    def _ensure_lists(self, large: int, groups: int) -> None:
-        need = max(8 * large, 8)
+    def _ensure_lists(self, chunks: int, groups: int) -> None:
+        need = max(8 * chunks, 8)
         if self._large is None or self._large.size < need:
             if self._large is not None:
                 self._large.release()
             self._large = self.ctx.buffer(reserve=need)
-        if self._dispatch is None or self._dispatch.size < 16 * groups:
-            if self._dispatch is not None:
-                self._dispatch.release()
-            # (count, rows, 1, pad) per group: the large path's indirect dispatch, both
-            # counted up by the small path.
-            self._dispatch_reset = np.tile(np.array([0, 0, 1, 0], np.uint32),
-                                           max(groups, 1)).tobytes()
-            self._dispatch = self.ctx.buffer(self._dispatch_reset)
+        if self._lists is None or self._lists.size < 16 * groups:
+            for buf in (self._lists, self._args):
+                if buf is not None:
+                    buf.release()
+            self._lists = self.ctx.buffer(reserve=16 * groups)
+            self._args = self.ctx.buffer(reserve=16 * groups)
 
     @staticmethod
     def _bind_group(group, mesh) -> None:
@@ -256,9 +272,9 @@ class VisibilityBuffer:
         self.ctx.memory_barrier()
 
     def release(self) -> None:
-        for obj in (self._depth, self._id, self._large, self._dispatch):
+        for obj in (self._depth, self._id, self._large, self._lists, self._args):
             if obj is not None:
                 obj.release()
         self._release_out()
-        self._depth = self._id = self._large = self._dispatch = None
+        self._depth = self._id = self._large = self._lists = self._args = None
         self._size = None

@@ -11,13 +11,20 @@
 layout(r32ui, binding = VB_IMAGE_DEPTH) uniform coherent uimage2D u_vis_depth;
 layout(r32ui, binding = VB_IMAGE_ID) uniform coherent uimage2D u_vis_id;
 
-// Large triangles of this group, from u_large_offset on: (instance * u_triangles + triangle,
-// rows of its pixel box). vb_dispatch[u_group] is the large path's indirect dispatch:
-// (count, the most rows of any, 1), one workgroup per listed triangle and row.
+// The group's large triangles, cut into chunks of VB_CHUNK_ROWS x VB_CHUNK_COLS pixels of their
+// boxes: entries (instance * u_triangles + triangle, chunk), from u_large_offset on. Per group,
+// vb_lists[u_group] = (entries appended, overflowed (0/1), capacity, 0): the small path
+// appends; args.comp turns the count into the large path's indirect dispatch.
 layout(std430, binding = VB_LARGE) buffer Large { uvec2 vb_large[]; };
-layout(std430, binding = VB_DISPATCH) buffer Dispatch { uvec4 vb_dispatch[]; };
+layout(std430, binding = VB_LISTS) buffer Lists { uvec4 vb_lists[]; };
 uniform uint u_large_offset;
 uniform uint u_group;
+const uint VB_NO_TRIANGLE = 0xFFFFFFFFu;  // a slot an overflowing triangle did not fill
+
+// Chunks of a pixel box: (columns, rows).
+ivec2 box_chunks(ivec2 lo, ivec2 hi) {
+    return (hi - lo) / ivec2(VB_CHUNK_COLS, VB_CHUNK_ROWS) + 1;
+}
 
 void raster_pixel(ivec2 ij, float z, uint id) {
     uint bits = floatBitsToUint(z);

@@ -1,23 +1,32 @@
 #version 430 core
-// Visibility buffer, large-triangle path: workgroup (k, r) rasterises row r of the pixel box of
-// the group's k-th large triangle, its invocations side by side along the row. The dispatch has
-// as many rows as the tallest listed triangle; a shorter one's extra workgroups return at once.
-// (One row per workgroup: a triangle that covers the screen keeps the whole GPU busy, where a
-// fixed number of workgroups per triangle would leave each invocation a long serial loop.)
-layout(local_size_x = VB_LARGE_GROUP) in;
+// Visibility buffer, large-triangle path: one workgroup per listed chunk (VB_CHUNK_ROWS rows,
+// VB_CHUNK_COLS columns of a large triangle's pixel box): its VB_CHUNK_ROWS-square invocations,
+// one row of the chunk per row of them, step across the chunk's columns. Chunks keep a
+// screen-filling triangle spread over the whole GPU and a medium one on a workgroup or two.
+layout(local_size_x = VB_CHUNK_ROWS, local_size_y = VB_CHUNK_ROWS) in;
 #include "raster.glsl"
 
 void main() {
-    uvec2 entry = vb_large[u_large_offset + gl_WorkGroupID.x];
-    if (gl_WorkGroupID.y >= entry.y) return;
-    uint local = entry.x;
-    uint instance = local / u_triangles, tri = local % u_triangles;
+    uint item = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
+    uvec4 list = vb_lists[u_group];
+    if (item >= min(list.x, list.z)) return;
+#if VB_PASS == VB_PASS_ID
+    if (list.y != 0u) return;  // the list overflowed: the small path drew every large triangle
+#endif
+    uvec2 entry = vb_large[u_large_offset + item];
+    if (entry.x == VB_NO_TRIANGLE) return;
+    uint instance = entry.x / u_triangles, tri = entry.x % u_triangles;
     Triangle t;
     ivec2 lo, hi;
     if (!setup_triangle(instance, tri, t) || !pixel_box(t, lo, hi)) return;  // as when listed
-    uint id = u_id_base + local + 1u;
-    int y = lo.y + int(gl_WorkGroupID.y);
-    for (int x = lo.x + int(gl_LocalInvocationID.x); x <= hi.x; x += VB_LARGE_GROUP) {
+    uint id = u_id_base + entry.x + 1u;
+    int columns = box_chunks(lo, hi).x;
+    ivec2 origin = lo + ivec2(int(entry.y) % columns, int(entry.y) / columns) *
+                        ivec2(VB_CHUNK_COLS, VB_CHUNK_ROWS);
+    int y = origin.y + int(gl_LocalInvocationID.y);
+    if (y > hi.y) return;
+    int x_end = min(hi.x, origin.x + VB_CHUNK_COLS - 1);
+    for (int x = origin.x + int(gl_LocalInvocationID.x); x <= x_end; x += VB_CHUNK_ROWS) {
         float z = triangle_depth(t, vec2(x, y) + 0.5);
         if (z >= 0.0) raster_pixel(ivec2(x, y), z, id);
     }

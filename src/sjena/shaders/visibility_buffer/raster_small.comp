@@ -2,8 +2,11 @@
 // Visibility buffer, per-triangle path: one invocation per triangle of an instanced draw sets it
 // up and, if its pixel box spans at most VB_SMALL_SPAN pixels a side, walks the box itself
 // (Kenzel et al., "A high-performance software graphics pipeline architecture for the GPU",
-// SIGGRAPH 2018; Nanite rasterises small triangles the same way). Larger triangles go to the
-// group's list for raster_large.comp, which spreads each over a workgroup.
+// SIGGRAPH 2018; Nanite rasterises small triangles the same way). A larger triangle appends its
+// box's chunks to the group's list for raster_large.comp, which gives each chunk a workgroup.
+// If the list is full, the triangle is rasterised here instead and the group marked: its id pass
+// then rasterises every large triangle here too (slow, but each triangle is drawn exactly once
+// per pass, whatever order the appends came in).
 layout(local_size_x = VB_RASTER_GROUP) in;
 #include "raster.glsl"
 
@@ -17,13 +20,20 @@ void main() {
     if (!setup_triangle(instance, tri, t) || !pixel_box(t, lo, hi)) return;
     if (any(greaterThan(hi - lo, ivec2(VB_SMALL_SPAN - 1)))) {
 #if VB_PASS == VB_PASS_DEPTH
-        // The list has room for every triangle of the group: it cannot overflow. The id pass
-        // finds the same triangles in it.
-        uint rows = uint(hi.y - lo.y + 1);
-        vb_large[u_large_offset + atomicAdd(vb_dispatch[u_group].x, 1u)] = uvec2(local, rows);
-        atomicMax(vb_dispatch[u_group].y, rows);
+        ivec2 chunks = box_chunks(lo, hi);
+        uint n = uint(chunks.x * chunks.y);
+        uint capacity = vb_lists[u_group].z;
+        uint first = atomicAdd(vb_lists[u_group].x, n);
+        if (first + n <= capacity) {
+            for (uint k = 0u; k < n; ++k) vb_large[u_large_offset + first + k] = uvec2(local, k);
+            return;
+        }
+        for (uint k = first; k < capacity; ++k)
+            vb_large[u_large_offset + k] = uvec2(VB_NO_TRIANGLE, 0u);
+        atomicOr(vb_lists[u_group].y, 1u);
+#else
+        if (vb_lists[u_group].y == 0u) return;  // listed: raster_large.comp draws it
 #endif
-        return;
     }
     uint id = u_id_base + local + 1u;
     for (int y = lo.y; y <= hi.y; ++y) {
