@@ -59,9 +59,12 @@ command -v nvidia-smi >/dev/null && nvidia-smi >"$OUT/nvidia_smi.txt" 2>&1
 
 # The raster pipeline's own floors beside sjena's passes (benchmarks/gpu_probe.py), first: it
 # takes under a minute and explains the suite's GPU figures.
-echo "== gpu_probe.py"
-timeout 120 "$PY" benchmarks/gpu_probe.py --out "$OUT/probe.json" | tee "$OUT/probe.md" ||
-    echo "gpu_probe.py failed (exit ${PIPESTATUS[0]})"
+# SKIP_PROBE=1 leaves it out (a short run when device time is scarce).
+if [ -z "${SKIP_PROBE:-}" ]; then
+    echo "== gpu_probe.py"
+    timeout 120 "$PY" benchmarks/gpu_probe.py --out "$OUT/probe.json" | tee "$OUT/probe.md" ||
+        echo "gpu_probe.py failed (exit ${PIPESTATUS[0]})"
+fi
 
 left=$((LIMIT_S - ($(date +%s) - t0)))
 echo "== run.py (limit ${left} s)"
