@@ -112,20 +112,23 @@ def test_agrees_with_the_raster_pipeline(renderer, scene_fn, aov):
     assert np.median(d) <= (1.0 if aov == "color" else 1e-4)
 
 
-def test_deterministic_and_into_any_framebuffer(renderer):
+def test_deterministic_and_into_any_framebuffer():
     """Ties in depth go to the larger triangle id, so repeated frames are bit-identical; a
-    framebuffer whose colour is a renderbuffer (a window's, say) gets the image by a copy."""
+    framebuffer whose colour is a renderbuffer (a window's, say) gets the image by a copy, also
+    as the first frame of its size."""
+    r = Renderer()
     scene = cubes()
-    a = renderer.render(scene, (200, 150), pipeline="compute")
-    assert np.array_equal(a, renderer.render(scene, (200, 150), pipeline="compute"))
-    ctx = renderer.ctx
-    with renderer._current():
+    ctx = r.ctx
+    with r._current():
         fbo = ctx.framebuffer([ctx.renderbuffer((200, 150), 4)], ctx.depth_renderbuffer((200, 150)))
-    renderer.render_to(fbo, scene, RenderSettings(pipeline=Pipeline.COMPUTE))
-    with renderer._current():
+    r.render_to(fbo, scene, RenderSettings(pipeline=Pipeline.COMPUTE))
+    with r._current():
         raw = np.frombuffer(fbo.read(components=3, alignment=1), np.uint8).reshape(150, 200, 3)
         fbo.release()
+    a = r.render(scene, (200, 150), pipeline="compute")
+    assert np.array_equal(a, r.render(scene, (200, 150), pipeline="compute"))
     assert np.array_equal(raw[::-1], a)
+    r.release()
 
 
 def test_large_and_small_triangles_both_drawn(renderer):

@@ -146,6 +146,7 @@ class VisibilityBuffer:
         """The image the shading writes: ``fbo``'s own colour texture when it is one in the
         output's format (the renderer's targets), else an internal one that :meth:`present`
         copies into ``fbo`` (a window's framebuffer)."""
+        self._ensure(*fbo.size)  # first: a new size releases the internal images
         attachment = fbo.color_attachments[0] if fbo.color_attachments else None
         dtype = "f4" if float_output else "f1"
         if isinstance(attachment, moderngl.Texture) and attachment.components == 4 and \
