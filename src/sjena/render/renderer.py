@@ -4,7 +4,8 @@
 renders a :class:`~sjena.scene.Scene` into any framebuffer (:meth:`Renderer.render_to`) or into a
 numpy array (:meth:`Renderer.render`). Per frame it runs one depth pass per shadowed light into a
 shared depth atlas, then one forward pass drawing every (mesh, material) group with a single
-instanced draw call.
+instanced draw call, or (:class:`Pipeline` ``COMPUTE``) the same groups through the visibility
+buffer of render/visibility_buffer.py.
 """
 
 from __future__ import annotations
@@ -126,8 +127,8 @@ class Pipeline(enum.Enum):
 
     RASTER = "raster"  #: instanced draw calls through the graphics pipeline (the default)
     COMPUTE = "compute"  #: a visibility buffer rasterised and shaded in compute shaders
-    #: (OpenGL 4.3; render/visibility_buffer.py): faster where the graphics pipeline is a small
-    #: part of the GPU (the H100), slower on llvmpipe
+    #: (OpenGL 4.3; render/visibility_buffer.py): meant for GPUs whose graphics pipeline is a
+    #: small part of the chip (the H100); slower on llvmpipe (docs/performance.md)
 
     @classmethod
     def parse(cls, value: str | Pipeline) -> Pipeline:
