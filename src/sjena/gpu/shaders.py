@@ -112,6 +112,17 @@ def numbered(source: str) -> str:
     return "\n".join(f"{i:4d}: {line}" for i, line in enumerate(source.splitlines(), start=1))
 
 
+def _compile_error(what: str, error: Exception, stages: dict, defines: dict):
+    """Raise the driver's message with every stage's numbered source (``stages``: stage name ->
+    (path, composed source)). A shader bug is the package's, not the user's: said in full, not
+    in one line."""
+    parts = [f"GLSL compile/link error in {what}:", str(error)]
+    for name, (path, src) in stages.items():
+        files = ", ".join(f"{i}={f}" for i, f in enumerate(source_files(path, defines)))
+        parts += [f"--- {name} (#line file numbers: {files})", numbered(src)]
+    raise RuntimeError("\n".join(parts)) from None
+
+
 class ProgramCache:
     """Programs compiled once per (vertex, fragment, defines) on one context."""
 
@@ -131,38 +142,21 @@ class ProgramCache:
         """Compile and link a program without caching it: the caller owns (and releases) it.
         For families of variants too many to keep (the forward pass's, kept by the renderer in
         a bounded cache)."""
-        stages = {"vertex_shader": compose(vertex, defines)}
+        stages = {"vertex_shader": (vertex, compose(vertex, defines))}
         if fragment is not None:
-            stages["fragment_shader"] = compose(fragment, defines)
+            stages["fragment_shader"] = (fragment, compose(fragment, defines))
         try:
-            return self.ctx.program(**stages)
+            return self.ctx.program(**{name: src for name, (_, src) in stages.items()})
         except moderngl.Error as e:
-            parts = [f"GLSL compile/link error in {vertex} + {fragment}:", str(e)]
-            for name, src in stages.items():
-                path = vertex if name == "vertex_shader" else fragment
-                files = ", ".join(f"{i}={f}" for i, f in enumerate(source_files(path, defines)))
-                parts += [f"--- {name} (#line file numbers: {files})", numbered(src)]
-            # A shader bug is the package's, not the user's: say so in full, not in one line.
-            raise RuntimeError("\n".join(parts)) from None
-
-    def compute(self, path: str, defines: dict | None = None) -> moderngl.ComputeShader:
-        """A compute shader, compiled once per (path, defines)."""
-        key = (path, None, tuple(sorted((defines or {}).items())))
-        cs = self._programs.get(key)
-        if cs is None:
-            cs = self._programs[key] = self.build_compute(path, defines or {})
-        return cs
+            _compile_error(f"{vertex} + {fragment}", e, stages, defines)
 
     def build_compute(self, path: str, defines: dict) -> moderngl.ComputeShader:
-        """Compile a compute shader without caching it (as :meth:`build`)."""
+        """Compile a compute shader without caching it (the caller owns it, as :meth:`build`)."""
         src = compose(path, defines)
         try:
             return self.ctx.compute_shader(src)
         except moderngl.Error as e:
-            files = ", ".join(f"{i}={f}" for i, f in enumerate(source_files(path, defines)))
-            raise RuntimeError("\n".join([f"GLSL compile error in {path}:", str(e),
-                                          f"--- compute_shader (#line file numbers: {files})",
-                                          numbered(src)])) from None
+            _compile_error(path, e, {"compute_shader": (path, src)}, defines)
 
     def __len__(self) -> int:
         return len(self._programs)

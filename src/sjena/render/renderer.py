@@ -31,6 +31,7 @@ from ..scene.model import (
     Mesh,
     Node,
     Scene,
+    box_corners,
     geometry_version,
     instance_matrices,
     item_corners,
@@ -615,9 +616,7 @@ def _moved_texels(view: ShadowView, lo: np.ndarray, hi: np.ndarray
     projected corners while every corner lies in front of the light (w > 0: perspective keeps
     segments straight there); one texel of margin on each side covers the rasteriser's
     texel-centre rule. Orthographic (cascade) views clamp depth, not xy: the same holds."""
-    corners = np.stack([np.where(np.array(bits, bool), hi, lo) for bits in
-                        ((0, 0, 0), (0, 0, 1), (0, 1, 0), (0, 1, 1),
-                         (1, 0, 0), (1, 0, 1), (1, 1, 0), (1, 1, 1))]).reshape(-1, 3)
+    corners = box_corners(lo, hi)
     clip = corners @ view.clip_from_world[:, :3].T + view.clip_from_world[:, 3]
     w = clip[:, 3]
     if (w <= 1e-9).any():
@@ -1109,7 +1108,8 @@ class Renderer:
         stats.culled += len(state.forward) - len(drawn)
         if compute:
             if self._vis is None:
-                self._vis = visibility_buffer.VisibilityBuffer(ctx, self.programs)
+                self._vis = visibility_buffer.VisibilityBuffer(
+                    ctx, self.programs, _INSTANCE_FORMAT + _MATERIAL_FORMAT)
             image = self._vis.output(fbo, settings.aov is not AOV.COLOR)
             self._vis.rasterize(drawn, [self.resources.mesh(g.mesh) for g in drawn], (w, h),
                                 image, background)
@@ -1204,10 +1204,9 @@ class Renderer:
             **static_defines(static),
             **dict(material),
         }
-        if settings.pipeline is Pipeline.COMPUTE:
-            visibility_buffer.check_supported(self.ctx)
+        if settings.pipeline is Pipeline.COMPUTE:  # self._vis exists: the pass made it first
             prog = self.programs.build_compute("visibility_buffer/shade.comp", {
-                **defines, **visibility_buffer.SHADER_DEFINES,
+                **defines, **self._vis.defines,
                 "VB_OUT_FORMAT": visibility_buffer.out_format(settings.aov is not AOV.COLOR)})
         else:
             prog = self.programs.build("forward/forward.vert", "forward/forward.frag", defines)

@@ -34,7 +34,7 @@ import moderngl
 import numpy as np
 
 from ..errors import GPUError
-from ..gpu.resources import VERTEX_FORMAT
+from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT
 
 #: Triangles whose pixel box spans more than this many pixels a side are rasterised by a
 #: workgroup each (raster_large.comp) instead of by their own invocation: one invocation walking
@@ -57,14 +57,30 @@ BINDINGS = {"VB_VERTICES": 0, "VB_INDICES": 1, "VB_INSTANCES": 2, "VB_LARGE": 3,
 IMAGES = {"VB_IMAGE_DEPTH": 0, "VB_IMAGE_ID": 1, "VB_IMAGE_OUT": 2}
 PASS_DEPTH, PASS_ID = 0, 1
 VERTEX_FLOATS = sum(int(f[:-1]) for f in VERTEX_FORMAT.split())
+
+
+def layout_defines(prefix: str, layout) -> dict:
+    """``{PREFIX_NAME: "offset u"}``: where each attribute of an interleaved float layout
+    ((format, name) pairs in order, formats as moderngl's "3f") starts, in floats. The shaders
+    read vertices and instance rows as float arrays at these offsets, so the Python layouts stay
+    their one source."""
+    out, offset = {}, 0
+    for fmt, name in layout:
+        out[f"{prefix}_{name.upper()}"] = f"{offset}u"
+        offset += int(fmt[:-1])
+    return out
+
+
 #: The compute pipeline needs compute shaders, storage buffers and image atomics: OpenGL 4.3.
 MIN_GL_VERSION = 430
 
-#: The defines every visibility-buffer shader is built with.
+#: The defines every visibility-buffer shader is built with (a renderer's instance-row offsets
+#: join them in :attr:`VisibilityBuffer.defines`).
 SHADER_DEFINES = {
     **BINDINGS, **IMAGES,
     "VB_PASS_DEPTH": PASS_DEPTH, "VB_PASS_ID": PASS_ID,
     "VB_VERTEX_FLOATS": f"{VERTEX_FLOATS}u",
+    **layout_defines("VB_VERTEX", zip(VERTEX_FORMAT.split(), VERTEX_ATTRIBUTES, strict=True)),
     "VB_SMALL_SPAN": SMALL_TRIANGLE_SPAN,
     "VB_RASTER_GROUP": RASTER_GROUP_SIZE,
     "VB_CHUNK_ROWS": CHUNK_ROWS,
@@ -101,12 +117,16 @@ def _grid(groups: int) -> tuple[int, int]:
 
 class VisibilityBuffer:
     """The visibility images of one target size and the programs that fill them (one per
-    renderer; the shading programs are the renderer's, one per forward variant)."""
+    renderer; the shading programs are the renderer's, one per forward variant, built with
+    :attr:`defines`). ``row_layout``: the (format, name) pairs of a forward group's instance
+    rows."""
 
-    def __init__(self, ctx: moderngl.Context, programs):
+    def __init__(self, ctx: moderngl.Context, programs, row_layout):
         check_supported(ctx)
         self.ctx = ctx
         self._programs = programs
+        #: What every visibility-buffer shader is built with, the row layout's offsets included.
+        self.defines = {**SHADER_DEFINES, **layout_defines("VB_ROW", row_layout)}
         self._size: tuple[int, int] | None = None
         self._depth: moderngl.Texture | None = None
         self._id: moderngl.Texture | None = None
@@ -114,16 +134,17 @@ class VisibilityBuffer:
         self._lists: moderngl.Buffer | None = None  # per group: count, overflowed, capacity
         self._args: moderngl.Buffer | None = None  # per group: the large path's dispatch
         self._out: dict[bool, tuple] = {}  # float output -> (texture, framebuffer) for blits
-        self.ranges: list[tuple] = []  # (group, mesh, id base, triangles) of the last frame
-        self._cs: dict[tuple, moderngl.ComputeShader] = {}
+        #: (group, mesh, id base, chunk-list offset, triangles per instance) per group of the
+        #: last frame, in draw order
+        self.ranges: list[tuple] = []
+        self._cs: dict[tuple, moderngl.ComputeShader] = {}  # (path, extra defines) -> program
 
     def _program(self, path: str, **defines) -> moderngl.ComputeShader:
-        # Looked up here first: the program cache builds and sorts a key, five times a frame.
         key = (path, *defines.items())
         cs = self._cs.get(key)
         if cs is None:
-            cs = self._cs[key] = self._programs.compute(f"visibility_buffer/{path}",
-                                                        {**SHADER_DEFINES, **defines})
+            cs = self._cs[key] = self._programs.build_compute(f"visibility_buffer/{path}",
+                                                              {**self.defines, **defines})
         return cs
 
     def _ensure(self, w: int, h: int) -> None:
@@ -195,7 +216,7 @@ class VisibilityBuffer:
         if base >= 2 ** 32 - 1:
             raise GPUError(f"pipeline 'compute': {base} triangles in one frame exceed the "
                            "visibility buffer's 32-bit ids; use pipeline 'raster'")
-        self.ranges = []
+        self.ranges = ranges
         if not ranges:
             return
         self._ensure_lists(offset, len(ranges))
@@ -207,11 +228,8 @@ class VisibilityBuffer:
         for vb_pass in (PASS_DEPTH, PASS_ID):
             small = self._program("raster_small.comp", VB_PASS=vb_pass)
             large_cs = self._program("raster_large.comp", VB_PASS=vb_pass)
-            for k, (group, mesh, id_base, large_offset, triangles) in enumerate(ranges):
-                self._bind_group(group, mesh)
-                self._set_group(small, group, triangles, id_base, (w, h))
-                _uniform(small, "u_large_offset", large_offset)
-                _uniform(small, "u_group", k)
+            for k, (group, _, _, _, triangles) in enumerate(ranges):
+                self._use_group(small, k)
                 small.run(*_grid(-(-triangles * group.count // RASTER_GROUP_SIZE)))
             ctx.memory_barrier()  # the lists and their counts, written just above
             if vb_pass == PASS_DEPTH:
@@ -219,15 +237,10 @@ class VisibilityBuffer:
                 args["u_groups"].value = len(ranges)
                 args.run(-(-len(ranges) // 64))
                 ctx.memory_barrier()  # the indirect dispatches' arguments
-            for k, (group, mesh, id_base, large_offset, triangles) in enumerate(ranges):
-                self._bind_group(group, mesh)
-                self._set_group(large_cs, group, triangles, id_base, (w, h))
-                _uniform(large_cs, "u_large_offset", large_offset)
-                _uniform(large_cs, "u_group", k)
+            for k in range(len(ranges)):
+                self._use_group(large_cs, k)
                 large_cs.run_indirect(self._args, 16 * k)
             ctx.memory_barrier()  # every depth before the id pass compares with it
-        self.ranges = [(group, mesh, id_base, triangles)
-                       for group, mesh, id_base, _, triangles in ranges]
 
     def _ensure_lists(self, chunks: int, groups: int) -> None:
         need = max(8 * chunks, 8)
@@ -242,30 +255,29 @@ class VisibilityBuffer:
             self._lists = self.ctx.buffer(reserve=16 * groups)
             self._args = self.ctx.buffer(reserve=16 * groups)
 
-    @staticmethod
-    def _bind_group(group, mesh) -> None:
+    def _use_group(self, cs: moderngl.ComputeShader, k: int) -> None:
+        """Bind the ``k``-th group's buffers and set ``cs``'s per-group uniforms (the raster and
+        shading programs are shared by the groups)."""
+        group, mesh, id_base, large_offset, triangles = self.ranges[k]
         mesh.vbo.bind_to_storage_buffer(BINDINGS["VB_VERTICES"])
         mesh.ibo.bind_to_storage_buffer(BINDINGS["VB_INDICES"])
         group.buffer.bind_to_storage_buffer(BINDINGS["VB_INSTANCES"])
-
-    @staticmethod
-    def _set_group(cs, group, triangles: int, id_base: int, size) -> None:
         for name, value in (("u_triangles", triangles), ("u_instances", group.count),
                             ("u_row_floats", group.row_bytes // 4), ("u_id_base", id_base),
-                            ("u_front_sign", -1.0 if group.mirrored else 1.0), ("u_size", size)):
+                            ("u_front_sign", -1.0 if group.mirrored else 1.0),
+                            ("u_size", self._size), ("u_large_offset", large_offset),
+                            ("u_group", k)):
             _uniform(cs, name, value)
 
     def shade(self, cs: moderngl.ComputeShader, k: int, image: moderngl.Texture) -> None:
         """Shade the pixels of the ``k``-th group of the last :meth:`rasterize` with ``cs``
         (its forward variant's shading program, uniforms and textures already bound)."""
-        group, mesh, id_base, triangles = self.ranges[k]
         if k == 0:
             self.ctx.memory_barrier()  # the ids, before any shading reads them
             self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=False)
             image.bind_to_image(IMAGES["VB_IMAGE_OUT"], read=False, write=True)
-        self._bind_group(group, mesh)
+        self._use_group(cs, k)
         w, h = self._size
-        self._set_group(cs, group, triangles, id_base, (w, h))
         cs.run(-(-w // TILE), -(-h // TILE))
 
     def finish(self) -> None:
@@ -278,5 +290,8 @@ class VisibilityBuffer:
             if obj is not None:
                 obj.release()
         self._release_out()
+        for cs in self._cs.values():
+            cs.release()
+        self._cs.clear()
         self._depth = self._id = self._large = self._lists = self._args = None
         self._size = None

@@ -726,6 +726,13 @@ def world_boxes(mesh: Mesh, world_from_object: np.ndarray) -> tuple[np.ndarray, 
     return c - e, c + e
 
 
+def box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The 8 corners of each of N boxes (lo, hi: (N, 3)), as (8 N, 3) points."""
+    lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
+    pick = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], bool)
+    return np.where(pick[None], hi[:, None], lo[:, None]).reshape(-1, 3)
+
+
 def item_corners(mesh: Mesh, world_from_object: np.ndarray) -> np.ndarray:
     """World points bounding a mesh drawn at K transforms (see :meth:`Scene.corners`): the 8
     corners of each instance's box, or for K > 64 those of the box around all of them."""
@@ -735,8 +742,7 @@ def item_corners(mesh: Mesh, world_from_object: np.ndarray) -> np.ndarray:
         lo, hi = world_boxes(mesh, m)
         a, b = lo.min(axis=0), hi.max(axis=0)
         m = np.eye(4)[None]
-    corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1])
-                        for z in (a[2], b[2])])
+    corners = box_corners(a, b)
     w = np.einsum("kij,nj->kni", m[:, :3, :3], corners) + m[:, None, :3, 3]
     return w.reshape(-1, 3)
 

@@ -34,12 +34,12 @@ vec3 barycentric_step(Triangle t, vec2 p, vec3 b, vec2 step) {
     return valid ? b - behind : vec3(0.0);
 }
 
-vec2 vertex_uv(uint v) { return vec2(vertex_float(v, 6u), vertex_float(v, 7u)); }
-vec4 vertex_tangent(uint v) { return vec4(vertex_vec3(v, 8u), vertex_float(v, 11u)); }
-float instance_float(uint instance, uint k) { return vb_instances[instance * u_row_floats + k]; }
-vec3 instance_vec3(uint instance, uint k) {
-    return vec3(instance_float(instance, k), instance_float(instance, k + 1u),
-                instance_float(instance, k + 2u));
+vec2 vertex_uv(uint v) {
+    return vec2(vertex_float(v, VB_VERTEX_A_UV), vertex_float(v, VB_VERTEX_A_UV + 1u));
+}
+vec4 vertex_tangent(uint v) {
+    const uint T = VB_VERTEX_A_TANGENT_OS;
+    return vec4(vertex_vec3(v, T), vertex_float(v, T + 3u));
 }
 
 void main() {
@@ -52,7 +52,7 @@ void main() {
     Triangle t;
     setup_triangle(instance, tri, t);  // it passed in the raster pass, so it does here
     vec2 p = SHADE_PIXEL;
-    bool valid;
+    bool valid;  // true: the pixel centre is on the triangle
     vec3 b = plane_barycentrics(t, p, valid);
     vec3 db_dx = barycentric_step(t, p, b, vec2(1.0, 0.0));
     vec3 db_dy = barycentric_step(t, p, b, vec2(0.0, 1.0));
@@ -65,11 +65,13 @@ void main() {
     float mirror = determinant(m) < 0.0 ? -1.0 : 1.0;
     mat3 normal_from_object = mirror * mat3(cross(m[1], m[2]), cross(m[2], m[0]),
                                             cross(m[0], m[1]));
-    mat3 positions_os = mat3(vertex_vec3(v.x, 0u), vertex_vec3(v.y, 0u), vertex_vec3(v.z, 0u));
-    mat3 normals_os = mat3(vertex_vec3(v.x, 3u), vertex_vec3(v.y, 3u), vertex_vec3(v.z, 3u));
+    const uint P = VB_VERTEX_A_POSITION_OS, N = VB_VERTEX_A_NORMAL_OS;
+    mat3 positions_os = mat3(vertex_vec3(v.x, P), vertex_vec3(v.y, P), vertex_vec3(v.z, P));
+    mat3 normals_os = mat3(vertex_vec3(v.x, N), vertex_vec3(v.y, N), vertex_vec3(v.z, N));
     mat3x2 uvs = mat3x2(vertex_uv(v.x), vertex_uv(v.y), vertex_uv(v.z));
     mat3x4 tangents_os = mat3x4(vertex_tangent(v.x), vertex_tangent(v.y), vertex_tangent(v.z));
-    vec2 uv_scale = vec2(instance_float(instance, 26u), instance_float(instance, 27u));
+    vec2 uv_scale = vec2(instance_float(instance, VB_ROW_A_UV_SCALE),
+                         instance_float(instance, VB_ROW_A_UV_SCALE + 1u));
 
     Fragment f;
     f.position_ws = (world_from_object4 * vec4(positions_os * b, 1.0)).xyz;
@@ -82,8 +84,8 @@ void main() {
     f.duv_dx = (uvs * db_dx) * uv_scale;
     f.duv_dy = (uvs * db_dy) * uv_scale;
     f.normal_from_object = normal_from_object;
-    f.ambient_shininess = vec4(instance_vec3(instance, 16u), instance_float(instance, 19u));
-    f.diffuse = instance_vec3(instance, 20u);
-    f.specular = instance_vec3(instance, 23u);
+    f.ambient_shininess = instance_vec4(instance, VB_ROW_A_AMBIENT_SHININESS);
+    f.diffuse = instance_vec3(instance, VB_ROW_A_DIFFUSE);
+    f.specular = instance_vec3(instance, VB_ROW_A_SPECULAR);
     imageStore(u_out, ij, shade(f));
 }

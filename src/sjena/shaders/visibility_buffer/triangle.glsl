@@ -22,13 +22,21 @@ uniform uint u_id_base;       // the group's first triangle id (ids count from 1
 uniform float u_front_sign;   // +1: counter-clockwise fronts; -1: the group mirrors them
 uniform ivec2 u_size;         // target, pixels
 
+// Floats of an instance's row and of a vertex, at the offsets of the Python layouts
+// (VB_ROW_*, VB_VERTEX_*: visibility_buffer.layout_defines).
+float instance_float(uint instance, uint k) { return vb_instances[instance * u_row_floats + k]; }
+vec3 instance_vec3(uint instance, uint k) {
+    return vec3(instance_float(instance, k), instance_float(instance, k + 1u),
+                instance_float(instance, k + 2u));
+}
+vec4 instance_vec4(uint instance, uint k) {
+    return vec4(instance_vec3(instance, k), instance_float(instance, k + 3u));
+}
+
 mat4 world_from_object(uint instance) {
-    uint o = instance * u_row_floats;
-    mat4 m;
-    for (int c = 0; c < 4; ++c)
-        m[c] = vec4(vb_instances[o + 4u * uint(c)], vb_instances[o + 4u * uint(c) + 1u],
-                    vb_instances[o + 4u * uint(c) + 2u], vb_instances[o + 4u * uint(c) + 3u]);
-    return m;
+    uint k = VB_ROW_A_WORLD_FROM_OBJECT;  // column-major
+    return mat4(instance_vec4(instance, k), instance_vec4(instance, k + 4u),
+                instance_vec4(instance, k + 8u), instance_vec4(instance, k + 12u));
 }
 
 float vertex_float(uint vertex, uint k) { return vb_vertices[vertex * VB_VERTEX_FLOATS + k]; }
@@ -54,9 +62,9 @@ struct Triangle {
 bool setup_triangle(uint instance, uint tri, out Triangle t) {
     t.vertex = uvec3(vb_indices[3u * tri], vb_indices[3u * tri + 1u], vb_indices[3u * tri + 2u]);
     mat4 clip_from_object = u_clip_from_world * world_from_object(instance);
-    vec4 c0 = clip_from_object * vec4(vertex_vec3(t.vertex.x, 0u), 1.0);
-    vec4 c1 = clip_from_object * vec4(vertex_vec3(t.vertex.y, 0u), 1.0);
-    vec4 c2 = clip_from_object * vec4(vertex_vec3(t.vertex.z, 0u), 1.0);
+    vec4 c0 = clip_from_object * vec4(vertex_vec3(t.vertex.x, VB_VERTEX_A_POSITION_OS), 1.0);
+    vec4 c1 = clip_from_object * vec4(vertex_vec3(t.vertex.y, VB_VERTEX_A_POSITION_OS), 1.0);
+    vec4 c2 = clip_from_object * vec4(vertex_vec3(t.vertex.z, VB_VERTEX_A_POSITION_OS), 1.0);
     t.clip_xyw = mat3(c0.xyw, c1.xyw, c2.xyw);
     t.clip_z = vec3(c0.z, c1.z, c2.z);
     t.adjugate = transpose(mat3(cross(c1.xyw, c2.xyw), cross(c2.xyw, c0.xyw),
