@@ -8,14 +8,14 @@ import moderngl
 import numpy as np
 import pytest
 
-from sjena import Camera, Material, Renderer
+from sjena import Camera, Material, Node, Renderer
 from sjena.errors import GPUError, InputError
 from sjena.reference import raycast as rc
 from sjena.render import visibility_buffer as vb
 from sjena.render.renderer import Pipeline, RenderSettings
 from sjena.scene import transforms as tf
 from sjena.scene.builtin import cubes, shadows
-from tests.test_reference import box_scene
+from tests.test_reference import box, box_scene
 
 W, H = 1920, 1080
 
@@ -166,6 +166,37 @@ def test_a_full_chunk_list_still_draws_every_triangle(renderer, monkeypatch):
     _check_depth(renderer, scene, 320, 240)
     count, overflowed, capacity = _lists(renderer)["ground"]
     assert overflowed == 1 and capacity == 3 and count > capacity
+
+
+def test_each_group_is_shaded_on_the_tiles_it_shows(renderer):
+    """82 groups (80 boxes with a mesh each, more than a tile has pixels): the GPU's tile lists
+    hold exactly the tiles where each group's ids are (numpy over the id image, partial tiles at
+    the edges included), and the frame still agrees with the raster pipeline."""
+    scene = box_scene(camera=Camera(eye=(0, 9, 6), target=(0, 0, 0), fov_y_deg=60))
+    for k in range(80):
+        xz = ((k % 10 - 4.5) * 0.9, (k // 10 - 3.5) * 0.9)
+        scene.add(Node(box(0.15), transform=tf.translation((xz[0], 0.15, xz[1])), name=f"b{k}"))
+    w, h = 203, 157
+    a = renderer.render(scene, (w, h)).astype(int)
+    b = renderer.render(scene, (w, h), pipeline="compute").astype(int)
+    vis = renderer._vis
+    assert len(vis.ranges) == 82
+    with renderer._current():
+        ids = np.frombuffer(vis._id.read(), np.uint32).reshape(h, w)
+        heads = np.frombuffer(vis._tile_heads.read(), np.uint32).reshape(-1, 4)[:82]
+        entries = np.frombuffer(vis._tile_list.read(), np.uint32)
+    bases = np.array([base for _, _, base, _, _ in vis.ranges])
+    group = np.searchsorted(bases, ids, side="left") - 1  # the last group whose base is below
+    ys, xs = np.nonzero(ids)
+    tiles_x = -(-w // vb.TILE)
+    want = set(np.unique(group[ys, xs] * 10**6 + (ys // vb.TILE) * tiles_x + xs // vb.TILE))
+    got = set()
+    for k, (count, written, first, _) in enumerate(heads):
+        assert written == count
+        for e in entries[first:first + count]:
+            got.add(k * 10**6 + int(e >> 16) * tiles_x + int(e & 0xFFFF))
+    assert len(want) > 82 and got == want
+    assert (np.abs(a - b).max(axis=2) > 3).mean() < 0.005
 
 
 def test_pipeline_names_and_old_contexts():

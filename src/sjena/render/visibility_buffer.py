@@ -11,10 +11,12 @@
    This pass keeps each pixel's nearest depth (atomicMin);
 3. the same two again, writing the id of the triangle at exactly that depth (atomicMax on ties,
    so the image does not depend on scheduling);
-4. per group, ``shade.comp``: each pixel of the group's triangles interpolates the vertex
-   attributes with exact perspective-correct barycentrics and analytic screen derivatives, and
-   calls the same ``forward/shade.glsl`` as the raster pass's fragment shader: normal mapping,
-   lights, shadow filters and every AOV are one code.
+4. ``classify.comp``: the tiles (:data:`TILE` pixels a side) each group shows, as one list per
+   group (counted, laid out by ``args.comp``, then filled);
+5. per group, ``shade.comp`` on its tiles: each pixel of the group's triangles interpolates
+   the vertex attributes with exact perspective-correct barycentrics and analytic screen
+   derivatives, and calls the same ``forward/shade.glsl`` as the raster pass's fragment shader:
+   normal mapping, lights, shadow filters and every AOV are one code.
 
 Why: on GPUs whose graphics pipeline is a small part of the chip the raster path is bound by
 fixed-function work and the fragment stage. The H100 runs vertex and fragment shaders on a few of
@@ -53,9 +55,11 @@ MAX_DISPATCH_GROUPS = 65535  #: per dispatch dimension (the GL 4.3 minimum, all 
 
 #: Storage-buffer bindings and image units the shaders use.
 BINDINGS = {"VB_VERTICES": 0, "VB_INDICES": 1, "VB_INSTANCES": 2, "VB_LARGE": 3,
-            "VB_LISTS": 4, "VB_ARGS": 5}
+            "VB_LISTS": 4, "VB_ARGS": 5, "VB_TILE_HEADS": 6, "VB_TILE_LIST": 7}
 IMAGES = {"VB_IMAGE_DEPTH": 0, "VB_IMAGE_ID": 1, "VB_IMAGE_OUT": 2}
 PASS_DEPTH, PASS_ID = 0, 1
+CLASSIFY_COUNT, CLASSIFY_FILL = 0, 1
+ARGS_LARGE, ARGS_TILES = 0, 1
 VERTEX_FLOATS = sum(int(f[:-1]) for f in VERTEX_FORMAT.split())
 
 
@@ -79,6 +83,8 @@ MIN_GL_VERSION = 430
 SHADER_DEFINES = {
     **BINDINGS, **IMAGES,
     "VB_PASS_DEPTH": PASS_DEPTH, "VB_PASS_ID": PASS_ID,
+    "VB_CLASSIFY_COUNT": CLASSIFY_COUNT, "VB_CLASSIFY_FILL": CLASSIFY_FILL,
+    "VB_ARGS_LARGE": ARGS_LARGE, "VB_ARGS_TILES": ARGS_TILES,
     "VB_VERTEX_FLOATS": f"{VERTEX_FLOATS}u",
     **layout_defines("VB_VERTEX", zip(VERTEX_FORMAT.split(), VERTEX_ATTRIBUTES, strict=True)),
     "VB_SMALL_SPAN": SMALL_TRIANGLE_SPAN,
@@ -131,8 +137,12 @@ class VisibilityBuffer:
         self._depth: moderngl.Texture | None = None
         self._id: moderngl.Texture | None = None
         self._large: moderngl.Buffer | None = None  # the groups' chunk lists
-        self._lists: moderngl.Buffer | None = None  # per group: count, overflowed, capacity
-        self._args: moderngl.Buffer | None = None  # per group: the large path's dispatch
+        self._lists: moderngl.Buffer | None = None  # per group: count, overflowed, capacity,
+        # id base
+        self._args: moderngl.Buffer | None = None  # per group: the large path's dispatch, then
+        # per group: its shading's
+        self._tile_heads: moderngl.Buffer | None = None  # per group: tiles, written, first
+        self._tile_list: moderngl.Buffer | None = None  # the groups' tiles, end to end
         self._out: dict[bool, tuple] = {}  # float output -> (texture, framebuffer) for blits
         #: (group, mesh, id base, chunk-list offset, triangles per instance) per group of the
         #: last frame, in draw order
@@ -210,7 +220,7 @@ class VisibilityBuffer:
             triangles = mesh.index_count // 3
             capacity = min(triangles * group.count * most_chunks, MAX_CHUNKS_PER_GROUP)
             ranges.append((group, mesh, base, offset, triangles))
-            lists.append((0, 0, capacity, 0))
+            lists.append((0, 0, capacity, base))
             base += triangles * group.count
             offset += capacity
         if base >= 2 ** 32 - 1:
@@ -221,9 +231,8 @@ class VisibilityBuffer:
             return
         self._ensure_lists(offset, len(ranges))
         self._lists.write(np.array(lists, np.uint32).tobytes())
-        self._large.bind_to_storage_buffer(BINDINGS["VB_LARGE"])
-        self._lists.bind_to_storage_buffer(BINDINGS["VB_LISTS"])
-        self._args.bind_to_storage_buffer(BINDINGS["VB_ARGS"])
+        self._tile_heads.write(bytes(16 * len(ranges)))
+        self._bind("VB_LARGE", "VB_LISTS", "VB_ARGS", "VB_TILE_HEADS", "VB_TILE_LIST")
         ctx.memory_barrier()  # the clear's stores before the depth tests' loads
         for vb_pass in (PASS_DEPTH, PASS_ID):
             small = self._program("raster_small.comp", VB_PASS=vb_pass)
@@ -233,27 +242,49 @@ class VisibilityBuffer:
                 small.run(*_grid(-(-triangles * group.count // RASTER_GROUP_SIZE)))
             ctx.memory_barrier()  # the lists and their counts, written just above
             if vb_pass == PASS_DEPTH:
-                args = self._program("args.comp")
-                args["u_groups"].value = len(ranges)
-                args.run(-(-len(ranges) // 64))
-                ctx.memory_barrier()  # the indirect dispatches' arguments
+                self._run_args(ARGS_LARGE, -(-len(ranges) // 64))
             for k in range(len(ranges)):
                 self._use_group(large_cs, k)
                 large_cs.run_indirect(self._args, 16 * k)
-            ctx.memory_barrier()  # every depth before the id pass compares with it
+            ctx.memory_barrier()  # every depth before the id pass compares with it, every id
+            # before the classification reads it
+        self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=False)
+        for step in (CLASSIFY_COUNT, CLASSIFY_FILL):
+            classify = self._program("classify.comp", VB_CLASSIFY=step)
+            classify["u_size"].value = (w, h)
+            classify["u_groups"].value = len(ranges)
+            classify.run(-(-w // TILE), -(-h // TILE))
+            ctx.memory_barrier()  # the counts (then the lists), before what reads them next
+            if step == CLASSIFY_COUNT:
+                self._run_args(ARGS_TILES, 1)
+
+    def _run_args(self, of: int, workgroups: int) -> None:
+        """Write the indirect dispatches of the large path (``ARGS_LARGE``) or of the shading
+        (``ARGS_TILES``) from what the GPU counted."""
+        args = self._program("args.comp", VB_ARGS_OF=of)
+        args["u_groups"].value = len(self.ranges)
+        args.run(workgroups)
+        self.ctx.memory_barrier()  # the arguments (and the tile lists' offsets)
 
     def _ensure_lists(self, chunks: int, groups: int) -> None:
-        need = max(8 * chunks, 8)
-        if self._large is None or self._large.size < need:
-            if self._large is not None:
-                self._large.release()
-            self._large = self.ctx.buffer(reserve=need)
-        if self._lists is None or self._lists.size < 16 * groups:
-            for buf in (self._lists, self._args):
+        """Room for ``chunks`` listed chunks and ``groups`` groups' counters, dispatches and tile
+        lists (a tile is in the lists of at most as many groups as it has pixels)."""
+        w, h = self._size
+        tiles = -(-w // TILE) * -(-h // TILE) * min(groups, TILE * TILE)
+        for name, need in (("_large", 8 * chunks), ("_lists", 16 * groups),
+                           ("_args", 32 * groups), ("_tile_heads", 16 * groups),
+                           ("_tile_list", 4 * tiles)):
+            buf = getattr(self, name)
+            if buf is None or buf.size < need:
                 if buf is not None:
                     buf.release()
-            self._lists = self.ctx.buffer(reserve=16 * groups)
-            self._args = self.ctx.buffer(reserve=16 * groups)
+                setattr(self, name, self.ctx.buffer(reserve=max(need, 16)))
+
+    def _bind(self, *names: str) -> None:
+        """Bind the frame's buffers named by their BINDINGS keys (VB_TILE_LIST: _tile_list)."""
+        for name in names:
+            getattr(self, "_" + name.removeprefix("VB_").lower()).bind_to_storage_buffer(
+                BINDINGS[name])
 
     def _use_group(self, cs: moderngl.ComputeShader, k: int) -> None:
         """Bind the ``k``-th group's buffers and set ``cs``'s per-group uniforms (the raster and
@@ -273,12 +304,11 @@ class VisibilityBuffer:
         """Shade the pixels of the ``k``-th group of the last :meth:`rasterize` with ``cs``
         (its forward variant's shading program, uniforms and textures already bound)."""
         if k == 0:
-            self.ctx.memory_barrier()  # the ids, before any shading reads them
             self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=False)
             image.bind_to_image(IMAGES["VB_IMAGE_OUT"], read=False, write=True)
+            self._bind("VB_TILE_HEADS", "VB_TILE_LIST")
         self._use_group(cs, k)
-        w, h = self._size
-        cs.run(-(-w // TILE), -(-h // TILE))
+        cs.run_indirect(self._args, 16 * (len(self.ranges) + k))
 
     def finish(self) -> None:
         """Make the shaded image visible to what reads it next (a blit, a readback, a
@@ -286,7 +316,8 @@ class VisibilityBuffer:
         self.ctx.memory_barrier()
 
     def release(self) -> None:
-        for obj in (self._depth, self._id, self._large, self._lists, self._args):
+        for obj in (self._depth, self._id, self._large, self._lists, self._args,
+                    self._tile_heads, self._tile_list):
             if obj is not None:
                 obj.release()
         self._release_out()
@@ -294,4 +325,5 @@ class VisibilityBuffer:
             cs.release()
         self._cs.clear()
         self._depth = self._id = self._large = self._lists = self._args = None
+        self._tile_heads = self._tile_list = None
         self._size = None

@@ -1,15 +1,36 @@
 #version 430 core
-// Visibility buffer: each group's count of listed chunks (capped at its list's capacity) as the
-// large path's indirect dispatch, (x, y, 1) with x * y >= count and both within the GL limit.
+// Visibility buffer: indirect dispatches, (x, y, 1) with x * y >= count and both within the GL
+// limit. VB_ARGS_OF == VB_ARGS_LARGE: per group, its count of listed chunks (capped at its
+// list's capacity), for the large path, at vb_args[group]. VB_ARGS_TILES: per group, its count
+// of tiles, for its shading, at vb_args[u_groups + group]; one invocation also lays the groups'
+// tile lists end to end (a running sum over the groups: a few thousand at most, once a frame).
+#if VB_ARGS_OF == VB_ARGS_LARGE
 layout(local_size_x = 64) in;
 layout(std430, binding = VB_LISTS) readonly buffer Lists { uvec4 vb_lists[]; };
+#else
+layout(local_size_x = 1) in;
+#include "tiles.glsl"
+#endif
 layout(std430, binding = VB_ARGS) writeonly buffer Args { uvec4 vb_args[]; };
 uniform uint u_groups;
 
+uvec4 dispatch(uint n) {
+    uint x = min(n, uint(VB_MAX_DISPATCH));
+    return uvec4(x, x == 0u ? 0u : (n + x - 1u) / x, 1u, 0u);
+}
+
 void main() {
+#if VB_ARGS_OF == VB_ARGS_LARGE
     uint g = gl_GlobalInvocationID.x;
     if (g >= u_groups) return;
-    uint n = min(vb_lists[g].x, vb_lists[g].z);
-    uint x = min(n, uint(VB_MAX_DISPATCH));
-    vb_args[g] = uvec4(x, x == 0u ? 0u : (n + x - 1u) / x, 1u, 0u);
+    vb_args[g] = dispatch(min(vb_lists[g].x, vb_lists[g].z));
+#else
+    uint first = 0u;
+    for (uint g = 0u; g < u_groups; ++g) {
+        uint n = vb_tile_heads[g].x;
+        vb_tile_heads[g].z = first;
+        first += n;
+        vb_args[u_groups + g] = dispatch(n);
+    }
+#endif
 }

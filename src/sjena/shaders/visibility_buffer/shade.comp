@@ -7,10 +7,13 @@
 // visibility buffer: a cache-friendly approach to deferred shading", JCGT 2(2), 2013; Schied
 // and Dachsbacher, "Deferred attribute interpolation for memory-efficient deferred shading",
 // HPG 2015). Then forward/shade.glsl shades it, as it does every fragment of the raster pass.
+// One workgroup per tile of the group's list (classify.comp), an indirect dispatch.
 layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;
-#define SHADE_PIXEL (vec2(gl_GlobalInvocationID.xy) + 0.5)
+ivec2 vb_pixel;  // this invocation's pixel, set first in main
+#define SHADE_PIXEL (vec2(vb_pixel) + 0.5)
 #include "../forward/shade.glsl"
 #include "triangle.glsl"
+#include "tiles.glsl"
 
 layout(r32ui, binding = VB_IMAGE_ID) readonly uniform uimage2D u_vis_id;
 layout(VB_OUT_FORMAT, binding = VB_IMAGE_OUT) writeonly uniform image2D u_out;
@@ -43,7 +46,12 @@ vec4 vertex_tangent(uint v) {
 }
 
 void main() {
-    ivec2 ij = ivec2(gl_GlobalInvocationID.xy);
+    uint item = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
+    uvec4 head = vb_tile_heads[u_group];
+    if (item >= head.x) return;
+    uint tile = vb_tile_list[head.z + item];
+    ivec2 ij = vb_pixel = ivec2(tile & 0xFFFFu, tile >> 16) * VB_TILE +
+                          ivec2(gl_LocalInvocationID.xy);
     if (any(greaterThanEqual(ij, u_size))) return;
     uint id = imageLoad(u_vis_id, ij).x;
     if (id <= u_id_base || id - u_id_base > u_instances * u_triangles) return;

@@ -21,6 +21,7 @@ uniform uint u_row_floats;    // floats per instance row
 uniform uint u_id_base;       // the group's first triangle id (ids count from 1: 0 is empty)
 uniform float u_front_sign;   // +1: counter-clockwise fronts; -1: the group mirrors them
 uniform ivec2 u_size;         // target, pixels
+uniform uint u_group;         // the group's index in the frame's draw order
 
 // Floats of an instance's row and of a vertex, at the offsets of the Python layouts
 // (VB_ROW_*, VB_VERTEX_*: visibility_buffer.layout_defines).

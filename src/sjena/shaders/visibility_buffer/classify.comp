@@ -1,0 +1,52 @@
+#version 430 core
+// Visibility buffer, tile classification (after the id pass): which groups each VB_TILE-square
+// tile of the screen shows, so that each group is shaded on its own tiles only: one full-screen
+// dispatch per group had made shading cost groups x pixels. Nanite's material passes cull screen
+// tiles per material for the same reason (Karis et al., "Nanite: a deep dive", SIGGRAPH 2021
+// Advances in Real-Time Rendering). Run twice: VB_CLASSIFY_COUNT counts each group's
+// tiles, args.comp turns the counts into list offsets and indirect dispatches, VB_CLASSIFY_FILL
+// writes each tile into the lists of its groups. The order inside a list is the scheduler's, but
+// a tile shades the same in any order, so frames stay bit-identical.
+layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;
+#include "tiles.glsl"
+
+layout(r32ui, binding = VB_IMAGE_ID) readonly uniform uimage2D u_vis_id;
+layout(std430, binding = VB_LISTS) readonly buffer Lists { uvec4 vb_lists[]; };  // .w: id base
+uniform ivec2 u_size;
+uniform uint u_groups;
+
+const uint VB_NO_GROUP = 0xFFFFFFFFu;
+shared uint s_group[VB_TILE * VB_TILE];
+
+// The group whose ids hold `id`: the last one whose id base is below it (ids count from 1 after
+// their group's base, in draw order; a group without triangles shares its base with the next).
+uint group_of(uint id) {
+    uint lo = 0u, hi = u_groups;  // vb_lists[lo].w < id <= vb_lists[hi].w (or hi = u_groups)
+    while (hi - lo > 1u) {
+        uint mid = (lo + hi) / 2u;
+        if (vb_lists[mid].w < id) lo = mid; else hi = mid;
+    }
+    return lo;
+}
+
+void main() {
+    ivec2 ij = ivec2(gl_GlobalInvocationID.xy);
+    uint me = gl_LocalInvocationIndex;
+    uint g = VB_NO_GROUP;
+    if (all(lessThan(ij, u_size))) {
+        uint id = imageLoad(u_vis_id, ij).x;
+        if (id != 0u) g = group_of(id);
+    }
+    s_group[me] = g;
+    barrier();
+    if (g == VB_NO_GROUP) return;
+    for (uint k = 0u; k < me; ++k) {
+        if (s_group[k] == g) return;  // an earlier pixel of the tile stands for its group
+    }
+#if VB_CLASSIFY == VB_CLASSIFY_COUNT
+    atomicAdd(vb_tile_heads[g].x, 1u);
+#else
+    uint slot = atomicAdd(vb_tile_heads[g].y, 1u);
+    vb_tile_list[vb_tile_heads[g].z + slot] = gl_WorkGroupID.x | (gl_WorkGroupID.y << 16);
+#endif
+}
