@@ -9,7 +9,8 @@
 # Steps: unpack the GL loader .debs (glvnd) into /, install the sjena wheels into /tmp/site and
 # pyrender's (numpy < 2) into /tmp/pyrender-site, check that EGL gives the NVIDIA renderer
 # (retrying with the driver's glvnd vendor file), time the pipeline's floors
-# (benchmarks/gpu_probe.py), then run benchmarks/run.py with a time limit
+# (benchmarks/gpu_probe.py), compare the compute pipeline's two visibility-buffer variants
+# (benchmarks/vb_atomic64.py), then run benchmarks/run.py with a time limit
 # that leaves the results in $OUT even if it is hit (run.py writes its JSON after every
 # benchmark). Extra arguments go to run.py (e.g. --only shadows,many).
 # SKIP_GL_DEBS=1 leaves the system's GL libraries alone (trying the script elsewhere).
@@ -64,6 +65,14 @@ if [ -z "${SKIP_PROBE:-}" ]; then
     echo "== gpu_probe.py"
     timeout 120 "$PY" benchmarks/gpu_probe.py --out "$OUT/probe.json" | tee "$OUT/probe.md" ||
         echo "gpu_probe.py failed (exit ${PIPESTATUS[0]})"
+fi
+
+# The compute pipeline's one-pass visibility buffer (64-bit atomics) against its two passes:
+# identical frames and both GPU times (benchmarks/vb_atomic64.py; about 20 s). SKIP_AB=1: not.
+if [ -z "${SKIP_AB:-}" ]; then
+    echo "== vb_atomic64.py"
+    timeout 90 "$PY" benchmarks/vb_atomic64.py --out "$OUT/atomic64.json" ||
+        echo "vb_atomic64.py failed (exit $?)"
 fi
 
 left=$((LIMIT_S - ($(date +%s) - t0)))

@@ -113,6 +113,12 @@ def _renderer(**kw):
     return sjena.Renderer(**kw)
 
 
+def _has_compute_pipeline(r) -> bool:
+    from sjena.render import visibility_buffer
+
+    return r.ctx.version_code >= visibility_buffer.MIN_GL_VERSION
+
+
 def _memory(r) -> dict:
     with r._current():
         gpu = common.gpu_memory(r.ctx)
@@ -171,7 +177,7 @@ def _measure_builtin(r, scene, size, cfg: Config, extras: bool) -> dict:
         out[label] = {"fps": count / dt, "frames": count, **_stats_summary(stats)}
 
     many("render_many", cams)
-    if r.ctx.version_code >= 430:
+    if _has_compute_pipeline(r):
         many("render_many_compute", cams, pipeline="compute")
     stats = []
     original = scene.camera
@@ -443,7 +449,7 @@ def bench_many(cfg: Config) -> dict:
     with r._current():
         # A texture, as Renderer.render's targets: the compute pipeline writes it as an image.
         fbo = r.ctx.framebuffer([r.ctx.texture((w, h), 4)], r.ctx.depth_renderbuffer((w, h)))
-        compute = r.ctx.version_code >= 430
+        compute = _has_compute_pipeline(r)
     out = {"gpu": r.info.renderer, "size": _sz(cfg.many_size), "counts": {}}
     counts = cfg.many_counts
     if "llvmpipe" in r.info.renderer.lower() and not cfg.quick and not cfg.many_counts_given:

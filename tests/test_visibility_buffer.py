@@ -12,7 +12,7 @@ from sjena import Camera, Material, Node, Renderer
 from sjena.errors import GPUError, InputError
 from sjena.reference import raycast as rc
 from sjena.render import visibility_buffer as vb
-from sjena.render.renderer import Pipeline, RenderSettings
+from sjena.render.renderer import _INSTANCE_FORMAT, _MATERIAL_FORMAT, Pipeline, RenderSettings
 from sjena.scene import transforms as tf
 from sjena.scene.builtin import cubes, shadows
 from tests.test_reference import box, box_scene
@@ -199,6 +199,34 @@ def test_each_group_is_shaded_on_the_tiles_it_shows(renderer):
     assert (np.abs(a - b).max(axis=2) > 3).mean() < 0.005
 
 
+def test_one_pass_with_64_bit_atomics_or_a_clear_error(renderer):
+    """Where the driver has 64-bit storage atomics (NVIDIA), the one-pass visibility buffer
+    gives the same frames as the two passes, bit for bit (the same winner per pixel); where it
+    has not (Mesa), asking for it is a one-line error and the default is the two passes."""
+    ctx = renderer.ctx
+    if not vb.supports_atomic64(ctx):
+        with renderer._current(), pytest.raises(GPUError, match=r"^the one-pass visibility "
+                                                r"buffer needs GL_ARB_gpu_shader_int64 and "
+                                                r"GL_NV_shader_atomic_int64, which this driver "
+                                                r"lacks: leave atomic64 unset$"):
+            vb.VisibilityBuffer(ctx, renderer.programs, [], atomic64=True)
+        r = Renderer()
+        r.render(cubes(), (32, 24), pipeline="compute")
+        assert r._vis.atomic64 is False and r._vis._words is None
+        r.release()
+        return
+    frames = {}
+    for atomic64 in (False, True):
+        r = Renderer()
+        with r._current():
+            r._vis = vb.VisibilityBuffer(r.ctx, r.programs,
+                                         _INSTANCE_FORMAT + _MATERIAL_FORMAT, atomic64)
+        frames[atomic64] = [r.render(s, (320, 240), aov=aov, pipeline="compute")
+                            for s in (shadows(), cubes()) for aov in ("color", "normal")]
+        r.release()
+    assert all(np.array_equal(a, b) for a, b in zip(frames[False], frames[True], strict=True))
+
+
 def test_pipeline_names_and_old_contexts():
     assert Pipeline.parse("Compute") is Pipeline.COMPUTE
     with pytest.raises(InputError, match="unknown pipeline 'vulkan': expected one of "
@@ -208,7 +236,7 @@ def test_pipeline_names_and_old_contexts():
     class OldContext:
         version_code = 410
 
-    with pytest.raises(GPUError, match=r"needs OpenGL 4.3 .* this context is 4.1: use "
+    with pytest.raises(GPUError, match=r"needs OpenGL 4.5 .* this context is 4.1: use "
                                        r"pipeline 'raster'"):
         vb.check_supported(OldContext())
 

@@ -116,7 +116,7 @@ def cli():
 @click.option("--pipeline", type=click.Choice(["raster", "compute"]), default="raster",
               show_default=True,
               help="Camera pass: draw calls (raster), or a visibility buffer rasterised and "
-                   "shaded in compute shaders (compute: OpenGL 4.3, meant for GPUs with few "
+                   "shaded in compute shaders (compute: OpenGL 4.5, meant for GPUs with few "
                    "graphics units such as the H100; slower on llvmpipe).")
 @device_option
 def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shadow_filter,

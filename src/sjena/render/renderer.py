@@ -128,7 +128,7 @@ class Pipeline(enum.Enum):
 
     RASTER = "raster"  #: instanced draw calls through the graphics pipeline (the default)
     COMPUTE = "compute"  #: a visibility buffer rasterised and shaded in compute shaders
-    #: (OpenGL 4.3; render/visibility_buffer.py): meant for GPUs whose graphics pipeline is a
+    #: (OpenGL 4.5; render/visibility_buffer.py): meant for GPUs whose graphics pipeline is a
     #: small part of the chip (the H100); slower on llvmpipe (docs/performance.md)
 
     @classmethod

@@ -10,7 +10,9 @@
    count into an indirect dispatch and ``raster_large.comp`` gives each chunk a workgroup.
    This pass keeps each pixel's nearest depth (atomicMin);
 3. the same two again, writing the id of the triangle at exactly that depth (atomicMax on ties,
-   so the image does not depend on scheduling);
+   so the image does not depend on scheduling). Where the driver has 64-bit atomics on storage
+   buffers (:func:`supports_atomic64`: NVIDIA's) one pass does both, on one word per pixel
+   (depth bits above the inverted id: the same winner, at half the rasterisation);
 4. ``classify.comp``: the tiles (:data:`TILE` pixels a side) each group shows, as one list per
    group (counted, laid out by ``args.comp``, then filled);
 5. per group, ``shade.comp`` on its tiles: each pixel of the group's triangles interpolates
@@ -55,7 +57,7 @@ MAX_DISPATCH_GROUPS = 65535  #: per dispatch dimension (the GL 4.3 minimum, all 
 
 #: Storage-buffer bindings and image units the shaders use.
 BINDINGS = {"VB_VERTICES": 0, "VB_INDICES": 1, "VB_INSTANCES": 2, "VB_LARGE": 3,
-            "VB_LISTS": 4, "VB_ARGS": 5, "VB_TILE_HEADS": 6, "VB_TILE_LIST": 7}
+            "VB_LISTS": 4, "VB_ARGS": 5, "VB_TILE_HEADS": 6, "VB_TILE_LIST": 7, "VB_VIS": 8}
 IMAGES = {"VB_IMAGE_DEPTH": 0, "VB_IMAGE_ID": 1, "VB_IMAGE_OUT": 2}
 PASS_DEPTH, PASS_ID = 0, 1
 CLASSIFY_COUNT, CLASSIFY_FILL = 0, 1
@@ -75,8 +77,12 @@ def layout_defines(prefix: str, layout) -> dict:
     return out
 
 
-#: The compute pipeline needs compute shaders, storage buffers and image atomics: OpenGL 4.3.
-MIN_GL_VERSION = 430
+#: The compute pipeline needs compute shaders, storage buffers and image atomics (OpenGL 4.3);
+#: its shaders are GLSL 4.50, the version from which the 64-bit atomics of the one-pass variant
+#: are declared (glslang checks so; every driver with compute shaders still updated is 4.5+).
+MIN_GL_VERSION = 450
+#: What the one-pass visibility buffer needs (64-bit integers, their atomics on storage buffers).
+ATOMIC64_EXTENSIONS = ("GL_ARB_gpu_shader_int64", "GL_NV_shader_atomic_int64")
 
 #: The defines every visibility-buffer shader is built with (a renderer's instance-row offsets
 #: join them in :attr:`VisibilityBuffer.defines`).
@@ -104,8 +110,13 @@ def out_format(float_output: bool) -> str:
 def check_supported(ctx: moderngl.Context) -> None:
     if ctx.version_code < MIN_GL_VERSION:
         v = ctx.version_code
-        raise GPUError(f"pipeline 'compute' needs OpenGL 4.3 (compute shaders, image atomics); "
+        raise GPUError(f"pipeline 'compute' needs OpenGL 4.5 (compute shaders, image atomics); "
                        f"this context is {v // 100}.{v % 100 // 10}: use pipeline 'raster'")
+
+
+def supports_atomic64(ctx: moderngl.Context) -> bool:
+    """Whether ``ctx`` can fill the visibility buffer in one pass (NVIDIA drivers; not Mesa)."""
+    return all(ext in ctx.extensions for ext in ATOMIC64_EXTENSIONS)
 
 
 def _uniform(cs: moderngl.ComputeShader, name: str, value) -> None:
@@ -125,17 +136,27 @@ class VisibilityBuffer:
     """The visibility images of one target size and the programs that fill them (one per
     renderer; the shading programs are the renderer's, one per forward variant, built with
     :attr:`defines`). ``row_layout``: the (format, name) pairs of a forward group's instance
-    rows."""
+    rows. ``atomic64``: fill it in one pass with 64-bit atomics (None: where
+    :func:`supports_atomic64`); False keeps the two passes."""
 
-    def __init__(self, ctx: moderngl.Context, programs, row_layout):
+    def __init__(self, ctx: moderngl.Context, programs, row_layout, atomic64: bool | None = None):
         check_supported(ctx)
+        if atomic64 is None:
+            atomic64 = supports_atomic64(ctx)
+        elif atomic64 and not supports_atomic64(ctx):
+            raise GPUError("the one-pass visibility buffer needs "
+                           f"{' and '.join(ATOMIC64_EXTENSIONS)}, which this driver lacks: "
+                           "leave atomic64 unset")
         self.ctx = ctx
         self._programs = programs
+        self.atomic64 = atomic64
         #: What every visibility-buffer shader is built with, the row layout's offsets included.
-        self.defines = {**SHADER_DEFINES, **layout_defines("VB_ROW", row_layout)}
+        self.defines = {**SHADER_DEFINES, **layout_defines("VB_ROW", row_layout),
+                        **({"VB_ATOMIC64": 1} if atomic64 else {})}
         self._size: tuple[int, int] | None = None
-        self._depth: moderngl.Texture | None = None
+        self._depth: moderngl.Texture | None = None  # two passes: the depth and id images
         self._id: moderngl.Texture | None = None
+        self._words: moderngl.Buffer | None = None  # one pass: a 64-bit word per pixel
         self._large: moderngl.Buffer | None = None  # the groups' chunk lists
         self._lists: moderngl.Buffer | None = None  # per group: count, overflowed, capacity,
         # id base
@@ -160,11 +181,14 @@ class VisibilityBuffer:
     def _ensure(self, w: int, h: int) -> None:
         if self._size == (w, h):
             return
-        for tex in (self._depth, self._id):
-            if tex is not None:
-                tex.release()
-        self._depth = self.ctx.texture((w, h), 1, dtype="u4")
-        self._id = self.ctx.texture((w, h), 1, dtype="u4")
+        for obj in (self._depth, self._id, self._words):
+            if obj is not None:
+                obj.release()
+        if self.atomic64:
+            self._words = self.ctx.buffer(reserve=8 * w * h)
+        else:
+            self._depth = self.ctx.texture((w, h), 1, dtype="u4")
+            self._id = self.ctx.texture((w, h), 1, dtype="u4")
         self._release_out()
         self._size = (w, h)
 
@@ -204,8 +228,7 @@ class VisibilityBuffer:
         w, h = size
         self._ensure(w, h)
         fmt = out_format(image.dtype == "f4")
-        self._depth.bind_to_image(IMAGES["VB_IMAGE_DEPTH"], read=True, write=True)
-        self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=True)
+        self._bind_visibility(write=True)
         image.bind_to_image(IMAGES["VB_IMAGE_OUT"], read=False, write=True)
         clear = self._program("clear.comp", VB_OUT_FORMAT=fmt)
         clear["u_size"].value = (w, h)
@@ -234,7 +257,7 @@ class VisibilityBuffer:
         self._tile_heads.write(bytes(16 * len(ranges)))
         self._bind("VB_LARGE", "VB_LISTS", "VB_ARGS", "VB_TILE_HEADS", "VB_TILE_LIST")
         ctx.memory_barrier()  # the clear's stores before the depth tests' loads
-        for vb_pass in (PASS_DEPTH, PASS_ID):
+        for vb_pass in (PASS_DEPTH,) if self.atomic64 else (PASS_DEPTH, PASS_ID):
             small = self._program("raster_small.comp", VB_PASS=vb_pass)
             large_cs = self._program("raster_large.comp", VB_PASS=vb_pass)
             for k, (group, _, _, _, triangles) in enumerate(ranges):
@@ -248,7 +271,7 @@ class VisibilityBuffer:
                 large_cs.run_indirect(self._args, 16 * k)
             ctx.memory_barrier()  # every depth before the id pass compares with it, every id
             # before the classification reads it
-        self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=False)
+        self._bind_visibility(write=False)
         for step in (CLASSIFY_COUNT, CLASSIFY_FILL):
             classify = self._program("classify.comp", VB_CLASSIFY=step)
             classify["u_size"].value = (w, h)
@@ -280,6 +303,13 @@ class VisibilityBuffer:
                     buf.release()
                 setattr(self, name, self.ctx.buffer(reserve=max(need, 16)))
 
+    def _bind_visibility(self, write: bool) -> None:
+        if self.atomic64:
+            self._words.bind_to_storage_buffer(BINDINGS["VB_VIS"])
+        else:
+            self._depth.bind_to_image(IMAGES["VB_IMAGE_DEPTH"], read=True, write=write)
+            self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=write)
+
     def _bind(self, *names: str) -> None:
         """Bind the frame's buffers named by their BINDINGS keys (VB_TILE_LIST: _tile_list)."""
         for name in names:
@@ -304,7 +334,7 @@ class VisibilityBuffer:
         """Shade the pixels of the ``k``-th group of the last :meth:`rasterize` with ``cs``
         (its forward variant's shading program, uniforms and textures already bound)."""
         if k == 0:
-            self._id.bind_to_image(IMAGES["VB_IMAGE_ID"], read=True, write=False)
+            self._bind_visibility(write=False)
             image.bind_to_image(IMAGES["VB_IMAGE_OUT"], read=False, write=True)
             self._bind("VB_TILE_HEADS", "VB_TILE_LIST")
         self._use_group(cs, k)
@@ -316,7 +346,7 @@ class VisibilityBuffer:
         self.ctx.memory_barrier()
 
     def release(self) -> None:
-        for obj in (self._depth, self._id, self._large, self._lists, self._args,
+        for obj in (self._depth, self._id, self._words, self._large, self._lists, self._args,
                     self._tile_heads, self._tile_list):
             if obj is not None:
                 obj.release()
@@ -324,6 +354,6 @@ class VisibilityBuffer:
         for cs in self._cs.values():
             cs.release()
         self._cs.clear()
-        self._depth = self._id = self._large = self._lists = self._args = None
+        self._depth = self._id = self._words = self._large = self._lists = self._args = None
         self._tile_heads = self._tile_list = None
         self._size = None

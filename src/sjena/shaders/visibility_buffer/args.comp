@@ -1,4 +1,4 @@
-#version 430 core
+#version 450 core
 // Visibility buffer: indirect dispatches, (x, y, 1) with x * y >= count and both within the GL
 // limit. VB_ARGS_OF == VB_ARGS_LARGE: per group, its count of listed chunks (capped at its
 // list's capacity), for the large path, at vb_args[group]. VB_ARGS_TILES: per group, its count

@@ -1,4 +1,4 @@
-#version 430 core
+#version 450 core
 // Visibility buffer, tile classification (after the id pass): which groups each VB_TILE-square
 // tile of the screen shows, so that each group is shaded on its own tiles only: one full-screen
 // dispatch per group had made shading cost groups x pixels. Nanite's material passes cull screen
@@ -7,12 +7,10 @@
 // tiles, args.comp turns the counts into list offsets and indirect dispatches, VB_CLASSIFY_FILL
 // writes each tile into the lists of its groups. The order inside a list is the scheduler's, but
 // a tile shades the same in any order, so frames stay bit-identical.
-layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;
+#include "visibility.glsl"
 #include "tiles.glsl"
-
-layout(r32ui, binding = VB_IMAGE_ID) readonly uniform uimage2D u_vis_id;
+layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;
 layout(std430, binding = VB_LISTS) readonly buffer Lists { uvec4 vb_lists[]; };  // .w: id base
-uniform ivec2 u_size;
 uniform uint u_groups;
 
 const uint VB_NO_GROUP = 0xFFFFFFFFu;
@@ -34,7 +32,7 @@ void main() {
     uint me = gl_LocalInvocationIndex;
     uint g = VB_NO_GROUP;
     if (all(lessThan(ij, u_size))) {
-        uint id = imageLoad(u_vis_id, ij).x;
+        uint id = vis_id(ij);
         if (id != 0u) g = group_of(id);
     }
     s_group[me] = g;

@@ -2,14 +2,11 @@
 // and the group's list of large triangles. VB_PASS is VB_PASS_DEPTH (the nearest depth per pixel
 // by atomicMin on its bits: non-negative floats order as their bits do) or VB_PASS_ID (the
 // triangles at exactly that depth write their id, the largest winning a tie, so the image does
-// not depend on the order threads run in). 64-bit atomics would do both in one pass
-// (depth << 32 | id); they are an NVIDIA extension that llvmpipe lacks, and two passes run the
-// same everywhere.
+// not depend on the order threads run in). With VB_ATOMIC64 one pass (VB_PASS_DEPTH) does both
+// (visibility.glsl).
+#include "visibility.glsl"
 #include "../common/frame.glsl"
 #include "triangle.glsl"
-
-layout(r32ui, binding = VB_IMAGE_DEPTH) uniform coherent uimage2D u_vis_depth;
-layout(r32ui, binding = VB_IMAGE_ID) uniform coherent uimage2D u_vis_id;
 
 // The group's large triangles, cut into chunks of VB_CHUNK_ROWS x VB_CHUNK_COLS pixels of their
 // boxes: entries (instance * u_triangles + triangle, chunk), from u_large_offset on. Per group,
@@ -27,7 +24,11 @@ ivec2 box_chunks(ivec2 lo, ivec2 hi) {
 
 void raster_pixel(ivec2 ij, float z, uint id) {
     uint bits = floatBitsToUint(z);
-#if VB_PASS == VB_PASS_DEPTH
+#ifdef VB_ATOMIC64
+    uint64_t word = vis_word(z, id);
+    uint k = vis_index(ij);
+    if (word < vb_vis[k]) atomicMin(vb_vis[k], word);  // a load first, as below
+#elif VB_PASS == VB_PASS_DEPTH
     // A load first: most covered pixels of a deep scene already hold something nearer, and a
     // load is cheaper than an atomic.
     if (bits < imageLoad(u_vis_depth, ij).x) imageAtomicMin(u_vis_depth, ij, bits);

@@ -1,10 +1,10 @@
-#version 430 core
+#version 450 core
 // Visibility buffer, large-triangle path: one workgroup per listed chunk (VB_CHUNK_ROWS rows,
 // VB_CHUNK_COLS columns of a large triangle's pixel box): its VB_CHUNK_ROWS-square invocations,
 // one row of the chunk per row of them, step across the chunk's columns. Chunks keep a
 // screen-filling triangle spread over the whole GPU and a medium one on a workgroup or two.
-layout(local_size_x = VB_CHUNK_ROWS, local_size_y = VB_CHUNK_ROWS) in;
 #include "raster.glsl"
+layout(local_size_x = VB_CHUNK_ROWS, local_size_y = VB_CHUNK_ROWS) in;
 
 void main() {
     uint item = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;

@@ -1,4 +1,4 @@
-#version 430 core
+#version 450 core
 // Visibility buffer, per-triangle path: one invocation per triangle of an instanced draw sets it
 // up and, if its pixel box spans at most VB_SMALL_SPAN pixels a side, walks the box itself
 // (Kenzel et al., "A high-performance software graphics pipeline architecture for the GPU",
@@ -7,8 +7,8 @@
 // If the list is full, the triangle is rasterised here instead and the group marked: its id pass
 // then rasterises every large triangle here too (slow, but each triangle is drawn exactly once
 // per pass, whatever order the appends came in).
-layout(local_size_x = VB_RASTER_GROUP) in;
 #include "raster.glsl"
+layout(local_size_x = VB_RASTER_GROUP) in;
 
 void main() {
     uint local = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x *

@@ -1,4 +1,4 @@
-#version 430 core
+#version 450 core
 // Visibility buffer, shading: each pixel whose id belongs to this group's draw fetches its
 // triangle, interpolates what forward.vert would have output with the pixel's perspective-
 // correct barycentrics, and differentiates them analytically: the barycentrics of the
@@ -8,6 +8,7 @@
 // and Dachsbacher, "Deferred attribute interpolation for memory-efficient deferred shading",
 // HPG 2015). Then forward/shade.glsl shades it, as it does every fragment of the raster pass.
 // One workgroup per tile of the group's list (classify.comp), an indirect dispatch.
+#include "visibility.glsl"
 layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;
 ivec2 vb_pixel;  // this invocation's pixel, set first in main
 #define SHADE_PIXEL (vec2(vb_pixel) + 0.5)
@@ -15,7 +16,6 @@ ivec2 vb_pixel;  // this invocation's pixel, set first in main
 #include "triangle.glsl"
 #include "tiles.glsl"
 
-layout(r32ui, binding = VB_IMAGE_ID) readonly uniform uimage2D u_vis_id;
 layout(VB_OUT_FORMAT, binding = VB_IMAGE_OUT) writeonly uniform image2D u_out;
 
 // Barycentrics of the triangle's plane at a pixel centre. Off the triangle they extrapolate it;
@@ -53,7 +53,7 @@ void main() {
     ivec2 ij = vb_pixel = ivec2(tile & 0xFFFFu, tile >> 16) * VB_TILE +
                           ivec2(gl_LocalInvocationID.xy);
     if (any(greaterThanEqual(ij, u_size))) return;
-    uint id = imageLoad(u_vis_id, ij).x;
+    uint id = vis_id(ij);
     if (id <= u_id_base || id - u_id_base > u_instances * u_triangles) return;
     uint local = id - u_id_base - 1u;
     uint instance = local / u_triangles, tri = local % u_triangles;

@@ -1,5 +1,5 @@
 // One triangle of an instanced draw, fetched from the mesh's and the group's buffers, and set up
-// for coverage, depth and interpolation. Needs frame.glsl. Buffer layouts:
+// for coverage, depth and interpolation. Needs visibility.glsl and frame.glsl. Buffer layouts:
 // sjena/gpu/resources.py (VERTEX_FORMAT) and sjena/render/renderer.py (_Group rows).
 //
 // Coverage and depth: in window coordinates with edge functions (Pineda, "A parallel algorithm
@@ -20,7 +20,6 @@ uniform uint u_instances;
 uniform uint u_row_floats;    // floats per instance row
 uniform uint u_id_base;       // the group's first triangle id (ids count from 1: 0 is empty)
 uniform float u_front_sign;   // +1: counter-clockwise fronts; -1: the group mirrors them
-uniform ivec2 u_size;         // target, pixels
 uniform uint u_group;         // the group's index in the frame's draw order
 
 // Floats of an instance's row and of a vertex, at the offsets of the Python layouts
