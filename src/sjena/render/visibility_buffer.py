@@ -79,7 +79,7 @@ def layout_defines(prefix: str, layout) -> dict:
 
 #: The compute pipeline needs compute shaders, storage buffers and image atomics (OpenGL 4.3);
 #: its shaders are GLSL 4.50, the version from which the 64-bit atomics of the one-pass variant
-#: are declared (glslang checks so; every driver with compute shaders still updated is 4.5+).
+#: are declared (glslang checks so). llvmpipe gives 4.5 here, NVIDIA's driver 4.6.
 MIN_GL_VERSION = 450
 #: What the one-pass visibility buffer needs (64-bit integers, their atomics on storage buffers).
 ATOMIC64_EXTENSIONS = ("GL_ARB_gpu_shader_int64", "GL_NV_shader_atomic_int64")
