@@ -116,3 +116,46 @@ def test_cuda_visible_devices():
     assert cuda_visible_devices({}) is None
     assert cuda_visible_devices({"CUDA_VISIBLE_DEVICES": ""}) == []
     assert cuda_visible_devices({"CUDA_VISIBLE_DEVICES": "2, 0"}) == ["2", "0"]
+
+
+class _FakeContext:
+    def __init__(self, version_code):
+        self.version_code, self.released = version_code, False
+
+    def release(self):
+        self.released = True
+
+
+@pytest.mark.parametrize("newest, want", [(460, 460), (430, 430), (330, 330)])
+def test_a_driver_that_gives_exactly_what_is_asked_is_asked_for_more(monkeypatch, newest,
+                                                                      want):
+    """NVIDIA's EGL makes a 3.3 context when asked for 3.3 (the H100's sjena info said "3.3.0
+    NVIDIA"), which hid the compute pipeline: create_context asks again for newer versions,
+    and keeps only the one it returns alive."""
+    from sjena.gpu import context
+
+    made = []
+
+    def create(require, **kw):
+        if require > newest:
+            raise Exception("eglCreateContext failed")
+        made.append(_FakeContext(require))
+        return made[-1]
+
+    monkeypatch.setattr(context.moderngl, "create_context", create)
+    ctx = context.create_context()
+    assert ctx.version_code == want and not ctx.released
+    assert all(c.released for c in made if c is not ctx)
+
+
+def test_a_driver_that_gives_its_newest_is_asked_once(monkeypatch):
+    from sjena.gpu import context
+
+    calls = []
+
+    def create(require, **kw):
+        calls.append(require)
+        return _FakeContext(450)  # Mesa: its newest, whatever was asked
+
+    monkeypatch.setattr(context.moderngl, "create_context", create)
+    assert context.create_context().version_code == 450 and calls == [330]

@@ -20,6 +20,11 @@ from ..errors import GPUError, InputError
 
 #: OpenGL version this renderer needs (moderngl's encoding: 330 = 3.3 core).
 REQUIRED_GL = 330
+#: Asked for, newest first, when a driver gives exactly the version asked for. Mesa's EGL gives
+#: its newest core version whatever is asked (4.5 from llvmpipe); NVIDIA's gives the one asked
+#: for (3.3.0 when asked for 3.3, 4.3.0 for 4.3, on the H100), which would hide the 4.x features
+#: the compute pipeline needs (visibility_buffer.MIN_GL_VERSION).
+NEWER_GL = (460, 450, 430)
 ENV_DEVICE = "SJENA_EGL_DEVICE"
 
 DEBIAN_PACKAGES = "libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri"
@@ -47,7 +52,8 @@ def _resolve_device_index(device_index: int | None) -> int | None:
 
 
 def create_context(device_index: int | None = None, backend: str = "egl") -> moderngl.Context:
-    """A standalone (headless) OpenGL 3.3+ core context, or :class:`GPUError` saying why not."""
+    """A standalone (headless) OpenGL 3.3+ core context, the newest the driver makes (see
+    :data:`NEWER_GL`), or :class:`GPUError` saying why not."""
     index = _resolve_device_index(device_index)
     kwargs = {"standalone": True, "require": REQUIRED_GL}
     if backend:
@@ -56,6 +62,8 @@ def create_context(device_index: int | None = None, backend: str = "egl") -> mod
         kwargs["device_index"] = index
     try:
         ctx = moderngl.create_context(**kwargs)
+        if ctx.version_code == REQUIRED_GL:  # exactly what was asked: perhaps more is there
+            ctx = _newest(ctx, kwargs)
     except Exception as e:  # glcontext raises bare Exception/ValueError with terse texts
         reason = " ".join(str(e).split()) or type(e).__name__
         count = egl_device_count()
@@ -69,6 +77,18 @@ def create_context(device_index: int | None = None, backend: str = "egl") -> mod
     ctx.extra = {"device_index": index if index is not None else
                  int(os.environ.get("GLCONTEXT_DEVICE_INDEX", "0") or 0), "backend": backend}
     return ctx
+
+
+def _newest(ctx: moderngl.Context, kwargs: dict) -> moderngl.Context:
+    """The newest context of :data:`NEWER_GL` the driver makes, else ``ctx`` (made again: it is
+    released first, so that only one context of this device is alive and current)."""
+    ctx.release()
+    for version in NEWER_GL:
+        try:
+            return moderngl.create_context(**{**kwargs, "require": version})
+        except Exception:  # that version is not there: try the next
+            continue
+    return moderngl.create_context(**kwargs)
 
 
 @dataclass(frozen=True)
