@@ -442,3 +442,32 @@ def test_every_binding_has_a_key_glfw_knows():
     for b in BINDINGS:
         for k in b.keys:
             assert hasattr(glfw, f"KEY_{k}"), k
+
+
+def test_the_window_asks_for_the_newest_context_first():
+    """Hints 4.6, 4.5, 4.3, then 3.3 until a window opens: a driver may give exactly the
+    version asked for (NVIDIA's EGL does), and the compute pipeline needs 4.5."""
+    from sjena.viewer.app import open_window
+
+    class FakeGLFW:
+        OPENGL_PROFILE, OPENGL_CORE_PROFILE, OPENGL_FORWARD_COMPAT = 1, 2, 3
+        CONTEXT_VERSION_MAJOR, CONTEXT_VERSION_MINOR = 4, 5
+
+        def __init__(self, newest):
+            self.newest, self.hints, self.tried = newest, {}, []
+
+        def window_hint(self, key, value):
+            self.hints[key] = value
+
+        def create_window(self, w, h, title, monitor, share):
+            v = self.hints[self.CONTEXT_VERSION_MAJOR] * 10 + self.hints[self.CONTEXT_VERSION_MINOR]
+            self.tried.append(v)
+            return f"window {v}" if v <= self.newest else None
+
+    every = [46, 45, 43, 33]
+    for newest, tried in ((46, [46]), (45, [46, 45]), (33, every), (32, every)):
+        glfw = FakeGLFW(newest)
+        window = open_window(glfw, (64, 48), "t")
+        assert glfw.tried == tried
+        assert window == (f"window {tried[-1]}" if newest >= 33 else None)
+        assert glfw.hints[glfw.OPENGL_PROFILE] == glfw.OPENGL_CORE_PROFILE

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import GPUError, SjenaError
+from ..gpu.context import NEWER_GL, REQUIRED_GL
 from ..render.output import save, write_atomic
 
 #: GLSL version Dear ImGui's OpenGL 3 backend compiles its shaders for (the renderer's own).
@@ -64,6 +65,21 @@ def _import_ui():
     return glfw, imgui
 
 
+def open_window(glfw, size: tuple[int, int], title: str):
+    """A window with the newest core context of :data:`~sjena.gpu.context.NEWER_GL`, else 3.3
+    (None if none): a driver may give exactly the version asked for, as NVIDIA's EGL does, and
+    the compute pipeline needs 4.5."""
+    glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
+    glfw.window_hint(glfw.OPENGL_FORWARD_COMPAT, True)
+    for version in (*NEWER_GL, REQUIRED_GL):
+        glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, version // 100)
+        glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, version % 100 // 10)
+        window = glfw.create_window(*size, title, None, None)
+        if window:
+            return window
+    return None
+
+
 class Viewer:
     """One window showing one scene."""
 
@@ -83,11 +99,7 @@ class Viewer:
         if not glfw.init():
             raise ViewerError(f"cannot open a window: GLFW found no usable display "
                               f"({self._glfw_error or 'no reason given'})")
-        glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
-        glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
-        glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
-        glfw.window_hint(glfw.OPENGL_FORWARD_COMPAT, True)
-        self.window = glfw.create_window(*options.size, f"sjena - {scene.name}", None, None)
+        self.window = open_window(glfw, options.size, f"sjena - {scene.name}")
         if not self.window:
             glfw.terminate()
             raise GPUError(f"cannot create an OpenGL 3.3 core window ({self._glfw_error})")
