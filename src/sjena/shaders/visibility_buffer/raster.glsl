@@ -25,9 +25,10 @@ ivec2 box_chunks(ivec2 lo, ivec2 hi) {
 void raster_pixel(ivec2 ij, float z, uint id) {
     uint bits = floatBitsToUint(z);
 #ifdef VB_ATOMIC64
-    uint64_t word = vis_word(z, id);
+    // A load first, as below: the stored depth only decreases, so a pixel whose depth is above
+    // it cannot win (and one equal to it may, on the id).
     uint k = vis_index(ij);
-    if (word < vb_vis[k]) atomicMin(vb_vis[k], word);  // a load first, as below
+    if (bits <= vb_vis_halves[k].y) atomicMin(vb_vis[k], vis_word(z, id));
 #elif VB_PASS == VB_PASS_DEPTH
     // A load first: most covered pixels of a deep scene already hold something nearer, and a
     // load is cheaper than an atomic.

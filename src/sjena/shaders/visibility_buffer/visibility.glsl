@@ -8,6 +8,9 @@
 #extension GL_ARB_gpu_shader_int64 : require
 #extension GL_NV_shader_atomic_int64 : require
 layout(std430, binding = VB_VIS) coherent buffer Vis { uint64_t vb_vis[]; };
+// The same words as (low, high) halves: a 32-bit load of the depth half cannot tear, as a plain
+// 64-bit load might between two atomics, and is enough to skip the atomic (raster.glsl).
+layout(std430, binding = VB_VIS) coherent buffer VisHalves { uvec2 vb_vis_halves[]; };
 #else
 layout(r32ui, binding = VB_IMAGE_DEPTH) coherent uniform uimage2D u_vis_depth;
 layout(r32ui, binding = VB_IMAGE_ID) coherent uniform uimage2D u_vis_id;
