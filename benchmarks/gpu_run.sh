@@ -68,7 +68,8 @@ if [ -z "${SKIP_PROBE:-}" ]; then
 fi
 
 # The compute pipeline's one-pass visibility buffer (64-bit atomics) against its two passes:
-# identical frames and both GPU times (benchmarks/vb_atomic64.py; about 20 s). SKIP_AB=1: not.
+# identical frames and both GPU times (benchmarks/vb_atomic64.py; cut off at 90 s). SKIP_AB=1:
+# not run.
 if [ -z "${SKIP_AB:-}" ]; then
     echo "== vb_atomic64.py"
     timeout 90 "$PY" benchmarks/vb_atomic64.py --out "$OUT/atomic64.json" ||
