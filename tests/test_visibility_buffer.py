@@ -148,12 +148,19 @@ def test_large_and_small_triangles_both_drawn(renderer):
     assert count > 10 and not overflowed and count <= capacity
 
 
-def _lists(renderer):
+def _table(renderer):
+    """The group table of the last frame, one row per group (columns: vb.GROUP_FIELDS)."""
     vis = renderer._vis
     with renderer._current():
-        rows = np.frombuffer(vis._lists.read(), np.uint32).reshape(-1, 4)
-    return {g.mesh.name: tuple(int(v) for v in rows[k, :3]) for k, (g, *_) in
-            enumerate(vis.ranges)}
+        rows = np.frombuffer(vis._groups.read(), np.uint32).reshape(-1, len(vb.GROUP_FIELDS))
+    return rows[:len(vis.ranges)]
+
+
+def _lists(renderer):
+    """Per group mesh name: (chunks listed, overflowed, capacity)."""
+    rows = _table(renderer)
+    return {g.mesh.name: tuple(int(v) for v in rows[k, :3]) for k, (g, _) in
+            enumerate(renderer._vis.ranges)}
 
 
 def test_a_full_chunk_list_still_draws_every_triangle(renderer, monkeypatch):
@@ -183,15 +190,17 @@ def test_each_group_is_shaded_on_the_tiles_it_shows(renderer):
     assert len(vis.ranges) == 82
     with renderer._current():
         ids = np.frombuffer(vis._id.read(), np.uint32).reshape(h, w)
-        heads = np.frombuffer(vis._tile_heads.read(), np.uint32).reshape(-1, 4)[:82]
         entries = np.frombuffer(vis._tile_list.read(), np.uint32)
-    bases = np.array([base for _, _, base, _, _ in vis.ranges])
+    table = _table(renderer)
+    field = {name: table[:, k] for k, name in enumerate(vb.GROUP_FIELDS)}
+    heads = zip(field["tiles"], field["tiles_written"], field["first_tile"], strict=True)
+    bases = field["id_base"]
     group = np.searchsorted(bases, ids, side="left") - 1  # the last group whose base is below
     ys, xs = np.nonzero(ids)
     tiles_x = -(-w // vb.TILE)
     want = set(np.unique(group[ys, xs] * 10**6 + (ys // vb.TILE) * tiles_x + xs // vb.TILE))
     got = set()
-    for k, (count, written, first, _) in enumerate(heads):
+    for k, (count, written, first) in enumerate(heads):
         assert written == count
         for e in entries[first:first + count]:
             got.add(k * 10**6 + int(e >> 16) * tiles_x + int(e & 0xFFFF))

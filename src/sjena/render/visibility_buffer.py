@@ -57,12 +57,18 @@ MAX_DISPATCH_GROUPS = 65535  #: per dispatch dimension (the GL 4.3 minimum, all 
 
 #: Storage-buffer bindings and image units the shaders use.
 BINDINGS = {"VB_VERTICES": 0, "VB_INDICES": 1, "VB_INSTANCES": 2, "VB_LARGE": 3,
-            "VB_LISTS": 4, "VB_ARGS": 5, "VB_TILE_HEADS": 6, "VB_TILE_LIST": 7, "VB_VIS": 8}
+            "VB_GROUPS": 4, "VB_ARGS": 5, "VB_TILE_LIST": 6, "VB_VIS": 7}
 IMAGES = {"VB_IMAGE_DEPTH": 0, "VB_IMAGE_ID": 1, "VB_IMAGE_OUT": 2}
 PASS_DEPTH, PASS_ID = 0, 1
 CLASSIFY_COUNT, CLASSIFY_FILL = 0, 1
 ARGS_LARGE, ARGS_TILES = 0, 1
 VERTEX_FLOATS = sum(int(f[:-1]) for f in VERTEX_FORMAT.split())
+#: A group's entry in the frame's group table, 4 bytes each, in the order of shaders/
+#: visibility_buffer/groups.glsl's struct Group (front_sign a float, the rest uints). Python
+#: writes them once a frame; the GPU fills in chunks, overflowed, tiles, tiles_written and
+#: first_tile.
+GROUP_FIELDS = ("chunks", "overflowed", "capacity", "large_offset", "id_base", "triangles",
+                "instances", "row_floats", "front_sign", "tiles", "tiles_written", "first_tile")
 
 
 def layout_defines(prefix: str, layout) -> dict:
@@ -158,15 +164,12 @@ class VisibilityBuffer:
         self._id: moderngl.Texture | None = None
         self._words: moderngl.Buffer | None = None  # one pass: a 64-bit word per pixel
         self._large: moderngl.Buffer | None = None  # the groups' chunk lists
-        self._lists: moderngl.Buffer | None = None  # per group: count, overflowed, capacity,
-        # id base
+        self._groups: moderngl.Buffer | None = None  # the group table (GROUP_FIELDS)
         self._args: moderngl.Buffer | None = None  # per group: the large path's dispatch, then
         # per group: its shading's
-        self._tile_heads: moderngl.Buffer | None = None  # per group: tiles, written, first
         self._tile_list: moderngl.Buffer | None = None  # the groups' tiles, end to end
         self._out: dict[bool, tuple] = {}  # float output -> (texture, framebuffer) for blits
-        #: (group, mesh, id base, chunk-list offset, triangles per instance) per group of the
-        #: last frame, in draw order
+        #: (group, mesh) of the last frame, in draw order: the group table's rows
         self.ranges: list[tuple] = []
         self._cs: dict[tuple, moderngl.ComputeShader] = {}  # (path, extra defines) -> program
 
@@ -238,12 +241,18 @@ class VisibilityBuffer:
         # Ids count from 1 (0: empty) over the groups' triangles, in draw order. Each group's
         # chunk list gets room for what its triangles can make, up to MAX_CHUNKS_PER_GROUP.
         most_chunks = -(-h // CHUNK_ROWS) * -(-w // CHUNK_COLS)  # one triangle's at most
-        ranges, base, offset, lists = [], 0, 0, []
-        for group, mesh in zip(groups, meshes, strict=True):
+        table = np.zeros((len(groups), len(GROUP_FIELDS)), np.uint32)
+        column = {name: table[:, k] for k, name in enumerate(GROUP_FIELDS)}
+        ranges, base, offset = [], 0, 0
+        for k, (group, mesh) in enumerate(zip(groups, meshes, strict=True)):
             triangles = mesh.index_count // 3
             capacity = min(triangles * group.count * most_chunks, MAX_CHUNKS_PER_GROUP)
-            ranges.append((group, mesh, base, offset, triangles))
-            lists.append((0, 0, capacity, base))
+            ranges.append((group, mesh))
+            for name, value in (("capacity", capacity), ("large_offset", offset),
+                                ("id_base", base), ("triangles", triangles),
+                                ("instances", group.count), ("row_floats", group.row_bytes // 4)):
+                column[name][k] = value
+            column["front_sign"].view(np.float32)[k] = -1.0 if group.mirrored else 1.0
             base += triangles * group.count
             offset += capacity
         if base >= 2 ** 32 - 1:
@@ -253,16 +262,15 @@ class VisibilityBuffer:
         if not ranges:
             return
         self._ensure_lists(offset, len(ranges))
-        self._lists.write(np.array(lists, np.uint32).tobytes())
-        self._tile_heads.write(bytes(16 * len(ranges)))
-        self._bind("VB_LARGE", "VB_LISTS", "VB_ARGS", "VB_TILE_HEADS", "VB_TILE_LIST")
+        self._groups.write(table.tobytes())
+        self._bind("VB_LARGE", "VB_GROUPS", "VB_ARGS", "VB_TILE_LIST")
         ctx.memory_barrier()  # the clear's stores before the depth tests' loads
         for vb_pass in (PASS_DEPTH,) if self.atomic64 else (PASS_DEPTH, PASS_ID):
             small = self._program("raster_small.comp", VB_PASS=vb_pass)
             large_cs = self._program("raster_large.comp", VB_PASS=vb_pass)
-            for k, (group, _, _, _, triangles) in enumerate(ranges):
+            for k, triangles in enumerate(column["triangles"] * column["instances"]):
                 self._use_group(small, k)
-                small.run(*_grid(-(-triangles * group.count // RASTER_GROUP_SIZE)))
+                small.run(*_grid(-(-int(triangles) // RASTER_GROUP_SIZE)))
             ctx.memory_barrier()  # the lists and their counts, written just above
             if vb_pass == PASS_DEPTH:
                 self._run_args(ARGS_LARGE, -(-len(ranges) // 64))
@@ -290,13 +298,12 @@ class VisibilityBuffer:
         self.ctx.memory_barrier()  # the arguments (and the tile lists' offsets)
 
     def _ensure_lists(self, chunks: int, groups: int) -> None:
-        """Room for ``chunks`` listed chunks and ``groups`` groups' counters, dispatches and tile
-        lists (a tile is in the lists of at most as many groups as it has pixels)."""
+        """Room for ``chunks`` listed chunks and ``groups`` groups' table entries, dispatches and
+        tile lists (a tile is in the lists of at most as many groups as it has pixels)."""
         w, h = self._size
         tiles = -(-w // TILE) * -(-h // TILE) * min(groups, TILE * TILE)
-        for name, need in (("_large", 8 * chunks), ("_lists", 16 * groups),
-                           ("_args", 32 * groups), ("_tile_heads", 16 * groups),
-                           ("_tile_list", 4 * tiles)):
+        for name, need in (("_large", 8 * chunks), ("_groups", 4 * len(GROUP_FIELDS) * groups),
+                           ("_args", 32 * groups), ("_tile_list", 4 * tiles)):
             buf = getattr(self, name)
             if buf is None or buf.size < need:
                 if buf is not None:
@@ -317,18 +324,14 @@ class VisibilityBuffer:
                 BINDINGS[name])
 
     def _use_group(self, cs: moderngl.ComputeShader, k: int) -> None:
-        """Bind the ``k``-th group's buffers and set ``cs``'s per-group uniforms (the raster and
-        shading programs are shared by the groups)."""
-        group, mesh, id_base, large_offset, triangles = self.ranges[k]
+        """Bind the ``k``-th group's mesh and instance buffers and point ``cs`` at its entry of
+        the group table (the raster and shading programs are shared by the groups)."""
+        group, mesh = self.ranges[k]
         mesh.vbo.bind_to_storage_buffer(BINDINGS["VB_VERTICES"])
         mesh.ibo.bind_to_storage_buffer(BINDINGS["VB_INDICES"])
         group.buffer.bind_to_storage_buffer(BINDINGS["VB_INSTANCES"])
-        for name, value in (("u_triangles", triangles), ("u_instances", group.count),
-                            ("u_row_floats", group.row_bytes // 4), ("u_id_base", id_base),
-                            ("u_front_sign", -1.0 if group.mirrored else 1.0),
-                            ("u_size", self._size), ("u_large_offset", large_offset),
-                            ("u_group", k)):
-            _uniform(cs, name, value)
+        _uniform(cs, "u_size", self._size)
+        _uniform(cs, "u_group", k)
 
     def shade(self, cs: moderngl.ComputeShader, k: int, image: moderngl.Texture) -> None:
         """Shade the pixels of the ``k``-th group of the last :meth:`rasterize` with ``cs``
@@ -336,7 +339,7 @@ class VisibilityBuffer:
         if k == 0:
             self._bind_visibility(write=False)
             image.bind_to_image(IMAGES["VB_IMAGE_OUT"], read=False, write=True)
-            self._bind("VB_TILE_HEADS", "VB_TILE_LIST")
+            self._bind("VB_GROUPS", "VB_TILE_LIST")
         self._use_group(cs, k)
         cs.run_indirect(self._args, 16 * (len(self.ranges) + k))
 
@@ -346,14 +349,14 @@ class VisibilityBuffer:
         self.ctx.memory_barrier()
 
     def release(self) -> None:
-        for obj in (self._depth, self._id, self._words, self._large, self._lists, self._args,
-                    self._tile_heads, self._tile_list):
+        for obj in (self._depth, self._id, self._words, self._large, self._groups, self._args,
+                    self._tile_list):
             if obj is not None:
                 obj.release()
         self._release_out()
         for cs in self._cs.values():
             cs.release()
         self._cs.clear()
-        self._depth = self._id = self._words = self._large = self._lists = self._args = None
-        self._tile_heads = self._tile_list = None
+        self._depth = self._id = self._words = self._large = self._groups = self._args = None
+        self._tile_list = None
         self._size = None

@@ -4,12 +4,11 @@
 // list's capacity), for the large path, at vb_args[group]. VB_ARGS_TILES: per group, its count
 // of tiles, for its shading, at vb_args[u_groups + group]; one invocation also lays the groups'
 // tile lists end to end (a running sum over the groups: a few thousand at most, once a frame).
+#include "groups.glsl"
 #if VB_ARGS_OF == VB_ARGS_LARGE
 layout(local_size_x = 64) in;
-layout(std430, binding = VB_LISTS) readonly buffer Lists { uvec4 vb_lists[]; };
 #else
 layout(local_size_x = 1) in;
-#include "tiles.glsl"
 #endif
 layout(std430, binding = VB_ARGS) writeonly buffer Args { uvec4 vb_args[]; };
 uniform uint u_groups;
@@ -23,12 +22,12 @@ void main() {
 #if VB_ARGS_OF == VB_ARGS_LARGE
     uint g = gl_GlobalInvocationID.x;
     if (g >= u_groups) return;
-    vb_args[g] = dispatch(min(vb_lists[g].x, vb_lists[g].z));
+    vb_args[g] = dispatch(min(vb_groups[g].chunks, vb_groups[g].capacity));
 #else
     uint first = 0u;
     for (uint g = 0u; g < u_groups; ++g) {
-        uint n = vb_tile_heads[g].x;
-        vb_tile_heads[g].z = first;
+        uint n = vb_groups[g].tiles;
+        vb_groups[g].first_tile = first;
         first += n;
         vb_args[u_groups + g] = dispatch(n);
     }

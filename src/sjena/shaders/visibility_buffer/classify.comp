@@ -10,7 +10,6 @@
 #include "visibility.glsl"
 #include "tiles.glsl"
 layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;
-layout(std430, binding = VB_LISTS) readonly buffer Lists { uvec4 vb_lists[]; };  // .w: id base
 uniform uint u_groups;
 
 const uint VB_NO_GROUP = 0xFFFFFFFFu;
@@ -19,10 +18,10 @@ shared uint s_group[VB_TILE * VB_TILE];
 // The group whose ids hold `id`: the last one whose id base is below it (ids count from 1 after
 // their group's base, in draw order; a group without triangles shares its base with the next).
 uint group_of(uint id) {
-    uint lo = 0u, hi = u_groups;  // vb_lists[lo].w < id <= vb_lists[hi].w (or hi = u_groups)
+    uint lo = 0u, hi = u_groups;  // id_base of lo < id <= id_base of hi (or hi = u_groups)
     while (hi - lo > 1u) {
         uint mid = (lo + hi) / 2u;
-        if (vb_lists[mid].w < id) lo = mid; else hi = mid;
+        if (vb_groups[mid].id_base < id) lo = mid; else hi = mid;
     }
     return lo;
 }
@@ -42,9 +41,9 @@ void main() {
         if (s_group[k] == g) return;  // an earlier pixel of the tile stands for its group
     }
 #if VB_CLASSIFY == VB_CLASSIFY_COUNT
-    atomicAdd(vb_tile_heads[g].x, 1u);
+    atomicAdd(vb_groups[g].tiles, 1u);
 #else
-    uint slot = atomicAdd(vb_tile_heads[g].y, 1u);
-    vb_tile_list[vb_tile_heads[g].z + slot] = gl_WorkGroupID.x | (gl_WorkGroupID.y << 16);
+    uint slot = atomicAdd(vb_groups[g].tiles_written, 1u);
+    vb_tile_list[vb_groups[g].first_tile + slot] = gl_WorkGroupID.x | (gl_WorkGroupID.y << 16);
 #endif
 }

@@ -9,12 +9,10 @@
 #include "triangle.glsl"
 
 // The group's large triangles, cut into chunks of VB_CHUNK_ROWS x VB_CHUNK_COLS pixels of their
-// boxes: entries (instance * u_triangles + triangle, chunk), from u_large_offset on. Per group,
-// vb_lists[u_group] = (entries appended, overflowed (0/1), capacity, id base): the small path
-// appends; args.comp turns the count into the large path's indirect dispatch.
+// boxes: entries (instance * triangles + triangle, chunk), from the group's large_offset on
+// (groups.glsl). The small path appends them and counts them in the group's chunks; args.comp
+// turns the count into the large path's indirect dispatch.
 layout(std430, binding = VB_LARGE) buffer Large { uvec2 vb_large[]; };
-layout(std430, binding = VB_LISTS) buffer Lists { uvec4 vb_lists[]; };
-uniform uint u_large_offset;
 const uint VB_NO_TRIANGLE = 0xFFFFFFFFu;  // a slot an overflowing triangle did not fill
 
 // Chunks of a pixel box: (columns, rows).

@@ -8,18 +8,18 @@ layout(local_size_x = VB_CHUNK_ROWS, local_size_y = VB_CHUNK_ROWS) in;
 
 void main() {
     uint item = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
-    uvec4 list = vb_lists[u_group];
-    if (item >= min(list.x, list.z)) return;
+    Group g = vb_groups[u_group];  // the small path's appends are done (a barrier between)
+    if (item >= min(g.chunks, g.capacity)) return;
 #if VB_PASS == VB_PASS_ID
-    if (list.y != 0u) return;  // the list overflowed: the small path drew every large triangle
+    if (g.overflowed != 0u) return;  // the list overflowed: the small path drew every large one
 #endif
-    uvec2 entry = vb_large[u_large_offset + item];
+    uvec2 entry = vb_large[g.large_offset + item];
     if (entry.x == VB_NO_TRIANGLE) return;
-    uint instance = entry.x / u_triangles, tri = entry.x % u_triangles;
+    uint instance = entry.x / g.triangles, tri = entry.x % g.triangles;
     Triangle t;
     ivec2 lo, hi;
     if (!setup_triangle(instance, tri, t) || !pixel_box(t, lo, hi)) return;  // as when listed
-    uint id = u_id_base + entry.x + 1u;
+    uint id = g.id_base + entry.x + 1u;
     int columns = box_chunks(lo, hi).x;
     ivec2 origin = lo + ivec2(int(entry.y) % columns, int(entry.y) / columns) *
                         ivec2(VB_CHUNK_COLS, VB_CHUNK_ROWS);

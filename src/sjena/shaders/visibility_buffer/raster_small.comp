@@ -13,8 +13,9 @@ layout(local_size_x = VB_RASTER_GROUP) in;
 void main() {
     uint local = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x *
                  uint(VB_RASTER_GROUP);
-    if (local >= u_triangles * u_instances) return;
-    uint instance = local / u_triangles, tri = local % u_triangles;
+    Group g = vb_groups[u_group];  // its counters are read below by atomics, not from here
+    if (local >= g.triangles * g.instances) return;
+    uint instance = local / g.triangles, tri = local % g.triangles;
     Triangle t;
     ivec2 lo, hi;
     if (!setup_triangle(instance, tri, t) || !pixel_box(t, lo, hi)) return;
@@ -22,20 +23,19 @@ void main() {
 #if VB_PASS == VB_PASS_DEPTH
         ivec2 chunks = box_chunks(lo, hi);
         uint n = uint(chunks.x * chunks.y);
-        uint capacity = vb_lists[u_group].z;
-        uint first = atomicAdd(vb_lists[u_group].x, n);
-        if (first + n <= capacity) {
-            for (uint k = 0u; k < n; ++k) vb_large[u_large_offset + first + k] = uvec2(local, k);
+        uint first = atomicAdd(vb_groups[u_group].chunks, n);
+        if (first + n <= g.capacity) {
+            for (uint k = 0u; k < n; ++k) vb_large[g.large_offset + first + k] = uvec2(local, k);
             return;
         }
-        for (uint k = first; k < capacity; ++k)
-            vb_large[u_large_offset + k] = uvec2(VB_NO_TRIANGLE, 0u);
-        atomicOr(vb_lists[u_group].y, 1u);
+        for (uint k = first; k < g.capacity; ++k)
+            vb_large[g.large_offset + k] = uvec2(VB_NO_TRIANGLE, 0u);
+        atomicOr(vb_groups[u_group].overflowed, 1u);
 #else
-        if (vb_lists[u_group].y == 0u) return;  // listed: raster_large.comp draws it
+        if (vb_groups[u_group].overflowed == 0u) return;  // listed: raster_large.comp draws it
 #endif
     }
-    uint id = u_id_base + local + 1u;
+    uint id = g.id_base + local + 1u;
     for (int y = lo.y; y <= hi.y; ++y) {
         for (int x = lo.x; x <= hi.x; ++x) {
             float z = triangle_depth(t, vec2(x, y) + 0.5);

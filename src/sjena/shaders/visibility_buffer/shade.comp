@@ -47,16 +47,16 @@ vec4 vertex_tangent(uint v) {
 
 void main() {
     uint item = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
-    uvec4 head = vb_tile_heads[u_group];
-    if (item >= head.x) return;
-    uint tile = vb_tile_list[head.z + item];
+    Group g = vb_groups[u_group];
+    if (item >= g.tiles) return;
+    uint tile = vb_tile_list[g.first_tile + item];
     ivec2 ij = vb_pixel = ivec2(tile & 0xFFFFu, tile >> 16) * VB_TILE +
                           ivec2(gl_LocalInvocationID.xy);
     if (any(greaterThanEqual(ij, u_size))) return;
     uint id = vis_id(ij);
-    if (id <= u_id_base || id - u_id_base > u_instances * u_triangles) return;
-    uint local = id - u_id_base - 1u;
-    uint instance = local / u_triangles, tri = local % u_triangles;
+    if (id <= g.id_base || id - g.id_base > g.instances * g.triangles) return;
+    uint local = id - g.id_base - 1u;
+    uint instance = local / g.triangles, tri = local % g.triangles;
     Triangle t;
     setup_triangle(instance, tri, t);  // it passed in the raster pass, so it does here
     vec2 p = SHADE_PIXEL;

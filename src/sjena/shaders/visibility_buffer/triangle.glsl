@@ -15,16 +15,12 @@ layout(std430, binding = VB_VERTICES) readonly buffer Vertices { float vb_vertic
 layout(std430, binding = VB_INDICES) readonly buffer Indices { uint vb_indices[]; };
 layout(std430, binding = VB_INSTANCES) readonly buffer Instances { float vb_instances[]; };
 
-uniform uint u_triangles;     // per instance
-uniform uint u_instances;
-uniform uint u_row_floats;    // floats per instance row
-uniform uint u_id_base;       // the group's first triangle id (ids count from 1: 0 is empty)
-uniform float u_front_sign;   // +1: counter-clockwise fronts; -1: the group mirrors them
-uniform uint u_group;         // the group's index in the frame's draw order
+#include "groups.glsl"
+uniform uint u_group;         // the group drawn: its index in vb_groups
 
 // Floats of an instance's row and of a vertex, at the offsets of the Python layouts
 // (VB_ROW_*, VB_VERTEX_*: visibility_buffer.layout_defines).
-float instance_float(uint instance, uint k) { return vb_instances[instance * u_row_floats + k]; }
+float instance_float(uint instance, uint k) { return vb_instances[instance * vb_groups[u_group].row_floats + k]; }
 vec3 instance_vec3(uint instance, uint k) {
     return vec3(instance_float(instance, k), instance_float(instance, k + 1u),
                 instance_float(instance, k + 2u));
@@ -88,10 +84,10 @@ bool setup_triangle(uint instance, uint tri, out Triangle t) {
         vec2 a = t.p1 - t.p0, b = t.p2 - t.p0;
         float area = a.x * b.y - a.y * b.x;
         t.area_sign = sign(area);
-        return u_front_sign * area > 0.0;
+        return vb_groups[u_group].front_sign * area > 0.0;
     }
     // det > 0: counter-clockwise on screen (for any signs of w: Olano and Greer, section 4).
-    return u_front_sign * t.det > 0.0;
+    return vb_groups[u_group].front_sign * t.det > 0.0;
 }
 
 vec2 ndc_of_pixel(vec2 window_xy) { return window_xy / vec2(u_size) * 2.0 - 1.0; }

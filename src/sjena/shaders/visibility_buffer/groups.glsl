@@ -1,0 +1,19 @@
+// The frame's groups (instanced draws) in draw order, one entry each: what every pass needs to
+// know of a group, read by its index u_group instead of set as uniforms before each of its
+// dispatches. visibility_buffer.GROUP_FIELDS writes them once a frame, in this order; the GPU
+// fills in the counters.
+struct Group {
+    uint chunks;        // large-triangle chunks listed (raster_small.comp appends them)
+    uint overflowed;    // 1: the chunk list was full (raster.glsl)
+    uint capacity;      // chunks the group's list holds
+    uint large_offset;  // the group's first entry in vb_large
+    uint id_base;       // ids of the group's triangles are id_base + 1 ... (0: empty)
+    uint triangles;     // per instance
+    uint instances;
+    uint row_floats;    // floats per instance row
+    float front_sign;   // +1: counter-clockwise fronts; -1: the group mirrors them
+    uint tiles;         // screen tiles the group shows (classify.comp counts them) ...
+    uint tiles_written; // ... and writes them into vb_tile_list (tiles.glsl) ...
+    uint first_tile;    // ... from this entry on (args.comp lays the lists end to end)
+};
+layout(std430, binding = VB_GROUPS) coherent buffer Groups { Group vb_groups[]; };
