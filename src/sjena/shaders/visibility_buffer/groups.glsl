@@ -1,7 +1,9 @@
 // The frame's groups (instanced draws) in draw order, one entry each: what every pass needs to
 // know of a group, read by its index u_group instead of set as uniforms before each of its
 // dispatches. visibility_buffer.GROUP_FIELDS writes them once a frame, in this order; the GPU
-// fills in the counters.
+// fills in the counters. Not coherent: within a dispatch the counters change only by atomics,
+// and what one dispatch writes the next reads after a glMemoryBarrier; so the fields read on the
+// hot path (triangles, row_floats, front_sign) may come from the cache.
 struct Group {
     uint chunks;        // large-triangle chunks listed (raster_small.comp appends them)
     uint overflowed;    // 1: the chunk list was full (raster.glsl)
@@ -16,4 +18,4 @@ struct Group {
     uint tiles_written; // ... and writes them into vb_tile_list (tiles.glsl) ...
     uint first_tile;    // ... from this entry on (args.comp lays the lists end to end)
 };
-layout(std430, binding = VB_GROUPS) coherent buffer Groups { Group vb_groups[]; };
+layout(std430, binding = VB_GROUPS) buffer Groups { Group vb_groups[]; };

@@ -68,7 +68,7 @@ void main() {
 
     // forward.vert's transforms, applied to the interpolated object-space values (they are
     // linear, so this equals interpolating the transformed vertices).
-    mat4 world_from_object4 = world_from_object(instance);
+    mat4 world_from_object4 = world_from_object(t.row);
     mat3 m = mat3(world_from_object4);
     float mirror = determinant(m) < 0.0 ? -1.0 : 1.0;
     mat3 normal_from_object = mirror * mat3(cross(m[1], m[2]), cross(m[2], m[0]),
@@ -78,8 +78,8 @@ void main() {
     mat3 normals_os = mat3(vertex_vec3(v.x, N), vertex_vec3(v.y, N), vertex_vec3(v.z, N));
     mat3x2 uvs = mat3x2(vertex_uv(v.x), vertex_uv(v.y), vertex_uv(v.z));
     mat3x4 tangents_os = mat3x4(vertex_tangent(v.x), vertex_tangent(v.y), vertex_tangent(v.z));
-    vec2 uv_scale = vec2(instance_float(instance, VB_ROW_A_UV_SCALE),
-                         instance_float(instance, VB_ROW_A_UV_SCALE + 1u));
+    vec2 uv_scale = vec2(row_float(t.row, VB_ROW_A_UV_SCALE),
+                         row_float(t.row, VB_ROW_A_UV_SCALE + 1u));
 
     Fragment f;
     f.position_ws = (world_from_object4 * vec4(positions_os * b, 1.0)).xyz;
@@ -92,8 +92,8 @@ void main() {
     f.duv_dx = (uvs * db_dx) * uv_scale;
     f.duv_dy = (uvs * db_dy) * uv_scale;
     f.normal_from_object = normal_from_object;
-    f.ambient_shininess = instance_vec4(instance, VB_ROW_A_AMBIENT_SHININESS);
-    f.diffuse = instance_vec3(instance, VB_ROW_A_DIFFUSE);
-    f.specular = instance_vec3(instance, VB_ROW_A_SPECULAR);
+    f.ambient_shininess = row_vec4(t.row, VB_ROW_A_AMBIENT_SHININESS);
+    f.diffuse = row_vec3(t.row, VB_ROW_A_DIFFUSE);
+    f.specular = row_vec3(t.row, VB_ROW_A_SPECULAR);
     imageStore(u_out, ij, shade(f));
 }

@@ -2,4 +2,4 @@
 // them), vb_groups[g].tiles of them from vb_groups[g].first_tile on; an entry is a tile's
 // (x | y << 16) in tiles.
 #include "groups.glsl"
-layout(std430, binding = VB_TILE_LIST) coherent buffer TileList { uint vb_tile_list[]; };
+layout(std430, binding = VB_TILE_LIST) buffer TileList { uint vb_tile_list[]; };

@@ -18,21 +18,19 @@ layout(std430, binding = VB_INSTANCES) readonly buffer Instances { float vb_inst
 #include "groups.glsl"
 uniform uint u_group;         // the group drawn: its index in vb_groups
 
-// Floats of an instance's row and of a vertex, at the offsets of the Python layouts
-// (VB_ROW_*, VB_VERTEX_*: visibility_buffer.layout_defines).
-float instance_float(uint instance, uint k) { return vb_instances[instance * vb_groups[u_group].row_floats + k]; }
-vec3 instance_vec3(uint instance, uint k) {
-    return vec3(instance_float(instance, k), instance_float(instance, k + 1u),
-                instance_float(instance, k + 2u));
+// Floats of an instance's row (`row`: its first float in vb_instances, Triangle.row) and of a
+// vertex, at the offsets of the Python layouts (VB_ROW_*, VB_VERTEX_*:
+// visibility_buffer.layout_defines).
+float row_float(uint row, uint k) { return vb_instances[row + k]; }
+vec3 row_vec3(uint row, uint k) {
+    return vec3(row_float(row, k), row_float(row, k + 1u), row_float(row, k + 2u));
 }
-vec4 instance_vec4(uint instance, uint k) {
-    return vec4(instance_vec3(instance, k), instance_float(instance, k + 3u));
-}
+vec4 row_vec4(uint row, uint k) { return vec4(row_vec3(row, k), row_float(row, k + 3u)); }
 
-mat4 world_from_object(uint instance) {
+mat4 world_from_object(uint row) {
     uint k = VB_ROW_A_WORLD_FROM_OBJECT;  // column-major
-    return mat4(instance_vec4(instance, k), instance_vec4(instance, k + 4u),
-                instance_vec4(instance, k + 8u), instance_vec4(instance, k + 12u));
+    return mat4(row_vec4(row, k), row_vec4(row, k + 4u), row_vec4(row, k + 8u),
+                row_vec4(row, k + 12u));
 }
 
 float vertex_float(uint vertex, uint k) { return vb_vertices[vertex * VB_VERTEX_FLOATS + k]; }
@@ -43,6 +41,7 @@ vec3 vertex_vec3(uint vertex, uint k) {
 
 struct Triangle {
     uvec3 vertex;         // mesh vertex indices
+    uint row;             // the instance's first float in vb_instances
     mat3 clip_xyw;        // columns: the vertices' clip x, y, w
     vec3 clip_z;
     mat3 adjugate;        // rows: cross products of clip_xyw's columns; M^-1 = adjugate / det
@@ -57,7 +56,8 @@ struct Triangle {
 // wholly outside one clip plane.
 bool setup_triangle(uint instance, uint tri, out Triangle t) {
     t.vertex = uvec3(vb_indices[3u * tri], vb_indices[3u * tri + 1u], vb_indices[3u * tri + 2u]);
-    mat4 clip_from_object = u_clip_from_world * world_from_object(instance);
+    t.row = instance * vb_groups[u_group].row_floats;
+    mat4 clip_from_object = u_clip_from_world * world_from_object(t.row);
     vec4 c0 = clip_from_object * vec4(vertex_vec3(t.vertex.x, VB_VERTEX_A_POSITION_OS), 1.0);
     vec4 c1 = clip_from_object * vec4(vertex_vec3(t.vertex.y, VB_VERTEX_A_POSITION_OS), 1.0);
     vec4 c2 = clip_from_object * vec4(vertex_vec3(t.vertex.z, VB_VERTEX_A_POSITION_OS), 1.0);
