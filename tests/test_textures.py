@@ -414,3 +414,25 @@ def test_brick_normals_point_out_of_brick_edges():
     # Top edge of a brick: height grows downward (toward -v), so the normal tilts toward +v.
     y = n[:, 96, 1]
     assert y[8] > 0.05 and y[32 - 8] < -0.05
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"color_space": "rgb"}, "brick.color_space: expected one of 'srgb', 'linear', got 'rgb'"),
+    ({"wrap": "tile"}, "brick.wrap: expected one of 'repeat', 'clamp', 'mirror', got 'tile'"),
+    ({"wrap_v": 3}, "brick.wrap_v: expected one of 'repeat', 'clamp', 'mirror', got 3"),
+    ({"mag_filter": "cubic"}, "brick.mag_filter: expected one of 'nearest', 'linear'"),
+    ({"mip_filter": None}, "brick.mip_filter: expected one of 'nearest', 'linear', got None"),
+])
+def test_texture_enum_fields_name_the_field_and_the_choices(kwargs, message):
+    with pytest.raises(InputError, match=message):
+        Texture(np.zeros((2, 2, 3), np.uint8), name="brick", **kwargs)
+
+
+def test_enum_fields_take_names_in_any_case():
+    t = Texture(np.zeros((2, 2, 3), np.uint8), color_space="Linear", wrap="CLAMP")
+    assert (t.color_space, t.wrap, t.wrap_v) == (ColorSpace.LINEAR,) + (t.wrap,) * 2
+    assert t.wrap.value == "clamp"
+    m = Material(name="m", normal_map_convention="DX")
+    assert m.normal_map_convention is NormalMapConvention.DX
+    with pytest.raises(InputError, match="m.normal_map_convention: expected one of 'gl', 'dx'"):
+        Material(name="m", normal_map_convention="directx")

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
+from ..enums import parse_enum
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
 from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT, ReleaseQueue, ResourceCache
@@ -111,13 +112,7 @@ class AOV(enum.IntEnum):
 
     @classmethod
     def parse(cls, value: str | AOV) -> AOV:
-        if isinstance(value, AOV):
-            return value
-        try:
-            return cls[str(value).upper()]
-        except KeyError:
-            names = "|".join(m.name.lower() for m in cls)
-            raise InputError(f"unknown aov {value!r}: expected one of {names}") from None
+        return parse_enum(cls, value, "aov")
 
 
 class Pipeline(enum.Enum):
@@ -133,13 +128,7 @@ class Pipeline(enum.Enum):
 
     @classmethod
     def parse(cls, value: str | Pipeline) -> Pipeline:
-        if isinstance(value, Pipeline):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            names = "|".join(m.value for m in cls)
-            raise InputError(f"unknown pipeline {value!r}: expected one of {names}") from None
+        return parse_enum(cls, value, "pipeline")
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..enums import parse_enum
 from ..errors import InputError
 
 #: Receiver-plane depth slopes are clamped to this tangent (depth change along the light per unit
@@ -54,13 +55,7 @@ class ShadowFilter(enum.IntEnum):
 
     @classmethod
     def parse(cls, value: str | ShadowFilter) -> ShadowFilter:
-        if isinstance(value, ShadowFilter):
-            return value
-        try:
-            return cls[str(value).upper()]
-        except KeyError:
-            names = "|".join(m.name.lower() for m in cls)
-            raise InputError(f"unknown shadow filter {value!r}: expected one of {names}") from None
+        return parse_enum(cls, value, "shadow filter")
 
 
 def _check_int(name: str, v, lo: int, hi: int) -> None:

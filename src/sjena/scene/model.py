@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..enums import parse_enum
 from ..errors import InputError
 from ..render.shadow_mapping import CascadeSettings, ShadowSettings
 from . import transforms as tf
@@ -267,12 +268,13 @@ class Texture:
         if d.dtype != np.uint8:
             raise InputError(f"{self.name}: expected uint8 pixels, got {d.dtype}")
         self.data = np.ascontiguousarray(d)
-        self.color_space = ColorSpace(self.color_space)
-        self.wrap = Wrap(self.wrap)
-        self.wrap_v = self.wrap if self.wrap_v is None else Wrap(self.wrap_v)
-        self.mag_filter = Filter(self.mag_filter)
-        self.min_filter = Filter(self.min_filter)
-        self.mip_filter = Filter(self.mip_filter)
+        n = self.name
+        self.color_space = parse_enum(ColorSpace, self.color_space, f"{n}.color_space")
+        self.wrap = parse_enum(Wrap, self.wrap, f"{n}.wrap")
+        self.wrap_v = self.wrap if self.wrap_v is None else parse_enum(Wrap, self.wrap_v,
+                                                                       f"{n}.wrap_v")
+        for attr in ("mag_filter", "min_filter", "mip_filter"):
+            setattr(self, attr, parse_enum(Filter, getattr(self, attr), f"{n}.{attr}"))
         self.anisotropy = _number(f"{self.name}.anisotropy", self.anisotropy, 1.0, 16.0)
 
     @property
@@ -299,14 +301,6 @@ class NormalMapEncoding(enum.Enum):
 
     XYZ = "xyz"  #: red, green, blue = x, y, z
     XY = "xy"  #: red, green = x, y; z = sqrt(1 - x^2 - y^2) (two-channel maps, BC5 / 3Dc)
-
-
-def _enum(name: str, cls: type[enum.Enum], value) -> enum.Enum:
-    try:
-        return cls(value)
-    except ValueError:
-        allowed = ", ".join(repr(m.value) for m in cls)
-        raise InputError(f"{name}: expected one of {allowed}, got {value!r}") from None
 
 
 def _int_in(name: str, value, lo: int, hi: int) -> int:
@@ -451,7 +445,8 @@ class Material(_Tracked):
         self.shininess = _number(f"{n}.shininess", self.shininess, 0.0, 1e4, lo_open=True)
         self.normal_map_strength = _number(f"{n}.normal_map_strength", self.normal_map_strength,
                                            0.0, 4.0)
-        self.normal_map_convention = NormalMapConvention(self.normal_map_convention)
+        self.normal_map_convention = parse_enum(NormalMapConvention, self.normal_map_convention,
+                                                f"{n}.normal_map_convention")
         self.uv_scale = _vec(f"{n}.uv_scale", self.uv_scale, 2, 1e-6)
         for attr in ("color_map", "normal_map"):
             t = getattr(self, attr)
@@ -479,14 +474,14 @@ class Material(_Tracked):
 
     def _check_normal_map_options(self) -> None:
         n = self.name
-        self.normal_map_space = _enum(f"{n}.normal_map_space", NormalMapSpace,
-                                      self.normal_map_space)
+        self.normal_map_space = parse_enum(NormalMapSpace, self.normal_map_space,
+                                           f"{n}.normal_map_space")
         channels = 3 if self.normal_map is None else self.normal_map.data.shape[2]
         if self.normal_map_encoding is None:
             self.normal_map_encoding = (NormalMapEncoding.XY if channels == 2
                                         else NormalMapEncoding.XYZ)
-        self.normal_map_encoding = _enum(f"{n}.normal_map_encoding", NormalMapEncoding,
-                                         self.normal_map_encoding)
+        self.normal_map_encoding = parse_enum(NormalMapEncoding, self.normal_map_encoding,
+                                              f"{n}.normal_map_encoding")
         need = 2 if self.normal_map_encoding is NormalMapEncoding.XY else 3
         if channels < need:
             raise InputError(f"{n}.normal_map: encoding {self.normal_map_encoding.value!r} "

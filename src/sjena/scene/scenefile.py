@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..enums import enum_label
 from ..errors import InputError
 from ..geometry import primitives
 from ..textures import procedural
@@ -162,8 +163,7 @@ def _vector(c: _Ctx, key: str, value, n: int, allow_scalar=False) -> tuple[float
 
 def _enum_value(c: _Ctx, key: str, cls, value):
     text = _str(c, key, value).lower()
-    names = [str(m.value).lower() if not isinstance(m.value, int) else m.name.lower()
-             for m in cls]
+    names = [enum_label(m) for m in cls]
     if text not in names:
         raise c.error(key, f"expected one of {', '.join(repr(n) for n in names)}, got "
                       f"{_show(value)}")

@@ -22,6 +22,7 @@ import numbers
 
 import numpy as np
 
+from ..enums import parse_enum
 from ..errors import InputError
 from ..scene.model import ColorSpace, NormalMapConvention, Texture
 
@@ -62,12 +63,7 @@ def _float(name: str, value, lo: float, hi: float | None = None) -> float:
 
 
 def _convention(value) -> NormalMapConvention:
-    if isinstance(value, str):
-        value = value.lower()
-    try:
-        return NormalMapConvention(value)
-    except ValueError:
-        raise InputError(f"convention: expected 'gl' or 'dx', got {value!r}") from None
+    return parse_enum(NormalMapConvention, value, "convention")
 
 
 def _rgb(name: str, value) -> np.ndarray:
