@@ -28,6 +28,8 @@ from ..gpu.context import create_context, gpu_info
 from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT, ReleaseQueue, ResourceCache
 from ..gpu.shaders import ProgramCache, enum_defines
 from ..scene.model import (
+    Camera,
+    Light,
     Material,
     Mesh,
     Node,
@@ -150,6 +152,17 @@ class RenderSettings:
     pipeline: Pipeline = Pipeline.RASTER
 
     def __post_init__(self) -> None:
+        # A string such as "off" is truthy: taken as a switch it would turn the feature on.
+        for name in ("normal_mapping", "shadows"):
+            value = getattr(self, name)
+            if not isinstance(value, (bool, np.bool_)):
+                raise InputError(f"{name}: expected True or False, got {value!r}")
+            object.__setattr__(self, name, bool(value))
+        if isinstance(self.aov_light, (bool, np.bool_)) or not isinstance(
+                self.aov_light, (int, np.integer)):
+            raise InputError(f"aov_light: expected a light index (an integer), got "
+                             f"{self.aov_light!r}")
+        object.__setattr__(self, "aov_light", int(self.aov_light))
         object.__setattr__(self, "aov", AOV.parse(self.aov))
         object.__setattr__(self, "pipeline", Pipeline.parse(self.pipeline))
 
@@ -774,6 +787,7 @@ class Renderer:
         t0 = time.perf_counter()
         if not isinstance(scene, Scene):
             raise InputError(f"scene: expected a sjena Scene, got {type(scene).__name__}")
+        _check_camera_and_lights(scene)
         if not 0 <= settings.aov_light < max(len(scene.lights), 1):
             raise InputError(f"aov_light: scene has {len(scene.lights)} light(s), "
                              f"got index {settings.aov_light}")
@@ -832,6 +846,9 @@ class Renderer:
 
         try:
             for n, cam in enumerate(cameras):
+                if not isinstance(cam, Camera):
+                    raise InputError(f"cameras[{n}]: expected a sjena Camera, got "
+                                     f"{type(cam).__name__}")
                 scene.camera = cam
                 with self._current():
                     self._render_to(fbo, scene, settings)
@@ -1275,6 +1292,21 @@ class Renderer:
 
 
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
+def _check_camera_and_lights(scene: Scene) -> None:
+    """Every frame (a few isinstance checks): the lights and camera are read by value each frame,
+    and a scene's fields can be reassigned at any time. Nodes are checked by Scene.preorder."""
+    if not isinstance(scene.camera, Camera):
+        raise InputError(f"{scene.name}.camera: expected a sjena Camera, got "
+                         f"{type(scene.camera).__name__}")
+    if not isinstance(scene.lights, (list, tuple)):
+        raise InputError(f"{scene.name}.lights: expected a list of lights, got "
+                         f"{type(scene.lights).__name__}")
+    for i, light in enumerate(scene.lights):
+        if not isinstance(light, Light):
+            raise InputError(f"{scene.name}.lights[{i}]: expected a SpotLight, PointLight or "
+                             f"DirectionalLight, got {type(light).__name__}")
 
 
 def _value_key(obj) -> tuple:

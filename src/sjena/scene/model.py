@@ -689,9 +689,13 @@ class Node(_Tracked):
         self.transform = t
         if self.instances is not None:
             inst = np.asarray(self.instances, dtype=np.float64)
-            if inst.ndim != 3 or inst.shape[1:] != (4, 4) or not np.isfinite(inst).all():
-                raise InputError(f"{self.name}.instances: expected a finite (K, 4, 4) array, got "
+            if inst.ndim != 3 or inst.shape[1:] != (4, 4):
+                raise InputError(f"{self.name}.instances: expected a (K, 4, 4) array, got "
                                  f"shape {inst.shape}")
+            if not np.isfinite(inst).all():
+                bad = np.flatnonzero(~np.isfinite(inst).all(axis=(1, 2)))
+                raise InputError(f"{self.name}.instances: contains NaN or infinity (matrix "
+                                 f"{bad[0]}, {len(bad)} such)")
             if (np.abs(np.linalg.det(inst[:, :3, :3])) < 1e-12).any():
                 raise InputError(f"{self.name}.instances: contains a singular matrix")
             self.instances = inst
@@ -791,19 +795,24 @@ class Scene(_Tracked):
         ends: list[int] = []
         worlds: list[np.ndarray] = []
 
-        def walk(node: Node, parent: int, parent_world: np.ndarray) -> None:
+        def walk(node: Node, parent: int, parent_world: np.ndarray, where: str) -> None:
+            if not isinstance(node, Node):
+                raise InputError(f"{where}: expected a sjena Node, got {type(node).__name__}")
             p = len(nodes)
             world = parent_world @ node.transform
             nodes.append(node)
             parents.append(parent)
             ends.append(-1)
             worlds.append(world)
-            for c in node.children:
-                walk(c, p, world)
+            for j, c in enumerate(node.children):
+                walk(c, p, world, f"{node.name}.children[{j}]")
             ends[p] = len(nodes)
 
-        for n in self.nodes:
-            walk(n, -1, np.eye(4))
+        if not isinstance(self.nodes, (list, tuple)):
+            raise InputError(f"{self.name}.nodes: expected a list of Nodes, got "
+                             f"{type(self.nodes).__name__}")
+        for i, n in enumerate(self.nodes):
+            walk(n, -1, np.eye(4), f"{self.name}.nodes[{i}]")
         return nodes, parents, ends, worlds
 
     def draw_items(self) -> list[DrawItem]:
