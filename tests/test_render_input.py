@@ -72,3 +72,61 @@ def test_instances_with_nan_say_so_not_the_shape():
     with pytest.raises(InputError, match=r"q.instances: expected a \(K, 4, 4\) array, got shape "
                                          r"\(3, 4\)"):
         Node(quad_mesh(1.0), instances=np.zeros((3, 4)), name="q")
+
+
+def _tri(positions):
+    return sjena.Mesh(np.asarray(positions, np.float32), np.tile([0, 0, 1.0], (3, 1)),
+                      np.zeros((3, 2)), np.array([[0, 1, 2]]), name="tri")
+
+
+@pytest.mark.parametrize(("make", "message"), [
+    # Coordinates past MAX_COORD_M (1e9 m) are a unit mistake; they used to surface as a
+    # ZeroDivisionError in look_at or a NaN camera three steps later.
+    (lambda: _tri([[0, 0, 0], [1, 0, 0], [0, 3e38, 0]]),
+     r"tri.positions: values must lie within \+-1e\+09, got 3e\+38"),
+    (lambda: Node(quad_mesh(1.0), transform=np.diag([1e300, 1, 1, 1]), name="n"),
+     r"n.transform: has entries beyond \+-1e\+09"),
+    (lambda: Node(quad_mesh(1.0), instances=np.stack([np.eye(4), np.diag([1, 1, 1e12, 1])]),
+                  name="n"), r"n.instances: has entries beyond \+-1e\+09 \(check the units\) "
+                             r"\(matrix 1, 1 such\)"),
+    (lambda: Node(quad_mesh(1.0), transform=np.diag([0, 1, 1, 1]), name="n"),
+     r"n.transform: is singular \(zero scale\?\)$"),
+    (lambda: sjena.Camera(eye=(0, 0, 5), up=(0, 0, 0)),
+     r"camera.up: must not be the zero vector"),
+    (lambda: sjena.Camera(eye=(0, 0, 1e30)), r"camera.eye: expected values within \+-1e\+09"),
+    (lambda: sjena.PointLight(position=(1e30, 0, 0), name="bulb"),
+     r"bulb.position: expected values within \+-1e\+09"),
+    (lambda: sjena.Material(diffuse=1e50, name="m"),
+     r"m.diffuse: expected values within \+-1e\+06, got \(1e\+50, 1e\+50, 1e\+50\)"),
+    (lambda: sjena.SpotLight(position=(0, 3, 0), direction=(0, -1, 0), specular=(1, 1, 1e7)),
+     r"light.specular: expected values within \+-1e\+06"),
+    (lambda: Scene(background=(0, 0, 1e39)), r"scene.background: expected values within"),
+    (lambda: Node(quad_mesh(1.0), np.eye(4), name="n"),
+     r"n.material: expected a sjena Material or None, got ndarray \(the transform is the third "
+     r"argument: transform=...\)"),
+    (lambda: Node("cube", name="n"), r"n.mesh: expected a sjena Mesh or None, got str"),
+    (lambda: Node(casts_shadows="no", name="n"), r"n.casts_shadows: expected True or False"),
+])
+def test_values_beyond_sane_magnitudes_name_the_field(make, message):
+    with pytest.raises(InputError, match=message):
+        make()
+
+
+def test_the_largest_allowed_coordinates_still_render(renderer):
+    """At the bounds nothing overflows: a 1e9 m quad seen from 3e9 m renders without NaNs."""
+    scene = Scene([Node(quad_mesh(1.0), transform=np.diag([1e9, 1, 1e9, 1]), name="big")],
+                  [sjena.DirectionalLight(direction=(0, -1, 0))],
+                  sjena.Camera(eye=(0, 1e9, 1e9), target=(0, 0, 0), near=1e6, far=1e10))
+    img = renderer.render(scene, (8, 8))
+    assert img.shape == (8, 8, 3) and img.max() > 0
+
+
+@pytest.mark.parametrize(("make", "message"), [
+    (lambda: sjena.geometry.primitives.cube(1e300), r"size: expected a number in \(0, 1e\+09\]"),
+    (lambda: sjena.geometry.primitives.plane((1, 0)), r"size\[1\]: expected a number in"),
+])
+def test_primitive_sizes_are_bounded(make, message):
+    import sjena.geometry.primitives  # noqa: F401
+
+    with pytest.raises(InputError, match=message):
+        make()

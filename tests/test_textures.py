@@ -436,3 +436,47 @@ def test_enum_fields_take_names_in_any_case():
     assert m.normal_map_convention is NormalMapConvention.DX
     with pytest.raises(InputError, match="m.normal_map_convention: expected one of 'gl', 'dx'"):
         Material(name="m", normal_map_convention="directx")
+
+
+def _png_header_only(path, width, height):
+    """A PNG whose header claims width x height and whose data is one empty chunk: what a
+    corrupt or malicious file looks like to Pillow before it decodes anything."""
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data)))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", b"")
+                     + chunk(b"IEND", b""))
+
+
+def test_images_beyond_a_texture_side_are_refused_before_decoding(tmp_path):
+    from PIL import Image
+
+    from sjena.textures.heightmap import read_image
+
+    bomb = tmp_path / "bomb.png"
+    _png_header_only(bomb, 20000, 20000)  # 400 M pixels: Pillow's DecompressionBombError
+    with pytest.raises(InputError, match=r"bomb.png: texture is larger than 16384 x 16384 "
+                                         r"texels \(or its header is corrupt\); downscale it"):
+        read_image(bomb, "texture")
+    wide = tmp_path / "wide.png"
+    Image.fromarray(np.zeros((1, 16385), np.uint8)).save(wide)  # a real, tiny file
+    with pytest.raises(InputError, match=r"wide.png: height map is 16385 x 1 texels, more than "
+                                         r"16384 on a side; downscale it"):
+        read_image(wide, "height map")
+    Image.fromarray(np.zeros((1, 16384), np.uint8)).save(wide)
+    assert read_image(wide, "height map").shape == (1, 16384, 1)
+
+
+@pytest.mark.parametrize(("make", "message"), [
+    (lambda: P.checker(size=100000), r"size: expected an integer in \[8, 16384\], got 100000"),
+    (lambda: P.brick_height(size=60000), r"size: expected an integer in \[8, 16384\]"),
+    (lambda: P.brick_color(size=64, rows=10**9), r"rows: expected an integer in \[2, 16384\]"),
+])
+def test_procedural_sizes_are_bounded(make, message):
+    with pytest.raises(InputError, match=message):
+        make()

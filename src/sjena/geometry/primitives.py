@@ -15,15 +15,16 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from ..scene.model import Mesh
+from ..scene.model import MAX_COORD_M, Mesh
 
 
 def _positive(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
         raise InputError(f"{name}: expected a number, got {value!r}")
     v = float(value)
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
+    if not (math.isfinite(v) and 0 < v <= MAX_COORD_M):
+        raise InputError(f"{name}: expected a number in (0, {MAX_COORD_M:g}] (metres), got "
+                         f"{value!r}")
     return v
 
 

@@ -105,7 +105,19 @@ class _Tracked:
         object.__setattr__(self, name, value)
 
 
-def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=False):
+#: Largest coordinate, metres, that positions, translations and transform entries may have.
+#: Beyond it float32 (what the GPU stores) spaces values 64 m apart or more, and products in
+#: the light and camera fits overflow float64 long before 1e308: a scene that large is a unit
+#: mistake, and an error here names the field instead of a NaN surfacing three steps later.
+MAX_COORD_M = 1e9
+#: Largest colour or intensity component: far above any HDR value, below float32 overflow.
+MAX_COLOR = 1e6
+#: Largest texture side, texels: GL_MAX_TEXTURE_SIZE of current NVIDIA GPUs and of llvmpipe.
+MAX_TEXTURE_SIDE = 16384
+
+
+def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=False,
+           bound: float | None = None):
     if value is None:
         if allow_none:
             return None
@@ -119,10 +131,14 @@ def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=Fals
         raise InputError(f"{name}: expected shape {want}, got {a.shape}")
     if a.dtype.kind == "f" and not np.isfinite(a).all():
         raise InputError(f"{name}: contains NaN or infinity")
+    if bound is not None and a.size and np.abs(a).max() > bound:
+        raise InputError(f"{name}: values must lie within +-{bound:g}, got "
+                         f"{np.abs(a).max():g} (metres: check the units)")
     return a
 
 
-def _vec(name: str, value, n: int = 3, lo: float | None = None) -> tuple[float, ...]:
+def _vec(name: str, value, n: int = 3, lo: float | None = None, hi: float = MAX_COORD_M
+         ) -> tuple[float, ...]:
     try:
         a = np.asarray(value, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
@@ -134,7 +150,10 @@ def _vec(name: str, value, n: int = 3, lo: float | None = None) -> tuple[float, 
     if not np.isfinite(a).all():
         raise InputError(f"{name}: contains NaN or infinity")
     if lo is not None and (a < lo).any():
-        raise InputError(f"{name}: expected values >= {lo}, got {tuple(a)}")
+        raise InputError(f"{name}: expected values >= {lo}, got {tuple(float(x) for x in a)}")
+    if (np.abs(a) > hi).any():
+        raise InputError(f"{name}: expected values within +-{hi:g}, got "
+                         f"{tuple(float(x) for x in a)}")
     return tuple(float(x) for x in a)
 
 
@@ -170,7 +189,8 @@ class Mesh:
 
     def __post_init__(self) -> None:
         n = self.name
-        self.positions = _array(f"{n}.positions", self.positions, (3,), np.float32)
+        self.positions = _array(f"{n}.positions", self.positions, (3,), np.float32,
+                                bound=MAX_COORD_M)
         count = len(self.positions)
         self.normals = _array(f"{n}.normals", self.normals, (3,), np.float32)
         self.uvs = _array(f"{n}.uvs", self.uvs, (2,), np.float32)
@@ -439,9 +459,9 @@ class Material(_Tracked):
 
     def __post_init__(self) -> None:
         n = self.name
-        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0)
-        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0)
-        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0)
+        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
+        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
+        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
         self.shininess = _number(f"{n}.shininess", self.shininess, 0.0, 1e4, lo_open=True)
         self.normal_map_strength = _number(f"{n}.normal_map_strength", self.normal_map_strength,
                                            0.0, 4.0)
@@ -522,9 +542,9 @@ class Light:
 
     def __post_init__(self) -> None:
         n = self.name
-        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0)
-        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0)
-        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0)
+        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
+        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
+        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
         if not isinstance(self.shadow, ShadowSettings):
             raise InputError(
                 f"{n}.shadow: expected ShadowSettings, got {type(self.shadow).__name__}")
@@ -641,6 +661,8 @@ class Camera:
         self.eye = _vec("camera.eye", self.eye)
         self.target = _vec("camera.target", self.target)
         self.up = _vec("camera.up", self.up)
+        if np.linalg.norm(self.up) < 1e-9:
+            raise InputError("camera.up: must not be the zero vector (usually [0, 1, 0])")
         if np.linalg.norm(np.subtract(self.target, self.eye)) < 1e-9:
             raise InputError("camera.target: must differ from camera.eye")
         self.fov_y_deg = _number("camera.fov_y_deg", self.fov_y_deg, 0.0, 180.0, True, True)
@@ -680,25 +702,24 @@ class Node(_Tracked):
     _moves = frozenset({"transform", "instances"})
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.transform, dtype=np.float64)
-        if t.shape != (4, 4) or not np.isfinite(t).all():
-            raise InputError(f"{self.name}.transform: expected a finite 4x4 matrix, got shape "
-                             f"{t.shape}")
-        if abs(np.linalg.det(t[:3, :3])) < 1e-12:
-            raise InputError(f"{self.name}.transform: is singular (zero scale?)")
-        self.transform = t
+        n = self.name
+        for attr, cls in (("mesh", Mesh), ("material", Material)):
+            v = getattr(self, attr)
+            if v is not None and not isinstance(v, cls):
+                hint = " (the transform is the third argument: transform=...)" if (
+                    attr == "material" and isinstance(v, np.ndarray)) else ""
+                raise InputError(f"{n}.{attr}: expected a sjena {cls.__name__} or None, got "
+                                 f"{type(v).__name__}{hint}")
+        if not isinstance(self.casts_shadows, (bool, np.bool_)):
+            raise InputError(f"{n}.casts_shadows: expected True or False, got "
+                             f"{self.casts_shadows!r}")
+        if not isinstance(self.children, list):
+            raise InputError(f"{n}.children: expected a list of Nodes, got "
+                             f"{type(self.children).__name__}")
+        self.transform = _transforms(f"{n}.transform", self.transform, "a 4x4 matrix")
         if self.instances is not None:
-            inst = np.asarray(self.instances, dtype=np.float64)
-            if inst.ndim != 3 or inst.shape[1:] != (4, 4):
-                raise InputError(f"{self.name}.instances: expected a (K, 4, 4) array, got "
-                                 f"shape {inst.shape}")
-            if not np.isfinite(inst).all():
-                bad = np.flatnonzero(~np.isfinite(inst).all(axis=(1, 2)))
-                raise InputError(f"{self.name}.instances: contains NaN or infinity (matrix "
-                                 f"{bad[0]}, {len(bad)} such)")
-            if (np.abs(np.linalg.det(inst[:, :3, :3])) < 1e-12).any():
-                raise InputError(f"{self.name}.instances: contains a singular matrix")
-            self.instances = inst
+            self.instances = _transforms(f"{self.name}.instances", self.instances,
+                                         "a (K, 4, 4) array")
         if self.mesh is not None and self.material is None:
             self.material = Material()
 
@@ -757,6 +778,27 @@ class DrawItem:
     node: Node
 
 
+def _transforms(name: str, value, want: str) -> np.ndarray:
+    """A 4x4 matrix (``want`` "a 4x4 matrix") or a stack of them, float64, each finite, within
+    MAX_COORD_M and invertible in its 3x3 part."""
+    a = np.asarray(value, dtype=np.float64)
+    stack = a if a.ndim == 3 else a[None]
+    if stack.ndim != 3 or stack.shape[1:] != (4, 4) or (a.ndim == 3) != want.startswith("a ("):
+        raise InputError(f"{name}: expected {want}, got shape {a.shape}")
+    which = "" if a.ndim == 2 else " (matrix {}, {} such)"
+    for bad, what in ((~np.isfinite(stack).all(axis=(1, 2)), "contains NaN or infinity"),
+                      (np.abs(stack).max(axis=(1, 2), initial=0.0) > MAX_COORD_M,
+                       f"has entries beyond +-{MAX_COORD_M:g} (check the units)")):
+        if bad.any():
+            k = np.flatnonzero(bad)
+            raise InputError(f"{name}: {what}{which.format(k[0], len(k))}")
+    singular = np.abs(np.linalg.det(stack[:, :3, :3])) < 1e-12
+    if singular.any():
+        k = np.flatnonzero(singular)
+        raise InputError(f"{name}: is singular (zero scale?){which.format(k[0], len(k))}")
+    return a
+
+
 @dataclass(eq=False)
 class Scene(_Tracked):
     """Nodes, lights and a camera. ``background`` is linear RGB.
@@ -775,7 +817,7 @@ class Scene(_Tracked):
     _tracked = frozenset({"nodes"})
 
     def __post_init__(self) -> None:
-        self.background = _vec("scene.background", self.background, 3, 0.0)
+        self.background = _vec("scene.background", self.background, 3, 0.0, MAX_COLOR)
 
     def add(self, node: Node) -> Node:
         self.nodes.append(node)

@@ -596,9 +596,10 @@ def parse(text: str, path: str | Path = "scene.toml") -> SceneFile:
     name = _str(c, "scene.name", meta["name"]) if "name" in meta else p.stem
     background = (_vector(c, "scene.background", meta["background"], 3, allow_scalar=True)
                   if "background" in meta else Scene.background)
-    if any(x < 0 for x in background):
-        raise c.error("scene.background", f"expected values >= 0, got {list(background)}")
-    scene = Scene(nodes, lights, name=name, background=background)
+    try:
+        scene = Scene(nodes, lights, name=name, background=background)
+    except InputError as e:  # the background is all Scene checks
+        raise c.error("scene.background", str(e).split(": ", 1)[1]) from None
     if not scene.draw_items():
         raise c.error("objects", "the scene has nothing to draw")
     if "camera" in doc:

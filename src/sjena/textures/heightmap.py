@@ -17,6 +17,7 @@ Nyquist-frequency (checkerboard) part, which central differences cannot see.
 from __future__ import annotations
 
 import io
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -24,12 +25,15 @@ import png
 from PIL import Image, UnidentifiedImageError
 
 from ..errors import InputError
-from ..scene.model import NormalMapConvention
+from ..scene.model import MAX_TEXTURE_SIDE, NormalMapConvention
 from .procedural import decode_normals, encode_normals, normal_map_from_height_float
 
 #: Normals closer than this to the tangent plane (z) have their slope taken at this z, so that a
 #: damaged texel cannot produce an unbounded gradient.
 MIN_NORMAL_Z = 1.0 / 64.0
+#: Largest relief, texels: at 1e6 every slope between two 8-bit steps is already within 1e-4 of
+#: the tangent plane; beyond it float64 gradients overflow into zero-length normals.
+MAX_STRENGTH_TEXELS = 1e6
 
 
 def read_image(path: str | Path, what: str) -> np.ndarray:
@@ -38,7 +42,22 @@ def read_image(path: str | Path, what: str) -> np.ndarray:
     if not p.is_file():
         raise InputError(f"{p}: {what} not found" if not p.exists() else f"{p}: not a file")
     try:
-        with Image.open(p) as im:
+        # Pillow refuses (DecompressionBombError) or warns of headers claiming huge images; the
+        # side limit below is the one that matters for a texture, and is checked before any
+        # pixel is decoded.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(p)
+    except Image.DecompressionBombError:
+        raise InputError(f"{p}: {what} is larger than {MAX_TEXTURE_SIDE} x {MAX_TEXTURE_SIDE} "
+                         f"texels (or its header is corrupt); downscale it") from None
+    except (UnidentifiedImageError, OSError, SyntaxError) as e:
+        raise InputError(f"{p}: cannot read {what} as an image ({e})") from None
+    try:
+        with im:
+            if max(im.size) > MAX_TEXTURE_SIDE:
+                raise InputError(f"{p}: {what} is {im.size[0]} x {im.size[1]} texels, more than "
+                                 f"{MAX_TEXTURE_SIDE} on a side; downscale it")
             im.load()
             if im.mode in ("I;16", "I;16B", "I;16L", "I"):
                 a = np.asarray(im, dtype=np.int64)
@@ -69,8 +88,9 @@ def normals_from_height(height: np.ndarray, strength: float) -> np.ndarray:
     if h.ndim != 2 or min(h.shape) < 2:
         raise InputError(f"height: expected an image of at least 2 x 2 texels, got {h.shape}")
     s = float(strength)
-    if not np.isfinite(s) or s < 0:
-        raise InputError(f"--strength: expected a number >= 0 (texels), got {strength!r}")
+    if not 0 <= s <= MAX_STRENGTH_TEXELS:  # (False for NaN)
+        raise InputError(f"strength: expected a number in [0, {MAX_STRENGTH_TEXELS:g}] (texels), "
+                         f"got {strength!r}")
     return normal_map_from_height_float(h, depth=s / h.shape[1], wrap=True)
 
 

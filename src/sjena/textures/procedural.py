@@ -24,7 +24,7 @@ import numpy as np
 
 from ..enums import parse_enum
 from ..errors import InputError
-from ..scene.model import ColorSpace, NormalMapConvention, Texture
+from ..scene.model import MAX_TEXTURE_SIDE, ColorSpace, NormalMapConvention, Texture
 
 __all__ = [
     "brick_color",
@@ -44,11 +44,14 @@ __all__ = [
 # argument checking
 
 
-def _int(name: str, value, lo: int) -> int:
+def _int(name: str, value, lo: int, hi: int | None = MAX_TEXTURE_SIDE) -> int:
+    """An integer in [lo, hi]; sizes and counts default to at most a texture's largest side, so
+    that a typo cannot ask numpy for a 100000 x 100000 array."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise InputError(f"{name}: expected an integer, got {value!r}")
-    if value < lo:
-        raise InputError(f"{name}: expected an integer >= {lo}, got {value!r}")
+    if value < lo or (hi is not None and value > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise InputError(f"{name}: expected an integer {rng}, got {value!r}")
     return int(value)
 
 
@@ -184,7 +187,7 @@ def brick_height(size: int = 512, rows: int = 8, cols: int = 4, mortar: float = 
         faces are ~1 (0.88 .. 1) with per-brick level variation and a little smooth roughness.
     """
     size = _int("size", size, 8)
-    seed = _int("seed", seed, 0)
+    seed = _int("seed", seed, 0, None)
     bevel = _float("bevel", bevel, 0.0)
     dist, brick_id = _brick_layout(size, rows, cols, mortar)
     half_mortar = 0.5 * mortar
@@ -213,7 +216,7 @@ def brick_color(size: int = 512, rows: int = 8, cols: int = 4, mortar: float = 0
         ``(size, size, 3)`` uint8, sRGB-encoded, row 0 at the top (v = 1).
     """
     size = _int("size", size, 8)
-    seed = _int("seed", seed, 0)
+    seed = _int("seed", seed, 0, None)
     dist, brick_id = _brick_layout(size, rows, cols, mortar)
     n_bricks = int(rows) * int(cols)  # not from the image, so size does not change the draw
     rng = np.random.default_rng([seed, 0x636F])
