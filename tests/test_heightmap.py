@@ -87,6 +87,8 @@ def test_height_from_normals_is_least_squares_for_any_field():
     (["normalmap", "bad.png", "-o", "n.png"], "bad.png: cannot read height map"),
     (["normalmap", "h.png", "-o", "n.jpg"], "give a .png name"),
     (["normalmap", "h.png", "-o", "n.png", "--strength", "-1"], "--strength"),
+    (["normalmap", "h.png", "-o", "n.png", "--strength", "1e308"],
+     "--strength: expected a number in [0, 1e+06] (texels), got 1e+308"),
     (["height", "h.png", "-o", "x.png"], "expected an 8-bit RGB normal map"),
 ])
 def test_bad_inputs_fail_cleanly(tmp_path, args, needle):

@@ -157,6 +157,7 @@ def test_reference_bad_arguments_exit_2(tmp_path, capsys):
         (["--radius", "0.1"], "--radius", "--soft"),
         (["--samples", "16"], "--samples"),
         (["--soft", "--samples", "15"], "--samples"),
+        (["--soft", "--samples", "100000000"], "--samples", "1..4096"),
         (["--soft", "--radius", "-1"], "--radius"),
         (["--light", "2"], "--light"),
         (["--aov", "depth"], "--aov"),

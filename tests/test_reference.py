@@ -361,6 +361,9 @@ def test_soft_visibility_validates():
     s = occluder_scene(0, 0, None)
     with pytest.raises(InputError, match="samples"):
         rc.soft_visibility(s, 8, 8, samples=10)
+    with pytest.raises(InputError, match=r"samples: must be a perfect square \(k x k strata\) of "
+                                         r"at most 4096, got 10000"):
+        rc.soft_visibility(s, 8, 8, samples=100 * 100)
     with pytest.raises(InputError, match="radius"):
         rc.soft_visibility(s, 8, 8, radius=-1)
 

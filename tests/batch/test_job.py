@@ -44,7 +44,19 @@ def views_of(tmp_path, text):
     ("[[views]]\ntype = 'spiral'", "views[0].type: expected one of orbit, random, list"),
     ("[[views]]\ntype = 'orbit'\ncount = 0", "views[0].count: expected an integer >= 1, got 0"),
     ("[[views]]\ntype = 'orbit'\ncount = 2.5", "views[0].count: expected an integer"),
-    ("[[views]]\ntype = 'orbit'\ncount = 2\nradius = -1", "views[0].radius: expected a number > 0"),
+    ("[[views]]\ntype = 'orbit'\ncount = 2\nradius = -1",
+     "views[0].radius: expected a number in (0.0, 1000000000.0], got -1"),
+    ("[[views]]\ntype = 'orbit'\ncount = 2\nradius = 1e300",
+     "views[0].radius: expected a number in (0.0, 1000000000.0], got 1e+300"),
+    ("[[views]]\ntype = 'light_sweep'\ncount = 2\nradius = 1e300", "views[0].radius: expected"),
+    ("[[views]]\ntype = 'orbit'\ncount = 2\ntarget = [1e300, 0, 0]",
+     "views[0].target: expected coordinates within +-1e+09 m"),
+    ("[[views]]\ntype = 'random'\ncount = 2\nseed = 1\nregion = 'sphere'\nradius = [1, 1e12]",
+     "views[0].radius: expected [min, max] of numbers in (0.0, 1000000000.0]"),
+    ("[[views]]\ntype = 'list'\ncameras = [{up = [0, 0, 0]}]",
+     "views[0].cameras[0].up: must not be the zero vector"),
+    ("[[views]]\ntype = 'list'\ncameras = [{eye = [0, 0, 1e300]}]",
+     "views[0].cameras[0].eye: expected coordinates within +-1e+09 m"),
     ("[[views]]\ntype = 'orbit'\ncount = 2\ntarget = [1, 2]",
      "views[0].target: expected 3 numbers"),
     ("[[views]]\ntype = 'random'\ncount = 2\nseed = 1\nregion = 'sphere'\nradius = [9, 3]",
@@ -91,6 +103,22 @@ def test_bad_top_level_keys(tmp_path, base, needle):
     with pytest.raises(InputError, match=".*") as e:
         load_job(job_file(tmp_path, "[[views]]\ntype = 'orbit'\ncount = 1\n", base))
     assert needle in str(e.value)
+
+
+def test_a_scene_file_is_found_next_to_the_job_not_in_the_working_directory(tmp_path,
+                                                                            monkeypatch):
+    (tmp_path / "here.toml").write_text('[[objects]]\nmesh = { type = "cube" }\n')
+    (tmp_path / "jobs").mkdir()
+    monkeypatch.chdir(tmp_path)  # here.toml is in the working directory only
+    job = tmp_path / "jobs" / "job.toml"
+    job.write_text('scene = "here.toml"\nsize = [8, 8]\n[[views]]\ntype = "orbit"\ncount = 1\n'
+                   '[output]\nfolder = "o"\n')
+    with pytest.raises(InputError, match=r"jobs/job.toml: scene: .*jobs/here.toml not found \(a "
+                                         r"scene file's path is relative to the job file's "
+                                         r"folder\)"):
+        load_job(job)
+    job.write_text(job.read_text().replace('"here.toml"', '"../here.toml"'))
+    assert load_job(job).scene == str((tmp_path / "here.toml").resolve())
 
 
 def test_views_must_be_tables(tmp_path):

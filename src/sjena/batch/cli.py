@@ -38,6 +38,10 @@ def batch_command(job_path: str, workers: int | None, devices: str | None, ray: 
                   batch_size: int, ray_files: str, verify: bool, progress: str | None,
                   report_path: str | None) -> int:
     job = load_job(job_path)
+    if report_path:  # before the job, not after hours of rendering
+        from ..render.output import check_writable
+
+        check_writable(report_path, "a file name such as report.json")
     if verify:
         return _verify(job)
     if ray is not None:

@@ -13,7 +13,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..assets import MODEL_SUFFIXES
 from ..errors import InputError
+from ..scene.model import MAX_COORD_M
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -116,6 +118,9 @@ class _Table:
                 not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
                 for x in v):
             raise self.error(name, f"expected 3 numbers [x, y, z], got {_show(v)}")
+        if any(abs(x) > MAX_COORD_M for x in v):
+            raise self.error(name, f"expected coordinates within +-{MAX_COORD_M:g} m, got "
+                             f"{_show(v)}")
         return tuple(float(x) for x in v)
 
     def interval(self, name: str, default=_MISSING, lo: float | None = None,
@@ -348,8 +353,15 @@ def parse_job(data: dict, path: Path, where: str | None = None) -> Job:
 
 
 def _scene(top: _Table, base: Path) -> tuple[str, str | None]:
+    """The scene as a resolved file path and its sha256, or a built-in scene's name and None.
+    A name that looks like a file is a file relative to the job's folder, never a fallback to
+    the working directory (the job would render another file, and never see it change)."""
     name = top.string("scene")
     candidate = base / name
+    looks_like_file = Path(name).suffix.lower() in (".toml", *MODEL_SUFFIXES) or "/" in name
+    if looks_like_file and not candidate.is_file():
+        raise top.error("scene", f"{candidate} not found (a scene file's path is relative to "
+                        "the job file's folder)")
     if candidate.is_file():
         try:
             digest = hashlib.sha256(candidate.read_bytes()).hexdigest()
@@ -416,7 +428,7 @@ def _view_set(t: _Table) -> ViewSet:
     kind = t.string("type", choices=tuple(_SET_KEYS))
     if kind == "orbit":
         vs = Orbit(t.integer("count", lo=1), t.vec3("target", None),
-                   t.number("radius", None, lo=0.0, lo_open=True),
+                   t.number("radius", None, 0.0, MAX_COORD_M, lo_open=True),
                    t.number("elevation_deg", None, -90.0, 90.0),
                    t.number("start_azimuth_deg", None), t.number("arc_deg", 360.0),
                    _fov(t))
@@ -426,7 +438,8 @@ def _view_set(t: _Table) -> ViewSet:
         vs = _listed(t)
     else:
         vs = LightSweep(t.integer("count", lo=1), t.integer("light", 0, lo=0),
-                        t.vec3("target", None), t.number("radius", None, lo=0.0, lo_open=True),
+                        t.vec3("target", None),
+                        t.number("radius", None, 0.0, MAX_COORD_M, lo_open=True),
                         t.number("elevation_deg", None, -90.0, 90.0),
                         t.number("start_azimuth_deg", None), t.number("arc_deg", 360.0))
     for name in t.data:
@@ -453,7 +466,7 @@ def _random(t: _Table) -> RandomViews:
         for key in ("box_min", "box_max"):
             if t.has(key):
                 raise t.error(key, "applies to region = \"box\" only")
-        radius = t.interval("radius", lo=0.0, lo_open=True)
+        radius = t.interval("radius", lo=0.0, hi=MAX_COORD_M, lo_open=True)
         elev = t.interval("elevation_deg", (-90.0, 90.0), -90.0, 90.0)
         return RandomViews(count, seed, region, target, radius, elev, target_jitter=jitter,
                            fov_y_deg=fov)
@@ -478,6 +491,8 @@ def _listed(t: _Table) -> ViewList:
         v = ListedView(e.vec3("eye", None), e.vec3("target", None), e.vec3("up", None),
                        _fov(e), e.vec3("light_position", None), e.vec3("light_target", None))
         e.finish()
+        if v.up is not None and not any(v.up):
+            raise e.error("up", "must not be the zero vector (usually [0, 1, 0])")
         if not any(getattr(v, f) is not None for f in v.__dataclass_fields__):
             raise e.error("", "sets nothing; give at least one of eye, target, up, fov_y_deg, "
                           "light_position, light_target")

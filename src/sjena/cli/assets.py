@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import click
@@ -38,6 +37,7 @@ def normalmap(height_file, output, strength, convention, height_in_alpha):
     """
     from ..render.output import write_atomic
     from ..textures.heightmap import (
+        MAX_STRENGTH_TEXELS,
         encode_normal_png,
         height_from_image,
         normals_from_height,
@@ -45,8 +45,9 @@ def normalmap(height_file, output, strength, convention, height_in_alpha):
     )
 
     out = _png_output(output)
-    if not math.isfinite(strength) or strength < 0:
-        raise InputError(f"--strength: expected a number >= 0 (texels), got {strength}")
+    if not 0 <= strength <= MAX_STRENGTH_TEXELS:  # (False for NaN)
+        raise InputError(f"--strength: expected a number in [0, {MAX_STRENGTH_TEXELS:g}] "
+                         f"(texels), got {strength}")
     height = height_from_image(read_image(height_file, "height map"))
     normals = normals_from_height(height, strength)
     write_atomic(out, encode_normal_png(normals, convention, height if height_in_alpha else None))

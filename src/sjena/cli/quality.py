@@ -32,8 +32,11 @@ def _light(scene, index: int) -> int:
 
 
 def _samples(value: int) -> int:
-    if value < 1 or math.isqrt(value) ** 2 != value:
-        raise InputError(f"--samples: expected a perfect square >= 1 (k x k strata), got {value}")
+    from ..reference.raycast import MAX_SOFT_SAMPLES  # (embree loads only for the commands)
+
+    if not 1 <= value <= MAX_SOFT_SAMPLES or math.isqrt(value) ** 2 != value:
+        raise InputError(f"--samples: expected a perfect square in 1..{MAX_SOFT_SAMPLES} (k x k "
+                         f"strata), got {value}")
     return value
 
 

@@ -43,6 +43,9 @@ from ..scene.model import Camera, DirectionalLight, PointLight, Scene, SpotLight
 
 #: Rays per embree call / numpy post-processing batch; bounds temporary memory to ~100 MB.
 CHUNK_RAYS = 1 << 18
+#: Most area-light samples per pixel: 64 x 64 strata put the stratified estimate's error far
+#: below 8-bit quantisation, and keep one pixel's rays within a chunk (CHUNK_RAYS) of memory.
+MAX_SOFT_SAMPLES = 4096
 
 #: Shadow-ray origin offset along the geometric normal, as a fraction of the point's largest
 #: absolute coordinate: float32 rounding of the origin and of the triangles embree traverses
@@ -649,8 +652,9 @@ def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
     kind, where = _light_geometry(light)
     radius = _soft_radius(light, radius)
     samples = _size_arg("samples", samples)
-    if math.isqrt(samples) ** 2 != samples:
-        raise InputError(f"samples: must be a perfect square (k x k strata), got {samples}")
+    if math.isqrt(samples) ** 2 != samples or samples > MAX_SOFT_SAMPLES:
+        raise InputError(f"samples: must be a perfect square (k x k strata) of at most "
+                         f"{MAX_SOFT_SAMPLES}, got {samples}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise InputError(f"seed: expected an integer, got {seed!r}")
     hits, casters = _primary(scene, w, h)

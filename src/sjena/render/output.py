@@ -28,14 +28,20 @@ CASCADE_COLORS = np.array([(0, 0, 0), (230, 60, 50), (60, 190, 70), (60, 110, 23
 
 
 def check_output_path(path: str | os.PathLike) -> Path:
-    """Fail early, before rendering, if ``path`` cannot be written."""
+    """Fail early, before rendering, if ``path`` cannot be written as an image."""
     p = Path(path)
     if p.suffix.lower() not in FORMATS:
         raise InputError(f"{p}: unsupported output format {p.suffix or '(none)'!r}; "
                          f"use one of {', '.join(FORMATS)}")
+    return check_writable(p, "a file name ending in .png or .npy")
+
+
+def check_writable(path: str | os.PathLike, want: str = "a file name") -> Path:
+    """Fail early, before any long work, if the file ``path`` cannot be written."""
+    p = Path(path)
     folder = p.parent if str(p.parent) else Path(".")
     if p.is_dir():
-        raise OutputError(f"{p}: is a directory; give a file name ending in .png or .npy")
+        raise OutputError(f"{p}: is a directory; give {want}")
     if not folder.is_dir():
         raise OutputError(f"{p}: folder {folder} does not exist; create it first")
     if not os.access(folder, os.W_OK | os.X_OK):
