@@ -1,8 +1,14 @@
 """Wavefront OBJ + MTL import: geometry through trimesh, materials parsed here.
 
 trimesh reads the OBJ (faces triangulated, vertices split where uvs or normals differ, grouped by
-``usemtl``); its MTL reader keeps only the colour map and skips files it cannot load without an
-error, so the MTL is read here, strictly, with the texture options sjena uses:
+``usemtl``), but it is tolerant: it drops or misreads what it cannot parse (short ``v`` lines,
+faces of two vertices, ``vt`` / ``vn`` indices out of range, NaN) and takes negative indices as
+counting back from the end of the file rather than from the face. So every ``v``, ``vt``,
+``vn``, ``f``, ``usemtl`` and ``mtllib`` line is checked here first, naming the line, and
+trimesh is given the checked statements rewritten in the plain form it reads reliably.
+
+Its MTL reader keeps only the colour map and skips files it cannot load without an error, so the
+MTL is read here, strictly, with the texture options sjena uses:
 
 * ``Ka``, ``Kd``, ``Ks``, ``Ns``: ambient, diffuse, specular reflectance and exponent;
 * ``map_Kd`` (sRGB colour map) with ``-o`` / ``-s`` (uv offset and scale) and ``-clamp on``;
@@ -17,7 +23,9 @@ mirrored vertices split) for meshes with a normal map.
 
 from __future__ import annotations
 
+import io
 import math
+import re
 import shlex
 import warnings
 from dataclasses import dataclass, field
@@ -27,7 +35,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.tangents import generate_tangents, split_mirrored_vertices
-from ..scene.model import ColorSpace, Material, Mesh, Node, Scene, Texture, Wrap
+from ..scene.model import MAX_COORD_M, ColorSpace, Material, Mesh, Node, Scene, Texture, Wrap
 from ..textures.heightmap import read_image
 
 # Number of arguments of each MTL texture option (Wavefront MTL specification, "Texture map
@@ -35,9 +43,18 @@ from ..textures.heightmap import read_image
 _OPTION_ARGS = {"-bm": 1, "-blendu": 1, "-blendv": 1, "-boost": 1, "-cc": 1, "-clamp": 1,
                 "-imfchan": 1, "-mm": 2, "-texres": 1, "-type": 1}
 _VECTOR_OPTIONS = ("-o", "-s", "-t")
+# Options whose value is on or off, and those whose values are numbers (-imfchan and -type take
+# a word, which sjena ignores as it ignores these options' effects, -clamp and -bm aside).
+_SWITCH_OPTIONS = ("-blendu", "-blendv", "-cc", "-clamp")
+_NUMBER_OPTIONS = ("-bm", "-boost", "-mm", "-texres")
 _BUMP_KEYS = ("norm", "map_bump", "bump")
 #: Texels whose red, green and blue differ by at most this make an image "grey" (a height map).
 _GREY_TOLERANCE = 2
+#: Largest Ka / Kd / Ks accepted: reflectances above 1 brighten a surface, but values far above it
+#: are a typo or another unit, not a material.
+_MAX_REFLECTANCE = 100.0
+#: Largest Ns accepted: Material.shininess's upper bound (Ns below 1 becomes 1).
+_MAX_SHININESS = 1e4
 
 
 @dataclass
@@ -72,7 +89,13 @@ def _parse_map(tokens: list[str], where: str, folder: Path) -> _MapRef:
             n = _OPTION_ARGS[opt]
             if i + n >= len(tokens):
                 raise InputError(f"{where}: option {opt}: expected {n} value(s) and a file name")
-            opts[opt] = tokens[i + 1:i + 1 + n]
+            values = tokens[i + 1:i + 1 + n]
+            if opt in _SWITCH_OPTIONS and values[0].lower() not in ("on", "off"):
+                raise InputError(f"{where}: option {opt}: expected on or off, got {values[0]!r}")
+            if opt in _NUMBER_OPTIONS and not all(map(_is_number, values)):
+                raise InputError(f"{where}: option {opt}: expected {n} number(s), got "
+                                 f"{' '.join(values)!r}")
+            opts[opt] = values
             i += 1 + n
         else:
             raise InputError(f"{where}: unknown texture option {tokens[i]!r}")
@@ -88,6 +111,14 @@ def _is_number(token: str) -> bool:
         return False
 
 
+def _mtl_number(tokens: list[str], where: str, hi: float) -> float:
+    """The one number of an MTL statement, which must be in [0, hi]."""
+    x = float(tokens[0]) if len(tokens) == 1 and _is_number(tokens[0]) else math.nan
+    if not 0.0 <= x <= hi:  # also false for NaN
+        raise InputError(f"{where}: expected a number in [0, {hi:g}], got {' '.join(tokens)!r}")
+    return x
+
+
 def parse_mtl(path: Path) -> dict[str, _MtlEntry]:
     """The materials of an MTL file by name; raises :class:`InputError` naming file and line."""
     try:
@@ -99,14 +130,18 @@ def parse_mtl(path: Path) -> dict[str, _MtlEntry]:
     out: dict[str, _MtlEntry] = {}
     current: _MtlEntry | None = None
     for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.split("#", 1)[0].strip()
-        if not line:
+        parts = raw.split("#", 1)[0].split(None, 1)  # tabs separate as spaces do
+        if not parts:
             continue
-        key, _, rest = line.partition(" ")
-        key = key.lower()
-        where = f"{path.name}: line {lineno}: {key}"
+        word, rest = parts[0], parts[1] if len(parts) > 1 else ""
+        key = word.lower()
+        where = f"{path.name}: line {lineno}: {word}"
         if key == "newmtl":
-            current = out[rest.strip()] = _MtlEntry(rest.strip(), where)
+            # Runs of spaces in a name count as one, as in the OBJ's usemtl (see _scan_obj).
+            name = " ".join(rest.split())
+            if not name:
+                raise InputError(f"{where}: expected a material name")
+            current = out[name] = _MtlEntry(name, where)
             continue
         if current is None:
             raise InputError(f"{where}: comes before any newmtl")
@@ -118,16 +153,16 @@ def parse_mtl(path: Path) -> dict[str, _MtlEntry]:
                 v = [float(x) for x in nums]
             except ValueError:
                 raise InputError(f"{where}: expected 1 or 3 numbers, got {rest!r}") from None
-            if len(v) not in (1, 3) or not all(math.isfinite(x) and x >= 0 for x in v):
-                raise InputError(f"{where}: expected 1 or 3 numbers >= 0, got {rest!r}")
+            if len(v) not in (1, 3) or not all(0.0 <= x <= _MAX_REFLECTANCE for x in v):
+                raise InputError(f"{where}: expected 1 or 3 numbers in [0, {_MAX_REFLECTANCE:g}]"
+                                 f", got {rest!r}")
             current.values[key] = tuple(v * 3 if len(v) == 1 else v)
         elif key == "ns":
-            try:
-                current.values["ns"] = float(rest)
-            except ValueError:
-                raise InputError(f"{where}: expected a number, got {rest!r}") from None
-            if not math.isfinite(current.values["ns"]) or current.values["ns"] < 0:
-                raise InputError(f"{where}: expected a number >= 0, got {rest!r}")
+            current.values["ns"] = _mtl_number(rest.split(), where, _MAX_SHININESS)
+        elif key in ("d", "tr"):
+            # sjena draws opaque and ignores these, but a value outside [0, 1] is a broken file.
+            tokens = rest.split()
+            _mtl_number(tokens[1:] if tokens[:1] == ["-halo"] else tokens, where, 1.0)
         elif key == "map_kd" or key in _BUMP_KEYS:
             try:
                 tokens = shlex.split(rest, posix=True)
@@ -135,7 +170,7 @@ def parse_mtl(path: Path) -> dict[str, _MtlEntry]:
                 raise InputError(f"{where}: {e}") from None
             current.maps["bump" if key in _BUMP_KEYS else key] = _parse_map(
                 tokens, where, path.parent)
-        # Other statements (illum, d, Tr, Tf, Ni, Ke, map_Ks, ...) do not change sjena's
+        # Other statements (illum, Tf, Ni, Ke, map_Ks, ...) do not change sjena's
         # Blinn-Phong shading; docs/assets.md lists them as ignored.
     return out
 
@@ -147,12 +182,15 @@ def _texture(ref: _MapRef, color_space: ColorSpace, cache: dict) -> Texture:
     if not ref.file.is_file():
         raise InputError(f"{ref.where}: texture file '{ref.file.name}' not found (looked for "
                          f"{ref.file})")
-    data = read_image(ref.file, "texture")
-    if data.dtype != np.uint8:
-        data = np.clip(np.rint(data.astype(np.float64) / 257.0), 0, 255).astype(np.uint8)
     clamp = ref.options.get("-clamp", ["off"])[0].lower() == "on"
-    tex = cache[key] = Texture(data, color_space=color_space,
-                               wrap=Wrap.CLAMP if clamp else Wrap.REPEAT, name=ref.file.name)
+    try:
+        data = read_image(ref.file, "texture")
+        if data.dtype != np.uint8:
+            data = np.clip(np.rint(data.astype(np.float64) / 257.0), 0, 255).astype(np.uint8)
+        tex = cache[key] = Texture(data, color_space=color_space,
+                                   wrap=Wrap.CLAMP if clamp else Wrap.REPEAT, name=ref.file.name)
+    except InputError as e:  # name the MTL line that asked for the image
+        raise InputError(f"{ref.where}: {e}") from None
     return tex
 
 
@@ -188,56 +226,215 @@ def _material(entry: _MtlEntry | None, name: str, cache: dict) -> Material:
                              "sjena takes normal maps: convert it with `sjena normalmap "
                              f"{ref.file.name} -o NORMAL.png` and use `norm NORMAL.png`")
         if "-bm" in ref.options:
-            try:
-                strength = float(ref.options["-bm"][0])
-            except ValueError:
-                raise InputError(f"{ref.where}: option -bm: expected a number") from None
+            strength = float(ref.options["-bm"][0])  # a number: _parse_map checked it
             if not 0.0 <= strength <= 4.0:
                 raise InputError(f"{ref.where}: option -bm: expected a number in [0, 4], got "
                                  f"{strength:g}")
         normal_xf = _uv_transform(ref)
     ns = v.get("ns", 32.0)
-    return Material(ambient=v.get("ka", (1.0, 1.0, 1.0)), diffuse=v.get("kd", (0.8, 0.8, 0.8)),
-                    specular=v.get("ks", (0.0, 0.0, 0.0)), shininess=max(ns, 1.0),
-                    color_map=color_map, normal_map=normal_map, normal_map_strength=strength,
-                    color_map_transform=color_xf, normal_map_transform=normal_xf, name=name)
+    try:
+        return Material(ambient=v.get("ka", (1.0, 1.0, 1.0)),
+                        diffuse=v.get("kd", (0.8, 0.8, 0.8)),
+                        specular=v.get("ks", (0.0, 0.0, 0.0)), shininess=max(ns, 1.0),
+                        color_map=color_map, normal_map=normal_map, normal_map_strength=strength,
+                        color_map_transform=color_xf, normal_map_transform=normal_xf, name=name)
+    except InputError as e:  # Material names its field; say which MTL material it is
+        raise InputError(f"{entry.where} {name}: {e}") from None
 
 
-class _NoImages:
-    """trimesh resolver that serves the MTL but no images (they are loaded here, strictly)."""
+#: How many numbers a v, vt or vn line may have, and what they are.
+_WIDTHS = {"v": (3, 4, 6, 7), "vt": (1, 2, 3), "vn": (3,)}
+_EXPECTED = {"v": "x y z, optionally followed by w or by r g b vertex colours",
+             "vt": "u, u v or u v w", "vn": "x y z"}
+#: The forms of a face's vertex references by their slashes (how many, whether two adjoin), and
+#: what each part of them indexes.
+_FORMS = {(0, False): "v", (1, False): "v/vt", (2, True): "v//vn", (2, False): "v/vt/vn"}
+_PARTS = {"v": ("v",), "v/vt": ("v", "vt"), "v//vn": ("v", None, "vn"),
+          "v/vt/vn": ("v", "vt", "vn")}
+#: A well-formed vertex reference, for telling which one of a face is not.
+_REF = re.compile(r"[-+]?\d+(/[-+]?\d+)?(/[-+]?\d+)?|[-+]?\d+//[-+]?\d+")
+#: How many material names an unknown-usemtl error lists.
+_LISTED_MATERIALS = 10
 
-    def __init__(self, folder: Path):
-        self.folder = folder
+
+@dataclass
+class _ObjScan:
+    text: str  # the checked statements again, in the form trimesh reads reliably
+    libraries: list[Path]  # the mtllib files, which exist
+    usemtl: dict[str, int]  # material name -> line of its first usemtl
+
+
+def _statements(text: str):
+    """(first line number, tokens) of each statement, without comments; a backslash at the end
+    of a line continues the statement on the next."""
+    first, tokens = 0, []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        if not tokens:
+            first = lineno
+        line = raw.partition("#")[0].rstrip()
+        continued = line.endswith("\\")
+        tokens += (line[:-1] if continued else line).split()
+        if tokens and not continued:
+            yield first, tokens
+            tokens = []
+    if tokens:
+        yield first, tokens
+
+
+def _numbers(tokens: list[str]) -> list[float]:
+    """The numbers of a v, vt or vn line: finite, and within Mesh's bound on positions (checked
+    here, not left to Mesh, to name the line and to keep overflow out of the normals' maths)."""
+    try:
+        values = [float(t) for t in tokens]
+    except ValueError:
+        raise InputError(f"expected numbers, got {' '.join(tokens)!r}") from None
+    for token, x in zip(tokens, values, strict=True):
+        if not math.isfinite(x):
+            raise InputError(f"{token!r} is not a finite number")
+        if abs(x) > MAX_COORD_M:
+            raise InputError(f"{token} is out of range: values must lie within "
+                             f"+-{MAX_COORD_M:g} (check the units)")
+    return values
+
+
+def _index(i: int, kind: str, before: int, total: int) -> int:
+    """The 1-based index a face's v, vt or vn index ``i`` means.
+
+    ``before`` is how many lines of that kind come before the face: negative indices count back
+    from the last of them. Positive ones may point past the face (trimesh reads all vertices
+    first), up to the file's ``total``.
+    """
+    if i == 0:
+        raise InputError(f"{kind} index 0: OBJ indices count from 1 (or back from -1)")
+    if i > total:
+        raise InputError(f"{kind} index {i} is out of range: the file has {total} {kind} "
+                         "line(s), counted from 1")
+    if -i > before:
+        raise InputError(f"{kind} index {i} is out of range: {before} {kind} line(s) come "
+                         "before this face, and negative indices count back from the last of "
+                         "them")
+    return i if i > 0 else before + 1 + i
+
+
+def _face_error(refs: list[str]) -> InputError:
+    """What is wrong with a face whose references could not be read as one of the forms."""
+    for ref in refs:
+        if not _REF.fullmatch(ref):
+            return InputError(f"{ref!r} is not a vertex reference (v, v/vt, v//vn or v/vt/vn, "
+                              "in whole numbers)")
+    forms = sorted({_FORMS[ref.count("/"), "//" in ref] for ref in refs})
+    return InputError(f"mixes the vertex forms {' and '.join(forms)}; write every vertex of a "
+                      "face the same way")
+
+
+def _face(refs: list[str], before: dict, totals: dict) -> tuple[str, str]:
+    """A face's statement for trimesh, with positive indices, and the form of its references.
+
+    Whole columns of indices are converted and range-checked at once, as most faces are fine:
+    this is the loop that takes the time in a large file.
+    """
+    if len(refs) < 3:
+        raise InputError(f"a face needs at least 3 vertices, got {len(refs)}")
+    layouts = {(ref.count("/"), "//" in ref) for ref in refs}
+    form = _FORMS.get(layouts.pop()) if len(layouts) == 1 else None
+    if form is None:
+        raise _face_error(refs)
+    columns = []
+    parts = zip(*(ref.split("/") for ref in refs), strict=True)
+    for kind, column in zip(_PARTS[form], parts, strict=True):
+        if kind is not None:  # None: the empty vt of v//vn
+            try:
+                indices = list(map(int, column))
+            except ValueError:  # an empty or non-integer part
+                raise _face_error(refs) from None
+            if min(indices) < 1 or max(indices) > totals[kind]:
+                indices = [_index(i, kind, before[kind], totals[kind]) for i in indices]
+            column = map(str, indices)
+        columns.append(column)
+    return "f " + " ".join(map("/".join, zip(*columns, strict=True))), form
+
+
+def _scan_obj(p: Path, text: str) -> _ObjScan:
+    """Checks the OBJ's statements, naming the line of the first bad one (see the docstring)."""
+    statements = list(_statements(text))
+    totals = {kind: 0 for kind in _WIDTHS}
+    for _, tokens in statements:
+        if tokens[0].lower() in totals:
+            totals[tokens[0].lower()] += 1
+    before = {kind: 0 for kind in _WIDTHS}
+    out, libraries, usemtl = [], [], {}
+    material = None
+    # trimesh reads the faces of one material together and drops their vt (or vn) if any face
+    # lacks them, so a material's faces must all have the same form: material -> (form, line).
+    forms: dict = {}
+    for lineno, tokens in statements:
+        key = tokens[0].lower()
+        try:
+            if key in _WIDTHS:
+                values = _numbers(tokens[1:])
+                if len(values) not in _WIDTHS[key]:
+                    raise InputError(f"expected {_EXPECTED[key]}, got {len(values)} number(s)")
+                if key == "vn" and math.hypot(*values) < 1e-12:
+                    raise InputError("a normal of zero length; give its direction")
+                if key == "vt":
+                    values = (values + [0.0])[:2]  # v is 0 where not given; w is not used
+                before[key] += 1
+                out.append(" ".join([key, *map(repr, values[:3])]))
+            elif key == "f":
+                face, form = _face(tokens[1:], before, totals)
+                form0, line0 = forms.setdefault(material, (form, lineno))
+                if form != form0:
+                    raise InputError(f"this face is {form} but the face on line {line0} with the "
+                                     f"same material is {form0}; give every face of a material "
+                                     "the same form")
+                out.append(face)
+            elif key == "usemtl":
+                # Runs of spaces in a name count as one, as in parse_mtl's newmtl.
+                material = " ".join(tokens[1:])
+                if not material:
+                    raise InputError("expected a material name")
+                usemtl.setdefault(material, lineno)
+                out.append(f"usemtl {material}")
+            elif key == "mtllib":
+                name = " ".join(tokens[1:])
+                mtl = p.parent / name
+                if not name or not mtl.is_file():
+                    raise InputError(f"material library '{name}' not found (looked for {mtl})")
+                libraries.append(mtl)
+            elif key == "o":
+                out.append(" ".join(tokens))  # trimesh names the geometry after it
+            # Other statements (g, s, l, p, curves, ...) do not change what sjena draws.
+        except InputError as e:
+            raise InputError(f"{p.name}: line {lineno}: {tokens[0]}: {e}") from None
+    return _ObjScan("\n".join(out) + "\n", libraries, usemtl)
+
+
+class _MaterialNames:
+    """trimesh resolver serving an MTL of just the material names: trimesh needs them to tell
+    the faces' materials apart; parse_mtl reads the materials themselves."""
+
+    def __init__(self, names, file_name: str):
+        self.mtl = "".join(f"newmtl {name}\n" for name in names).encode()
+        self.file_name = file_name  # trimesh names a geometry without "o" after it
 
     def get(self, name: str) -> bytes:
-        if not name.lower().endswith(".mtl"):
-            raise FileNotFoundError(name)
-        return (self.folder / name).read_bytes()
+        return self.mtl
 
     __getitem__ = get
 
 
-def _mesh_from_chunk(chunk: dict, has_normal_map: bool, name: str, where: str) -> Mesh | None:
+def _mesh_from_chunk(chunk: dict, has_normal_map: bool, name: str, file_name: str
+                     ) -> Mesh | None:
     pos = np.asarray(chunk["vertices"], dtype=np.float64)
     faces = np.asarray(chunk["faces"], dtype=np.int64)
-    faces = faces.reshape(len(faces), -1) if faces.size else faces.reshape(0, 3)
     # trimesh keeps quads (and other same-size polygons) whole: fan them into triangles.
-    tris = np.concatenate([faces[:, [0, k, k + 1]] for k in range(1, faces.shape[1] - 1)]
-                          ) if faces.shape[1] >= 3 else faces.reshape(0, 3)
-    if not len(tris):
-        return None
-    visual = chunk.get("visual")
-    uv = getattr(visual, "uv", None)
-    uv = np.zeros((len(pos), 2)) if uv is None else np.asarray(uv, dtype=np.float64)[:, :2]
-    if len(uv) != len(pos):
-        raise InputError(f"{where}: texture coordinates do not match the vertices")
+    tris = np.concatenate([faces[:, [0, k, k + 1]] for k in range(1, faces.shape[1] - 1)])
+    uv = getattr(chunk.get("visual"), "uv", None)
+    uv = np.zeros((len(pos), 2)) if uv is None else np.asarray(uv, dtype=np.float64)
     normals = chunk.get("vertex_normals")
     if normals is not None:
         normals = np.asarray(normals, dtype=np.float64)
-        length = np.linalg.norm(normals, axis=1)
-        if (length < 1e-12).any():
-            raise InputError(f"{where}: a vn normal has zero length")
-        normals = normals / length[:, None]
+        normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)  # none is 0: _scan_obj
     else:
         pos, uv = pos[tris].reshape(-1, 3), uv[tris].reshape(-1, 2)
         face = np.cross(pos[1::3] - pos[0::3], pos[2::3] - pos[0::3])
@@ -251,15 +448,36 @@ def _mesh_from_chunk(chunk: dict, has_normal_map: bool, name: str, where: str) -
     if has_normal_map:
         pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
         tangents = generate_tangents(pos, normals, uv, tris)
-    return Mesh(pos, normals, uv, tris, tangents, name=name)
+    try:
+        return Mesh(pos, normals, uv, tris, tangents, name=name)
+    except InputError as e:  # Mesh names the group and field; say which file it is
+        raise InputError(f"{file_name}: {e}") from None
+
+
+def _check_materials(p: Path, scan: _ObjScan, entries: dict[str, _MtlEntry]) -> None:
+    """Every usemtl names a material of the mtllib files (without any, faces get a default)."""
+    if not scan.libraries:
+        return
+    for name, lineno in scan.usemtl.items():
+        if name not in entries:
+            names = sorted(entries)
+            listed = ", ".join(names[:_LISTED_MATERIALS]) + (
+                ", ..." if len(names) > _LISTED_MATERIALS else "")
+            raise InputError(
+                f"{p.name}: line {lineno}: usemtl: material {name!r} is not in "
+                f"{', '.join(lib.name for lib in scan.libraries)} "
+                f"({'it has ' + listed if names else 'it has no newmtl'}); add it there or use "
+                "one of those")
 
 
 def load(path: str | Path) -> Scene:
     """A :class:`~sjena.scene.Scene` with one node per OBJ material group (identity transforms).
 
     Raises:
-        InputError: missing or unreadable OBJ, MTL or texture; bad MTL statements; an OBJ
-            with no faces. Messages name the file (and the MTL line).
+        InputError: missing or unreadable OBJ, MTL or texture; bad OBJ or MTL statements (short
+            or non-finite vertices, faces of fewer than 3 vertices, indices out of range, a
+            usemtl the MTL lacks, texture options, values out of range); an OBJ with no faces.
+            Messages name the file and line.
     """
     from trimesh.exchange.obj import load_obj
 
@@ -270,31 +488,29 @@ def load(path: str | Path) -> Scene:
         text = p.read_text(encoding="utf-8", errors="replace")
     except OSError as e:
         raise InputError(f"{p}: cannot read ({e.strerror})") from None
+    scan = _scan_obj(p, text)
     entries: dict[str, _MtlEntry] = {}
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        if line.strip().lower().startswith("mtllib"):
-            name = line.strip()[6:].strip()
-            mtl = p.parent / name
-            if not mtl.is_file():
-                raise InputError(f"{p.name}: line {lineno}: mtllib: material library "
-                                 f"'{name}' not found (looked for {mtl})")
-            entries.update(parse_mtl(mtl))
+    for mtl in scan.libraries:
+        entries.update(parse_mtl(mtl))
+    _check_materials(p, scan, entries)
+    # The rewritten OBJ names one library, served by the resolver, when the file has any.
+    obj_text = ("mtllib materials.mtl\n" if scan.libraries else "") + scan.text
     try:
         # trimesh warns (numpy RuntimeWarnings) about faces without uvs; the checks here cover it.
-        with open(p, "rb") as fh, warnings.catch_warnings():
+        with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             # maintain_order=True drops the uvs of quads (trimesh 4.x and 5.x); vertex order
             # does not matter here.
-            parsed = load_obj(fh, resolver=_NoImages(p.parent), group_material=True,
-                              maintain_order=False)
-    except (ValueError, IndexError, TypeError) as e:
+            parsed = load_obj(io.BytesIO(obj_text.encode()),
+                              resolver=_MaterialNames(entries, p.name),
+                              group_material=True, maintain_order=False)
+    except (ValueError, IndexError, TypeError) as e:  # not expected after _scan_obj's checks
         raise InputError(f"{p.name}: not a valid OBJ file ({type(e).__name__}: {e})") from None
     geometry = parsed.get("geometry") or {}
     cache: dict = {}
     materials: dict = {}
     nodes = []
-    for key, chunk in geometry.items():
-        gname = Path(str(key)).name  # trimesh names an unnamed group by the file's path
+    for gname, chunk in geometry.items():
         visual = chunk.get("visual")
         mat = getattr(visual, "material", None)
         mname = getattr(mat, "name", None)
@@ -305,8 +521,7 @@ def load(path: str | Path) -> Scene:
         if textured and getattr(visual, "uv", None) is None:
             raise InputError(f"{p.name}: {gname}: material {mname!r} has textures but the faces "
                              "have no texture coordinates (f v/vt/vn)")
-        mesh = _mesh_from_chunk(chunk, material.normal_map is not None, str(gname),
-                                f"{p.name}: {gname}")
+        mesh = _mesh_from_chunk(chunk, material.normal_map is not None, str(gname), p.name)
         if mesh is not None:
             nodes.append(Node(mesh, material, name=str(gname)))
     if not nodes:
