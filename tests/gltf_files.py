@@ -2,6 +2,7 @@
 
 import base64
 import io
+import json
 
 import numpy as np
 import pygltflib as g
@@ -101,4 +102,58 @@ def write_plane(path, positions, normals, uvs, indices, tangents=None, normal_pn
         (path.parent / f"{stem}.bin").write_bytes(bytes(blob))
         doc.buffers[0].uri = f"{stem}.bin"
         doc.save_json(str(path))
+    return path
+
+
+
+def triangle_doc(**attributes) -> dict:
+    """A minimal glTF 2.0 document as a JSON dict, to be edited into bad files: one node with one
+    mesh of one triangle primitive, its buffer embedded as a data URI. Attributes default to
+    POSITION; each given one is an array (its dtype picks the componentType: float32, uint8 or
+    uint16) or a finished accessor dict. An accessor's index is its order: POSITION is 0."""
+    attributes.setdefault("POSITION", np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32))
+    attributes = {"POSITION": attributes.pop("POSITION"), **attributes}
+    components = {np.dtype(np.float32): 5126, np.dtype(np.uint8): 5121,
+                  np.dtype(np.uint16): 5123}
+    types = {1: "SCALAR", 2: "VEC2", 3: "VEC3", 4: "VEC4"}
+    doc = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {k: i for i, k in enumerate(attributes)}}]}],
+        "accessors": [], "bufferViews": [], "buffers": [],
+    }
+    for value in attributes.values():
+        if isinstance(value, dict):
+            doc["accessors"].append(value)
+            continue
+        a = np.ascontiguousarray(value)
+        doc["accessors"].append({"bufferView": add_view(doc, a.tobytes()),
+                                 "componentType": components[a.dtype], "count": len(a),
+                                 "type": types[a.shape[1]]})
+    position = doc["accessors"][0]
+    if "bufferView" in position and "min" not in position:
+        pos = np.asarray(attributes["POSITION"], np.float64)
+        position.update(min=pos.min(axis=0).tolist(), max=pos.max(axis=0).tolist())
+    return doc
+
+
+def add_view(doc: dict, data: bytes, **fields) -> int:
+    """``data`` appended to ``doc``'s embedded buffer 0 (made if missing) as a new bufferView
+    with ``fields`` (byteStride, say); returns the view's index."""
+    if not doc["buffers"]:
+        doc["buffers"].append({"byteLength": 0, "uri": "data:application/octet-stream;base64,"})
+    buffer = doc["buffers"][0]
+    head, _, payload = buffer["uri"].partition(",")
+    blob = bytearray(base64.b64decode(payload))
+    blob.extend(b"\0" * (-len(blob) % 4))  # aligned for any component type
+    doc["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(data),
+                               **fields})
+    blob.extend(data)
+    buffer.update(byteLength=len(blob), uri=f"{head},{base64.b64encode(bytes(blob)).decode()}")
+    return len(doc["bufferViews"]) - 1
+
+
+def write_doc(path, doc: dict):
+    """``doc`` (a glTF JSON dict) saved as a .gltf file at ``path``."""
+    path.write_text(json.dumps(doc))
     return path

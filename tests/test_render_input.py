@@ -93,9 +93,9 @@ def _tri(positions):
      r"n.transform: is singular \(zero scale\?\)$"),
     (lambda: sjena.Camera(eye=(0, 0, 5), up=(0, 0, 0)),
      r"camera.up: must not be the zero vector"),
-    (lambda: sjena.Camera(eye=(0, 0, 1e30)), r"camera.eye: expected values within \+-1e\+09"),
+    (lambda: sjena.Camera(eye=(0, 0, 1e30)), r"camera.eye: expected values within \+-1e\+11"),
     (lambda: sjena.PointLight(position=(1e30, 0, 0), name="bulb"),
-     r"bulb.position: expected values within \+-1e\+09"),
+     r"bulb.position: expected values within \+-1e\+11"),
     (lambda: sjena.Material(diffuse=1e50, name="m"),
      r"m.diffuse: expected values within \+-1e\+06, got \(1e\+50, 1e\+50, 1e\+50\)"),
     (lambda: sjena.SpotLight(position=(0, 3, 0), direction=(0, -1, 0), specular=(1, 1, 1e7)),
@@ -119,6 +119,13 @@ def test_the_largest_allowed_coordinates_still_render(renderer):
                   sjena.Camera(eye=(0, 1e9, 1e9), target=(0, 0, 0), near=1e6, far=1e10))
     img = renderer.render(scene, (8, 8))
     assert img.shape == (8, 8, 3) and img.max() > 0
+    # A model at the geometry bound is framed from farther than it: the camera's bound is looser.
+    from sjena.scene.scenefile import framing_camera
+
+    corner = Node(quad_mesh(1.0), transform=np.diag([9e8, 1, 9e8, 1]) @ np.eye(4), name="c")
+    corner.transform[:3, 3] = (-9e8, 9e8, 9e8)
+    cam = framing_camera(Scene([corner]))
+    assert np.abs(cam.eye).max() > 1e9
 
 
 @pytest.mark.parametrize(("make", "message"), [

@@ -37,6 +37,8 @@ from PIL import Image, UnidentifiedImageError
 from ..errors import InputError
 from ..geometry.tangents import generate_tangents, split_mirrored_vertices
 from ..scene.model import (
+    MAX_COORD_M,
+    MAX_TEXTURE_SIDE,
     ColorSpace,
     Filter,
     Material,
@@ -45,6 +47,7 @@ from ..scene.model import (
     Scene,
     Texture,
     Wrap,
+    world_boxes,
 )
 
 GLB_MAGIC = b"glTF"
@@ -69,6 +72,17 @@ SUPPORTED_EXTENSIONS = frozenset({"KHR_texture_transform"})
 _FLIP_V = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
 #: Blinn-Phong specular reflectance of a dielectric (F0 of an index of refraction of 1.5).
 DIELECTRIC_F0 = 0.04
+#: Most elements one accessor may have: 2**28 VEC3 floats are 3 GiB, past any mesh sjena draws,
+#: and the bound keeps a corrupt ``count`` from asking numpy for terabytes.
+MAX_ACCESSOR_COUNT = 2**28
+#: Most elements of an accessor without a bufferView: its elements are zeros that the file does
+#: not store (glTF 2.0 "Accessors": "sourced from an infinite sequence of zero bytes"), so only
+#: ``count`` would decide the memory taken.
+MAX_UNSTORED_COUNT = 2**24
+#: Deepest node hierarchy read: sjena's scene graph is walked recursively (Scene.preorder, the
+#: scene file's material override), one frame a level under Python's default limit of 1000;
+#: `sjena render` of a 900-deep chain worked, and 256 leaves its callers room.
+MAX_NODE_DEPTH = 256
 
 
 @dataclass(frozen=True)
@@ -174,6 +188,8 @@ class _File:
         if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(items):
             raise self.error(where, f"expected an index into {key} (0..{len(items) - 1}), got "
                              f"{index!r}")
+        if items[index] is None:  # pygltflib keeps a JSON null in an array of objects
+            raise self.error(f"{key}[{index}]", "expected an object, got null")
         return items[index]
 
     def buffer(self, index: int, where: str) -> bytes:
@@ -227,13 +243,21 @@ class _File:
             raise self.error(key, f"bytes {start}..{start + length} run past the end of "
                              f"buffers[{view.buffer}] ({len(data)} bytes)")
         stride = view.byteStride
-        if stride is not None and (not isinstance(stride, int) or not 4 <= stride <= 252):
-            raise self.error(f"{key}.byteStride", f"expected an integer in [4, 252], got "
+        # glTF 2.0 "Buffer Views": byteStride is a multiple of 4 in [4, 252].
+        if stride is not None and (isinstance(stride, bool) or not isinstance(stride, int)
+                                   or not 4 <= stride <= 252 or stride % 4):
+            raise self.error(f"{key}.byteStride", f"expected a multiple of 4 in [4, 252], got "
                              f"{stride!r}")
         return data, start, length, stride
 
     def accessor(self, index, where: str, types: tuple[str, ...], components: tuple[int, ...],
-                 allow_normalized: bool = False) -> _Accessor:
+                 normalized_ints: bool = False, count: int | None = None) -> _Accessor:
+        """accessors[index], read for ``where`` as one of ``types`` and ``components``.
+
+        ``normalized_ints``: integer components are allowed, normalised only (TEXCOORD_n; glTF
+        2.0 "Vertex Attributes" lists unorm8 and unorm16 for it, not uint8 or uint16); without
+        it, ``normalized`` must be false. ``count``: the number of elements required (all
+        attributes of a primitive have the same count), checked before anything is read."""
         acc = self.item("accessors", index, where)
         key = f"accessors[{index}]"
         if acc.type not in types:
@@ -243,19 +267,38 @@ class _File:
             names = " or ".join(_COMPONENT_NAMES[c] for c in components)
             got = _COMPONENT_NAMES.get(acc.componentType, acc.componentType)
             raise self.error(f"{key}.componentType", f"expected {names} for {where}, got {got}")
-        if acc.normalized and not allow_normalized:
-            raise self.error(f"{key}.normalized", f"must be false for {where}")
-        count = _nonneg_int(self, f"{key}.count", acc.count)
+        component = _COMPONENT_NAMES[acc.componentType]
+        integer = acc.componentType != 5126
+        # glTF 2.0 "Accessor Data Types": normalized is never true for FLOAT (or UNSIGNED_INT).
+        if acc.normalized and not (normalized_ints and integer):
+            raise self.error(f"{key}.normalized", f"must be false for {where} ({component} "
+                             "components)")
+        if normalized_ints and integer and not acc.normalized:
+            raise self.error(f"{key}.normalized", f"must be true for {where}: glTF allows "
+                             f"{component} components only normalized to [0, 1]; set "
+                             "normalized to true or store FLOAT")
+        n = _nonneg_int(self, f"{key}.count", acc.count)
+        if count is not None and n != count:
+            raise self.error(f"{key}.count", f"is {n} for {where}, but the primitive's POSITION "
+                             f"has {count}; all attributes of a primitive have the same count")
+        if n > MAX_ACCESSOR_COUNT:
+            raise self.error(f"{key}.count", f"{n} elements is more than the "
+                             f"{MAX_ACCESSOR_COUNT} sjena reads from one accessor; split the "
+                             "mesh into smaller primitives")
+        if acc.bufferView is None and n > MAX_UNSTORED_COUNT:
+            raise self.error(f"{key}.count", f"{n} elements without a bufferView (zeros not "
+                             f"stored in the file) is more than the {MAX_UNSTORED_COUNT} sjena "
+                             "makes up; store the data in a bufferView")
         dtype = np.dtype(_COMPONENTS[acc.componentType]).newbyteorder("<")
         width = _WIDTHS[acc.type]
         if acc.bufferView is None:
-            data = np.zeros((count, width), dtype=dtype)
+            data = np.zeros((n, width), dtype=dtype)
         else:
-            data = self._read_view(acc, key, count, width, dtype)
+            data = self._read_view(acc, key, n, width, dtype)
         if acc.sparse is not None:
             data = self._apply_sparse(acc, key, data, width, dtype)
         if acc.normalized:
-            # glTF 2.0 section 3.11: normalised integers map to [0, 1] or [-1, 1].
+            # glTF 2.0 "Accessor Data Types": normalised integers map to [0, 1] or [-1, 1].
             info = np.iinfo(dtype)
             data = np.maximum(data.astype(np.float64) / info.max, -1.0)
         if data.dtype.kind == "f" and not np.isfinite(data).all():
@@ -266,6 +309,13 @@ class _File:
         buf, start, length, stride = self.view_bytes(acc.bufferView, f"{key}.bufferView")
         offset = _nonneg_int(self, f"{key}.byteOffset", acc.byteOffset or 0)
         elem = dtype.itemsize * width
+        # glTF 2.0 "Accessing Data from Buffer Views": the stride is at least the element size,
+        # "so that adjacent accessor elements do not overlap".
+        if stride is not None and stride < elem:
+            raise self.error(f"bufferViews[{acc.bufferView}].byteStride", f"is {stride}, less "
+                             f"than the {elem}-byte elements of {key} ({acc.type} "
+                             f"{_COMPONENT_NAMES[acc.componentType]}), which would overlap; "
+                             f"give at least {elem}")
         stride = stride or elem
         if offset % dtype.itemsize:
             raise self.error(f"{key}.byteOffset", f"{offset} is not a multiple of the "
@@ -282,6 +332,14 @@ class _File:
         sp = acc.sparse
         k = f"{key}.sparse"
         n = _nonneg_int(self, f"{k}.count", sp.count)
+        # glTF 2.0 "Sparse Accessors": count, indices and values are required; count is in
+        # [1, accessor count].
+        if not 1 <= n <= len(data):
+            raise self.error(f"{k}.count", f"expected 1 to {len(data)} (the accessor's count) "
+                             f"replaced elements, got {n}")
+        for part in ("indices", "values"):
+            if getattr(sp, part) is None:
+                raise self.error(f"{k}.{part}", "missing (required in a sparse accessor)")
         ind = sp.indices
         idt = _COMPONENTS.get(ind.componentType)
         if idt not in (np.uint8, np.uint16, np.uint32):
@@ -300,6 +358,8 @@ class _File:
         return data
 
     def _sparse_part(self, key, view, offset, count, width, dtype) -> np.ndarray:
+        if view is None:
+            raise self.error(f"{key}.bufferView", "missing (required)")
         buf, start, length, _ = self.view_bytes(view, f"{key}.bufferView")
         offset = _nonneg_int(self, f"{key}.byteOffset", offset or 0)
         size = count * width * dtype.itemsize
@@ -315,14 +375,19 @@ def _nonneg_int(f: _File, key: str, value) -> int:
     return value
 
 
-def _numbers(f: _File, key: str, value, n: int, default) -> np.ndarray:
+def _numbers(f: _File, key: str, value, n: int, default, lo: float = -MAX_COORD_M,
+             hi: float = MAX_COORD_M) -> np.ndarray:
+    """``n`` numbers in [lo, hi] (which excludes NaN and infinity), or ``default`` if absent.
+    The default bounds are sjena's on coordinates (Mesh and Node check them too, but could not
+    name the glTF key): past them a translation, scale or rotation is garbage or a unit
+    mistake."""
     if value is None:
         return np.asarray(default, dtype=np.float64)
     ok = isinstance(value, list) and len(value) == n and all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        isinstance(v, (int, float)) and not isinstance(v, bool) and lo <= v <= hi
         for v in value)
     if not ok:
-        raise f.error(key, f"expected {n} finite numbers, got {value!r}")
+        raise f.error(key, f"expected {n} numbers in [{lo:g}, {hi:g}], got {value!r}")
     return np.asarray(value, dtype=np.float64)
 
 
@@ -333,8 +398,14 @@ def _numbers(f: _File, key: str, value, n: int, default) -> np.ndarray:
 def _node_matrix(f: _File, node, key: str) -> np.ndarray:
     if node.matrix is not None and node.matrix != [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0,
                                                    0, 0, 0, 1]:
-        m = _numbers(f, f"{key}.matrix", node.matrix, 16, None)
-        return m.reshape(4, 4).T  # column-major in the file
+        m = _numbers(f, f"{key}.matrix", node.matrix, 16, None).reshape(4, 4).T  # column-major
+        # glTF 2.0 "Transformations": a node matrix is decomposable to TRS, so its last row is
+        # (0, 0, 0, 1); exact, as products of affine matrices keep it exactly.
+        if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+            raise f.error(f"{key}.matrix", f"expected an affine matrix (last row 0, 0, 0, 1: "
+                          f"elements 3, 7, 11 and 15 of the column-major array), got "
+                          f"{m[3].tolist()}; projective node transforms are not glTF")
+        return m
     t = _numbers(f, f"{key}.translation", node.translation, 3, (0, 0, 0))
     q = _numbers(f, f"{key}.rotation", node.rotation, 4, (0, 0, 0, 1))
     s = _numbers(f, f"{key}.scale", node.scale, 3, (1, 1, 1))
@@ -363,8 +434,10 @@ def _khr_uv_transform(f: _File, info, key: str) -> tuple[np.ndarray | None, int 
     offset = _numbers(f, f"{k}.offset", ext.get("offset"), 2, (0, 0))
     scale = _numbers(f, f"{k}.scale", ext.get("scale"), 2, (1, 1))
     rot = ext.get("rotation", 0.0)
-    if isinstance(rot, bool) or not isinstance(rot, (int, float)) or not math.isfinite(rot):
-        raise f.error(f"{k}.rotation", f"expected a number (radians), got {rot!r}")
+    if (isinstance(rot, bool) or not isinstance(rot, (int, float))
+            or not -MAX_COORD_M <= rot <= MAX_COORD_M):
+        raise f.error(f"{k}.rotation", f"expected a number of radians in [-{MAX_COORD_M:g}, "
+                      f"{MAX_COORD_M:g}], got {rot!r}")
     tex_coord = ext.get("texCoord")
     if tex_coord is not None:
         tex_coord = _nonneg_int(f, f"{k}.texCoord", tex_coord)
@@ -404,11 +477,26 @@ class _Textures:
         else:
             raise f.error(key, "has neither uri nor bufferView")
         try:
-            with Image.open(io.BytesIO(data)) as im:
-                im.load()
-                array = _to_uint8(im)
+            # A header can claim 20000 x 20000 pixels over a few bytes of data. PIL refuses
+            # (DecompressionBombError) or warns of such sizes; the side limit is what matters
+            # for a texture (as in textures.heightmap.read_image), checked before any pixel is
+            # decoded.
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                im = Image.open(io.BytesIO(data))
+            with im:
+                size = im.size
+                if max(size) <= MAX_TEXTURE_SIDE:
+                    im.load()
+                    array = _to_uint8(im)
+        except Image.DecompressionBombError:
+            raise f.error(key, f"is larger than {MAX_TEXTURE_SIDE} x {MAX_TEXTURE_SIDE} texels "
+                          "(or its header is corrupt); downscale it") from None
         except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as e:
             raise f.error(label, f"cannot decode the image ({e})") from None
+        if max(size) > MAX_TEXTURE_SIDE:
+            raise f.error(key, f"is {size[0]} x {size[1]} texels, more than {MAX_TEXTURE_SIDE} "
+                          "on a side; downscale it")
         self._images[index] = array
         return array
 
@@ -434,10 +522,21 @@ class _Textures:
             minf, mip = _lookup(f, f"{sk}.minFilter", _MIN, s.minFilter,
                                 (Filter.LINEAR, Filter.LINEAR))
         name = tex.name or f"{f.name}:textures[{index}]"
-        out = self._textures[key] = Texture(
-            data, color_space=color_space, wrap=wrap_u, wrap_v=wrap_v, mipmaps=mip is not None,
-            mag_filter=mag, min_filter=minf, mip_filter=mip or Filter.LINEAR, name=name)
+        out = self._textures[key] = _construct(
+            f, k, Texture, data, color_space=color_space, wrap=wrap_u, wrap_v=wrap_v,
+            mipmaps=mip is not None, mag_filter=mag, min_filter=minf,
+            mip_filter=mip or Filter.LINEAR, name=name)
         return out
+
+
+def _construct(f: _File, key: str, cls, *args, **kwargs):
+    """``cls(*args, **kwargs)`` for a sjena model class (Node, Mesh, Material, Texture), whose
+    own checks raise an InputError naming only its field: re-raised naming the file and the glTF
+    key it was made from."""
+    try:
+        return cls(*args, **kwargs)
+    except InputError as e:
+        raise f.error(key, str(e)) from None
 
 
 def _lookup(f: _File, key: str, table: dict, value, default):
@@ -484,8 +583,9 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
     color_map = color_xf = None
     coords: dict[str, int] = {}
     if pbr is not None:
+        # glTF 2.0 "Metallic-Roughness Material": every factor is in [0, 1].
         base = _numbers(f, f"{key}.pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor,
-                        4, (1, 1, 1, 1))
+                        4, (1, 1, 1, 1), 0.0, 1.0)
         metallic = _unit(f, f"{key}.pbrMetallicRoughness.metallicFactor", pbr.metallicFactor)
         roughness = _unit(f, f"{key}.pbrMetallicRoughness.roughnessFactor",
                           pbr.roughnessFactor)
@@ -511,7 +611,8 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
     if len(set(coords.values())) > 1:
         raise f.error(key, "baseColorTexture and normalTexture read different texCoord sets "
                       f"({coords}); sjena meshes have one uv set")
-    _warn_unsupported(f, m, key)
+    emissive = _numbers(f, f"{key}.emissiveFactor", m.emissiveFactor, 3, (0, 0, 0), 0.0, 1.0)
+    _warn_unsupported(f, m, key, emissive)
     rgb = base[:3]
     # Metallic-roughness onto Blinn-Phong (an approximation, docs/assets.md): metals reflect
     # their base colour specularly and nothing diffusely; roughness r gives Beckmann
@@ -520,10 +621,11 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
     specular = DIELECTRIC_F0 * (1.0 - metallic) + rgb * metallic
     alpha = max(roughness * roughness, 1e-2)
     shininess = float(np.clip(2.0 / (alpha * alpha) - 2.0, 1.0, 1e4))
-    mat = Material(ambient=tuple(rgb), diffuse=tuple(diffuse), specular=tuple(specular),
-                   shininess=shininess, color_map=color_map, normal_map=normal_map,
-                   normal_map_strength=float(strength), color_map_transform=color_xf,
-                   normal_map_transform=normal_xf, name=m.name or f"{f.name}:{key}")
+    mat = _construct(f, key, Material, ambient=tuple(rgb), diffuse=tuple(diffuse),
+                     specular=tuple(specular), shininess=shininess, color_map=color_map,
+                     normal_map=normal_map, normal_map_strength=float(strength),
+                     color_map_transform=color_xf, normal_map_transform=normal_xf,
+                     name=m.name or f"{f.name}:{key}")
     info = _MaterialInfo(mat, next(iter(coords.values()), 0), bool(coords),
                          normal_map is not None)
     cache[index] = info
@@ -538,13 +640,13 @@ def _unit(f: _File, key: str, value) -> float:
     return float(value)
 
 
-def _warn_unsupported(f: _File, m, key: str) -> None:
+def _warn_unsupported(f: _File, m, key: str, emissive: np.ndarray) -> None:
     notes = []
     if (m.alphaMode or "OPAQUE") != "OPAQUE":
         notes.append(f"{key}.alphaMode {m.alphaMode} (drawn opaque)")
     if m.doubleSided:
         notes.append(f"{key}.doubleSided (back faces are culled)")
-    if m.emissiveFactor and any(m.emissiveFactor):
+    if emissive.any():
         notes.append(f"{key}.emissiveFactor (no emission)")
     for ext in m.extensions or {}:
         notes.append(f"{key}.extensions.{ext}")
@@ -590,8 +692,18 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
     attrs = prim.attributes
     if getattr(attrs, "POSITION", None) is None:
         raise f.error(f"{key}.attributes.POSITION", "missing (required)")
+    # glTF 2.0 "Vertex Attributes": POSITION, NORMAL and TANGENT are float32 only (integer
+    # positions need KHR_mesh_quantization, which is not supported); TEXCOORD_n float32, unorm8
+    # or unorm16.
     pos = f.accessor(attrs.POSITION, f"{key}.attributes.POSITION", ("VEC3",), (5126,)).data
     count = len(pos)
+    big = ~(np.abs(pos) <= MAX_COORD_M).all(axis=1)
+    if big.any():
+        i = int(np.argmax(big))
+        xyz = ", ".join(f"{v:g}" for v in pos[i])
+        raise f.error(f"accessors[{attrs.POSITION}]", f"position {i} is ({xyz}), beyond the "
+                      f"+-{MAX_COORD_M:g} sjena draws ({key}.attributes.POSITION); rescale "
+                      "the model")
     tris = _triangles(f, prim, key, count)
     if getattr(attrs, "COLOR_0", None) is not None:
         warnings.warn(f"{f.name}: {key}.attributes.COLOR_0 is not supported, ignored",
@@ -600,9 +712,7 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
     uv_index = _attribute(attrs, uv_name)
     if uv_index is not None:
         uv = f.accessor(uv_index, f"{key}.attributes.{uv_name}", ("VEC2",), (5126, 5121, 5123),
-                        allow_normalized=True).data.astype(np.float64)
-        if uv.dtype.kind != "f" or len(uv) != count:
-            raise f.error(f"{key}.attributes.{uv_name}", f"expected {count} elements")
+                        normalized_ints=True, count=count).data.astype(np.float64)
         uv = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1)  # glTF v down -> sjena v up
     elif info.needs_uvs:
         raise f.error(f"{key}.attributes.{uv_name}", f"missing, but material "
@@ -611,9 +721,9 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
         uv = np.zeros((count, 2))
     normals = tangents = None
     if getattr(attrs, "NORMAL", None) is not None:
-        normals = f.accessor(attrs.NORMAL, f"{key}.attributes.NORMAL", ("VEC3",), (5126,)).data
-        if len(normals) != count:
-            raise f.error(f"{key}.attributes.NORMAL", f"expected {count} elements")
+        # In float64: the squares of float32 values near 3e38 overflow float32.
+        normals = f.accessor(attrs.NORMAL, f"{key}.attributes.NORMAL", ("VEC3",), (5126,),
+                             count=count).data.astype(np.float64)
         length = np.linalg.norm(normals, axis=1)
         if (length < 1e-12).any():
             raise f.error(f"accessors[{attrs.NORMAL}]", f"normal {int(np.argmin(length))} has "
@@ -621,9 +731,15 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
         normals = normals / length[:, None]
         if getattr(attrs, "TANGENT", None) is not None:
             tangents = f.accessor(attrs.TANGENT, f"{key}.attributes.TANGENT", ("VEC4",),
-                                  (5126,)).data.astype(np.float64)
-            if len(tangents) != count:
-                raise f.error(f"{key}.attributes.TANGENT", f"expected {count} elements")
+                                  (5126,), count=count).data.astype(np.float64)
+            # glTF 2.0 "Vertex Attributes": the xyz of a tangent is normalised; a zero one
+            # would shade as NaN.
+            length = np.linalg.norm(tangents[:, :3], axis=1)
+            if (length < 1e-12).any():
+                raise f.error(f"accessors[{attrs.TANGENT}]", f"tangent "
+                              f"{int(np.argmin(length))} has zero length "
+                              f"({key}.attributes.TANGENT)")
+            tangents[:, :3] /= length[:, None]
             tangents[:, 3] = np.where(tangents[:, 3] < 0, -1.0, 1.0)
     if len(tris) == 0:
         return None
@@ -647,7 +763,7 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
         # per-corner result on an indexed mesh.
         pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
         tangents = generate_tangents(pos, normals, uv, tris)
-    return Mesh(pos, normals, uv, tris, tangents, name=name)
+    return _construct(f, key, Mesh, pos, normals, uv, tris, tangents, name=name)
 
 
 def _attribute(attrs, name: str):
@@ -664,8 +780,10 @@ def load(path: str | Path) -> Scene:
 
     Raises:
         InputError: unreadable, truncated or invalid file, a missing buffer or image, a wrong
-            accessor, or a required extension that is not supported; the message names the
-            file and the key path.
+            accessor, a required extension that is not supported, or a count, coordinate,
+            image size or hierarchy depth past sjena's limits (MAX_ACCESSOR_COUNT,
+            MAX_UNSTORED_COUNT, MAX_COORD_M, MAX_TEXTURE_SIDE, MAX_NODE_DEPTH); the message
+            names the file and the key path.
     """
     p = Path(path)
     if not p.is_file():
@@ -677,32 +795,82 @@ def load(path: str | Path) -> Scene:
     gltf = f.gltf
     nodes = f.items("nodes")
 
-    def mesh_nodes(mesh_index: int, where: str) -> list[Node]:
+    def mesh_nodes(mesh_index: int, where: str, world: np.ndarray) -> list[Node]:
+        """One node per primitive of meshes[mesh_index], listed at ``where`` by a node whose
+        world_from_local is ``world``."""
         mesh = f.item("meshes", mesh_index, where)
         out = []
         for j, prim in enumerate(mesh.primitives or []):
             k = (mesh_index, j)
             if k not in meshes:
                 key = f"meshes[{mesh_index}].primitives[{j}]"
+                if prim is None:
+                    raise f.error(key, "expected an object, got null")
                 info = _material(f, textures, prim.material, materials)
                 m = _primitive(f, prim, key, info, f"{mesh.name or f'mesh{mesh_index}'}[{j}]")
                 meshes[k] = None if m is None else (m, info.material)
             if meshes[k] is not None:
                 m, mat = meshes[k]
-                out.append(Node(m, mat, name=m.name))
+                lo, hi = world_boxes(m, world[None])
+                reach = max(np.abs(lo).max(), np.abs(hi).max())
+                if reach > MAX_COORD_M:
+                    raise f.error(where, f"meshes[{mesh_index}].primitives[{j}] reaches world "
+                                  f"coordinate {reach:g} (its positions through the node "
+                                  f"transforms), beyond the +-{MAX_COORD_M:g} sjena draws; "
+                                  "rescale the model")
+                out.append(_construct(f, where, Node, m, mat, name=m.name))
         return out
 
-    def build(index: int, where: str, stack: tuple) -> Node:
-        node = f.item("nodes", index, where)
+    # glTF 2.0 "Nodes and Hierarchy": the hierarchy is a set of disjoint strict trees, so each
+    # node is placed once in the scene; a second visit is a cycle or a second parent (which
+    # would also let a few nodes multiply into exponentially many).
+    placed: dict[int, tuple[int | None, str]] = {}  # node -> (its parent, where it is listed)
+
+    def place(index: int, where: str, parent: int | None) -> str:
         key = f"nodes[{index}]"
-        if index in stack:
-            raise f.error(f"{key}.children", "the node hierarchy has a cycle")
-        out = Node(transform=_node_matrix(f, node, key), name=node.name or key)
-        if node.mesh is not None:
-            out.children.extend(mesh_nodes(node.mesh, f"{key}.mesh"))
-        for c, child in enumerate(node.children or []):
-            out.children.append(build(child, f"{key}.children[{c}]", (*stack, index)))
-        return out
+        if index in placed:
+            up = parent
+            while up is not None and up != index:
+                up = placed[up][0]
+            if up == index:
+                raise f.error(where, f"the node hierarchy has a cycle: {key} is its own "
+                              "descendant")
+            raise f.error(key, f"is listed at {placed[index][1]} and again at {where}; a glTF "
+                          "node has at most one parent, and a scene's nodes have none")
+        placed[index] = (parent, where)
+        return key
+
+    def build(root: int, where: str) -> Node:
+        """nodes[root] and its descendants as sjena nodes, walked with a stack rather than
+        recursion (a deep hierarchy gets an error naming the node, not a RecursionError)."""
+        top = None
+        # (node, where it is listed, parent node, parent's sjena node, parent's world, depth)
+        todo = [(root, where, None, None, np.eye(4), 1)]
+        while todo:
+            index, where, parent, parent_out, parent_world, depth = todo.pop()
+            node = f.item("nodes", index, where)
+            key = place(index, where, parent)
+            if depth > MAX_NODE_DEPTH:
+                raise f.error(key, f"is {depth} levels deep in the node hierarchy, more than "
+                              f"the {MAX_NODE_DEPTH} sjena reads; flatten the hierarchy")
+            local = _node_matrix(f, node, key)
+            world = parent_world @ local
+            if not (np.abs(world) <= MAX_COORD_M).all():
+                raise f.error(key, f"its transform and its ancestors' multiply to a matrix "
+                              f"entry of {np.abs(world).max():g}, beyond the "
+                              f"+-{MAX_COORD_M:g} sjena draws; use smaller scales and "
+                              "translations")
+            out = _construct(f, key, Node, transform=local, name=node.name or key)
+            if node.mesh is not None:
+                out.children.extend(mesh_nodes(node.mesh, f"{key}.mesh", world))
+            if parent_out is None:
+                top = out
+            else:
+                parent_out.children.append(out)
+            children = list(enumerate(node.children or []))
+            todo.extend((child, f"{key}.children[{c}]", index, out, world, depth + 1)
+                        for c, child in reversed(children))  # popped in order
+        return top
 
     scenes = f.items("scenes")
     if scenes:
@@ -714,7 +882,7 @@ def load(path: str | Path) -> Scene:
         children = {c for n in nodes for c in (n.children or [])}
         roots = [i for i in range(len(nodes)) if i not in children]
         root_key = "nodes"
-    top = [build(r, f"{root_key}[{i}]", ()) for i, r in enumerate(roots)]
+    top = [build(r, f"{root_key}[{i}]") for i, r in enumerate(roots)]
     scene = Scene(top, name=p.stem)
     if not scene.draw_items():
         raise f.error("", "has no triangles to draw in its scene")

@@ -110,6 +110,9 @@ class _Tracked:
 #: the light and camera fits overflow float64 long before 1e308: a scene that large is a unit
 #: mistake, and an error here names the field instead of a NaN surfacing three steps later.
 MAX_COORD_M = 1e9
+#: Largest camera or light coordinate, metres: a camera framing the largest scene stands a few
+#: of its extents away (scenefile.framing_camera: about 6), a light perhaps farther.
+MAX_VIEW_M = 100 * MAX_COORD_M
 #: Largest colour or intensity component: far above any HDR value, below float32 overflow.
 MAX_COLOR = 1e6
 #: Largest texture side, texels: GL_MAX_TEXTURE_SIZE of current NVIDIA GPUs and of llvmpipe.
@@ -578,7 +581,7 @@ class SpotLight(Light):
     def __post_init__(self) -> None:
         super().__post_init__()
         n = self.name
-        self.position = _vec(f"{n}.position", self.position)
+        self.position = _vec(f"{n}.position", self.position, hi=MAX_VIEW_M)
         self.direction = self._direction(self.direction)
         self.outer_cone_deg = _number(f"{n}.outer_cone_deg", self.outer_cone_deg, 0.0, 89.0,
                                       lo_open=True)
@@ -611,7 +614,7 @@ class PointLight(Light):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self.position = _vec(f"{self.name}.position", self.position)
+        self.position = _vec(f"{self.name}.position", self.position, hi=MAX_VIEW_M)
         self.radius_m = _number(f"{self.name}.radius_m", self.radius_m, 0.0, 100.0)
 
 
@@ -658,8 +661,8 @@ class Camera:
     far: float = 100.0
 
     def __post_init__(self) -> None:
-        self.eye = _vec("camera.eye", self.eye)
-        self.target = _vec("camera.target", self.target)
+        self.eye = _vec("camera.eye", self.eye, hi=MAX_VIEW_M)
+        self.target = _vec("camera.target", self.target, hi=MAX_VIEW_M)
         self.up = _vec("camera.up", self.up)
         if np.linalg.norm(self.up) < 1e-9:
             raise InputError("camera.up: must not be the zero vector (usually [0, 1, 0])")
