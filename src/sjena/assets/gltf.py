@@ -38,7 +38,6 @@ from ..errors import InputError
 from ..geometry.tangents import generate_tangents, split_mirrored_vertices
 from ..scene.model import (
     MAX_COORD_M,
-    MAX_TEXTURE_SIDE,
     ColorSpace,
     Filter,
     Material,
@@ -49,6 +48,7 @@ from ..scene.model import (
     Wrap,
     world_boxes,
 )
+from ..textures.heightmap import ImageTooLarge, open_image
 
 GLB_MAGIC = b"glTF"
 GLB_CHUNK_JSON = 0x4E4F534A
@@ -477,26 +477,13 @@ class _Textures:
         else:
             raise f.error(key, "has neither uri nor bufferView")
         try:
-            # A header can claim 20000 x 20000 pixels over a few bytes of data. PIL refuses
-            # (DecompressionBombError) or warns of such sizes; the side limit is what matters
-            # for a texture (as in textures.heightmap.read_image), checked before any pixel is
-            # decoded.
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-                im = Image.open(io.BytesIO(data))
-            with im:
-                size = im.size
-                if max(size) <= MAX_TEXTURE_SIDE:
-                    im.load()
-                    array = _to_uint8(im)
-        except Image.DecompressionBombError:
-            raise f.error(key, f"is larger than {MAX_TEXTURE_SIDE} x {MAX_TEXTURE_SIDE} texels "
-                          "(or its header is corrupt); downscale it") from None
+            with open_image(io.BytesIO(data)) as im:
+                im.load()
+                array = _to_uint8(im)
+        except ImageTooLarge as e:
+            raise f.error(key, str(e)) from None
         except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as e:
             raise f.error(label, f"cannot decode the image ({e})") from None
-        if max(size) > MAX_TEXTURE_SIDE:
-            raise f.error(key, f"is {size[0]} x {size[1]} texels, more than {MAX_TEXTURE_SIDE} "
-                          "on a side; downscale it")
         self._images[index] = array
         return array
 

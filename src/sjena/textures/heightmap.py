@@ -36,28 +36,39 @@ MIN_NORMAL_Z = 1.0 / 64.0
 MAX_STRENGTH_TEXELS = 1e6
 
 
+class ImageTooLarge(ValueError):
+    """An image (or its header's claim) beyond MAX_TEXTURE_SIDE; the message lacks the file."""
+
+
+def open_image(source) -> Image.Image:
+    """``Image.open`` on a path or file object, refusing images over MAX_TEXTURE_SIDE a side
+    before any pixel is decoded.
+
+    A header can claim 20000 x 20000 pixels over a few bytes of data. Pillow refuses
+    (DecompressionBombError) or warns of some such sizes; the side limit is what matters for
+    a texture. Raises :class:`ImageTooLarge`, or Pillow's own errors for unreadable data.
+    """
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(source)
+    except Image.DecompressionBombError:
+        raise ImageTooLarge(f"is larger than {MAX_TEXTURE_SIDE} x {MAX_TEXTURE_SIDE} texels (or "
+                            "its header is corrupt); downscale it") from None
+    if max(im.size) > MAX_TEXTURE_SIDE:
+        im.close()
+        raise ImageTooLarge(f"is {im.size[0]} x {im.size[1]} texels, more than "
+                            f"{MAX_TEXTURE_SIDE} on a side; downscale it")
+    return im
+
+
 def read_image(path: str | Path, what: str) -> np.ndarray:
     """An image file as an (H, W, C) array: uint8, or uint16 for 16-bit greyscale PNGs."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"{p}: {what} not found" if not p.exists() else f"{p}: not a file")
     try:
-        # Pillow refuses (DecompressionBombError) or warns of headers claiming huge images; the
-        # side limit below is the one that matters for a texture, and is checked before any
-        # pixel is decoded.
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            im = Image.open(p)
-    except Image.DecompressionBombError:
-        raise InputError(f"{p}: {what} is larger than {MAX_TEXTURE_SIDE} x {MAX_TEXTURE_SIDE} "
-                         f"texels (or its header is corrupt); downscale it") from None
-    except (UnidentifiedImageError, OSError, SyntaxError) as e:
-        raise InputError(f"{p}: cannot read {what} as an image ({e})") from None
-    try:
-        with im:
-            if max(im.size) > MAX_TEXTURE_SIDE:
-                raise InputError(f"{p}: {what} is {im.size[0]} x {im.size[1]} texels, more than "
-                                 f"{MAX_TEXTURE_SIDE} on a side; downscale it")
+        with open_image(p) as im:
             im.load()
             if im.mode in ("I;16", "I;16B", "I;16L", "I"):
                 a = np.asarray(im, dtype=np.int64)
@@ -67,6 +78,8 @@ def read_image(path: str | Path, what: str) -> np.ndarray:
             if im.mode not in ("L", "LA", "RGB", "RGBA"):
                 im = im.convert("RGBA" if "A" in im.getbands() else "RGB")
             a = np.asarray(im, dtype=np.uint8)
+    except ImageTooLarge as e:
+        raise InputError(f"{p}: {what} {e}") from None
     except (UnidentifiedImageError, OSError, SyntaxError) as e:
         raise InputError(f"{p}: cannot read {what} as an image ({e})") from None
     return a[..., None] if a.ndim == 2 else a
