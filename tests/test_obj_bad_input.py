@@ -217,3 +217,50 @@ def test_cli_says_one_line(tmp_path, text, message):
     _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
                    message)
     assert not (tmp_path / "x.png").exists()
+
+
+# A quad of every vertex form, with a material, negative indices and an object name: the plain
+# form _quick_scan takes whole, and variants of it that it reads line by line or leaves to
+# _checked_scan.
+PLAIN = ("mtllib a.mtl\no thing\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+         "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nvn 0 0.5 0.5\n"
+         "usemtl a\nf 1/1/1 2/2/1 3/3/1 4/4/1\nf -4/-4/-1 -3/-3/-1 -2/-2/-1\n"
+         "usemtl b\nf 1//2 2//2 3//2\nusemtl c\nf 1/4 2/3 3/2\nusemtl d\nf 4 3 2 1\n")
+MTL = "newmtl a\nnewmtl b\nnewmtl c\nnewmtl d\n"
+
+
+def _meshes(path):
+    return [[getattr(node.mesh, name) for name in ("positions", "normals", "uvs", "indices")]
+            for node in obj.load(path).nodes]
+
+
+@pytest.mark.parametrize("text", [
+    PLAIN,
+    PLAIN.replace(" ", "  "),
+    PLAIN.replace("v 1 0 0\n", "v\t1 0 0 1\n").replace("vt 1 1\n", "vt 1 1 0\n"),
+    PLAIN.replace("vt 0 1\n", "vt 0\n").replace("v 0 1 0\n", "v 0 1 0 0.5 0.5 0.5\n"),
+    PLAIN.replace("\n", "  # comment\n"),
+    PLAIN.replace("f 4 3 2 1", "f 4 3 \\\n 2 1"),
+    PLAIN.replace("usemtl d\nf 4 3 2 1", "usemtl d\nf -1 -2 -3 -4\nv 2 2 0\nf -1 -2 -3"),
+    PLAIN.replace("-3/-3/-1", "+2/02/1"),
+    PLAIN.replace("v 1 1 0\n", "v 1_0 1e1 0\n").replace("vn 0 0 1", "vn 0 0 \u0661"),
+])
+def test_quick_scan_reads_as_the_line_by_line_checks(tmp_path, monkeypatch, text):
+    # _quick_scan passes the file's own tokens on to trimesh; _checked_scan rewrites every line
+    path = _write(tmp_path, text, MTL)
+    quick = _meshes(path)
+    monkeypatch.setattr(obj, "_quick_scan", lambda p, text: None)
+    checked = _meshes(path)
+    assert len(quick) == len(checked) == 4
+    for a, b in zip(quick, checked, strict=True):
+        assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_plain_files_take_the_quick_scan(tmp_path):
+    # the line by line checks take about 10 us a line: large files must not need them
+    path = _write(tmp_path, PLAIN, MTL)
+    assert obj._quick_scan(path, PLAIN) is not None
+    text = PLAIN.replace("v 1 1 0\n", "v 1_0 1 0\n")  # float() reads 10, trimesh's parser not
+    assert obj._quick_scan(path, text) is None
+    mesh = obj.load(_write(tmp_path, text, MTL)).nodes[0].mesh
+    assert [10, 1, 0] in mesh.positions.tolist()

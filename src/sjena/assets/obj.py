@@ -25,10 +25,12 @@ from __future__ import annotations
 
 import io
 import math
+import operator
 import re
 import shlex
 import warnings
 from dataclasses import dataclass, field
+from itertools import groupby
 from pathlib import Path
 
 import numpy as np
@@ -285,9 +287,11 @@ def _numbers(tokens: list[str]) -> list[float]:
     """The numbers of a v, vt or vn line: finite, and within Mesh's bound on positions (checked
     here, not left to Mesh, to name the line and to keep overflow out of the normals' maths)."""
     try:
-        values = [float(t) for t in tokens]
+        values = list(map(float, tokens))
     except ValueError:
         raise InputError(f"expected numbers, got {' '.join(tokens)!r}") from None
+    if sum(map(abs, values)) <= MAX_COORD_M:  # all finite and in range (NaN sums to NaN)
+        return values
     for token, x in zip(tokens, values, strict=True):
         if not math.isfinite(x):
             raise InputError(f"{token!r} is not a finite number")
@@ -354,8 +358,253 @@ def _face(refs: list[str], before: dict, totals: dict) -> tuple[str, str]:
     return "f " + " ".join(map("/".join, zip(*columns, strict=True))), form
 
 
+@dataclass(frozen=True)
+class _QuickForm:
+    """A form of faces as the quick scan reads them: "f" and at least 3 references separated by
+    single spaces."""
+
+    plain: re.Pattern  # such a face with positive indices, as _face writes them
+    signed: re.Pattern  # the same with negative indices as well
+    printf: str  # a reference and the space before it, for the % operator
+    kinds: tuple[str, ...]  # the kinds of a reference's indices
+
+
+def _quick_form(ref: str, kinds: tuple[str, ...]) -> _QuickForm:
+    # Indices of at most 18 digits fit int64; leading zeros and a + are left to _checked_scan.
+    def face(index):
+        return re.compile(rf"f(?: {ref.format(index)}){{3,}}")
+    return _QuickForm(face("[1-9][0-9]{0,17}"), face("-?[1-9][0-9]{0,17}"),
+                      " " + ref.format("%d"), kinds)
+
+
+#: The quick scan's forms of faces, in the order of _form_code.
+_QUICK_FORMS = [_quick_form("{0}", ("v",)), _quick_form("{0}/{0}", ("v", "vt")),
+                _quick_form("{0}/{0}/{0}", ("v", "vt", "vn")), _quick_form("{0}//{0}", ("v", "vn"))]
+_FACE_SEPARATORS = str.maketrans("f/\n", "   ")
+_KINDS = ("v", "vt", "vn")
+#: Runs of lines the quick scan takes whole, by their first two characters: the keyword and how
+#: many tokens each line has in the form it passes on as it is.
+_QUICK_RUNS = {"v ": ("v", 4), "vt": ("vt", 3), "vn": ("vn", 4)}
+_HEAD = operator.itemgetter(slice(2))
+#: The statements _scan_obj reads, for the quick scan to leave upper-case ones to the checks.
+_KEYWORDS = ("v", "vt", "vn", "f", "usemtl", "mtllib", "o")
+#: Normals shorter than this (squared) are left to the checks' exact test of 1e-12: the margin
+#: covers the rounding of numpy's sum of squares.
+_QUICK_MIN_NORMAL2 = (1.01e-12) ** 2
+
+
+def _number_run(run: list[str], key: str, width: int) -> list[str] | None:
+    """The numbers, as tokens, of lines that each are ``key`` and ``width - 1`` tokens separated
+    by single spaces; None where not all are."""
+    joined = " ".join(run)
+    tokens = joined.split()
+    if (len(tokens) != width * len(run) or tokens[::width].count(key) != len(run)
+            or " ".join(tokens) != joined):
+        return None
+    del tokens[::width]
+    return tokens
+
+
+def _form_code(ref: str) -> int:
+    """The form of a face by its first reference, as an index to _QUICK_FORMS (where it is one):
+    its slashes, plus one where two adjoin."""
+    return ref.count("/") + ("//" in ref)
+
+
+def _single_spaced(joined: str) -> bool:
+    """Whether lines joined by newlines are their tokens joined by single spaces, as far as a
+    quick look tells (the patterns of _QUICK_FORMS check faces fully)."""
+    return not ("\t" in joined or "  " in joined or " \n" in joined or joined.endswith(" "))
+
+
+def _counted_back(runs: list[tuple[int, list[str], tuple[int, int, int]]], form: _QuickForm
+                  ) -> list[str] | None:
+    """The face lines of ``runs`` with their negative indices counted back, or None where a line is
+    not of ``form`` or an index is out of range that way. A run is where it starts in the quick
+    scan's output, its lines, and the numbers of v, vt and vn lines before it."""
+    lines = [line for _, run, _ in runs for line in run]
+    if not all(map(form.signed.fullmatch, lines)):
+        return None
+    sizes = [line.count(" ") for line in lines]  # references per face
+    before = np.repeat([counts for _, _, counts in runs], [len(run) for _, run, _ in runs], axis=0)
+    before = np.repeat(before, sizes, axis=0)[:, [_KINDS.index(kind) for kind in form.kinds]]
+    indices = np.fromstring("\n".join(lines).translate(_FACE_SEPARATORS), dtype=np.int64,
+                            sep=" ").reshape(before.shape)
+    indices += np.where(indices < 0, before + 1, 0)
+    if indices.min() < 1:
+        return None
+    printf = {n: "f" + form.printf * n for n in set(sizes)}  # "f %d/%d/%d %d/%d/%d ..."
+    return ("\n".join(map(printf.__getitem__, sizes)) % tuple(indices.ravel().tolist())
+            ).split("\n")
+
+
+def _quick_scan(p: Path, text: str) -> _ObjScan | None:
+    """What _checked_scan returns, for a file without errors or rarely used forms; else None.
+
+    _checked_scan takes about 10 us a line (3.5 s of load()'s 4.2 s for a 360k-line file, 0.9 s
+    of it in _statements); this takes 0.4 s for that file. It passes the statements on in the
+    file's own tokens (trimesh reads them as float() does, but for underscores and non-ASCII
+    digits), and takes runs of lines that start alike whole where it can: "v x y z", "vt u v"
+    and "vn x y z" lines with single spaces, and faces (re-joined where spaced otherwise,
+    negative indices counted back at the end). Other lines it splits one by one; the numbers are
+    then checked with numpy and the faces with a regular expression per form. Left to
+    _checked_scan: continued lines, upper-case keywords, indices with a + or leading zeros,
+    numbers with underscores or non-ASCII digits, normals of length near 1e-12, and every error.
+    """
+    lines = text.splitlines()
+    if "#" in text:
+        lines = [line.partition("#")[0] for line in lines]
+    if "\\" in text and any(line.rstrip().endswith("\\") for line in lines):
+        return None
+    numbers: dict[str, list[str]] = {kind: [] for kind in _KINDS}  # each kind's, as tokens
+    counts = dict.fromkeys(_KINDS, 0)  # how many lines of each kind so far
+    faces: tuple[list[str], ...] = tuple([] for _ in _QUICK_FORMS)  # face statements by form
+    signed: tuple[list, ...] = tuple([] for _ in _QUICK_FORMS)  # runs for _counted_back
+    out, libraries, usemtl, forms = [], [], {}, {}
+    material = form = None  # form: that of the current material's faces (see _checked_scan)
+
+    def add_faces(run: list[str], joined: str) -> bool:
+        """Takes face statements of the current material; False where they are not of its form."""
+        nonlocal form
+        code = _form_code(run[0][2:].partition(" ")[0])
+        if code != form:
+            if code >= len(_QUICK_FORMS) or forms.setdefault(material, code) != code:
+                return False
+            form = code
+        if "-" in joined:  # counted back at the end, all at once
+            signed[code].append((len(out), run, (counts["v"], counts["vt"], counts["vn"])))
+        else:
+            faces[code].extend(run)
+        out.extend(run)
+        return True
+
+    lineno = 0
+    for head, lines_of_run in groupby(lines, _HEAD):
+        run = list(lines_of_run)
+        first, lineno = lineno + 1, lineno + len(run)
+        if head in _QUICK_RUNS:
+            key, width = _QUICK_RUNS[head]
+            tokens = _number_run(run, key, width)
+            if tokens is not None:
+                numbers[key] += tokens
+                counts[key] += len(run)
+                out += run
+                continue
+        elif head == "f ":
+            if not _single_spaced(joined := "\n".join(run)):
+                run = [" ".join(line.split()) for line in run]
+                joined = "\n".join(run)
+            if not add_faces(run, joined):
+                return None
+            continue
+        for lineno_of_line, line in enumerate(run, start=first):
+            tokens = line.split()
+            if not tokens:
+                continue
+            key, n = tokens[0], len(tokens)
+            if key in numbers:
+                if n - 1 not in _WIDTHS[key]:
+                    return None
+                numbers[key] += tokens[1:]
+                counts[key] += 1
+                if key == "vt":  # v is 0 where not given, w is not used (as _checked_scan)
+                    out.append(" ".join(tokens[:3]) if n > 2 else f"vt {tokens[1]} 0")
+                else:
+                    out.append(" ".join(tokens[:4]))
+            elif key == "f":
+                face = " ".join(tokens)
+                if not add_faces([face], face):
+                    return None
+            elif key in ("usemtl", "mtllib"):
+                try:
+                    if key == "mtllib":
+                        libraries.append(_library(p, tokens))
+                        continue
+                    material = _material_name(tokens)
+                except InputError:
+                    return None
+                usemtl.setdefault(material, lineno_of_line)
+                out.append(f"usemtl {material}")
+                form = forms.get(material)
+            elif key == "o":
+                out.append(" ".join(tokens))
+            elif key.lower() in _KEYWORDS:
+                return None
+    for runs, block, quick_form in zip(signed, faces, _QUICK_FORMS, strict=True):
+        if runs:
+            counted = _counted_back(runs, quick_form)
+            if counted is None:
+                return None
+            block += counted
+            k = 0
+            for start, run, _ in runs:
+                out[start:start + len(run)] = counted[k:k + len(run)]
+                k += len(run)
+    if not _numbers_pass(numbers) or not _faces_pass(faces, counts):
+        return None
+    return _ObjScan("\n".join(out) + "\n", libraries, usemtl)
+
+
+def _numbers_pass(numbers: dict[str, list[str]]) -> bool:
+    """Whether the quick scan's v, vt and vn numbers pass _checked_scan's checks and read in
+    trimesh as float() reads them."""
+    for kind, tokens in numbers.items():
+        joined = " ".join(tokens)
+        if not joined.isascii() or "_" in joined:
+            return False
+        try:  # float(), as _numbers reads them
+            values = np.fromiter(map(float, tokens), np.float64, len(tokens))
+        except ValueError:
+            return False
+        if not (np.abs(values) <= MAX_COORD_M).all():  # also false for NaN
+            return False
+        if kind == "vn" and (values.reshape(-1, 3) ** 2).sum(axis=1).min(initial=1.0) < (
+                _QUICK_MIN_NORMAL2):
+            return False
+    return True
+
+
+def _faces_pass(faces: tuple[list[str], ...], totals: dict[str, int]) -> bool:
+    """Whether the quick scan's faces, by form, are all of their form, with indices positive and
+    at most the ``totals`` of their kinds."""
+    for block, form in zip(faces, _QUICK_FORMS, strict=True):
+        if block:
+            if not all(map(form.plain.fullmatch, block)):
+                return False
+            indices = np.fromstring("\n".join(block).translate(_FACE_SEPARATORS),
+                                    dtype=np.int64, sep=" ").reshape(-1, len(form.kinds))
+            if (indices.max(axis=0) > [totals[kind] for kind in form.kinds]).any():
+                return False
+    return True
+
+
+def _library(p: Path, tokens: list[str]) -> Path:
+    """The file an mtllib statement names, which must exist."""
+    name = " ".join(tokens[1:])
+    mtl = p.parent / name
+    if not name or not mtl.is_file():
+        raise InputError(f"material library '{name}' not found (looked for {mtl})")
+    return mtl
+
+
+def _material_name(tokens: list[str]) -> str:
+    """The material a usemtl statement names; runs of spaces in it count as one, as in
+    parse_mtl's newmtl."""
+    name = " ".join(tokens[1:])
+    if not name:
+        raise InputError("expected a material name")
+    return name
+
+
 def _scan_obj(p: Path, text: str) -> _ObjScan:
     """Checks the OBJ's statements, naming the line of the first bad one (see the docstring)."""
+    # Any error, and any rarely used form, is left to the line by line checks.
+    scan = _quick_scan(p, text)
+    return scan if scan is not None else _checked_scan(p, text)
+
+
+def _checked_scan(p: Path, text: str) -> _ObjScan:
+    """_scan_obj's checks, statement by statement: the first bad one raises."""
     statements = list(_statements(text))
     totals = {kind: 0 for kind in _WIDTHS}
     for _, tokens in statements:
@@ -389,18 +638,11 @@ def _scan_obj(p: Path, text: str) -> _ObjScan:
                                      "the same form")
                 out.append(face)
             elif key == "usemtl":
-                # Runs of spaces in a name count as one, as in parse_mtl's newmtl.
-                material = " ".join(tokens[1:])
-                if not material:
-                    raise InputError("expected a material name")
+                material = _material_name(tokens)
                 usemtl.setdefault(material, lineno)
                 out.append(f"usemtl {material}")
             elif key == "mtllib":
-                name = " ".join(tokens[1:])
-                mtl = p.parent / name
-                if not name or not mtl.is_file():
-                    raise InputError(f"material library '{name}' not found (looked for {mtl})")
-                libraries.append(mtl)
+                libraries.append(_library(p, tokens))
             elif key == "o":
                 out.append(" ".join(tokens))  # trimesh names the geometry after it
             # Other statements (g, s, l, p, curves, ...) do not change what sjena draws.
