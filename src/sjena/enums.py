@@ -8,6 +8,7 @@ names arrive from the CLI, scene files and keyword arguments alike.
 from __future__ import annotations
 
 import enum
+import functools
 from typing import TypeVar
 
 from .errors import InputError
@@ -20,6 +21,12 @@ def enum_label(member: enum.Enum) -> str:
     return member.value if isinstance(member.value, str) else member.name.lower()
 
 
+@functools.cache
+def _by_label(cls: type[E]) -> dict[str, E]:
+    # Settings are built per render() call: a dict lookup, not a walk over the members.
+    return {enum_label(m): m for m in cls}
+
+
 def parse_enum(cls: type[E], value, field: str) -> E:
     """``value`` as a member of ``cls``: a member passes through, a label (any case) is looked up.
 
@@ -29,8 +36,8 @@ def parse_enum(cls: type[E], value, field: str) -> E:
     if isinstance(value, cls):
         return value
     if isinstance(value, str):
-        for member in cls:
-            if enum_label(member) == value.lower():
-                return member
+        member = _by_label(cls).get(value.lower())
+        if member is not None:
+            return member
     allowed = ", ".join(repr(enum_label(m)) for m in cls)
     raise InputError(f"{field}: expected one of {allowed}, got {value!r}")
