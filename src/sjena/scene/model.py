@@ -719,10 +719,9 @@ class Node(_Tracked):
         if not isinstance(self.children, list):
             raise InputError(f"{n}.children: expected a list of Nodes, got "
                              f"{type(self.children).__name__}")
-        self.transform = _transforms(f"{n}.transform", self.transform, "a 4x4 matrix")
+        self.transform = _transforms(f"{n}.transform", self.transform, stack=False)
         if self.instances is not None:
-            self.instances = _transforms(f"{self.name}.instances", self.instances,
-                                         "a (K, 4, 4) array")
+            self.instances = _transforms(f"{n}.instances", self.instances, stack=True)
         if self.mesh is not None and self.material is None:
             self.material = Material()
 
@@ -781,25 +780,27 @@ class DrawItem:
     node: Node
 
 
-def _transforms(name: str, value, want: str) -> np.ndarray:
-    """A 4x4 matrix (``want`` "a 4x4 matrix") or a stack of them, float64, each finite, within
+def _transforms(name: str, value, stack: bool) -> np.ndarray:
+    """A 4x4 matrix, or with ``stack`` a (K, 4, 4) array of them, float64, each finite, within
     MAX_COORD_M and invertible in its 3x3 part."""
     a = np.asarray(value, dtype=np.float64)
-    stack = a if a.ndim == 3 else a[None]
-    if stack.ndim != 3 or stack.shape[1:] != (4, 4) or (a.ndim == 3) != want.startswith("a ("):
-        raise InputError(f"{name}: expected {want}, got shape {a.shape}")
-    which = "" if a.ndim == 2 else " (matrix {}, {} such)"
-    for bad, what in ((~np.isfinite(stack).all(axis=(1, 2)), "contains NaN or infinity"),
-                      (np.abs(stack).max(axis=(1, 2), initial=0.0) > MAX_COORD_M,
-                       f"has entries beyond +-{MAX_COORD_M:g} (check the units)")):
+    if a.shape[-2:] != (4, 4) or a.ndim != (3 if stack else 2):
+        raise InputError(f"{name}: expected {'a (K, 4, 4) array' if stack else 'a 4x4 matrix'}"
+                         f", got shape {a.shape}")
+    m = a if stack else a[None]
+    which = " (matrix {}, {} such)" if stack else ""
+    for bad, what in ((~np.isfinite(m).all(axis=(1, 2)), "contains NaN or infinity"),
+                      (np.abs(m).max(axis=(1, 2), initial=0.0) > MAX_COORD_M,
+                       f"has entries beyond +-{MAX_COORD_M:g} (check the units)"),
+                      (np.abs(np.linalg.det(m[:, :3, :3])) < 1e-12, "is singular (zero scale?)")):
         if bad.any():
             k = np.flatnonzero(bad)
             raise InputError(f"{name}: {what}{which.format(k[0], len(k))}")
-    singular = np.abs(np.linalg.det(stack[:, :3, :3])) < 1e-12
-    if singular.any():
-        k = np.flatnonzero(singular)
-        raise InputError(f"{name}: is singular (zero scale?){which.format(k[0], len(k))}")
     return a
+
+
+def _not_a_node(where: str, value) -> InputError:
+    return InputError(f"{where}: expected a sjena Node, got {type(value).__name__}")
 
 
 @dataclass(eq=False)
@@ -840,9 +841,7 @@ class Scene(_Tracked):
         ends: list[int] = []
         worlds: list[np.ndarray] = []
 
-        def walk(node: Node, parent: int, parent_world: np.ndarray, where: str) -> None:
-            if not isinstance(node, Node):
-                raise InputError(f"{where}: expected a sjena Node, got {type(node).__name__}")
+        def walk(node: Node, parent: int, parent_world: np.ndarray) -> None:
             p = len(nodes)
             world = parent_world @ node.transform
             nodes.append(node)
@@ -850,14 +849,18 @@ class Scene(_Tracked):
             ends.append(-1)
             worlds.append(world)
             for j, c in enumerate(node.children):
-                walk(c, p, world, f"{node.name}.children[{j}]")
+                if not isinstance(c, Node):
+                    raise _not_a_node(f"{node.name}.children[{j}]", c)
+                walk(c, p, world)
             ends[p] = len(nodes)
 
         if not isinstance(self.nodes, (list, tuple)):
             raise InputError(f"{self.name}.nodes: expected a list of Nodes, got "
                              f"{type(self.nodes).__name__}")
         for i, n in enumerate(self.nodes):
-            walk(n, -1, np.eye(4), f"{self.name}.nodes[{i}]")
+            if not isinstance(n, Node):
+                raise _not_a_node(f"{self.name}.nodes[{i}]", n)
+            walk(n, -1, np.eye(4))
         return nodes, parents, ends, worlds
 
     def draw_items(self) -> list[DrawItem]:

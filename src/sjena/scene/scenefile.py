@@ -598,8 +598,8 @@ def parse(text: str, path: str | Path = "scene.toml") -> SceneFile:
                   if "background" in meta else Scene.background)
     try:
         scene = Scene(nodes, lights, name=name, background=background)
-    except InputError as e:  # the background is all Scene checks
-        raise c.error("scene.background", str(e).split(": ", 1)[1]) from None
+    except InputError as e:  # Scene checks only its background, and names it
+        raise InputError(f"{c.name}: {e}") from None
     if not scene.draw_items():
         raise c.error("objects", "the scene has nothing to draw")
     if "camera" in doc:
