@@ -114,6 +114,29 @@ def test_materials_of_every_mtllib_are_used(tmp_path):
     assert item.material.diffuse == (0.0, 1.0, 0.0)
 
 
+@pytest.mark.parametrize("quick", [True, False])
+def test_one_mtllib_naming_several_files_uses_them_all(tmp_path, monkeypatch, quick):
+    if not quick:  # the line-by-line checks, which the quick scan falls back on
+        monkeypatch.setattr(obj, "_quick_scan", lambda p, text: None)
+    (tmp_path / "b.mtl").write_text("newmtl green\nKd 0 1 0\n")
+    text = "mtllib a.mtl  b.mtl\n" + TRI + "usemtl green\nf 1 2 3\nusemtl red\nf 1 3 2\n"
+    items = obj.load(_write(tmp_path, text, "newmtl red\nKd 1 0 0\n")).draw_items()
+    assert sorted(item.material.diffuse for item in items) == [(0.0, 1.0, 0.0), (1.0, 0.0, 0.0)]
+
+
+def test_mtllib_name_with_spaces_is_one_file(tmp_path):
+    (tmp_path / "my model.mtl").write_text("newmtl green\nKd 0 1 0\n")
+    text = "mtllib my model.mtl\n" + TRI + "usemtl green\nf 1 2 3\n"
+    (item,) = obj.load(_write(tmp_path, text)).draw_items()
+    assert item.material.diffuse == (0.0, 1.0, 0.0)
+
+
+def test_mtllib_of_several_files_names_the_missing_one(tmp_path):
+    _fails(_write(tmp_path, "mtllib a.mtl gone.mtl\n" + TRI + "f 1 2 3\n", "newmtl a\n"),
+           "m.obj: line 1: mtllib: material library 'gone.mtl' not found (looked for "
+           f"{tmp_path / 'gone.mtl'}, and for {tmp_path / 'a.mtl gone.mtl'} as one name)")
+
+
 @pytest.mark.parametrize("map_line, message", [
     ("map_Kd -clamp maybe rgb.png", "option -clamp: expected on or off, got 'maybe'"),
     ("map_Kd -clamp rgb.png", "option -clamp: expected on or off, got 'rgb.png'"),

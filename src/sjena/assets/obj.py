@@ -518,7 +518,7 @@ def _quick_scan(p: Path, text: str) -> _ObjScan | None:
             elif key in ("usemtl", "mtllib"):
                 try:
                     if key == "mtllib":
-                        libraries.append(_library(p, tokens))
+                        libraries += _library(p, tokens)
                         continue
                     material = _material_name(tokens)
                 except InputError:
@@ -578,13 +578,24 @@ def _faces_pass(faces: tuple[list[str], ...], totals: dict[str, int]) -> bool:
     return True
 
 
-def _library(p: Path, tokens: list[str]) -> Path:
-    """The file an mtllib statement names, which must exist."""
+def _library(p: Path, tokens: list[str]) -> list[Path]:
+    """The files an mtllib statement names, which must exist.
+
+    The OBJ spec lets one mtllib name several files ("mtllib a.mtl b.mtl"); exporters also write
+    one name with spaces in it ("mtllib my model.mtl"). The whole rest of the line is taken as one
+    name when such a file exists, else each token as a file of its own.
+    """
     name = " ".join(tokens[1:])
     mtl = p.parent / name
-    if not name or not mtl.is_file():
-        raise InputError(f"material library '{name}' not found (looked for {mtl})")
-    return mtl
+    if name and mtl.is_file():
+        return [mtl]
+    if len(tokens) > 2:
+        missing = [t for t in tokens[1:] if not (p.parent / t).is_file()]
+        if not missing:
+            return [p.parent / t for t in tokens[1:]]
+        raise InputError(f"material library '{missing[0]}' not found (looked for "
+                         f"{p.parent / missing[0]}, and for {mtl} as one name)")
+    raise InputError(f"material library '{name}' not found (looked for {mtl})")
 
 
 def _material_name(tokens: list[str]) -> str:
@@ -642,7 +653,7 @@ def _checked_scan(p: Path, text: str) -> _ObjScan:
                 usemtl.setdefault(material, lineno)
                 out.append(f"usemtl {material}")
             elif key == "mtllib":
-                libraries.append(_library(p, tokens))
+                libraries += _library(p, tokens)
             elif key == "o":
                 out.append(" ".join(tokens))  # trimesh names the geometry after it
             # Other statements (g, s, l, p, curves, ...) do not change what sjena draws.
