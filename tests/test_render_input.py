@@ -7,6 +7,7 @@ import pytest
 import sjena
 from sjena import InputError, RenderSettings
 from sjena.scene.model import Node, Scene
+from sjena.scene.transforms import translation
 
 from .scenes import quad_mesh
 
@@ -44,6 +45,10 @@ def _scene():
     (lambda s: s.nodes.append(None), r"lab.nodes\[1\]: expected a sjena Node, got NoneType"),
     (lambda s: s.nodes[0].children.append(7), r"quad.children\[0\]: expected a sjena Node, got "
                                               "int"),
+    (lambda s: s.nodes[0].children.append(s.nodes[0]),
+     r"quad.children\[0\]: node 'quad' is inside itself \(it is its own ancestor\)"),
+    (lambda s: s.nodes[0].add(Node(name="mid")).children.append(s.nodes[0]),
+     r"mid.children\[0\]: node 'quad' is inside itself"),
 ])
 def test_scene_parts_of_the_wrong_type_are_named(renderer, edit, message):
     scene = _scene()
@@ -51,6 +56,22 @@ def test_scene_parts_of_the_wrong_type_are_named(renderer, edit, message):
     edit(scene)
     with pytest.raises(InputError, match=message):
         renderer.render(scene, (8, 8))
+
+
+def test_a_tree_deeper_than_the_recursion_limit_renders(renderer):
+    """Node trees are walked without recursion: 3,000 levels, the quad at the bottom moved by
+    the transform of every level above it, lands where the product of them says."""
+    scene = _scene()
+    quad = scene.nodes.pop()
+    top = parent = Node(name="level0")
+    for k in range(1, 3000):
+        parent = parent.add(Node(transform=translation((0.001, 0, 0)), name=f"level{k}"))
+    parent.add(quad)
+    scene.nodes.append(top)
+    nodes, parents, ends, worlds = scene.preorder()
+    assert len(nodes) == 3001 and nodes[-1] is quad and parents[-1] == 2999 and ends[0] == 3001
+    np.testing.assert_allclose(worlds[-1][:3, 3], (2.999, 0, 0), atol=1e-9)
+    assert renderer.render(scene, (8, 8)).shape == (8, 8, 3)
 
 
 def test_render_many_names_the_camera_that_is_not_one(renderer):

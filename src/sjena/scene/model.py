@@ -799,6 +799,10 @@ def _transforms(name: str, value, stack: bool) -> np.ndarray:
     return a
 
 
+_IDENTITY = np.eye(4)
+_IDENTITY.flags.writeable = False
+
+
 def _not_a_node(where: str, value) -> InputError:
     return InputError(f"{where}: expected a sjena Node, got {type(value).__name__}")
 
@@ -840,27 +844,44 @@ class Scene(_Tracked):
         parents: list[int] = []
         ends: list[int] = []
         worlds: list[np.ndarray] = []
-
-        def walk(node: Node, parent: int, parent_world: np.ndarray) -> None:
-            p = len(nodes)
-            world = parent_world @ node.transform
-            nodes.append(node)
-            parents.append(parent)
-            ends.append(-1)
-            worlds.append(world)
-            for j, c in enumerate(node.children):
-                if not isinstance(c, Node):
-                    raise _not_a_node(f"{node.name}.children[{j}]", c)
-                walk(c, p, world)
-            ends[p] = len(nodes)
-
         if not isinstance(self.nodes, (list, tuple)):
             raise InputError(f"{self.name}.nodes: expected a list of Nodes, got "
                              f"{type(self.nodes).__name__}")
         for i, n in enumerate(self.nodes):
             if not isinstance(n, Node):
                 raise _not_a_node(f"{self.name}.nodes[{i}]", n)
-            walk(n, -1, np.eye(4))
+        # An explicit stack rather than recursion: a tree built in Python may be deeper than
+        # Python's recursion limit, and a node put inside itself must be an error, not a
+        # RecursionError. Entries: (node, parent position, parent world), or (None, position)
+        # once a node's subtree is done.
+        on_path: set[int] = set()  # id()s of the nodes from a top node down to this one
+        todo: list = [(n, -1, _IDENTITY) for n in reversed(self.nodes)]
+        while todo:
+            entry = todo.pop()
+            node = entry[0]
+            if node is None:
+                p = entry[1]
+                ends[p] = len(nodes)
+                on_path.discard(id(nodes[p]))
+                continue
+            p = len(nodes)
+            world = entry[2] @ node.transform
+            nodes.append(node)
+            parents.append(entry[1])
+            ends.append(-1)
+            worlds.append(world)
+            on_path.add(id(node))
+            todo.append((None, p))
+            children = node.children
+            for j in range(len(children) - 1, -1, -1):
+                c = children[j]
+                if not isinstance(c, Node):
+                    raise _not_a_node(f"{node.name}.children[{j}]", c)
+                if id(c) in on_path:
+                    raise InputError(f"{node.name}.children[{j}]: node {c.name!r} is inside "
+                                     "itself (it is its own ancestor); a node may be a child "
+                                     "in several places, but not below itself")
+                todo.append((c, p, world))
         return nodes, parents, ends, worlds
 
     def draw_items(self) -> list[DrawItem]:
