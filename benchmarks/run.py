@@ -548,8 +548,13 @@ def bench_soak(cfg: Config) -> dict:
         if k % 2 == 0:
             spot.position = (-6.0 + math.sin(k * 0.05), 6.0 + 0.5 * math.cos(k * 0.03), 4.0)
         if k % 50 == 0:
-            spot.outer_cone_deg = 36.0 + 8.0 * ((k // 50) % 3)
-            spot.inner_cone_deg = spot.outer_cone_deg - 6.0
+            # Each assignment is checked: the inner cone must lie within the outer one at every
+            # step, so when narrowing, the inner cone goes first.
+            outer = 36.0 + 8.0 * ((k // 50) % 3)
+            if outer < spot.outer_cone_deg:
+                spot.inner_cone_deg = outer - 6.0
+            spot.outer_cone_deg = outer
+            spot.inner_cone_deg = outer - 6.0
             spot.radius_m = 0.02 + 0.03 * ((k // 50) % 4)
         if k % 3 == 0:
             sun.direction = (-0.4 + 0.2 * math.sin(k * 0.01), -1.0, -0.3)

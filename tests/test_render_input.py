@@ -1,6 +1,8 @@
 """Bad input to the renderer's entry points: one InputError naming the field, never a
 traceback from deep inside the renderer, and nothing rendered with a wrong guess."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -158,3 +160,83 @@ def test_primitive_sizes_are_bounded(make, message):
 
     with pytest.raises(InputError, match=message):
         make()
+
+
+def _assignment_targets():
+    scene = sjena.load_scene("shadows")
+    brick = next(n.material for n in scene.nodes if n.material.normal_map is not None)
+    return {"camera": scene.camera, "spot": scene.lights[0], "brick": brick,
+            "node": scene.nodes[0], "scene": scene}
+
+
+@pytest.mark.parametrize(("target", "attr", "value", "message"), [
+    ("camera", "eye", (np.nan, 0, 0), "camera.eye: contains NaN or infinity"),
+    ("camera", "fov_y_deg", "wide", "camera.fov_y_deg: expected a number, got 'wide'"),
+    ("camera", "near", -1.0, "camera.near: expected a number > 0.0, got -1.0"),
+    ("spot", "position", (1, np.inf, 0), "spot.position: contains NaN or infinity"),
+    ("spot", "diffuse", "white", "spot.diffuse: expected 3 numbers, got 'white'"),
+    ("spot", "direction", (0, 0, 0), "spot.direction: must not be the zero vector"),
+    ("spot", "casts_shadows", "yes", "spot.casts_shadows: expected True or False, got 'yes'"),
+    ("spot", "outer_cone_deg", 200, r"spot.outer_cone_deg: expected a number in \(0.0, 89.0\]"),
+    ("brick", "diffuse", (np.nan, 1, 1), "brick.diffuse: contains NaN or infinity"),
+    ("brick", "color_map", "brick.png", "brick.color_map: expected a Texture, got str"),
+    ("brick", "normal_map_strength", 99, r"brick.normal_map_strength: expected a number in "
+                                         r"\[0.0, 4.0\], got 99"),
+    ("node", "transform", "abc", "ground.transform: expected a 4x4 matrix of numbers, got str"),
+    ("node", "transform", np.full((4, 4), np.nan), "ground.transform: contains NaN or infinity"),
+    ("node", "transform", np.diag([1.0, 0.0, 1.0, 1.0]), r"ground.transform: is singular"),
+    ("node", "transform", np.diag([2e9, 1.0, 1.0, 1.0]), r"ground.transform: has entries beyond"),
+    ("node", "mesh", 3, "ground.mesh: expected a sjena Mesh or None, got int"),
+    ("node", "casts_shadows", "no", "ground.casts_shadows: expected True or False, got 'no'"),
+    ("node", "instances", np.zeros((2, 3)), r"ground.instances: expected a \(K, 4, 4\) array"),
+    ("node", "children", 5, "ground.children: expected a list of Nodes, got int"),
+    ("scene", "background", (1, 2), "scene.background: expected 3 numbers, got 2"),
+])
+def test_a_field_assigned_after_construction_is_checked(renderer, target, attr, value, message):
+    """As the constructor checks it, at the assignment; the object keeps its old value and the
+    next frame renders as before the bad assignment."""
+    objects = _assignment_targets()
+    scene, obj = objects["scene"], objects[target]
+    before = renderer.render(scene, (16, 12))
+    old = getattr(obj, attr)
+    with pytest.raises(InputError, match="^" + message):
+        setattr(obj, attr, value)
+    assert getattr(obj, attr) is old
+    np.testing.assert_array_equal(renderer.render(scene, (16, 12)), before)
+
+
+def test_a_field_that_depends_on_another_says_which_to_assign_first():
+    spot = sjena.SpotLight(inner_cone_deg=30.0, outer_cone_deg=40.0, name="key")
+    with pytest.raises(InputError, match=re.escape(
+            "key.inner_cone_deg: expected a number in [0.0, 20.0], got 30.0 (checked on "
+            "assigning outer_cone_deg: assign inner_cone_deg first, or both at once with "
+            "dataclasses.replace(obj, outer_cone_deg=..., inner_cone_deg=...))")):
+        spot.outer_cone_deg = 20.0
+    assert spot.outer_cone_deg == 40.0
+    spot.inner_cone_deg = 10.0
+    spot.outer_cone_deg = 20.0
+    assert (spot.inner_cone_deg, spot.outer_cone_deg) == (10.0, 20.0)
+
+
+def test_assigned_values_are_normalised_as_in_the_constructor():
+    sun = sjena.DirectionalLight(direction=(0, -1, 0))
+    sun.direction = (0, -2, 0)
+    assert sun.direction == (0.0, -1.0, 0.0)
+    node = Node(quad_mesh(1.0))
+    node.transform = [[1, 0, 0, 2], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    assert node.transform.dtype == np.float64 and node.transform[0, 3] == 2.0
+    node.mesh, node.material = None, None
+    node.mesh = quad_mesh(1.0)  # a mesh without a material gets the default one, as Node(mesh)
+    assert isinstance(node.material, sjena.Material)
+
+
+def test_meshes_and_textures_cannot_be_changed_once_built():
+    mesh = quad_mesh(1.0)
+    with pytest.raises(InputError, match=r"^quad.positions: a Mesh cannot be changed once built "
+                                         r"\(renderers keep its GPU copy\); build a new Mesh"):
+        mesh.positions = mesh.positions * 2
+    tex = sjena.Texture(np.zeros((2, 2, 3), np.uint8), name="t")
+    with pytest.raises(InputError, match="^t.wrap: a Texture cannot be changed once built"):
+        tex.wrap = "clamp"
+    mesh.name, tex.name = "renamed", "renamed"  # names are only labels
+    assert (mesh.name, tex.name) == ("renamed", "renamed")

@@ -132,7 +132,7 @@ def test_points_outside_the_light_frustum_are_lit(renderer):
     """A narrow cone covers only the middle of the ground; outside it visibility is 1."""
     scene = _scene(map_size=64)
     light = scene.lights[0]
-    light.outer_cone_deg, light.inner_cone_deg = 8.0, 5.0
+    light.inner_cone_deg, light.outer_cone_deg = 5.0, 8.0  # checked in turn: inner first
     vis = renderer.render(scene, (96, 96), aov="visibility")
     a, b = _rays(scene, 96, 96)
     p = _hit_plane(a, b, 0.0)

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import collections
 import enum
+import functools
 import math
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -90,14 +91,79 @@ class TrackedList(list):
     del _name, _changed
 
 
-class _Tracked:
+class _Checked:
+    """Dataclass mixin: a field assigned after construction is checked as the constructor checks
+    it, so ``light.position = (nan, 0, 0)`` raises the InputError that ``SpotLight(position=(nan,
+    0, 0))`` does, at the assignment, and the object keeps its old value (without this, a bad
+    value surfaced frames later as a numpy or moderngl traceback, or rendered silently wrong).
+
+    By default the whole ``__post_init__`` runs again: its checks are cheap, and some fields
+    depend on each other (a spot's inner cone lies within its outer one). A class whose fields
+    are independent checks just the one (``_assign``, Node); ``_frozen_fields`` cannot be
+    assigned at all (meshes and textures: renderers keep GPU copies of them).
+    """
+
+    _frozen_fields: frozenset = frozenset()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        post = cls.__dict__.get("__post_init__")
+        if post is not None:
+            # Counts the __post_init__ calls running (a subclass's calls its base's): while any
+            # runs, or before the first (dataclass __init__ storing the arguments), assignments
+            # are plain.
+            @functools.wraps(post)
+            def counted_post_init(self, _post=post):
+                d = self.__dict__
+                d["_post_inits"] = d.get("_post_inits", 0) + 1
+                try:
+                    _post(self)
+                finally:
+                    d["_post_inits"] -= 1
+            cls.__post_init__ = counted_post_init
+
+    def __setattr__(self, name, value):
+        if self.__dict__.get("_post_inits", 1) or name not in _field_names(type(self)):
+            self._store(name, value)
+        elif name in self._frozen_fields:
+            what = type(self).__name__
+            raise InputError(f"{self.name}.{name}: a {what} cannot be changed once built "
+                             f"(renderers keep its GPU copy); build a new {what} and assign "
+                             "that instead")
+        else:
+            self._assign(name, value)
+
+    def _store(self, name, value):
+        object.__setattr__(self, name, value)
+
+    def _assign(self, name, value):
+        old = self.__dict__[name]
+        self._store(name, value)
+        try:
+            self.__post_init__()
+        except InputError as e:
+            self._store(name, old)
+            message = str(e)
+            other = message.split(":", 1)[0].rpartition(".")[2]
+            if other != name:  # a field that depends on the one assigned (or a nested check)
+                message += (f" (checked on assigning {name}: assign {other} first, or both at "
+                            f"once with dataclasses.replace(obj, {name}=..., {other}=...))")
+            raise InputError(message) from None
+
+
+@functools.cache
+def _field_names(cls) -> frozenset:
+    return frozenset(f.name for f in fields(cls))
+
+
+class _Tracked(_Checked):
     """Assigning one of ``_tracked`` bumps the geometry version; lists become TrackedLists.
     Assigning one of ``_moves`` (a subset) is also logged as a move of this object."""
 
     _tracked: frozenset = frozenset()
     _moves: frozenset = frozenset()
 
-    def __setattr__(self, name, value):
+    def _store(self, name, value):
         if name in self._tracked:
             if type(value) is list:
                 value = TrackedList(value)
@@ -142,6 +208,13 @@ def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=Fals
 
 def _vec(name: str, value, n: int = 3, lo: float | None = None, hi: float = MAX_COORD_M
          ) -> tuple[float, ...]:
+    if type(value) in (tuple, list) and len(value) == n and all(
+            type(x) in (float, int) for x in value):
+        # The common case, plain numbers (a light moved every frame): 2 us rather than the
+        # 18 us of numpy's checks below, which also word the error.
+        t = tuple(map(float, value))
+        if all(math.isfinite(x) and abs(x) <= hi and (lo is None or x >= lo) for x in t):
+            return t
     try:
         a = np.asarray(value, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
@@ -168,14 +241,16 @@ def _number(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) ->
     bad |= lo is not None and (v <= lo if lo_open else v < lo)
     bad |= hi is not None and (v >= hi if hi_open else v > hi)
     if bad:
-        lb = "(" if lo_open else "["
-        hb = ")" if hi_open else "]"
-        raise InputError(f"{name}: expected a number in {lb}{lo}, {hi}{hb}, got {value!r}")
+        if hi is None and lo is not None:
+            want = f"{'>' if lo_open else '>='} {lo}"
+        else:
+            want = f"in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+        raise InputError(f"{name}: expected a number {want}, got {value!r}")
     return v
 
 
 @dataclass(eq=False)
-class Mesh:
+class Mesh(_Checked):
     """Indexed triangle mesh in object space.
 
     ``tangents`` holds the tangent in xyz and the bitangent handedness (+1 or -1) in w, as glTF and
@@ -189,6 +264,8 @@ class Mesh:
     indices: np.ndarray
     tangents: np.ndarray | None = None
     name: str = "mesh"
+
+    _frozen_fields = frozenset({"positions", "normals", "uvs", "indices", "tangents"})
 
     def __post_init__(self) -> None:
         n = self.name
@@ -257,7 +334,7 @@ class Filter(enum.Enum):
 
 
 @dataclass(eq=False)
-class Texture:
+class Texture(_Checked):
     """An image for the GPU: (H, W) or (H, W, C) uint8, C in 1..4, row 0 at the top (v = 1).
 
     Attributes:
@@ -280,6 +357,9 @@ class Texture:
     mag_filter: Filter = Filter.LINEAR
     min_filter: Filter = Filter.LINEAR
     mip_filter: Filter = Filter.LINEAR
+
+    _frozen_fields = frozenset({"data", "color_space", "wrap", "mipmaps", "anisotropy",
+                                "wrap_v", "mag_filter", "min_filter", "mip_filter"})
 
     def __post_init__(self) -> None:
         d = np.asarray(self.data)
@@ -526,7 +606,7 @@ def _light_up(d: np.ndarray) -> tuple[float, float, float]:
 
 
 @dataclass(eq=False, kw_only=True)
-class Light:
+class Light(_Checked):
     """What every light type has.
 
     Attributes:
@@ -548,15 +628,19 @@ class Light:
         self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
         self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
         self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
+        if not isinstance(self.casts_shadows, (bool, np.bool_)):
+            raise InputError(f"{n}.casts_shadows: expected True or False, got "
+                             f"{self.casts_shadows!r}")
         if not isinstance(self.shadow, ShadowSettings):
             raise InputError(
                 f"{n}.shadow: expected ShadowSettings, got {type(self.shadow).__name__}")
 
     def _direction(self, value) -> tuple[float, float, float]:
-        d = np.asarray(_vec(f"{self.name}.direction", value))
-        if np.linalg.norm(d) < 1e-9:
+        d = _vec(f"{self.name}.direction", value)
+        length = math.hypot(*d)
+        if length < 1e-9:
             raise InputError(f"{self.name}.direction: must not be the zero vector")
-        return tuple(float(x) for x in d / np.linalg.norm(d))
+        return tuple(x / length for x in d)
 
 
 @dataclass(eq=False, kw_only=True)
@@ -644,7 +728,7 @@ class DirectionalLight(Light):
 
 
 @dataclass(eq=False)
-class Camera:
+class Camera(_Checked):
     """Perspective camera.
 
     Attributes:
@@ -705,25 +789,39 @@ class Node(_Tracked):
     _moves = frozenset({"transform", "instances"})
 
     def __post_init__(self) -> None:
-        n = self.name
-        for attr, cls in (("mesh", Mesh), ("material", Material)):
-            v = getattr(self, attr)
-            if v is not None and not isinstance(v, cls):
-                hint = " (the transform is the third argument: transform=...)" if (
-                    attr == "material" and isinstance(v, np.ndarray)) else ""
-                raise InputError(f"{n}.{attr}: expected a sjena {cls.__name__} or None, got "
-                                 f"{type(v).__name__}{hint}")
-        if not isinstance(self.casts_shadows, (bool, np.bool_)):
-            raise InputError(f"{n}.casts_shadows: expected True or False, got "
-                             f"{self.casts_shadows!r}")
-        if not isinstance(self.children, list):
-            raise InputError(f"{n}.children: expected a list of Nodes, got "
-                             f"{type(self.children).__name__}")
-        self.transform = _transforms(f"{n}.transform", self.transform, stack=False)
-        if self.instances is not None:
-            self.instances = _transforms(f"{n}.instances", self.instances, stack=True)
+        for name in ("mesh", "material", "casts_shadows", "children", "transform", "instances"):
+            self._store(name, self._checked(name, getattr(self, name)))
         if self.mesh is not None and self.material is None:
-            self.material = Material()
+            self._store("material", Material())
+
+    def _assign(self, name, value):
+        # A node's fields are independent: check the one assigned (moving a node every frame
+        # pays for one 4x4 check, not for re-checking its instances).
+        self._store(name, self._checked(name, value))
+        if name == "mesh" and self.mesh is not None and self.material is None:
+            self._store("material", Material())
+
+    def _checked(self, name: str, value):
+        where = f"{self.name}.{name}"
+        if name in ("mesh", "material"):
+            cls = Mesh if name == "mesh" else Material
+            if value is not None and not isinstance(value, cls):
+                hint = " (the transform is the third argument: transform=...)" if (
+                    name == "material" and isinstance(value, np.ndarray)) else ""
+                raise InputError(f"{where}: expected a sjena {cls.__name__} or None, got "
+                                 f"{type(value).__name__}{hint}")
+        elif name == "casts_shadows":
+            if not isinstance(value, (bool, np.bool_)):
+                raise InputError(f"{where}: expected True or False, got {value!r}")
+        elif name == "children":
+            if not isinstance(value, list):
+                raise InputError(f"{where}: expected a list of Nodes, got "
+                                 f"{type(value).__name__}")
+        elif name == "transform":
+            return _transforms(where, value, stack=False)
+        elif name == "instances" and value is not None:
+            return _transforms(where, value, stack=True)
+        return value
 
     def add(self, child: Node) -> Node:
         self.children.append(child)
@@ -783,16 +881,30 @@ class DrawItem:
 def _transforms(name: str, value, stack: bool) -> np.ndarray:
     """A 4x4 matrix, or with ``stack`` a (K, 4, 4) array of them, float64, each finite, within
     MAX_COORD_M and invertible in its 3x3 part."""
-    a = np.asarray(value, dtype=np.float64)
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected {'a (K, 4, 4) array' if stack else 'a 4x4 matrix'} "
+                         f"of numbers, got {type(value).__name__}") from None
+    if not stack and a.shape == (4, 4):
+        # The common case, a node moved: a scalar determinant and one max, 5 us rather than
+        # the 22 us of the general checks below (which also word the error).
+        r = a[:3, :3].ravel().tolist()
+        det = (r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6])
+               + r[2] * (r[3] * r[7] - r[4] * r[6]))
+        if np.abs(a).max() <= MAX_COORD_M and abs(det) >= 1e-12:  # False for NaN too
+            return a
     if a.shape[-2:] != (4, 4) or a.ndim != (3 if stack else 2):
         raise InputError(f"{name}: expected {'a (K, 4, 4) array' if stack else 'a 4x4 matrix'}"
                          f", got shape {a.shape}")
     m = a if stack else a[None]
     which = " (matrix {}, {} such)" if stack else ""
-    for bad, what in ((~np.isfinite(m).all(axis=(1, 2)), "contains NaN or infinity"),
-                      (np.abs(m).max(axis=(1, 2), initial=0.0) > MAX_COORD_M,
-                       f"has entries beyond +-{MAX_COORD_M:g} (check the units)"),
-                      (np.abs(np.linalg.det(m[:, :3, :3])) < 1e-12, "is singular (zero scale?)")):
+    checks = ((lambda: ~np.isfinite(m).all(axis=(1, 2)), "contains NaN or infinity"),
+              (lambda: np.abs(m).max(axis=(1, 2), initial=0.0) > MAX_COORD_M,
+               f"has entries beyond +-{MAX_COORD_M:g} (check the units)"),
+              (lambda: np.abs(np.linalg.det(m[:, :3, :3])) < 1e-12, "is singular (zero scale?)"))
+    for test, what in checks:  # in turn: the determinant runs on finite matrices only
+        bad = test()
         if bad.any():
             k = np.flatnonzero(bad)
             raise InputError(f"{name}: {what}{which.format(k[0], len(k))}")
