@@ -2,7 +2,8 @@
 
 Units are metres and radians-free degrees where an angle is user-facing. Colours are linear RGB
 (lighting happens in linear space); textures say their own colour space. Every constructor
-validates its input and raises :class:`~sjena.errors.InputError` naming the field.
+validates its input and raises :class:`~sjena.errors.InputError` naming the field; so does
+every later assignment to a field (``_Checked``).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from . import transforms as tf
 # compare the whole graph every frame (Python work growing with the object count), every change
 # made through the API bumps one counter: assigning a Node field, or adding/removing nodes. A
 # renderer resyncs only when the counter moved. Numpy arrays edited in place are not seen: assign
-# a new array, or call Scene.touch(). Meshes and textures are treated as immutable once drawn.
+# a new array, or call Scene.touch(). Meshes and textures cannot be changed once built.
 #
 # The commonest change, a node moved (its ``transform`` or ``instances`` assigned), is also
 # written to a move log: (the version it made, a weak reference to the node). A renderer that
