@@ -240,3 +240,22 @@ def test_meshes_and_textures_cannot_be_changed_once_built():
         tex.wrap = "clamp"
     mesh.name, tex.name = "renamed", "renamed"  # names are only labels
     assert (mesh.name, tex.name) == ("renamed", "renamed")
+
+
+@pytest.mark.parametrize(("size", "message"), [
+    ((0, 10), "size: expected 1..16384 per side, got 0x10"),
+    ((-5, 5), "size: expected 1..16384 per side, got -5x5"),
+    ((100000, 8), "size: expected 1..16384 per side, got 100000x8"),
+    ((10.5, 10), r"size: expected \(width, height\) integers, got \(10.5, 10\)"),
+    ("640x480", r"size: expected \(width, height\) integers, got '640x480'"),
+    ((8,), r"size: expected \(width, height\) integers, got \(8,\)"),
+    (None, r"size: expected \(width, height\) integers, got None"),
+    ((True, 8), r"size: expected \(width, height\) integers, got \(True, 8\)"),
+])
+def test_image_sizes_are_checked(renderer, size, message):
+    with pytest.raises(InputError, match="^" + message):
+        renderer.render(_scene(), size)
+
+
+def test_numpy_integer_sizes_are_taken(renderer):
+    assert renderer.render(_scene(), (np.int64(8), np.int32(6))).shape == (6, 8, 3)

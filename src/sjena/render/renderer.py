@@ -203,7 +203,7 @@ class FrameStats:
 def _check_size(size) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in size)
-        if (w, h) != tuple(size):
+        if (w, h) != tuple(size) or any(isinstance(v, (bool, np.bool_)) for v in size):
             raise ValueError
     except (TypeError, ValueError):
         raise InputError(f"size: expected (width, height) integers, got {size!r}") from None
