@@ -11,12 +11,13 @@ from __future__ import annotations
 import collections
 import enum
 import functools
-import math
 import weakref
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..checks import MAX_COORD_M, integer, number, vector
+from ..checks import direction as _direction
 from ..enums import parse_enum
 from ..errors import InputError
 from ..render.shadow_mapping import CascadeSettings, ShadowSettings
@@ -172,11 +173,6 @@ class _Tracked(_Checked):
         object.__setattr__(self, name, value)
 
 
-#: Largest coordinate, metres, that positions, translations and transform entries may have.
-#: Beyond it float32 (what the GPU stores) spaces values 64 m apart or more, and products in
-#: the light and camera fits overflow float64 long before 1e308: a scene that large is a unit
-#: mistake, and an error here names the field instead of a NaN surfacing three steps later.
-MAX_COORD_M = 1e9
 #: Largest camera or light coordinate, metres: a camera framing the largest scene stands a few
 #: of its extents away (scenefile.framing_camera: about 6), a light perhaps farther.
 MAX_VIEW_M = 100 * MAX_COORD_M
@@ -205,49 +201,6 @@ def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=Fals
         raise InputError(f"{name}: values must lie within +-{bound:g}, got "
                          f"{np.abs(a).max():g} (metres: check the units)")
     return a
-
-
-def _vec(name: str, value, n: int = 3, lo: float | None = None, hi: float = MAX_COORD_M
-         ) -> tuple[float, ...]:
-    if type(value) in (tuple, list) and len(value) == n and all(
-            type(x) in (float, int) for x in value):
-        # The common case, plain numbers (a light moved every frame): 2 us rather than the
-        # 18 us of numpy's checks below, which also word the error.
-        t = tuple(map(float, value))
-        if all(math.isfinite(x) and abs(x) <= hi and (lo is None or x >= lo) for x in t):
-            return t
-    try:
-        a = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected {n} numbers, got {value!r}") from None
-    if a.size == 1 and n > 1:
-        a = np.repeat(a, n)
-    if a.size != n:
-        raise InputError(f"{name}: expected {n} numbers, got {a.size}")
-    if not np.isfinite(a).all():
-        raise InputError(f"{name}: contains NaN or infinity")
-    if lo is not None and (a < lo).any():
-        raise InputError(f"{name}: expected values >= {lo}, got {tuple(float(x) for x in a)}")
-    if (np.abs(a) > hi).any():
-        raise InputError(f"{name}: expected values within +-{hi:g}, got "
-                         f"{tuple(float(x) for x in a)}")
-    return tuple(float(x) for x in a)
-
-
-def _number(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise InputError(f"{name}: expected a number, got {value!r}")
-    v = float(value)
-    bad = not math.isfinite(v)
-    bad |= lo is not None and (v <= lo if lo_open else v < lo)
-    bad |= hi is not None and (v >= hi if hi_open else v > hi)
-    if bad:
-        if hi is None and lo is not None:
-            want = f"{'>' if lo_open else '>='} {lo}"
-        else:
-            want = f"in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
-        raise InputError(f"{name}: expected a number {want}, got {value!r}")
-    return v
 
 
 @dataclass(eq=False)
@@ -379,7 +332,7 @@ class Texture(_Checked):
                                                                        f"{n}.wrap_v")
         for attr in ("mag_filter", "min_filter", "mip_filter"):
             setattr(self, attr, parse_enum(Filter, getattr(self, attr), f"{n}.{attr}"))
-        self.anisotropy = _number(f"{self.name}.anisotropy", self.anisotropy, 1.0, 16.0)
+        self.anisotropy = number(f"{self.name}.anisotropy", self.anisotropy, 1.0, 16.0)
 
     @property
     def size(self) -> tuple[int, int]:
@@ -405,13 +358,6 @@ class NormalMapEncoding(enum.Enum):
 
     XYZ = "xyz"  #: red, green, blue = x, y, z
     XY = "xy"  #: red, green = x, y; z = sqrt(1 - x^2 - y^2) (two-channel maps, BC5 / 3Dc)
-
-
-def _int_in(name: str, value, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
-            lo <= value <= hi):
-        raise InputError(f"{name}: expected an integer in [{lo}, {hi}], got {value!r}")
-    return int(value)
 
 
 def _uv_transform(name: str, value) -> np.ndarray | None:
@@ -469,7 +415,7 @@ class Parallax:
     shadow_softness: float = 0.05
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "depth", _number("parallax.depth", self.depth, 0.0, 1.0,
+        object.__setattr__(self, "depth", number("parallax.depth", self.depth, 0.0, 1.0,
                                                   lo_open=True))
         if self.height_map is not None and not isinstance(self.height_map, Texture):
             raise InputError(f"parallax.height_map: expected a Texture, got "
@@ -477,10 +423,10 @@ class Parallax:
         if self.height_map is not None and self.height_map.color_space is not ColorSpace.LINEAR:
             raise InputError("parallax.height_map: heights are data, not colours; give the "
                              "Texture color_space='linear'")
-        lo = _int_in("parallax.min_steps", self.min_steps, 1, 256)
-        _int_in("parallax.max_steps", self.max_steps, lo, 256)
-        _int_in("parallax.shadow_steps", self.shadow_steps, 1, 256)
-        object.__setattr__(self, "shadow_softness", _number(
+        lo = integer("parallax.min_steps", self.min_steps, 1, 256)
+        integer("parallax.max_steps", self.max_steps, lo, 256)
+        integer("parallax.shadow_steps", self.shadow_steps, 1, 256)
+        object.__setattr__(self, "shadow_softness", number(
             "parallax.shadow_softness", self.shadow_softness, 0.0, 1.0, lo_open=True))
         if not isinstance(self.self_shadow, bool):
             raise InputError(f"parallax.self_shadow: expected true or false, got "
@@ -543,15 +489,15 @@ class Material(_Tracked):
 
     def __post_init__(self) -> None:
         n = self.name
-        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
-        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
-        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
-        self.shininess = _number(f"{n}.shininess", self.shininess, 0.0, 1e4, lo_open=True)
-        self.normal_map_strength = _number(f"{n}.normal_map_strength", self.normal_map_strength,
+        self.ambient = vector(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
+        self.diffuse = vector(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
+        self.specular = vector(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
+        self.shininess = number(f"{n}.shininess", self.shininess, 0.0, 1e4, lo_open=True)
+        self.normal_map_strength = number(f"{n}.normal_map_strength", self.normal_map_strength,
                                            0.0, 4.0)
         self.normal_map_convention = parse_enum(NormalMapConvention, self.normal_map_convention,
                                                 f"{n}.normal_map_convention")
-        self.uv_scale = _vec(f"{n}.uv_scale", self.uv_scale, 2, 1e-6)
+        self.uv_scale = vector(f"{n}.uv_scale", self.uv_scale, 2, 1e-6)
         for attr in ("color_map", "normal_map"):
             t = getattr(self, attr)
             if t is not None and not isinstance(t, Texture):
@@ -626,22 +572,15 @@ class Light(_Checked):
 
     def __post_init__(self) -> None:
         n = self.name
-        self.ambient = _vec(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
-        self.diffuse = _vec(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
-        self.specular = _vec(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
+        self.ambient = vector(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
+        self.diffuse = vector(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
+        self.specular = vector(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
         if not isinstance(self.casts_shadows, (bool, np.bool_)):
             raise InputError(f"{n}.casts_shadows: expected True or False, got "
                              f"{self.casts_shadows!r}")
         if not isinstance(self.shadow, ShadowSettings):
             raise InputError(
                 f"{n}.shadow: expected ShadowSettings, got {type(self.shadow).__name__}")
-
-    def _direction(self, value) -> tuple[float, float, float]:
-        d = _vec(f"{self.name}.direction", value)
-        length = math.hypot(*d)
-        if length < 1e-9:
-            raise InputError(f"{self.name}.direction: must not be the zero vector")
-        return tuple(x / length for x in d)
 
 
 @dataclass(eq=False, kw_only=True)
@@ -666,13 +605,13 @@ class SpotLight(Light):
     def __post_init__(self) -> None:
         super().__post_init__()
         n = self.name
-        self.position = _vec(f"{n}.position", self.position, hi=MAX_VIEW_M)
-        self.direction = self._direction(self.direction)
-        self.outer_cone_deg = _number(f"{n}.outer_cone_deg", self.outer_cone_deg, 0.0, 89.0,
+        self.position = vector(f"{n}.position", self.position, hi=MAX_VIEW_M)
+        self.direction = _direction(f"{self.name}.direction", self.direction)
+        self.outer_cone_deg = number(f"{n}.outer_cone_deg", self.outer_cone_deg, 0.0, 89.0,
                                       lo_open=True)
-        self.inner_cone_deg = _number(f"{n}.inner_cone_deg", self.inner_cone_deg, 0.0,
+        self.inner_cone_deg = number(f"{n}.inner_cone_deg", self.inner_cone_deg, 0.0,
                                       self.outer_cone_deg)
-        self.radius_m = _number(f"{n}.radius_m", self.radius_m, 0.0, 100.0)
+        self.radius_m = number(f"{n}.radius_m", self.radius_m, 0.0, 100.0)
 
     @classmethod
     def aimed(cls, position, target, **kw) -> SpotLight:
@@ -699,8 +638,8 @@ class PointLight(Light):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self.position = _vec(f"{self.name}.position", self.position, hi=MAX_VIEW_M)
-        self.radius_m = _number(f"{self.name}.radius_m", self.radius_m, 0.0, 100.0)
+        self.position = vector(f"{self.name}.position", self.position, hi=MAX_VIEW_M)
+        self.radius_m = number(f"{self.name}.radius_m", self.radius_m, 0.0, 100.0)
 
 
 @dataclass(eq=False, kw_only=True)
@@ -720,8 +659,8 @@ class DirectionalLight(Light):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self.direction = self._direction(self.direction)
-        self.angular_radius_deg = _number(f"{self.name}.angular_radius_deg",
+        self.direction = _direction(f"{self.name}.direction", self.direction)
+        self.angular_radius_deg = number(f"{self.name}.angular_radius_deg",
                                           self.angular_radius_deg, 0.0, 10.0)
         if not isinstance(self.cascades, CascadeSettings):
             raise InputError(f"{self.name}.cascades: expected CascadeSettings, got "
@@ -746,16 +685,16 @@ class Camera(_Checked):
     far: float = 100.0
 
     def __post_init__(self) -> None:
-        self.eye = _vec("camera.eye", self.eye, hi=MAX_VIEW_M)
-        self.target = _vec("camera.target", self.target, hi=MAX_VIEW_M)
-        self.up = _vec("camera.up", self.up)
+        self.eye = vector("camera.eye", self.eye, hi=MAX_VIEW_M)
+        self.target = vector("camera.target", self.target, hi=MAX_VIEW_M)
+        self.up = vector("camera.up", self.up)
         if np.linalg.norm(self.up) < 1e-9:
             raise InputError("camera.up: must not be the zero vector (usually [0, 1, 0])")
         if np.linalg.norm(np.subtract(self.target, self.eye)) < 1e-9:
             raise InputError("camera.target: must differ from camera.eye")
-        self.fov_y_deg = _number("camera.fov_y_deg", self.fov_y_deg, 0.0, 180.0, True, True)
-        self.near = _number("camera.near", self.near, 0.0, None, lo_open=True)
-        self.far = _number("camera.far", self.far, self.near, None, lo_open=True)
+        self.fov_y_deg = number("camera.fov_y_deg", self.fov_y_deg, 0.0, 180.0, True, True)
+        self.near = number("camera.near", self.near, 0.0, None, lo_open=True)
+        self.far = number("camera.far", self.far, self.near, None, lo_open=True)
 
     def view_from_world(self) -> np.ndarray:
         return tf.look_at(self.eye, self.target, self.up)
@@ -938,7 +877,7 @@ class Scene(_Tracked):
     _tracked = frozenset({"nodes"})
 
     def __post_init__(self) -> None:
-        self.background = _vec("scene.background", self.background, 3, 0.0, MAX_COLOR)
+        self.background = vector("scene.background", self.background, 3, 0.0, MAX_COLOR)
 
     def add(self, node: Node) -> Node:
         self.nodes.append(node)
