@@ -14,8 +14,15 @@ import math
 
 import numpy as np
 
+from ..checks import integer
 from ..errors import InputError
 from ..scene.model import MAX_COORD_M, Mesh
+
+#: Most vertices one primitive may have. Each count is bounded on its own, but their product is
+#: not: plane(subdivisions=(16384, 16384)) would be 268 M vertices, tens of GB of float64
+#: attributes and indices, and the process would be killed for memory instead of told why.
+#: 16.8 M vertices (a 4095 x 4095 plane) is still far beyond what a scene needs.
+MAX_VERTICES = 1 << 24
 
 
 def _positive(name: str, value) -> float:
@@ -29,9 +36,9 @@ def _positive(name: str, value) -> float:
 
 
 def _pair(name: str, value, kind=float) -> tuple:
-    if np.ndim(value) == 0:
-        value = (value, value)
     try:
+        if np.ndim(value) == 0:
+            value = (value, value)
         a, b = value
     except (TypeError, ValueError):
         raise InputError(f"{name}: expected one or two numbers, got {value!r}") from None
@@ -41,12 +48,14 @@ def _pair(name: str, value, kind=float) -> tuple:
 
 
 def _count(name: str, value, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise InputError(f"{name}: expected an integer, got {value!r}")
-    if value < lo or value > 1 << 14:
-        # The upper bound keeps the vertex count (and uint32 indices) far from overflow.
-        raise InputError(f"{name}: expected an integer in [{lo}, {1 << 14}], got {value}")
-    return int(value)
+    # The upper bound keeps each count sane; _vertex_limit bounds their product.
+    return integer(name, value, lo, 1 << 14)
+
+
+def _vertex_limit(names: str, counts: tuple[int, int], vertices: int) -> None:
+    if vertices > MAX_VERTICES:
+        raise InputError(f"{names}: {counts[0]}x{counts[1]} = {vertices:,} vertices; at most "
+                         f"{MAX_VERTICES:,} (use fewer)")
 
 
 def _grid_indices(cols: int, rows: int) -> np.ndarray:
@@ -104,6 +113,7 @@ def plane(size=(1.0, 1.0), subdivisions=(1, 1), uv_repeat=(1.0, 1.0), name: str 
     """
     sx, sz = _pair("size", size)
     nx, nz = _pair("subdivisions", subdivisions, int)
+    _vertex_limit("subdivisions", (nx, nz), (nx + 1) * (nz + 1))
     ru, rv = _pair("uv_repeat", uv_repeat)
     s, t = np.meshgrid(np.linspace(0.0, 1.0, nx + 1), np.linspace(0.0, 1.0, nz + 1))
     s, t = s.reshape(-1), t.reshape(-1)
@@ -134,6 +144,7 @@ def uv_sphere(radius: float = 1.0, segments: int = 64, rings: int = 32,
     r = _positive("radius", radius)
     seg = _count("segments", segments, 3)
     rings = _count("rings", rings, 2)
+    _vertex_limit("segments, rings", (seg, rings), (rings - 1) * (seg + 1) + 2 * seg)
 
     def vertices(u, v):
         phi, theta = 2.0 * np.pi * u, np.pi * (1.0 - v)
@@ -182,6 +193,7 @@ def torus(major_radius: float = 1.0, minor_radius: float = 0.25, segments: int =
         raise InputError(f"minor_radius: must be < major_radius ({big}), got {small}")
     seg = _count("segments", segments, 3)
     sides = _count("sides", sides, 3)
+    _vertex_limit("segments, sides", (seg, sides), (seg + 1) * (sides + 1))
     u, v = np.meshgrid(np.arange(seg + 1) / seg, np.arange(sides + 1) / sides)
     u, v = u.reshape(-1), v.reshape(-1)
     phi, psi = 2.0 * np.pi * u, 2.0 * np.pi * v

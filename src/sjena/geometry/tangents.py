@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checks import MAX_COORD_M, array, boolean
 from ..errors import InputError
 
 # A uv triangle counts as degenerate when |det| is this small relative to the products it is the
@@ -34,14 +35,15 @@ def _validate(positions, normals, uvs, indices):
     """Return float64 copies of the vertex arrays, unit normals, and the indices as (M, 3) int64."""
 
     def floats(name, value, width):
-        try:
-            a = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError) as e:
-            raise InputError(f"{name}: expected a numeric array, got {type(value).__name__}") from e
-        if a.ndim != 2 or a.shape[1] != width:
-            raise InputError(f"{name}: expected shape (N, {width}), got {a.shape}")
-        if not np.isfinite(a).all():
-            raise InputError(f"{name}: contains NaN or infinity")
+        # Numbers only: a bool array (a mask passed by mistake) or strings of digits are no
+        # coordinates.
+        a = np.asarray(array(name, value, (None, width), nonempty=False), dtype=np.float64)
+        # The vertex arrays come back as float32 (split_mirrored_vertices), which holds at most
+        # 3.4e38, and squared lengths of 1e155 already overflow float64; the bound positions
+        # have everywhere in sjena is ample for normals and uvs too.
+        if a.size and np.abs(a).max() > MAX_COORD_M:
+            raise InputError(f"{name}: values must lie within +-{MAX_COORD_M:g}, got "
+                             f"{np.abs(a).max():g}")
         return a
 
     p = floats("positions", positions, 3)
@@ -179,7 +181,8 @@ def generate_tangents(positions, normals, uvs, indices) -> np.ndarray:
         indices: (M, 3) integer vertex indices of counter-clockwise triangles.
 
     Raises:
-        InputError: wrong shape or dtype, NaN or infinity, zero normal, index out of range.
+        InputError: wrong shape or dtype (bools are not numbers), NaN or infinity, values
+            beyond +-1e9, zero normal, index out of range.
     """
     p, n, uv, idx = _validate(positions, normals, uvs, indices)
     count = len(p)
@@ -240,8 +243,9 @@ def split_mirrored_vertices(positions, normals, uvs, indices, *, return_source: 
         vertex each output vertex copies, to carry other per-vertex attributes along.
 
     Raises:
-        InputError: as :func:`generate_tangents`.
+        InputError: as :func:`generate_tangents`; ``return_source`` not True or False.
     """
+    return_source = boolean("return_source", return_source)
     p, n, uv, idx = _validate(positions, normals, uvs, indices)
     count = len(p)
     # The returned arrays keep the caller's normals as given (not the normalised copy).

@@ -17,6 +17,7 @@ Nyquist-frequency (checkerboard) part, which central differences cannot see.
 from __future__ import annotations
 
 import io
+import numbers
 import warnings
 from pathlib import Path
 
@@ -24,9 +25,15 @@ import numpy as np
 import png
 from PIL import Image, UnidentifiedImageError
 
+from ..checks import array
 from ..errors import InputError
 from ..scene.model import MAX_TEXTURE_SIDE, NormalMapConvention
-from .procedural import decode_normals, encode_normals, normal_map_from_height_float
+from .procedural import (
+    _normal_field,
+    decode_normals,
+    encode_normals,
+    normal_map_from_height_float,
+)
 
 #: Normals closer than this to the tangent plane (z) have their slope taken at this z, so that a
 #: damaged texel cannot produce an unbounded gradient.
@@ -85,8 +92,34 @@ def read_image(path: str | Path, what: str) -> np.ndarray:
     return a[..., None] if a.ndim == 2 else a
 
 
+def _image(name: str, img) -> np.ndarray:
+    """An (H, W, C) uint8 or uint16 image as :func:`read_image` returns it; (H, W) is grey."""
+    a = array(name, img, (None, None) if getattr(img, "ndim", 3) == 2 else (None, None, None),
+              kinds="u")
+    if a.dtype not in (np.uint8, np.uint16):
+        # Other dtypes have no agreed white (255 is not the top of a uint32 or a float image).
+        raise InputError(f"{name}: expected uint8 or uint16 pixels, got {a.dtype}")
+    a = a[..., None] if a.ndim == 2 else a
+    if a.shape[2] > 4:
+        raise InputError(f"{name}: expected 1 to 4 channels, got {a.shape[2]}")
+    return a
+
+
+def _unit_height(name: str, value, shape: tuple | None = None) -> np.ndarray:
+    """Heights in [0, 1] (what a PNG can store without clipping), of the given (H, W) shape."""
+    h = array(name, value, shape or (None, None), kinds="fiu")
+    lo, hi = h.min(), h.max()
+    if lo < 0 or hi > 1:
+        raise InputError(f"{name}: expected heights in [0, 1], got [{lo:g}, {hi:g}]")
+    return h
+
+
 def height_from_image(img: np.ndarray) -> np.ndarray:
-    """Heights in [0, 1] from a grey (or colour: its Rec. 601 luma) image, float64 (H, W)."""
+    """Heights in [0, 1] from a grey (or colour: its Rec. 601 luma) image, float64 (H, W).
+
+    ``img`` is (H, W, C) uint8 or uint16 with C = 1 to 4, as :func:`read_image` gives, or (H, W)
+    grey."""
+    img = _image("img", img)
     if img.dtype == np.uint16:
         return img[..., 0].astype(np.float64) / 65535.0
     c = img[..., :3].astype(np.float64) / 255.0
@@ -97,14 +130,14 @@ def height_from_image(img: np.ndarray) -> np.ndarray:
 
 def normals_from_height(height: np.ndarray, strength: float) -> np.ndarray:
     """Unit tangent-space normals (H, W, 3) of ``height`` with a relief of ``strength`` texels."""
-    h = np.asarray(height, dtype=np.float64)
-    if h.ndim != 2 or min(h.shape) < 2:
+    h = np.asarray(array("height", height, (None, None)), dtype=np.float64)
+    if min(h.shape) < 2:
         raise InputError(f"height: expected an image of at least 2 x 2 texels, got {h.shape}")
-    s = float(strength)
-    if not 0 <= s <= MAX_STRENGTH_TEXELS:  # (False for NaN)
+    if (isinstance(strength, (bool, np.bool_)) or not isinstance(strength, numbers.Real)
+            or not 0 <= strength <= MAX_STRENGTH_TEXELS):  # (False for NaN)
         raise InputError(f"strength: expected a number in [0, {MAX_STRENGTH_TEXELS:g}] (texels), "
                          f"got {strength!r}")
-    return normal_map_from_height_float(h, depth=s / h.shape[1], wrap=True)
+    return normal_map_from_height_float(h, depth=float(strength) / h.shape[1], wrap=True)
 
 
 def height_from_normals(normals_ts: np.ndarray) -> tuple[np.ndarray, float]:
@@ -112,8 +145,10 @@ def height_from_normals(normals_ts: np.ndarray) -> tuple[np.ndarray, float]:
 
     Returns ``(height, relief)``: height in [0, 1] (lowest texel 0, highest 1) and the relief of
     1 above 0 in texels, so that ``normals_from_height(height, relief)`` gives the normals back.
+    Non-unit normals are normalised first.
     """
-    n = np.asarray(normals_ts, dtype=np.float64)
+    # encode_normals' checks: a non-empty (H, W, 3) field of finite, non-zero vectors.
+    n = _normal_field("normals_ts", normals_ts)
     rows, cols = n.shape[:2]
     z = np.maximum(n[..., 2], MIN_NORMAL_Z)
     # With H the height in texels of relief and central differences along columns (+u, right)
@@ -139,6 +174,8 @@ def height_from_normals(normals_ts: np.ndarray) -> tuple[np.ndarray, float]:
 
 def normals_from_image(img: np.ndarray, convention: str | NormalMapConvention, path: str
                        ) -> np.ndarray:
+    """Unit tangent-space normals (H, W, 3) of an image from :func:`read_image` of ``path``."""
+    img = _image(str(path), img)
     if img.dtype != np.uint8 or img.shape[2] < 3:
         raise InputError(f"{path}: expected an 8-bit RGB normal map, got "
                          f"{img.shape[2]} channel(s) of {img.dtype}")
@@ -150,7 +187,7 @@ def encode_normal_png(normals: np.ndarray, convention: str, height: np.ndarray |
     """PNG bytes of an 8-bit normal map, RGB, or RGBA with ``height`` (in [0, 1]) as alpha."""
     rgb = encode_normals(normals, convention)
     if height is not None:
-        alpha = np.clip(np.rint(height * 255.0), 0, 255).astype(np.uint8)
+        alpha = np.rint(_unit_height("height", height, rgb.shape[:2]) * 255.0).astype(np.uint8)
         rgb = np.concatenate([rgb, alpha[..., None]], axis=-1)
     buf = io.BytesIO()
     Image.fromarray(rgb).save(buf, format="PNG")
@@ -158,8 +195,8 @@ def encode_normal_png(normals: np.ndarray, convention: str, height: np.ndarray |
 
 
 def encode_height_png(height: np.ndarray) -> bytes:
-    """PNG bytes of a 16-bit greyscale height map (65535 = 1)."""
-    q = np.clip(np.rint(height * 65535.0), 0, 65535).astype(np.uint16)
+    """PNG bytes of a 16-bit greyscale height map (65535 = 1) of (H, W) heights in [0, 1]."""
+    q = np.rint(_unit_height("height", height) * 65535.0).astype(np.uint16)
     buf = io.BytesIO()
     png.Writer(q.shape[1], q.shape[0], greyscale=True, bitdepth=16).write(buf, q)
     return buf.getvalue()

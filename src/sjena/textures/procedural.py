@@ -22,6 +22,7 @@ import numbers
 
 import numpy as np
 
+from ..checks import array, boolean, direction, integer, number
 from ..enums import parse_enum
 from ..errors import InputError
 from ..scene.model import MAX_TEXTURE_SIDE, ColorSpace, NormalMapConvention, Texture
@@ -47,22 +48,7 @@ __all__ = [
 def _int(name: str, value, lo: int, hi: int | None = MAX_TEXTURE_SIDE) -> int:
     """An integer in [lo, hi]; sizes and counts default to at most a texture's largest side, so
     that a typo cannot ask numpy for a 100000 x 100000 array."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise InputError(f"{name}: expected an integer, got {value!r}")
-    if value < lo or (hi is not None and value > hi):
-        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-        raise InputError(f"{name}: expected an integer {rng}, got {value!r}")
-    return int(value)
-
-
-def _float(name: str, value, lo: float, hi: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(f"{name}: expected a number, got {value!r}")
-    v = float(value)
-    if not np.isfinite(v) or v < lo or (hi is not None and v > hi):
-        rng = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
-        raise InputError(f"{name}: expected a number in {rng}, got {value!r}")
-    return v
+    return integer(name, value, lo, hi)
 
 
 def _convention(value) -> NormalMapConvention:
@@ -70,28 +56,29 @@ def _convention(value) -> NormalMapConvention:
 
 
 def _rgb(name: str, value) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected 3 integers in [0, 255], got {value!r}") from None
-    if a.size != 3 or not np.isfinite(a).all() or (a < 0).any() or (a > 255).any():
-        raise InputError(f"{name}: expected 3 integers in [0, 255], got {value!r}")
-    return np.rint(a).astype(np.uint8)
+    """3 sRGB 8-bit levels. Whole numbers only: (0.5, 0.5, 0.5) is a [0, 1] colour, which
+    rounding would turn into black, and True is no level at all."""
+    # Element by element: np.asarray((True, 0, 1)) would make the bool an integer.
+    items = list(value.reshape(-1)) if isinstance(value, np.ndarray) else (
+        list(value) if isinstance(value, (tuple, list)) else [])
+    if len(items) != 3 or not all(
+            isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+            and 0 <= x <= 255 and float(x).is_integer() for x in items):
+        raise InputError(f"{name}: expected 3 integers in [0, 255] (8-bit sRGB; scale a [0, 1] "
+                         f"colour by 255), got {value!r}")
+    return np.array(items, dtype=np.uint8)
 
 
 def _normal_field(name: str, value) -> np.ndarray:
-    try:
-        n = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a numeric (H, W, 3) array") from None
-    if n.ndim != 3 or n.shape[2] != 3 or n.shape[0] < 1 or n.shape[1] < 1:
-        raise InputError(f"{name}: expected shape (H, W, 3), got {n.shape}")
-    if not np.isfinite(n).all():
-        raise InputError(f"{name}: contains NaN or infinity")
-    length = np.linalg.norm(n, axis=2, keepdims=True)
-    if (length < 1e-12).any():
+    """Unit normals of a non-empty (H, W, 3) field of finite numbers, float64."""
+    n = np.asarray(array(name, value, (None, None, 3)), dtype=np.float64)
+    largest = np.abs(n).max(axis=2, keepdims=True)
+    if (largest < 1e-12).any():
         raise InputError(f"{name}: contains zero-length normals")
-    return n / length
+    # Scaled by the largest component first: squaring components beyond 1e154 would overflow
+    # the length to infinity and turn the normal into 0.
+    n = n / largest
+    return n / np.linalg.norm(n, axis=2, keepdims=True)
 
 
 # --------------------------------------------------------------------------------------------
@@ -144,7 +131,7 @@ def _brick_layout(size: int, rows: int, cols: int, mortar: float):
         # tiled wall would show a stack-bond stripe.
         raise InputError(f"rows: running bond tiles only with an even number of rows, got {rows}")
     brick_w, brick_h = 1.0 / cols, 1.0 / rows
-    mortar = _float("mortar", mortar, 0.0)
+    mortar = number("mortar", mortar, 0.0)
     if mortar >= min(brick_w, brick_h):
         raise InputError(f"mortar: {mortar} leaves no brick (bricks are {brick_w:g} x "
                          f"{brick_h:g} texture widths)")
@@ -188,7 +175,7 @@ def brick_height(size: int = 512, rows: int = 8, cols: int = 4, mortar: float = 
     """
     size = _int("size", size, 8)
     seed = _int("seed", seed, 0, None)
-    bevel = _float("bevel", bevel, 0.0)
+    bevel = number("bevel", bevel, 0.0)
     dist, brick_id = _brick_layout(size, rows, cols, mortar)
     half_mortar = 0.5 * mortar
     if half_mortar + bevel >= 0.5 * min(1.0 / rows, 1.0 / cols):
@@ -261,32 +248,37 @@ def normal_map_from_height_float(height, depth: float = 0.02, wrap: bool = True)
     (``x < 0``), and a height rising toward the top row tilts it toward ``-v`` (``y < 0``).
 
     Args:
-        height: ``(H, W)`` finite real array, any range (H, W >= 2).
+        height: ``(H, W)`` finite real (not bool) array, any range (H, W >= 2).
         depth: relief of height 1, texture widths, >= 0.
-        wrap: whether the texture repeats.
+        wrap: whether the texture repeats, True or False.
 
     Returns:
         ``(H, W, 3)`` float32 unit vectors ``(x along +u, y along +v, z out)``.
     """
-    try:
-        h = np.asarray(height, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError("height: expected a numeric (H, W) array") from None
-    if h.ndim != 2 or h.shape[0] < 2 or h.shape[1] < 2:
+    # A bool mask or digit strings are no heights (numpy would read them as 0/1 and numbers).
+    h = np.asarray(array("height", height, (None, None)), dtype=np.float64)
+    if h.shape[0] < 2 or h.shape[1] < 2:
         raise InputError(f"height: expected shape (H, W) with H, W >= 2, got {h.shape}")
-    if not np.isfinite(h).all():
-        raise InputError("height: contains NaN or infinity")
-    depth = _float("depth", depth, 0.0)
+    depth = number("depth", depth, 0.0)
+    wrap = boolean("wrap", wrap)
     rows, cols = h.shape
-    if wrap:
-        d_col = 0.5 * (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1))
-        d_row = 0.5 * (np.roll(h, -1, axis=0) - np.roll(h, 1, axis=0))
-    else:
-        # np.gradient: central differences inside, first-order one-sided at the edges.
-        d_row, d_col = np.gradient(h)
-    dh_du = d_col * cols
-    dh_dv = -d_row * rows  # row index grows downward, v grows upward
-    n = np.stack([-depth * dh_du, -depth * dh_dv, np.ones_like(h)], axis=-1)
+    # Finite but huge heights or depths overflow the slopes to infinity; that is caught below.
+    with np.errstate(over="ignore", invalid="ignore"):
+        if wrap:
+            d_col = 0.5 * (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1))
+            d_row = 0.5 * (np.roll(h, -1, axis=0) - np.roll(h, 1, axis=0))
+        else:
+            # np.gradient: central differences inside, first-order one-sided at the edges.
+            d_row, d_col = np.gradient(h)
+        dh_du = d_col * cols
+        dh_dv = -d_row * rows  # row index grows downward, v grows upward
+        n = np.stack([-depth * dh_du, -depth * dh_dv, np.ones_like(h)], axis=-1)
+        # Divided by the largest component (>= 1, as z is 1) before taking the length, which
+        # would overflow for slopes beyond 1e154 and turn the normal into zero.
+        n /= np.abs(n).max(axis=-1, keepdims=True)
+    if not np.isfinite(n).all():
+        raise InputError(f"height: slopes overflow float64 (heights up to {np.abs(h).max():g}, "
+                         f"depth {depth:g}); rescale the heights or lower depth")
     n /= np.linalg.norm(n, axis=-1, keepdims=True)
     return n.astype(np.float32)
 
@@ -324,6 +316,9 @@ def decode_normals(rgb, convention="gl") -> np.ndarray:
         raise InputError(f"rgb: expected uint8 pixels, got {c.dtype}")
     if c.ndim != 3 or c.shape[2] < 3:
         raise InputError(f"rgb: expected shape (H, W, 3), got {c.shape}")
+    if c.size == 0:
+        # As encode_normals: an empty map is a mistake upstream, not a result.
+        raise InputError(f"rgb: is empty (shape {c.shape})")
     n = c[..., :3].astype(np.float64) * (2.0 / 255.0) - 1.0
     if _convention(convention) is NormalMapConvention.DX:
         n[..., 1] = -n[..., 1]
@@ -359,13 +354,13 @@ def constant_normal_map(normal_ts, size: int = 4) -> Texture:
         size: texels per side, >= 1.
     """
     size = _int("size", size, 1)
-    try:
-        n = np.asarray(normal_ts, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"normal_ts: expected 3 numbers, got {normal_ts!r}") from None
-    if n.size != 3:
-        raise InputError(f"normal_ts: expected 3 numbers, got {n.size}")
-    field = np.broadcast_to(n, (size, size, 3))
+    if isinstance(normal_ts, np.ndarray) and normal_ts.dtype.kind == "b":
+        # direction() refuses bools in a tuple or list; a bool array is the same mistake.
+        raise InputError(f"normal_ts: expected 3 numbers, got {normal_ts!r}")
+    # Checked here, so that a zero or NaN vector is reported as normal_ts, not as
+    # encode_normals' normals_ts.
+    n = direction("normal_ts", normal_ts)
+    field = np.broadcast_to(np.array(n), (size, size, 3))
     return Texture(encode_normals(field, NormalMapConvention.GL), color_space=ColorSpace.LINEAR,
                    name="constant_normal")
 
@@ -387,7 +382,8 @@ def checker(size: int = 256, squares: int = 8, color_a=(230, 230, 230),
     (u = 0, v = 1) is ``color_a``. Square edges fall on ``floor(k * size / squares)``.
 
     Args:
-        size: texels per side (>= squares); color_a, color_b: sRGB 8-bit triples.
+        size: texels per side (>= squares); color_a, color_b: sRGB 8-bit triples, 3 integers
+            in [0, 255].
     """
     squares = _int("squares", squares, 1)
     size = _int("size", size, squares)
