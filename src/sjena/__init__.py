@@ -33,9 +33,10 @@ _default_renderer: Renderer | None = None
 
 
 def default_renderer() -> Renderer:
-    """A process-wide headless renderer, created on first use."""
+    """A process-wide headless renderer, created on first use and again after it was
+    released."""
     global _default_renderer
-    if _default_renderer is None:
+    if _default_renderer is None or _default_renderer._released:
         _default_renderer = Renderer()
     return _default_renderer
 

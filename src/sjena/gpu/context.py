@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import numbers
 import os
 import uuid
 from dataclasses import dataclass
@@ -26,6 +27,9 @@ REQUIRED_GL = 330
 #: the compute pipeline needs (visibility_buffer.MIN_GL_VERSION).
 NEWER_GL = (460, 450, 430)
 ENV_DEVICE = "SJENA_EGL_DEVICE"
+ENV_GLCONTEXT_DEVICE = "GLCONTEXT_DEVICE_INDEX"
+#: Values of ``create_context``'s ``backend``: EGL, or glcontext's default for the platform.
+BACKENDS = ("egl", None)
 
 DEBIAN_PACKAGES = "libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri"
 NO_DRIVER_HINT = (
@@ -37,11 +41,18 @@ NO_DRIVER_HINT = (
 
 def _resolve_device_index(device_index: int | None) -> int | None:
     if device_index is not None:
-        value, origin = device_index, "device_index"
-    elif os.environ.get(ENV_DEVICE, "").strip():
-        value, origin = os.environ[ENV_DEVICE].strip(), ENV_DEVICE
+        # int() would take 1.7 and True as device 1: only a real integer names a device.
+        if isinstance(device_index, bool) or not isinstance(device_index, numbers.Integral) \
+                or device_index < 0:
+            raise InputError(f"device_index: expected a non-negative integer, got "
+                             f"{device_index!r}")
+        return int(device_index)
+    for origin in (ENV_DEVICE, ENV_GLCONTEXT_DEVICE):
+        value = os.environ.get(origin, "").strip()
+        if value:
+            break
     else:
-        return None  # glcontext then reads GLCONTEXT_DEVICE_INDEX itself, default 0
+        return None  # glcontext's default, device 0
     try:
         index = int(value)
     except ValueError:
@@ -51,12 +62,17 @@ def _resolve_device_index(device_index: int | None) -> int | None:
     return index
 
 
-def create_context(device_index: int | None = None, backend: str = "egl") -> moderngl.Context:
+def create_context(device_index: int | None = None, backend: str | None = "egl"
+                   ) -> moderngl.Context:
     """A standalone (headless) OpenGL 3.3+ core context, the newest the driver makes (see
-    :data:`NEWER_GL`), or :class:`GPUError` saying why not."""
+    :data:`NEWER_GL`), or :class:`GPUError` saying why not. ``backend``: ``"egl"``, or None for
+    glcontext's default."""
+    if backend not in BACKENDS:
+        # Checked first: glcontext's error for an unknown backend would read as a missing driver.
+        raise InputError(f"backend: expected 'egl' or None, got {backend!r}")
     index = _resolve_device_index(device_index)
     kwargs = {"standalone": True, "require": REQUIRED_GL}
-    if backend:
+    if backend is not None:
         kwargs["backend"] = backend
     if index is not None:
         kwargs["device_index"] = index
@@ -74,8 +90,7 @@ def create_context(device_index: int | None = None, backend: str = "egl") -> mod
         raise GPUError(f"no usable OpenGL {REQUIRED_GL // 100}.{REQUIRED_GL % 100 // 10} driver: "
                        f"tried {backend or 'default'} backend on {where} ({reason}); "
                        f"{NO_DRIVER_HINT}") from None
-    ctx.extra = {"device_index": index if index is not None else
-                 int(os.environ.get("GLCONTEXT_DEVICE_INDEX", "0") or 0), "backend": backend}
+    ctx.extra = {"device_index": index if index is not None else 0, "backend": backend}
     return ctx
 
 
@@ -108,6 +123,8 @@ class GPUInfo:
 
 
 def gpu_info(ctx: moderngl.Context) -> GPUInfo:
+    if not isinstance(ctx, moderngl.Context):
+        raise InputError(f"ctx: expected a moderngl.Context, got {type(ctx).__name__}")
     i = ctx.info
     max_tex = int(i["GL_MAX_TEXTURE_SIZE"])
     # A shadow map is a depth texture attached to a framebuffer and drawn with a viewport of its

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import numbers
 import weakref
 
 import moderngl
 import numpy as np
 
-from ..errors import GPUError
+from ..errors import GPUError, InputError
 from ..scene.model import ColorSpace, Filter, Mesh, Texture, Wrap
 
 GL_SRGB8_ALPHA8 = 0x8C43
@@ -61,8 +62,9 @@ class ResourceCache:
     def __init__(self, ctx: moderngl.Context, graveyard: ReleaseQueue | None = None,
                  max_anisotropy: float | None = None):
         self.ctx = ctx
+        max_anisotropy = check_max_anisotropy(max_anisotropy)
         self.max_anisotropy = default_max_anisotropy(ctx) if max_anisotropy is None else min(
-            float(max_anisotropy), ctx.max_anisotropy)
+            max_anisotropy, ctx.max_anisotropy)
         self.graveyard = graveyard if graveyard is not None else ReleaseQueue()
         self._meshes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._textures: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -100,6 +102,23 @@ class ResourceCache:
             gl_tex.build_mipmaps()
         configure_sampling(gl_tex, tex, self.max_anisotropy)
         return gl_tex
+
+
+#: Largest anisotropy OpenGL drivers offer (GL_MAX_TEXTURE_MAX_ANISOTROPY is 16 on common GPUs);
+#: a driver's lower limit caps a value asked for.
+MAX_ANISOTROPY = 16
+
+
+def check_max_anisotropy(value) -> float | None:
+    """``max_anisotropy`` as a float in [1, 16], or None (the default for the device)."""
+    if value is None:
+        return None
+    # True is 1 to Python, and NaN fails both comparisons: neither passes as a number here.
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not (
+            1 <= value <= MAX_ANISOTROPY):
+        raise InputError(f"max_anisotropy: expected a number in [1, {MAX_ANISOTROPY}] or None, "
+                         f"got {value!r}")
+    return float(value)
 
 
 #: Software rasterisers, where anisotropic filtering costs more than it gives: on Mesa's llvmpipe

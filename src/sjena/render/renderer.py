@@ -22,10 +22,17 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
+from .. import checks
 from ..enums import parse_enum
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
-from ..gpu.resources import VERTEX_ATTRIBUTES, VERTEX_FORMAT, ReleaseQueue, ResourceCache
+from ..gpu.resources import (
+    VERTEX_ATTRIBUTES,
+    VERTEX_FORMAT,
+    ReleaseQueue,
+    ResourceCache,
+    check_max_anisotropy,
+)
 from ..gpu.shaders import ProgramCache, enum_defines
 from ..scene.model import (
     Camera,
@@ -656,12 +663,12 @@ class Renderer:
     def __init__(self, ctx: moderngl.Context | None = None, device_index: int | None = None,
                  max_anisotropy: float | None = None,
                  program_cache_size: int = DEFAULT_PROGRAM_CACHE_SIZE):
-        if isinstance(program_cache_size, bool) or not isinstance(program_cache_size, int) or \
-                program_cache_size < 1:
-            raise InputError(f"program_cache_size: expected an integer >= 1, got "
-                             f"{program_cache_size!r}")
-        self._program_cache_size = program_cache_size
-        self._max_anisotropy = max_anisotropy
+        # Every argument is checked before the context exists: a bad one creates nothing.
+        if ctx is not None and not isinstance(ctx, moderngl.Context):
+            raise InputError(f"ctx: expected a moderngl.Context or None, got "
+                             f"{type(ctx).__name__}")
+        self._program_cache_size = checks.integer("program_cache_size", program_cache_size, lo=1)
+        self._max_anisotropy = check_max_anisotropy(max_anisotropy)
         # A context it created is made current around every call, so that several renderers
         # (several contexts) in one process never draw with each other's objects; a context
         # handed in (a window's) is the caller's to make current.
@@ -759,6 +766,14 @@ class Renderer:
         """The depth maps of light ``light`` as the last frame of ``scene`` rendered them, one per
         view (1 spot, 6 cube faces, 1 per cascade), as float32 linear depth normalised to [0, 1]
         over each view's depth range (1 = nothing). Row 0 is the top of each map."""
+        _check_scene(scene)
+        # Checked here, not by render below: its error would name render's aov_light.
+        if isinstance(light, (bool, np.bool_)) or not isinstance(light, (int, np.integer)):
+            raise InputError(f"light: expected a light index (an integer), got {light!r}")
+        if not 0 <= light < len(scene.lights):
+            raise InputError(f"light: scene {scene.name!r} has {len(scene.lights)} light(s), "
+                             f"got index {light}")
+        light = int(light)
         self.render(scene, (1, 1), aov="depth", aov_light=light)
         views = self._light_views.get(light, [])
         if not views:
@@ -778,19 +793,32 @@ class Renderer:
 
     def render_to(self, fbo: moderngl.Framebuffer, scene: Scene,
                   settings: RenderSettings = RenderSettings()) -> FrameStats:
-        """Render into ``fbo`` (any framebuffer: offscreen, or a window's). Returns the stats."""
+        """Render into ``fbo`` (any framebuffer: offscreen, or a window's). Returns the stats.
+
+        An offscreen framebuffer needs a depth attachment (the raster pipeline depth-tests)."""
+        _check_settings(settings)
+        if not isinstance(fbo, moderngl.Framebuffer):
+            raise InputError(f"fbo: expected a moderngl.Framebuffer, got {type(fbo).__name__}")
+        # Framebuffers made by ctx.framebuffer list their attachments; a window's, found by
+        # ctx.screen or detect_framebuffer, lists none (None) and brings its own depth buffer.
+        # Without one every surface would be drawn, the last in draw order on top.
+        if fbo.depth_attachment is None and fbo.color_attachments is not None and \
+                settings.pipeline is Pipeline.RASTER and settings.aov is not AOV.SHADOW_MAP:
+            raise InputError("fbo: has no depth attachment; the forward pass depth-tests (add "
+                             "ctx.depth_renderbuffer(size))")
+        w, h = fbo.size
+        if w < 1 or h < 1:  # a headless context's framebuffer 0, say: no pixels to draw
+            raise InputError(f"fbo: expected a framebuffer of at least 1x1 pixels, got {w}x{h}")
         with self._current():
             return self._render_to(fbo, scene, settings)
 
     def _render_to(self, fbo: moderngl.Framebuffer, scene: Scene, settings: RenderSettings
                    ) -> FrameStats:
         t0 = time.perf_counter()
-        if not isinstance(scene, Scene):
-            raise InputError(f"scene: expected a sjena Scene, got {type(scene).__name__}")
-        _check_camera_and_lights(scene)
-        if not 0 <= settings.aov_light < max(len(scene.lights), 1):
-            raise InputError(f"aov_light: scene has {len(scene.lights)} light(s), "
-                             f"got index {settings.aov_light}")
+        _check_scene(scene, settings)
+        if not isinstance(scene.camera, Camera):
+            raise InputError(f"{scene.name}.camera: expected a sjena Camera, got "
+                             f"{type(scene.camera).__name__}")
         state = self._scenes.get(scene)
         if state is None:
             state = self._scenes[scene] = _SceneState(self.ctx)
@@ -822,15 +850,33 @@ class Renderer:
         """Render ``scene`` from each camera in turn, yielding arrays as :meth:`render` returns
         them, in order. Frames are pipelined: frame n is read back (asynchronously, into one of
         two pixel buffers) while frame n + 1 renders, so the GPU never waits for Python. Shadow
-        maps of lights that did not change are rendered once."""
+        maps of lights that did not change are rendered once.
+
+        The arguments are checked here, when called; each camera when its turn comes (they
+        may come from a generator). The scene's own camera is put back after the last frame,
+        or when the frames are abandoned early."""
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline)
         w, h = _check_size(size)
+        _check_scene(scene, settings)
+        try:
+            cameras = iter(cameras)
+        except TypeError:
+            raise InputError(f"cameras: expected an iterable of sjena Cameras, got "
+                             f"{type(cameras).__name__}") from None
+        with self._current():
+            fbo = self._target(w, h, settings.aov is AOV.COLOR)
+        return self._frames(scene, cameras, fbo, settings)
+
+    def _frames(self, scene: Scene, cameras, fbo: moderngl.Framebuffer,
+                settings: RenderSettings):
+        """render_many's frames, as a generator: nothing is made on the GPU before the first
+        one is asked for, so a generator never started leaves nothing behind."""
+        w, h = fbo.size
         color = settings.aov is AOV.COLOR
         comps = 3 if color or settings.aov in (AOV.NORMAL, AOV.TANGENT) else 1
         dtype, itemsize = ("f1", 1) if color else ("f4", 4)
         nbytes = w * h * comps * itemsize
         with self._current():
-            fbo = self._target(w, h, color)
             # moderngl's DYNAMIC_DRAW usage: GL_STREAM_READ buffers (made through EGL) measured
             # no faster on the H100 (benchmarks/gpu_probe.py, docs/performance.md).
             pbos = [self.ctx.buffer(reserve=nbytes, dynamic=True) for _ in range(2)]
@@ -967,16 +1013,19 @@ class Renderer:
     def _update_shadows(self, scene, state, settings, aspect, camera_key, stats
                         ) -> tuple[tuple, int]:
         side, views, keys = self._plan_views(scene, state, settings, aspect, camera_key)
-        self._light_views = views
         flat = [v for i in sorted(views) for v in views[i]]
-        self.last_views = flat
         assigned, k = {}, 0
         for i in sorted(views):
             assigned[i] = (k, len(views[i]))
             k += len(views[i])
-        self.shadow_ubo.write(pack_views(flat, side))
         static = static_info(scene.lights, assigned)
-        self.light_ubo.write(pack_lights(scene.lights, static, MAX_RECEIVER_SLOPE))
+        # Both blocks are packed (which checks their limits) before anything of the frame is
+        # kept: a frame needing too many shadow views fails whole.
+        view_block = pack_views(flat, side)
+        light_block = pack_lights(scene.lights, static, MAX_RECEIVER_SLOPE)
+        self._light_views, self.last_views = views, flat
+        self.shadow_ubo.write(view_block)
+        self.light_ubo.write(light_block)
         filters = {scene.lights[i].shadow.filter for i in views}
         moments = ShadowFilter.EVSM in filters
         reallocated = self._atlas is None or self._atlas.size != (side, side) or (
@@ -1294,19 +1343,34 @@ class Renderer:
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}
 
 
-def _check_camera_and_lights(scene: Scene) -> None:
-    """Every frame (a few isinstance checks): the lights and camera are read by value each frame,
-    and a scene's fields can be reassigned at any time. Nodes are checked by Scene.preorder."""
-    if not isinstance(scene.camera, Camera):
-        raise InputError(f"{scene.name}.camera: expected a sjena Camera, got "
-                         f"{type(scene.camera).__name__}")
-    if not isinstance(scene.lights, (list, tuple)):
+def _check_settings(settings) -> None:
+    if not isinstance(settings, RenderSettings):
+        raise InputError(f"settings: expected a sjena.RenderSettings, got "
+                         f"{type(settings).__name__}")
+
+
+def _check_scene(scene, settings: RenderSettings | None = None) -> None:
+    """Every frame, before any GPU work (a few isinstance checks): the lights are read by value
+    each frame, and a scene's fields can be reassigned at any time. The camera is checked by
+    the frame (render_many puts its own in); nodes by Scene.preorder."""
+    if not isinstance(scene, Scene):
+        raise InputError(f"scene: expected a sjena Scene, got {type(scene).__name__}")
+    lights = scene.lights
+    if not isinstance(lights, (list, tuple)):
         raise InputError(f"{scene.name}.lights: expected a list of lights, got "
-                         f"{type(scene.lights).__name__}")
-    for i, light in enumerate(scene.lights):
+                         f"{type(lights).__name__}")
+    for i, light in enumerate(lights):
         if not isinstance(light, Light):
             raise InputError(f"{scene.name}.lights[{i}]: expected a SpotLight, PointLight or "
                              f"DirectionalLight, got {type(light).__name__}")
+    # The light block holds MAX_LIGHTS: checked before the frame's first GPU work (the scene's
+    # instance upload), not where the block is packed, after the shadow views are planned.
+    if len(lights) > MAX_LIGHTS:
+        raise InputError(f"{scene.name}.lights: expected at most {MAX_LIGHTS} lights, got "
+                         f"{len(lights)}")
+    if settings is not None and not 0 <= settings.aov_light < max(len(lights), 1):
+        raise InputError(f"aov_light: scene has {len(lights)} light(s), "
+                         f"got index {settings.aov_light}")
 
 
 def _value_key(obj) -> tuple:

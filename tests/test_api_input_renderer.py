@@ -1,0 +1,198 @@
+"""Bad input to the Renderer's own arguments, render_to, render_many, shadow_maps, the default
+renderer and the GPU context helpers: one InputError naming the argument, raised before any
+GPU work, never a raw traceback and never a silently wrong image."""
+
+import numpy as np
+import pytest
+
+import sjena
+from sjena import InputError, PointLight, Renderer, RenderSettings, SpotLight
+from sjena.gpu import context
+from sjena.render import renderer as renderer_module
+from sjena.scene.builtin import shadows
+
+SIZE = (64, 48)
+
+
+def _no_context(*args, **kwargs):
+    raise AssertionError("a context was created before the arguments were checked")
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"ctx": "x"}, "ctx: expected a moderngl.Context or None, got str"),
+    ({"ctx": 42}, "ctx: expected a moderngl.Context or None, got int"),
+    ({"max_anisotropy": "x"}, r"max_anisotropy: expected a number in \[1, 16\] or None, got 'x'"),
+    ({"max_anisotropy": -4}, r"max_anisotropy: expected a number in \[1, 16\] or None, got -4"),
+    ({"max_anisotropy": 0}, r"max_anisotropy: expected a number in \[1, 16\] or None, got 0"),
+    ({"max_anisotropy": float("nan")}, r"max_anisotropy: .* got nan"),
+    ({"max_anisotropy": 17.0}, r"max_anisotropy: .* got 17.0"),
+    ({"max_anisotropy": True}, r"max_anisotropy: .* got True"),
+    ({"program_cache_size": True}, "program_cache_size: expected an integer, got True"),
+    ({"program_cache_size": 0}, "program_cache_size: expected an integer >= 1, got 0"),
+])
+def test_renderer_arguments_are_checked_before_the_context(monkeypatch, kwargs, message):
+    monkeypatch.setattr(renderer_module, "create_context", _no_context)
+    with pytest.raises(InputError, match="^" + message):
+        Renderer(**kwargs)
+
+
+@pytest.mark.parametrize(("device_index", "message"), [
+    (1.7, "got 1.7"), (True, "got True"), ([0], r"got \[0\]"), (-1, "got -1"), ("0", "got '0'"),
+])
+def test_device_index_must_be_a_non_negative_integer(monkeypatch, device_index, message):
+    monkeypatch.setattr(context.moderngl, "create_context", _no_context)
+    with pytest.raises(InputError, match="^device_index: expected a non-negative integer, "
+                                         + message):
+        Renderer(device_index=device_index)
+
+
+def test_device_index_environment_variables_are_checked(monkeypatch):
+    monkeypatch.delenv(context.ENV_DEVICE, raising=False)
+    monkeypatch.setenv("GLCONTEXT_DEVICE_INDEX", "seven")
+    with pytest.raises(InputError, match="^GLCONTEXT_DEVICE_INDEX: expected a non-negative "
+                                         "integer, got 'seven'"):
+        context.create_context()
+    monkeypatch.setenv("GLCONTEXT_DEVICE_INDEX", "0")
+    assert context._resolve_device_index(None) == 0
+    assert context._resolve_device_index(np.int64(2)) == 2
+    monkeypatch.setenv(context.ENV_DEVICE, "1")  # sjena's own variable comes first
+    assert context._resolve_device_index(None) == 1
+
+
+def test_numpy_integers_are_program_cache_sizes():
+    r = Renderer(program_cache_size=np.int64(4))
+    assert r._program_cache_size == 4 and type(r._program_cache_size) is int
+    r.release()
+
+
+@pytest.mark.parametrize("backend", [5, "bogus", ""])
+def test_create_context_checks_its_backend(monkeypatch, backend):
+    monkeypatch.setattr(context.moderngl, "create_context", _no_context)
+    with pytest.raises(InputError, match=f"^backend: expected 'egl' or None, got {backend!r}"):
+        context.create_context(backend=backend)
+
+
+def test_gpu_info_wants_a_context(renderer):
+    with pytest.raises(InputError, match="^ctx: expected a moderngl.Context, got NoneType"):
+        context.gpu_info(None)
+    assert context.gpu_info(renderer.ctx).max_texture_size > 0
+
+
+def _fbo(r, depth=True):
+    with r._current():
+        ctx = r.ctx
+        return ctx.framebuffer([ctx.texture(SIZE, 4)],
+                               ctx.depth_renderbuffer(SIZE) if depth else None)
+
+
+def _pixels(r, fbo):
+    with r._current():
+        raw = fbo.read(components=3, alignment=1)
+    return np.frombuffer(raw, np.uint8).reshape(SIZE[1], SIZE[0], 3)[::-1]
+
+
+@pytest.mark.parametrize(("target", "message"), [
+    (lambda r: "x", "fbo: expected a moderngl.Framebuffer, got str"),
+    (lambda r: None, "fbo: expected a moderngl.Framebuffer, got NoneType"),
+    (lambda r: _fbo(r).color_attachments[0], "fbo: expected a moderngl.Framebuffer, got Texture"),
+    (lambda r: _fbo(r, depth=False), r"fbo: has no depth attachment; the forward pass "
+                                     r"depth-tests \(add ctx.depth_renderbuffer\(size\)\)"),
+    (lambda r: r.ctx.detect_framebuffer(0),  # a headless context has no window
+     "fbo: expected a framebuffer of at least 1x1 pixels, got 0x0"),
+])
+def test_render_to_checks_its_framebuffer(renderer, target, message):
+    with pytest.raises(InputError, match="^" + message):
+        renderer.render_to(target(renderer), shadows())
+
+
+@pytest.mark.parametrize(("settings", "name"), [(None, "NoneType"), ({}, "dict"),
+                                                ("depth", "str")])
+def test_render_to_checks_its_settings(renderer, settings, name):
+    with pytest.raises(InputError, match=f"^settings: expected a sjena.RenderSettings, got {name}"):
+        renderer.render_to(_fbo(renderer), shadows(), settings)
+
+
+def test_framebuffers_without_depth_where_no_depth_test_runs(renderer):
+    """A window's framebuffer (found, not made: its attachments unknown) is drawn into as it is,
+    and so is a depthless one by the compute pipeline (its own depth) and the shadow-map view."""
+    scene = shadows()
+    made = _fbo(renderer)
+    with renderer._current():
+        window = renderer.ctx.detect_framebuffer(made.glo)
+    renderer.render_to(window, scene)
+    assert np.array_equal(_pixels(renderer, made), renderer.render(scene, SIZE))
+    bare = _fbo(renderer, depth=False)
+    renderer.render_to(bare, scene, RenderSettings(pipeline="compute"))
+    assert np.array_equal(_pixels(renderer, bare), renderer.render(scene, SIZE,
+                                                                   pipeline="compute"))
+    renderer.render_to(bare, scene, RenderSettings(aov="shadow_map"))
+
+
+@pytest.mark.parametrize(("args", "kwargs", "message"), [
+    (lambda s: (s, None), {}, "cameras: expected an iterable of sjena Cameras, got NoneType"),
+    (lambda s: (s, s.camera), {}, "cameras: expected an iterable of sjena Cameras, got Camera"),
+    (lambda s: ("shadows", [s.camera]), {}, "scene: expected a sjena Scene, got str"),
+    (lambda s: (s, [s.camera]), {"size": (0, 5)}, "size: expected 1..16384 per side, got 0x5"),
+    (lambda s: (s, [s.camera]), {"aov": "x"}, "aov: expected one of"),
+    (lambda s: (s, [s.camera]), {"aov_light": 3}, "aov_light: scene has 1 light"),
+])
+def test_render_many_checks_its_arguments_when_called(renderer, args, kwargs, message):
+    scene = shadows()
+    with pytest.raises(InputError, match="^" + message):
+        renderer.render_many(*args(scene), **kwargs)  # no next(): the call itself raises
+
+
+def test_render_many_abandoned_puts_the_camera_back(renderer):
+    scene = shadows()
+    own = scene.camera
+    cams = [sjena.Camera(eye=(6, 5, 6)), sjena.Camera(eye=(-6, 5, 6)), sjena.Camera(eye=(0, 9, 1))]
+    frames = renderer.render_many(scene, iter(cams), SIZE)
+    first = next(frames)
+    assert first.shape == (SIZE[1], SIZE[0], 3)
+    frames.close()
+    assert scene.camera is own
+
+
+@pytest.mark.parametrize(("light", "message"), [
+    (5, "light: scene 'shadows' has 1 light\\(s\\), got index 5"),
+    (-1, "light: scene 'shadows' has 1 light\\(s\\), got index -1"),
+    (None, r"light: expected a light index \(an integer\), got None"),
+    ("0", r"light: expected a light index \(an integer\), got '0'"),
+    (True, r"light: expected a light index \(an integer\), got True"),
+])
+def test_shadow_maps_names_its_light_argument(renderer, light, message):
+    with pytest.raises(InputError, match="^" + message):
+        renderer.shadow_maps(shadows(), light=light)
+
+
+def test_shadow_maps_take_numpy_indices(renderer):
+    assert len(renderer.shadow_maps(shadows(), light=np.int64(0))) == 1
+
+
+def test_the_default_renderer_comes_back_after_release():
+    first = sjena.default_renderer()
+    first.release()
+    assert sjena.render("shadows", size=(8, 6)).shape == (6, 8, 3)
+    assert sjena.default_renderer() is not first
+
+
+def test_too_many_lights_fail_before_any_gpu_work(renderer):
+    renderer.render(shadows(), SIZE)
+    views = renderer.last_views
+    scene = shadows()
+    scene.lights = [SpotLight.aimed((k - 4.0, 5.0, 3.0), (0, 0, 0)) for k in range(9)]
+    with pytest.raises(InputError, match="^shadows.lights: expected at most 8 lights, got 9"):
+        renderer.render(scene, SIZE)
+    assert renderer.last_views is views
+    assert scene not in renderer._scenes  # nothing was uploaded for it
+
+
+def test_too_many_shadow_views_keep_the_last_frame_views(renderer):
+    """6 point lights need 36 shadow maps, over the 32 of a frame: the frame fails whole."""
+    renderer.render(shadows(), SIZE)
+    views = renderer.last_views
+    scene = shadows()
+    scene.lights = [PointLight(position=(k - 3.0, 4.0, 2.0)) for k in range(6)]
+    with pytest.raises(InputError, match="need 36 shadow maps; at most 32"):
+        renderer.render(scene, SIZE)
+    assert renderer.last_views is views
