@@ -159,3 +159,28 @@ def test_a_driver_that_gives_its_newest_is_asked_once(monkeypatch):
 
     monkeypatch.setattr(context.moderngl, "create_context", create)
     assert context.create_context().version_code == 450 and calls == [330]
+
+
+@pytest.mark.parametrize("given, env, want", [(1, None, 1), (None, "2", 2)])
+def test_device_index_and_sjena_variable_beat_glcontexts_variable(monkeypatch, given, env,
+                                                                   want):
+    """glcontext lets $GLCONTEXT_DEVICE_INDEX override the device_index it is passed: while
+    create_context makes the context, the variable says the device sjena chose, and is put
+    back afterwards."""
+    from sjena.gpu import context
+
+    seen = []
+
+    def create(require, **kw):
+        seen.append((kw.get("device_index"), context.os.environ.get("GLCONTEXT_DEVICE_INDEX")))
+        return _FakeContext(450)
+
+    monkeypatch.setattr(context.moderngl, "create_context", create)
+    monkeypatch.setenv("GLCONTEXT_DEVICE_INDEX", "3")
+    if env is None:
+        monkeypatch.delenv("SJENA_EGL_DEVICE", raising=False)
+    else:
+        monkeypatch.setenv("SJENA_EGL_DEVICE", env)
+    assert context.create_context(device_index=given).extra["device_index"] == want
+    assert seen == [(want, str(want))]
+    assert context.os.environ["GLCONTEXT_DEVICE_INDEX"] == "3"

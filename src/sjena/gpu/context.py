@@ -8,6 +8,7 @@ EGL's device order is the driver's, not CUDA's: ``sjena info --devices`` lists i
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import numbers
@@ -77,9 +78,10 @@ def create_context(device_index: int | None = None, backend: str | None = "egl"
     if index is not None:
         kwargs["device_index"] = index
     try:
-        ctx = moderngl.create_context(**kwargs)
-        if ctx.version_code == REQUIRED_GL:  # exactly what was asked: perhaps more is there
-            ctx = _newest(ctx, kwargs)
+        with _device_env(index):
+            ctx = moderngl.create_context(**kwargs)
+            if ctx.version_code == REQUIRED_GL:  # exactly what was asked: perhaps more is there
+                ctx = _newest(ctx, kwargs)
     except Exception as e:  # glcontext raises bare Exception/ValueError with terse texts
         reason = " ".join(str(e).split()) or type(e).__name__
         count = egl_device_count()
@@ -92,6 +94,23 @@ def create_context(device_index: int | None = None, backend: str | None = "egl"
                        f"{NO_DRIVER_HINT}") from None
     ctx.extra = {"device_index": index if index is not None else 0, "backend": backend}
     return ctx
+
+
+@contextlib.contextmanager
+def _device_env(index: int | None):
+    """glcontext's EGL backend lets $GLCONTEXT_DEVICE_INDEX override the device_index it is
+    given (glcontext 3.0, ``_apply_env_var``), which would put the argument and
+    $SJENA_EGL_DEVICE below it, against the documented order: while the context is made, the
+    variable says the index chosen here."""
+    old = os.environ.get(ENV_GLCONTEXT_DEVICE)
+    if index is None or old is None:
+        yield
+        return
+    os.environ[ENV_GLCONTEXT_DEVICE] = str(index)
+    try:
+        yield
+    finally:
+        os.environ[ENV_GLCONTEXT_DEVICE] = old
 
 
 def _newest(ctx: moderngl.Context, kwargs: dict) -> moderngl.Context:
