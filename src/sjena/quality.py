@@ -28,6 +28,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import os
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -35,8 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import boolean, integer
 from .errors import InputError
 from .reference import raycast as rc
+from .render.renderer import MAX_IMAGE_SIDE, Renderer
 from .render.shadow_mapping import ShadowFilter
 from .scene.model import DirectionalLight, Scene
 
@@ -127,7 +130,13 @@ def parse_filters(value: str | Iterable | None) -> list[ShadowFilter]:
     """``"hard,pcf"``, a list of names / members, or None (every :class:`ShadowFilter`)."""
     if value is None:
         return list(ShadowFilter)
-    items = [v.strip() for v in value.split(",")] if isinstance(value, str) else list(value)
+    if isinstance(value, str):
+        items = [v.strip() for v in value.split(",")]
+    elif isinstance(value, Iterable) and not isinstance(value, bytes):
+        items = list(value)
+    else:
+        raise InputError(f"filters: expected filter names, as a list or comma-separated as in "
+                         f"'hard,pcf', got {value!r}")
     if not items or any(v == "" for v in items):
         raise InputError(f"filters: expected comma-separated filter names, got {value!r}")
     out = []
@@ -149,8 +158,11 @@ def _int_list(name: str, value, lo: int, hi: int | None = None) -> list[int]:
         except ValueError:
             raise InputError(f"{name}: expected comma-separated integers, got {value!r}"
                              ) from None
-    else:
+    elif isinstance(value, Iterable) and not isinstance(value, bytes):
         items = list(value)
+    else:
+        raise InputError(f"{name}: expected a list of integers or comma-separated ones as in "
+                         f"'1,2', got {value!r}")
     if not items:
         raise InputError(f"{name}: expected at least one value")
     for v in items:
@@ -244,10 +256,13 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
                          f"{len(scene.lights)} light(s)")
     light_index = int(light_index)
     fl = parse_filters(filters)
+    image_map_size = integer("image_map_size", image_map_size, lo=1)
+    progress = boolean("progress", progress)
     if renderer is None:
-        from .render.renderer import Renderer
-
         renderer = Renderer()
+    elif not isinstance(renderer, Renderer):
+        raise InputError(f"renderer: expected a sjena Renderer (or None for a new one), got "
+                         f"{type(renderer).__name__}")
     ms = parse_sizes(sizes, renderer.info.max_shadow_map_size)
     cc = parse_cascades(cascades)
     if cc is not None and not any(isinstance(li, DirectionalLight) for li in scene.lights):
@@ -259,7 +274,8 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
         counts = list(cc) if cc is not None else [light.cascades.count]
     else:
         counts = [None] if cc is None else list(cc)
-    keep = min(ms, key=lambda s: (abs(math.log2(s / image_map_size)), s))
+    # log2 of each side, not of their ratio: exact for integers of any size
+    keep = min(ms, key=lambda s: (abs(math.log2(s) - math.log2(image_map_size)), s))
 
     from tqdm import tqdm
 
@@ -313,6 +329,24 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
 # ------------------------------------------------------------------------------------ output
 
 
+def _rows_arg(rows) -> list[QualityRow]:
+    if isinstance(rows, (str, bytes)) or not isinstance(rows, Iterable):
+        raise InputError(f"rows: expected a list of QualityRow (a report's rows), got "
+                         f"{type(rows).__name__}")
+    out = list(rows)
+    for k, r in enumerate(out):
+        if not isinstance(r, QualityRow):
+            raise InputError(f"rows[{k}]: expected a QualityRow, got {type(r).__name__}")
+    return out
+
+
+def _report_arg(report) -> QualityReport:
+    if not isinstance(report, QualityReport):
+        raise InputError(f"report: expected the QualityReport evaluate() returns, got "
+                         f"{type(report).__name__}")
+    return report
+
+
 def _fmt(v, digits=4) -> str:
     if v is None:
         return ""
@@ -327,6 +361,7 @@ def _fmt(v, digits=4) -> str:
 
 def table(rows: Sequence[QualityRow]) -> str:
     """A fixed-width text table of the rows (percentages for acne and leak)."""
+    rows = _rows_arg(rows)
     head = ["filter", "map", "casc", "truth", "acne %", "leak %", "outline px", "penumbra",
             "gpu ms"]
     body = []
@@ -346,8 +381,10 @@ def write_csv(path, rows: Sequence[QualityRow]) -> Path:
     """``quality.csv``: one line per row, columns :data:`CSV_COLUMNS` (floats in full)."""
     import io
 
-    from .render.output import write_atomic
+    from .render.output import check_writable, write_atomic
 
+    p = check_writable(path, "a .csv file name")
+    rows = _rows_arg(rows)
     buf = io.StringIO()
     wr = csv.writer(buf, lineterminator="\n")
     wr.writerow(CSV_COLUMNS)
@@ -355,7 +392,6 @@ def write_csv(path, rows: Sequence[QualityRow]) -> Path:
         d = r.as_dict()
         wr.writerow(["" if d[c] is None else (repr(d[c]) if isinstance(d[c], float) else d[c])
                      for c in CSV_COLUMNS])
-    p = Path(path)
     write_atomic(p, buf.getvalue().encode())
     return p
 
@@ -373,12 +409,19 @@ def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
     per filter (and cascade count)."""
     import io
 
+    from .render.output import check_writable, write_atomic
+
+    p = check_writable(path, "a .png file name")
+    if p.suffix.lower() != ".png":
+        raise InputError(f"{p}: plot writes a PNG picture; give a .png name")
+    rows = _rows_arg(rows)
+    if not isinstance(title, str):
+        raise InputError(f"title: expected a string, got {title!r}")
+
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
-
-    from .render.output import write_atomic
 
     fig = Figure(figsize=(11, 4.4), dpi=110, layout="constrained")
     axes = fig.subplots(1, 2)
@@ -408,7 +451,6 @@ def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
         fig.suptitle(title)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
-    p = Path(path)
     write_atomic(p, buf.getvalue())
     return p
 
@@ -418,7 +460,8 @@ def crop_box(report: QualityReport, crop: int = CROP) -> tuple[int, int, int]:
     the image's smaller side if less) maximising (true boundary pixels) x (penumbra pixels)
     within the scored mask, on a 4-pixel grid; ties go to the first in row-major order, so
     the choice is deterministic. Without any penumbra it maximises boundary pixels alone."""
-    mask = report.mask
+    mask = _report_arg(report).mask
+    crop = integer("crop", crop, lo=1)
     h, w = mask.shape
     side = max(1, min(crop, h, w))
     boundary = rc.boundary_mask(report.hard["visibility"], mask)
@@ -447,9 +490,17 @@ def mosaic(path, report: QualityReport, crop: int = CROP, zoom: int = ZOOM) -> P
     """``mosaic.png``: the same zoomed crop (see :func:`crop_box`) of each filter's render at
     ``report.image_map_size``, then the hard and the area-light reference, labelled."""
     from .render.figures import side_by_side
-    from .render.output import save
+    from .render.output import check_output_path, save
 
+    check_output_path(path)  # before the crop search and the figure
     r, c, side = crop_box(report, crop)
+    zoom = integer("zoom", zoom, lo=1)
+    count = len(report.images) + 2
+    # the panels are allocated zoomed: a mistaken zoom would ask for gigabytes
+    if count * side * zoom > MAX_IMAGE_SIDE:
+        raise InputError(f"zoom: {count} panels of {side} x {zoom} pixels would make the mosaic "
+                         f"{count * side * zoom} pixels wide, beyond {MAX_IMAGE_SIDE}; use a "
+                         f"smaller zoom or crop")
 
     def cut(img):
         a = _grey(img[r:r + side, c:c + side])
@@ -466,6 +517,10 @@ def mosaic(path, report: QualityReport, crop: int = CROP, zoom: int = ZOOM) -> P
 
 def write_outputs(out_dir, report: QualityReport) -> dict[str, Path]:
     """quality.csv, quality.png and mosaic.png in ``out_dir`` (which must exist)."""
+    if not isinstance(out_dir, (str, os.PathLike)):
+        raise InputError(f"out_dir: expected a folder name (a str or os.PathLike), got "
+                         f"{out_dir!r}")
+    report = _report_arg(report)
     d = Path(out_dir)
     name = report.rows[0].scene if report.rows else ""
     w, h = report.mask.shape[1], report.mask.shape[0]

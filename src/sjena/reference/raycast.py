@@ -37,9 +37,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import array, integer
 from ..errors import InputError
+from ..render.renderer import MAX_IMAGE_SIDE
 from ..scene import transforms as tf
-from ..scene.model import Camera, DirectionalLight, PointLight, Scene, SpotLight
+from ..scene.model import MAX_VIEW_M, Camera, DirectionalLight, PointLight, Scene, SpotLight
 
 #: Rays per embree call / numpy post-processing batch; bounds temporary memory to ~100 MB.
 CHUNK_RAYS = 1 << 18
@@ -60,6 +62,16 @@ EPSILON_MIN_SCALE = 1e-6
 
 #: Shadow rays stop this fraction short of the light so a surface *at* the light cannot occlude.
 TFAR_SHRINK = 1e-6
+
+#: Shortest ray direction accepted (the length of ``dirs``, whose units ``t`` is in): embree
+#: traverses in float32, where a much shorter vector underflows (1e-50 becomes 0) and every ray
+#: silently misses; 1e-9 is also what :func:`sjena.checks.direction` calls the zero vector.
+MIN_DIR_LENGTH = 1e-9
+
+#: How far past [0, 1] a rendered shadow factor may stray: GPU arithmetic (a cascade blend's
+#: ``mix``) can step a few float32 ulps out; a value further out is another quantity (a 0..255
+#: image), not rounding.
+FACTOR_SLACK = 1e-3
 
 _F32_MAX = float(np.finfo(np.float32).max)
 
@@ -96,7 +108,23 @@ def _rays_arg(name: str, value, n: int | None = None) -> np.ndarray:
         raise InputError(f"{name}: expected {n} rows (one per origin), got {len(a)}")
     if not np.isfinite(a).all():
         raise InputError(f"{name}: contains NaN or infinity")
+    # Embree sees float32: beyond the scene model's bound (cameras and lights included) values
+    # overflow it, or the products of its traversal do, and rays silently miss everything.
+    if a.size and np.abs(a).max() > MAX_VIEW_M:
+        raise InputError(f"{name}: expected values within +-{MAX_VIEW_M:g} (metres: check the "
+                         f"units), got {np.abs(a).max():g}")
     return a
+
+
+def _dirs_arg(d: np.ndarray) -> None:
+    """Reject directions too short for float32 (see MIN_DIR_LENGTH)."""
+    length = np.linalg.norm(d, axis=1)
+    short = np.flatnonzero(length < MIN_DIR_LENGTH)
+    if len(short):
+        k = short[0]
+        what = "a zero vector" if length[k] == 0 else f"length {length[k]:g}"
+        raise InputError(f"dirs: expected non-zero directions of length >= {MIN_DIR_LENGTH:g}, "
+                         f"got {what} (row {k})")
 
 
 def _per_ray(name: str, value, n: int, allow_inf: bool) -> np.ndarray:
@@ -120,16 +148,14 @@ def _ray_args(origins, dirs, tnear, tfar):
     """Validated (origins, dirs, tnear, tfar) arrays of a ray query."""
     o = _rays_arg("origins", origins)
     d = _rays_arg("dirs", dirs, len(o))
-    if len(o) and not d.any(axis=1).all():
-        raise InputError("dirs: contains a zero vector")
+    _dirs_arg(d)
     return (o, d, _per_ray("tnear", tnear, len(o), allow_inf=False),
             _per_ray("tfar", tfar, len(o), allow_inf=True))
 
 
 def _size_arg(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InputError(f"{name}: expected a positive integer, got {value!r}")
-    return int(value)
+    # The renderer's bound: a ray per pixel of a larger side would exhaust memory
+    return integer(name, value, 1, MAX_IMAGE_SIDE)
 
 
 def _image_arg(name: str, value, shape: tuple[int, int] | None = None, dtype=np.float64):
@@ -457,9 +483,9 @@ class RayScene:
         """
         p = _rays_arg("points", points)
         ng = _rays_arg("normals", normals, len(p))
-        d, length = _normalize(_rays_arg("dirs", dirs, len(p)))
-        if len(d) and (length == 0).any():
-            raise InputError("dirs: contains a zero vector")
+        raw = _rays_arg("dirs", dirs, len(p))
+        _dirs_arg(raw)
+        d, _ = _normalize(raw)
         front = np.einsum("ij,ij->i", ng, d) > 0
         out = np.zeros(len(p), bool)
         if not front.any():
@@ -651,12 +677,11 @@ def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
     light = _light_arg(scene, light_index)
     kind, where = _light_geometry(light)
     radius = _soft_radius(light, radius)
-    samples = _size_arg("samples", samples)
+    samples = integer("samples", samples, lo=1)
     if math.isqrt(samples) ** 2 != samples or samples > MAX_SOFT_SAMPLES:
         raise InputError(f"samples: must be a perfect square (k x k strata) of at most "
                          f"{MAX_SOFT_SAMPLES}, got {samples}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise InputError(f"seed: expected an integer, got {seed!r}")
+    seed = integer("seed", seed, lo=0)  # numpy's generators take non-negative seeds only
     hits, casters = _primary(scene, w, h)
     rows = np.flatnonzero(hits.hit)
     out = np.zeros(w * h, np.float32)
@@ -676,7 +701,6 @@ def soft_visibility(scene: Scene, width: int, height: int, light_index: int = 0,
         basis = None  # point light: the disc faces each receiving point
     per = max(1, CHUNK_RAYS // samples)
     embree = casters._embree
-    seed = int(seed)
 
     def batch(i: int) -> None:
         sl = slice(i * per, min(len(rows), (i + 1) * per))
@@ -737,13 +761,11 @@ def _ref_arrays(ref) -> dict:
     hit = np.asarray(ref["hit"])
     if hit.ndim != 2:
         raise InputError(f"ref['hit']: expected an (H, W) array, got shape {hit.shape}")
-    out = {}
-    for k in need:
-        a = np.asarray(ref[k])
-        if a.shape != hit.shape:
-            raise InputError(f"ref[{k!r}]: expected shape {hit.shape}, got {a.shape}")
-        out[k] = a
-    return out
+    # hit and in_cone are masks: a float or string there would be cast to bool, 0.5 as True;
+    # n_dot_l may be NaN (not scored)
+    kinds = {"hit": "b", "object_id": "iu", "in_cone": "b", "n_dot_l": "fiu"}
+    return {k: array(f"ref[{k!r}]", ref[k], (hit.shape[0], hit.shape[1]), kinds[k],
+                     finite=False, nonempty=False) for k in need}
 
 
 def silhouette_mask(object_id) -> np.ndarray:
@@ -778,8 +800,7 @@ def scored_mask(ref: dict, n_dot_l_min: float = 0.1) -> np.ndarray:
             or not math.isfinite(n_dot_l_min):
         raise InputError(f"n_dot_l_min: expected a finite number, got {n_dot_l_min!r}")
     ndl = np.nan_to_num(a["n_dot_l"].astype(np.float64), nan=-np.inf)
-    return (a["hit"].astype(bool) & a["in_cone"].astype(bool) & (ndl > n_dot_l_min)
-            & ~silhouette_mask(a["object_id"]))
+    return a["hit"] & a["in_cone"] & (ndl > n_dot_l_min) & ~silhouette_mask(a["object_id"])
 
 
 def _ratio(num: int, den: int) -> float:
@@ -831,6 +852,7 @@ def shadow_metrics(rendered, truth, mask) -> dict:
     m = _mask_arg("mask", mask, r.shape)
     if not np.isfinite(r[m]).all():
         raise InputError("rendered: contains NaN or infinity on scored pixels")
+    _factor_range("rendered", r[m])
     tm = t[m]
     if not np.isin(tm, (0.0, 1.0)).all():
         raise InputError("truth: expected values in {0, 1} on scored pixels (hard visibility)")
@@ -853,18 +875,34 @@ def shadow_metrics(rendered, truth, mask) -> dict:
     }
 
 
+def _factor_range(name: str, values: np.ndarray) -> None:
+    if values.size and (values.min() < -FACTOR_SLACK or values.max() > 1 + FACTOR_SLACK):
+        raise InputError(f"{name}: expected values in [0, 1] on scored pixels (a shadow factor, "
+                         f"1 lit), got {values.min():g} .. {values.max():g}")
+
+
+def _spread(a: np.ndarray, radius: int, axis: int) -> np.ndarray:
+    """Pixels within ``radius`` of a True pixel along ``axis``: a difference of running counts,
+    so the cost does not grow with the radius."""
+    n = a.shape[axis]
+    counts = np.cumsum(a, axis=axis)
+    counts = np.concatenate([np.zeros_like(counts.take([0], axis=axis)), counts], axis=axis)
+    i = np.arange(n)
+    return (counts.take(np.minimum(i + radius + 1, n), axis=axis)
+            - counts.take(np.maximum(i - radius, 0), axis=axis)) > 0
+
+
 def dilate(mask, radius: int = 2) -> np.ndarray:
     """Binary dilation by a (2 radius + 1)^2 square, numpy only; outside the image is False."""
-    a = np.asarray(mask, dtype=bool)
+    a = np.asarray(mask)
     if a.ndim != 2:
         raise InputError(f"mask: expected an (H, W) array, got shape {a.shape}")
-    h, w = a.shape
-    pad = np.pad(a, radius)
-    out = np.zeros_like(a)
-    for dr in range(2 * radius + 1):
-        for dc in range(2 * radius + 1):
-            out |= pad[dr:dr + h, dc:dc + w]
-    return out
+    if a.dtype != np.bool_:  # a float mask cast to bool would count 0.5 as True
+        raise InputError(f"mask: expected a bool array, got dtype {a.dtype}")
+    # bounded as image sides are: a larger radius is a mistake (and reaches no farther)
+    r = integer("radius", radius, 0, MAX_IMAGE_SIDE)
+    # the square is separable: dilate the rows, then the columns
+    return _spread(_spread(a, r, 1), r, 0)
 
 
 def penumbra_error(rendered, soft_truth, mask) -> float:
@@ -874,6 +912,11 @@ def penumbra_error(rendered, soft_truth, mask) -> float:
     r = _image_arg("rendered", rendered)
     s = _image_arg("soft_truth", soft_truth, r.shape)
     m = _mask_arg("mask", mask, r.shape)
+    # a NaN truth is neither penumbra nor not: it would read as "no penumbra" (NaN returned)
+    sm = s[m]
+    if not np.isfinite(sm).all() or (sm.size and (sm.min() < 0 or sm.max() > 1)):
+        raise InputError("soft_truth: expected finite values in [0, 1] on scored pixels (the "
+                         "visible fraction soft_visibility returns)")
     pen = m & (s > 0) & (s < 1)
     region = dilate(pen, 2) & m
     if not region.any():

@@ -19,7 +19,9 @@ import numpy as np
 import png
 from PIL import Image
 
+from ..checks import number
 from ..errors import InputError, OutputError
+from .renderer import AOV
 
 FORMATS = (".png", ".npy")
 #: Cascade debug colours: none (black), then cascades 0..3 (red, green, blue, yellow).
@@ -27,9 +29,36 @@ CASCADE_COLORS = np.array([(0, 0, 0), (230, 60, 50), (60, 190, 70), (60, 110, 23
                            (235, 200, 40)], dtype=np.uint8)
 
 
+#: How far past its range an AOV's value may stray: GPU arithmetic (normalize's inverse square
+#: root, a cascade blend's mix) can step a few float32 ulps out; a value further out is another
+#: quantity (a 0..255 image, a unit mistake), which the clipping below would hide.
+RANGE_SLACK = 1e-3
+
+#: What the renderer returns per AOV (Renderer.render): the shape after (H, W), the dtype kinds
+#: and the finite values' range (None: colour, every uint8 is valid; depth has no upper end, it
+#: is clipped to the far plane as documented).
+_AOV_ARRAYS = {
+    AOV.COLOR: ((3,), "u", None),
+    AOV.VISIBILITY: ((), "f", (0, 1)),
+    AOV.NORMAL: ((3,), "f", (-1, 1)),
+    AOV.DEPTH: ((), "f", (0, None)),
+    AOV.CASCADE: ((), "fi", (-1, len(CASCADE_COLORS) - 2)),
+    AOV.TANGENT: ((3,), "f", (-1, 1)),
+    AOV.SHADOW_DEPTH: ((), "f", (0, 1)),
+    AOV.SHADOW_MAP: ((), "f", (0, 1)),
+}
+_KIND_NAMES = {"u": "uint8", "f": "float", "fi": "float or integer"}
+
+
+def _path_arg(path) -> Path:
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError(f"path: expected a file name (a str or os.PathLike), got {path!r}")
+    return Path(path)
+
+
 def check_output_path(path: str | os.PathLike) -> Path:
     """Fail early, before rendering, if ``path`` cannot be written as an image."""
-    p = Path(path)
+    p = _path_arg(path)
     if p.suffix.lower() not in FORMATS:
         raise InputError(f"{p}: unsupported output format {p.suffix or '(none)'!r}; "
                          f"use one of {', '.join(FORMATS)}")
@@ -38,7 +67,7 @@ def check_output_path(path: str | os.PathLike) -> Path:
 
 def check_writable(path: str | os.PathLike, want: str = "a file name") -> Path:
     """Fail early, before any long work, if the file ``path`` cannot be written."""
-    p = Path(path)
+    p = _path_arg(path)
     folder = p.parent if str(p.parent) else Path(".")
     if p.is_dir():
         raise OutputError(f"{p}: is a directory; give {want}")
@@ -78,29 +107,69 @@ def write_atomic(path: str | os.PathLike, data: bytes) -> None:
         raise
 
 
-def encode(array: np.ndarray, aov: str, suffix: str, far: float = 100.0) -> bytes:
-    """File bytes of a rendered ``aov`` for the format of ``suffix``."""
-    a = np.asarray(array)
-    if suffix == ".npy":
-        buf = io.BytesIO()
-        np.save(buf, a.astype(np.float32) if aov != "color" else a)
-        return buf.getvalue()
+def _aov_array(array, aov: AOV) -> np.ndarray:
+    """``array`` as the renderer returns ``aov``, or an InputError saying what it should be."""
+    tail, kinds, bounds = _AOV_ARRAYS[aov]
+    label = aov.name.lower()
+    want = "(H, W" + "".join(f", {n}" for n in tail) + ")"
+    try:
+        a = None if isinstance(array, (str, bytes)) else np.asarray(array)
+    except (TypeError, ValueError):  # ragged nested lists
+        a = None
+    if a is None or a.ndim != 2 + len(tail) or a.shape[2:] != tail or (
+            a.dtype.kind not in kinds or (kinds == "u" and a.dtype != np.uint8)):
+        got = f"{a.shape} {a.dtype}" if a is not None else type(array).__name__
+        raise InputError(f"array: expected {want} {_KIND_NAMES[kinds]} for aov {label!r}, "
+                         f"got {got}")
+    if a.size == 0:
+        raise InputError(f"array: is empty (shape {a.shape})")
+    if bounds is None:
+        return a
+    # float32 is what NPY stores: a value beyond its range would be written as infinity
+    with np.errstate(over="ignore"):
+        f = a.astype(np.float32, copy=False)
+    if not np.isfinite(f).all():
+        raise InputError(f"array: contains NaN, infinity or values beyond float32 for aov "
+                         f"{label!r}")
+    lo, hi = bounds
+    if aov is AOV.CASCADE:
+        if (f != np.round(f)).any() or f.min() < lo or f.max() > hi:
+            raise InputError(f"array: expected cascade indices {lo}..{hi} (-1 none) for aov "
+                             f"'cascade', got values {f.min():g} .. {f.max():g}")
+    elif f.min() < lo - RANGE_SLACK or (hi is not None and f.max() > hi + RANGE_SLACK):
+        span = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
+        raise InputError(f"array: expected values {span} for aov {label!r}, got "
+                         f"{f.min():g} .. {f.max():g}")
+    return a
+
+
+def encode(array: np.ndarray, aov: str | AOV, suffix: str, far: float = 100.0) -> bytes:
+    """File bytes of a rendered ``aov`` (an array as :meth:`Renderer.render` returns it) for the
+    format of ``suffix`` (``.png`` or ``.npy``)."""
+    aov = AOV.parse(aov)
+    fmt = suffix.lower() if isinstance(suffix, str) else suffix
+    if fmt not in FORMATS:
+        raise InputError(f"suffix: expected one of {', '.join(FORMATS)}, got {suffix!r}")
+    far = number("far", far, lo=0, lo_open=True)
+    a = _aov_array(array, aov)
     buf = io.BytesIO()
-    if aov == "color":
-        Image.fromarray(np.ascontiguousarray(a, dtype=np.uint8)).save(buf, format="PNG")
+    if fmt == ".npy":
+        np.save(buf, a if aov is AOV.COLOR else a.astype(np.float32))
         return buf.getvalue()
-    if aov == "cascade":  # index -> a colour per cascade, black where none
-        idx = np.round(a).astype(int)
-        rgb = CASCADE_COLORS[np.clip(idx, -1, len(CASCADE_COLORS) - 2) + 1]
-        Image.fromarray(rgb.astype(np.uint8)).save(buf, format="PNG")
+    if aov is AOV.COLOR:
+        Image.fromarray(np.ascontiguousarray(a)).save(buf, format="PNG")
         return buf.getvalue()
-    if aov in ("normal", "tangent"):
+    if aov is AOV.CASCADE:  # index -> a colour per cascade, black where none
+        rgb = CASCADE_COLORS[a.astype(int) + 1]
+        Image.fromarray(rgb).save(buf, format="PNG")
+        return buf.getvalue()
+    if aov in (AOV.NORMAL, AOV.TANGENT):
         q = np.round((np.clip(a, -1, 1) + 1) * 0.5 * 65535).astype(np.uint16)
         planes = 3
-    elif aov == "depth":
+    elif aov is AOV.DEPTH:
         q = np.round(np.clip(a / far, 0, 1) * 65535).astype(np.uint16)
         planes = 1
-    else:  # visibility and other [0, 1] scalars
+    else:  # visibility and the shadow depths, [0, 1] scalars
         q = np.round(np.clip(a, 0, 1) * 65535).astype(np.uint16)
         planes = 1
     h, w = q.shape[:2]
@@ -109,8 +178,10 @@ def encode(array: np.ndarray, aov: str, suffix: str, far: float = 100.0) -> byte
     return buf.getvalue()
 
 
-def save(path: str | os.PathLike, array: np.ndarray, aov: str = "color", far: float = 100.0
-         ) -> Path:
+def save(path: str | os.PathLike, array: np.ndarray, aov: str | AOV = "color",
+         far: float = 100.0) -> Path:
+    """Write ``array`` (a rendered ``aov``) to ``path`` (``.png`` or ``.npy``) atomically; see
+    :func:`encode`."""
     p = check_output_path(path)
     write_atomic(p, encode(array, aov, p.suffix.lower(), far))
     return p
