@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import integer, number
 from ..enums import parse_enum
 from ..errors import InputError
 
@@ -56,19 +57,6 @@ class ShadowFilter(enum.IntEnum):
     @classmethod
     def parse(cls, value: str | ShadowFilter) -> ShadowFilter:
         return parse_enum(cls, value, "shadow filter")
-
-
-def _check_int(name: str, v, lo: int, hi: int) -> None:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-        raise InputError(f"shadow {name}: expected an integer in {lo}..{hi}, got {v!r}")
-
-
-def _check_num(name: str, v, lo: float, hi: float = math.inf, lo_open: bool = False) -> None:
-    ok = isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and math.isfinite(v)
-    ok = ok and (v > lo if lo_open else v >= lo) and v <= hi
-    if not ok:
-        lb = "(" if lo_open else "["
-        raise InputError(f"shadow {name}: expected a number in {lb}{lo}, {hi}], got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -137,31 +125,29 @@ class ShadowSettings:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "filter", ShadowFilter.parse(self.filter))
-        if isinstance(self.map_size, bool) or not isinstance(self.map_size, (int, np.integer)):
-            raise InputError(f"shadow map_size: expected an integer, got {self.map_size!r}")
-        if self.map_size < MIN_SHADOW_MAP_SIZE:
-            raise InputError(
-                f"shadow map_size: expected at least {MIN_SHADOW_MAP_SIZE}, got {self.map_size}")
-        _check_int("pcf_radius", self.pcf_radius, 0, 8)
-        _check_num("disc_radius_texels", self.disc_radius_texels, 0.0, 32.0, lo_open=True)
-        _check_num("edge_sharpness", self.edge_sharpness, 1.0, 16.0)
-        _check_int("taps", self.taps, 1, 64)
-        _check_int("blocker_taps", self.blocker_taps, 1, 64)
-        _check_num("max_penumbra_texels", self.max_penumbra_texels, 0.0, 64.0, lo_open=True)
-        try:
-            pos, neg = (float(x) for x in self.evsm_exponents)
-        except (TypeError, ValueError):
+        # Each check returns the canonical value (an int, a float), stored in place of what was
+        # given: a numpy scalar in, a Python number out; a bool is no number.
+        for name, lo, hi in (("map_size", MIN_SHADOW_MAP_SIZE, None), ("pcf_radius", 0, 8),
+                             ("taps", 1, 64), ("blocker_taps", 1, 64),
+                             ("evsm_blur_texels", 0, 8)):
+            object.__setattr__(self, name, integer(f"shadow {name}", getattr(self, name), lo, hi))
+        for name, lo, hi, lo_open in (
+                ("disc_radius_texels", 0.0, 32.0, True), ("edge_sharpness", 1.0, 16.0, False),
+                ("max_penumbra_texels", 0.0, 64.0, True), ("light_bleeding", 0.0, 0.999, False),
+                ("evsm_anisotropy", 1.0, 16.0, False), ("constant_bias_m", 0.0, None, False),
+                ("slope_scale", 0.0, None, False), ("offset_units", 0.0, None, False),
+                ("normal_offset_texels", 0.0, None, False), ("near_m", 0.0, None, True)):
+            object.__setattr__(self, name, number(f"shadow {name}", getattr(self, name), lo, hi,
+                                                  lo_open))
+        e = self.evsm_exponents
+        if isinstance(e, np.ndarray):
+            e = e.tolist()
+        if not isinstance(e, (tuple, list)) or len(e) != 2:
             raise InputError("shadow evsm_exponents: expected two numbers (positive, negative), "
-                             f"got {self.evsm_exponents!r}") from None
-        _check_num("evsm_exponents[0]", pos, 0.0, 42.0, lo_open=True)
-        _check_num("evsm_exponents[1]", neg, 0.0, 42.0, lo_open=True)
-        object.__setattr__(self, "evsm_exponents", (pos, neg))
-        _check_int("evsm_blur_texels", self.evsm_blur_texels, 0, 8)
-        _check_num("light_bleeding", self.light_bleeding, 0.0, 0.999)
-        _check_num("evsm_anisotropy", self.evsm_anisotropy, 1.0, 16.0)
-        for name in ("constant_bias_m", "slope_scale", "offset_units", "normal_offset_texels"):
-            _check_num(name, getattr(self, name), 0.0)
-        _check_num("near_m", self.near_m, 0.0, lo_open=True)
+                             f"got {self.evsm_exponents!r}")
+        object.__setattr__(self, "evsm_exponents", tuple(
+            number(f"shadow evsm_exponents[{k}]", x, 0.0, 42.0, lo_open=True)
+            for k, x in enumerate(e)))
 
 
 @dataclass(frozen=True)
@@ -187,16 +173,12 @@ class CascadeSettings:
     max_distance_m: float | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) or \
-                not 1 <= self.count <= 4:
-            raise InputError(f"cascades count: expected an integer in 1..4, got {self.count!r}")
+        object.__setattr__(self, "count", integer("cascades count", self.count, 1, 4))
         for name, hi in (("split_lambda", 1.0), ("blend_fraction", 0.5)):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 <= v <= hi:
-                raise InputError(f"cascades {name}: expected a number in [0, {hi}], got {v!r}")
-        m = self.max_distance_m
-        if m is not None and (not isinstance(m, (int, float)) or not math.isfinite(m) or m <= 0):
-            raise InputError(f"cascades max_distance_m: expected a number > 0, got {m!r}")
+            object.__setattr__(self, name, number(f"cascades {name}", getattr(self, name), 0, hi))
+        if self.max_distance_m is not None:
+            object.__setattr__(self, "max_distance_m", number(
+                "cascades max_distance_m", self.max_distance_m, 0, lo_open=True))
 
 
 @dataclass(frozen=True)

@@ -615,8 +615,12 @@ class SpotLight(Light):
 
     @classmethod
     def aimed(cls, position, target, **kw) -> SpotLight:
-        p = np.asarray(position, dtype=np.float64)
-        return cls(position=position, direction=np.asarray(target, dtype=np.float64) - p, **kw)
+        p = vector("position", position, hi=MAX_VIEW_M, scalar=False)
+        t = vector("target", target, hi=MAX_VIEW_M, scalar=False)
+        d = np.subtract(t, p)
+        if np.linalg.norm(d) < 1e-9:  # no direction to point in
+            raise InputError("target: must differ from position")
+        return cls(position=p, direction=d, **kw)
 
     def view_from_world(self) -> np.ndarray:
         p = np.asarray(self.position)

@@ -10,32 +10,64 @@ import math
 
 import numpy as np
 
+from ..checks import MAX_COORD_M, array, direction, number, vector
+from ..errors import InputError
 
-def _vec3(v) -> np.ndarray:
-    return np.asarray(v, dtype=np.float64).reshape(3)
+#: Largest eye or target coordinate of ``look_at``, metres: a camera or light may stand farther
+#: out than any scene coordinate (the scene model's MAX_VIEW_M, which cameras and lights obey).
+_MAX_EYE_M = 100 * MAX_COORD_M
+
+
+def _vec3(name: str, v, hi: float = MAX_COORD_M) -> list[float]:
+    """3 finite numbers within +-``hi``, as a list of floats, or an InputError naming ``name``."""
+    # What the renderer passes every frame, a camera's checked tuples and light positions and
+    # directions as float arrays: 1 us rather than checks.vector's 2 us (tuples) or 10 us
+    # (arrays), which also word the error.
+    x = v.tolist() if type(v) is np.ndarray and v.shape == (3,) and v.dtype.kind == "f" else (
+        list(v) if type(v) is tuple and len(v) == 3 else None)
+    if x is not None and all(type(c) is float and math.isfinite(c) and abs(c) <= hi for c in x):
+        return x
+    return list(vector(name, v, 3, hi=hi, scalar=False))
 
 
 def normalize(v) -> np.ndarray:
-    v = np.asarray(v, dtype=np.float64)
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n == 0, 1, n)
+    """``v`` (one vector, or an array of them along the last axis) scaled to unit length."""
+    if isinstance(v, (str, bytes)):
+        raise InputError(f"v: expected a vector or an array of vectors, got {v!r}")
+    try:
+        a = np.asarray(v)
+    except (TypeError, ValueError):  # ragged nesting
+        raise InputError(f"v: expected a vector or an array of vectors, got {v!r}") from None
+    if a.ndim == 0 or a.shape[-1] == 0 or a.dtype.kind not in "fiu":
+        raise InputError(f"v: expected a vector or an array of vectors of numbers, got {v!r}")
+    a = a.astype(np.float64, copy=False)
+    if not np.isfinite(a).all():
+        raise InputError("v: contains NaN or infinity")
+    n = np.linalg.norm(a, axis=-1, keepdims=True)
+    if not n.all():  # a zero vector has no direction; zeros back would pass for one
+        raise InputError("v: must not be the zero vector" if a.ndim == 1 else
+                         f"v: has a zero vector at index {np.argwhere(n[..., 0] == 0)[0].tolist()}")
+    return a / n
 
 
 def translation(offset) -> np.ndarray:
     m = np.eye(4)
-    m[:3, 3] = _vec3(offset)
+    m[:3, 3] = vector("offset", offset, 3, scalar=False)
     return m
 
 
 def scaling(factors) -> np.ndarray:
-    f = np.broadcast_to(np.asarray(factors, dtype=np.float64), (3,))
+    """Scale by one number on every axis or three; none may be 0 (that is not invertible)."""
+    f = vector("factors", factors, 3)
+    if min(abs(x) for x in f) < 1e-12:
+        raise InputError(f"factors: must not be 0, got {list(f)}")
     return np.diag([f[0], f[1], f[2], 1.0])
 
 
 def rotation(axis, angle_deg: float) -> np.ndarray:
     """Rotation by ``angle_deg`` degrees about ``axis`` (right-hand rule)."""
-    x, y, z = normalize(_vec3(axis))
-    a = math.radians(angle_deg)
+    x, y, z = direction("axis", axis)
+    a = math.radians(number("angle_deg", angle_deg))
     c, s, t = math.cos(a), math.sin(a), 1 - math.cos(a)
     m = np.eye(4)
     m[:3, :3] = [
@@ -56,12 +88,19 @@ def _unit(v: list) -> list:
 
 
 def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
-    """``view_from_world`` for a camera at ``eye`` looking at ``target``.
+    """``view_from_world`` for a camera at ``eye`` looking at ``target`` (a different point),
+    ``up`` not zero (along the view direction, any perpendicular serves).
 
     On plain floats: it runs once or more per frame, and ``np.cross`` on 3-vectors cost about
     70 us a call (measured on the 2-core CPU machine), most of a moving camera's frame."""
-    e, t, u = _vec3(eye).tolist(), _vec3(target).tolist(), _vec3(up).tolist()
-    forward = _unit([t[0] - e[0], t[1] - e[1], t[2] - e[2]])
+    e, t = _vec3("eye", eye, _MAX_EYE_M), _vec3("target", target, _MAX_EYE_M)
+    u = _vec3("up", up)
+    forward = [t[0] - e[0], t[1] - e[1], t[2] - e[2]]
+    if math.hypot(*forward) < 1e-9:
+        raise InputError("target: must differ from eye")
+    if math.hypot(*u) < 1e-9:
+        raise InputError("up: must not be the zero vector (usually (0, 1, 0))")
+    forward = _unit(forward)
     right = _cross(forward, u)
     if math.sqrt(sum(c * c for c in right)) < 1e-9:  # looking along up: any perpendicular
         right = _cross(forward, [1.0, 0.0, 0.0] if abs(forward[0]) < 0.9 else [0.0, 0.0, 1.0])
@@ -77,7 +116,18 @@ def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
 
 
 def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
-    """``clip_from_view``: OpenGL perspective projection, depth mapped to [-1, 1]."""
+    """``clip_from_view``: OpenGL perspective projection, depth mapped to [-1, 1];
+    0 < fov_y_deg < 180, aspect > 0, 0 < near < far."""
+    if not (type(fov_y_deg) is type(aspect) is type(near) is type(far) is float
+            and 0 < fov_y_deg < 180 and 0 < aspect < math.inf and 0 < near < far < math.inf):
+        # The test above passes a camera's own checked floats (every frame) in 0.4 us; the
+        # checks here, 5 us, take numpy and int numbers too and word the error for the rest.
+        fov_y_deg = number("fov_y_deg", fov_y_deg, 0, 180, lo_open=True, hi_open=True)
+        aspect = number("aspect", aspect, 0, lo_open=True)
+        near = number("near", near, 0, lo_open=True)
+        far = number("far", far)
+        if not far > near:
+            raise InputError(f"far: expected a number > near ({near!r}), got {far!r}")
     f = 1.0 / math.tan(math.radians(fov_y_deg) / 2.0)
     m = np.zeros((4, 4))
     m[0, 0] = f / aspect
@@ -90,7 +140,8 @@ def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.
 
 def transform_points(m: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply a 4x4 affine or projective matrix to (N, 3) points; divides by w."""
-    p = np.asarray(points, dtype=np.float64)
+    m = array("m", m, (4, 4))
+    p = array("points", points, (None, 3), nonempty=False).astype(np.float64, copy=False)
     h = p @ m[:3, :3].T + m[:3, 3]
     w = p @ m[3, :3] + m[3, 3]
     return h / w[..., None]
@@ -98,4 +149,8 @@ def transform_points(m: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 def normal_matrix(model: np.ndarray) -> np.ndarray:
     """Inverse transpose of the upper 3x3: transforms normals correctly under non-uniform scale."""
-    return np.linalg.inv(model[:3, :3]).T
+    r = array("model", model, (4, 4))[:3, :3]
+    if abs(np.linalg.det(r)) < 1e-12:  # the threshold Node transforms are held to
+        raise InputError("model: its upper 3x3 is singular (zero scale?), so normals have no "
+                         "transform")
+    return np.linalg.inv(r).T
