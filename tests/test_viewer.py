@@ -187,6 +187,7 @@ def test_presenter_copies_the_renderer_pixels(renderer):
     size = (200, 120)
     state, edits = ViewState(), SceneEdits(scene)
     state.split.enabled, state.split.divider = True, 0.4
+    renderer.ctx.__enter__()  # GL objects made here go to the current context (docs/api.md)
     presenter = Presenter(renderer)
     window = renderer.ctx.simple_framebuffer(size)
     presenter.render(edits, state, size)
