@@ -364,7 +364,7 @@ def readback(size=(640, 480), frames: int = 400) -> dict:
 
     import moderngl
 
-    from sjena import Renderer
+    from sjena import Renderer, RenderSettings
     from sjena.scene.builtin import load
 
     out = {}
@@ -393,17 +393,17 @@ def readback(size=(640, 480), frames: int = 400) -> dict:
 
     r = Renderer()
     scene = load("shadows")
-    list(r.render_many(scene, [scene.camera] * 10, size))
+    list(r.render_many(scene, [scene.camera] * 10, size, pipeline="raster"))
     t = time.perf_counter()
-    for _ in r.render_many(scene, [scene.camera] * frames, size):
+    for _ in r.render_many(scene, [scene.camera] * frames, size, pipeline="raster"):
         pass
     out["sjena_render_many"] = (time.perf_counter() - t) / frames * 1e3
     fbo = r.ctx.simple_framebuffer(size)
     for _ in range(10):
-        r.render_to(fbo, scene)
+        r.render_to(fbo, scene, RenderSettings(pipeline="raster"))
     t = time.perf_counter()
     for _ in range(frames):
-        r.render_to(fbo, scene)
+        r.render_to(fbo, scene, RenderSettings(pipeline="raster"))
     r.ctx.finish()
     out["sjena_render_to_no_readback"] = (time.perf_counter() - t) / frames * 1e3
     return out
@@ -429,7 +429,7 @@ def sjena_passes(cubes: int, size=SIZE, frames: int = 12) -> dict:
         for case, kw in cases.items():
             times = []
             for _ in range(frames):
-                r.render(scene, size, **kw)
+                r.render(scene, size, pipeline="raster", **kw)  # the raster pass's costs
                 times.append(r.last_stats.gpu_ms)
             out[f"{name} {case}"] = statistics.median(times[2:])  # after two warm-up frames
     return out

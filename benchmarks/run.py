@@ -160,9 +160,10 @@ def _jitter(light, cameras, amount: float = 1e-4):
 def _measure_builtin(r, scene, size, cfg: Config, extras: bool) -> dict:
     """render_many and render() fps over an orbit of ``scene``'s camera at ``size``."""
     out = {}
-    r.render(scene, size)
-    r.render(scene, size)
-    spf = _calibrate(lambda: r.render(scene, size))
+    # Rows name their pipeline: the default (auto) would pick per scene and move the rows.
+    r.render(scene, size, pipeline="raster")
+    r.render(scene, size, pipeline="raster")
+    spf = _calibrate(lambda: r.render(scene, size, pipeline="raster"))
     n = common.frame_budget(spf, cfg.budget_s, cfg.min_frames, cfg.max_frames)
     cams = common.orbit(scene.camera, n)
 
@@ -176,7 +177,7 @@ def _measure_builtin(r, scene, size, cfg: Config, extras: bool) -> dict:
         dt = time.perf_counter() - t
         out[label] = {"fps": count / dt, "frames": count, **_stats_summary(stats)}
 
-    many("render_many", cams)
+    many("render_many", cams, pipeline="raster")
     if _has_compute_pipeline(r):
         many("render_many_compute", cams, pipeline="compute")
     stats = []
@@ -184,15 +185,15 @@ def _measure_builtin(r, scene, size, cfg: Config, extras: bool) -> dict:
     t = time.perf_counter()
     for cam in cams:
         scene.camera = cam
-        r.render(scene, size)
+        r.render(scene, size, pipeline="raster")
         stats.append(r.last_stats)
     dt = time.perf_counter() - t
     scene.camera = original
     out["render"] = {"fps": len(cams) / dt, "frames": len(cams), **_stats_summary(stats)}
     if extras:
         spot = next(light for light in scene.lights if light.casts_shadows)
-        many("render_many_map_every_frame", _jitter(spot, cams))
-        many("render_many_no_normal_map", cams, normal_mapping=False)
+        many("render_many_map_every_frame", _jitter(spot, cams), pipeline="raster")
+        many("render_many_no_normal_map", cams, normal_mapping=False, pipeline="raster")
     return out
 
 
@@ -383,7 +384,7 @@ def bench_cpu(cfg: Config) -> dict:
     with r._current():
         fbo = r.ctx.framebuffer([r.ctx.renderbuffer((64, 64), 4)],
                                 r.ctx.depth_renderbuffer((64, 64)))
-    settings = RenderSettings()
+    settings = RenderSettings(pipeline="raster")
     for count in cfg.cpu_counts:
         _log(f"cpu {count} distinct objects")
         scene = common.distinct_scene(count)
@@ -428,10 +429,10 @@ def bench_cpu(cfg: Config) -> dict:
         if count == cfg.cpu_counts[0]:
             n_prof = 10 if cfg.quick else 50
             rows["profile_static"] = _profile_top(lambda scene=scene, n=n_prof: [
-                _frame(r, fbo, scene) for _ in range(n)])
+                _frame(r, fbo, scene, settings) for _ in range(n)])
             rows["profile_one_node_moves"] = _profile_top(lambda scene=scene, mv=move_node,
                                                           n=n_prof: [
-                (mv(k), _frame(r, fbo, scene)) for k in range(n)])
+                (mv(k), _frame(r, fbo, scene, settings)) for k in range(n)])
         out["counts"][str(count)] = rows
     out["memory"] = _memory(r)
     return out
@@ -466,16 +467,15 @@ def bench_many(cfg: Config) -> dict:
             t = time.perf_counter()
             scene = common.many_scene(n, light)
             build_s = time.perf_counter() - t
+            raster = RenderSettings(pipeline="raster")
+            compute_pipeline = RenderSettings(pipeline="compute")
             t = time.perf_counter()
-            r.render_to(fbo, scene)
-            with r._current():
-                r.ctx.finish()
+            _frame(r, fbo, scene, raster)
             first_s = time.perf_counter() - t
             # A slow orbit: 1/8 turn over the frames, every frame a new camera.
-            spf = _calibrate(lambda scene=scene: _frame(r, fbo, scene), 1)
+            spf = _calibrate(lambda scene=scene, s=raster: _frame(r, fbo, scene, s), 1)
             frames = common.frame_budget(spf, cfg.budget_s, 3, cfg.max_frames)
             cams = common.orbit(scene.camera, frames, turns=0.125)
-            raster, compute_pipeline = RenderSettings(), RenderSettings(pipeline="compute")
             modes = [("map_cached", False, raster)] if light == "spot" else [
                 ("cascades_every_frame", False, raster)]
             if light == "spot":
@@ -504,8 +504,8 @@ def bench_many(cfg: Config) -> dict:
     return out
 
 
-def _frame(r, fbo, scene, settings=None) -> None:
-    r.render_to(fbo, scene) if settings is None else r.render_to(fbo, scene, settings)
+def _frame(r, fbo, scene, settings) -> None:
+    r.render_to(fbo, scene, settings)
     with r._current():
         r.ctx.finish()
 

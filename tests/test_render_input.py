@@ -21,7 +21,7 @@ from .scenes import quad_mesh
     ({"aov_light": 1.5}, r"aov_light: expected a light index \(an integer\), got 1.5"),
     ({"aov_light": True}, "aov_light: expected a light index"),
     ({"aov": "albedo"}, "aov: expected one of 'color', 'visibility'"),
-    ({"pipeline": "vulkan"}, "pipeline: expected one of 'raster', 'compute', got 'vulkan'"),
+    ({"pipeline": "vulkan"}, "pipeline: expected one of 'auto', 'raster', 'compute', got 'vulkan'"),
 ])
 def test_render_settings_reject_wrong_types(kwargs, message):
     with pytest.raises(InputError, match=message):

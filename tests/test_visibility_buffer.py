@@ -238,8 +238,8 @@ def test_one_pass_with_64_bit_atomics_or_a_clear_error(renderer):
 
 def test_pipeline_names_and_old_contexts():
     assert Pipeline.parse("Compute") is Pipeline.COMPUTE
-    with pytest.raises(InputError, match="pipeline: expected one of 'raster', 'compute', got "
-                                          "'vulkan'"):
+    with pytest.raises(InputError, match="pipeline: expected one of 'auto', 'raster', "
+                                          "'compute', got 'vulkan'"):
         RenderSettings(pipeline="vulkan")
 
     class OldContext:

@@ -54,7 +54,7 @@ def load_scene(name_or_scene) -> Scene:
 
 def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",
            normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
-           pipeline: str | Pipeline = "raster"):
+           pipeline: str | Pipeline = "auto"):
     """Render a scene (or a built-in scene's name) to a numpy array; see :meth:`Renderer.render`."""
     return default_renderer().render(load_scene(scene), size=size, aov=aov,
                                      normal_mapping=normal_mapping, shadows=shadows,

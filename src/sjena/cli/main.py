@@ -113,11 +113,12 @@ def cli():
                    "(shadow-depth), or its shadow map(s) themselves, side by side (shadow-map).")
 @click.option("--light", "light_index", type=int, default=0, show_default=True,
               help="Light whose visibility, cascades or shadow map the AOV shows.")
-@click.option("--pipeline", type=click.Choice(["raster", "compute"]), default="raster",
+@click.option("--pipeline", type=click.Choice(["auto", "raster", "compute"]), default="auto",
               show_default=True,
               help="Camera pass: draw calls (raster), or a visibility buffer rasterised and "
                    "shaded in compute shaders (compute: OpenGL 4.5, meant for GPUs with few "
-                   "graphics units such as the H100; slower on llvmpipe).")
+                   "graphics units such as the H100; slower on llvmpipe); auto: compute on a "
+                   "GPU for scenes of 1000 or more instances, else raster.")
 @device_option
 def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shadow_filter,
            pcf_radius, edge_sharpness, aov, light_index, pipeline, device):

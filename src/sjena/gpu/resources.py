@@ -126,12 +126,15 @@ def check_max_anisotropy(value) -> float | None:
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "lavapipe")
 
 
+def is_software(ctx: moderngl.Context) -> bool:
+    """Whether ``ctx`` is a software rasteriser's (:data:`SOFTWARE_RENDERERS`)."""
+    renderer = ctx.info.get("GL_RENDERER", "").lower()
+    return any(name in renderer for name in SOFTWARE_RENDERERS)
+
+
 def default_max_anisotropy(ctx: moderngl.Context) -> float:
     """The driver's limit on a GPU; 1 (off) on a software rasteriser."""
-    renderer = ctx.info.get("GL_RENDERER", "").lower()
-    if any(name in renderer for name in SOFTWARE_RENDERERS):
-        return 1.0
-    return float(ctx.max_anisotropy)
+    return 1.0 if is_software(ctx) else float(ctx.max_anisotropy)
 
 
 def configure_sampling(gl_tex: moderngl.Texture, tex: Texture, max_anisotropy: float) -> None:

@@ -32,6 +32,7 @@ from ..gpu.resources import (
     ReleaseQueue,
     ResourceCache,
     check_max_anisotropy,
+    is_software,
 )
 from ..gpu.shaders import ProgramCache, enum_defines
 from ..scene.model import (
@@ -130,7 +131,8 @@ class Pipeline(enum.Enum):
     Both shade with the same code (shaders/forward/shade.glsl) and give the same images up to
     rasterisation rounding at triangle edges; they differ in where the GPU spends its time."""
 
-    RASTER = "raster"  #: instanced draw calls through the graphics pipeline (the default)
+    AUTO = "auto"  #: the default: COMPUTE where it was measured faster, else RASTER (below)
+    RASTER = "raster"  #: instanced draw calls through the graphics pipeline
     COMPUTE = "compute"  #: a visibility buffer rasterised and shaded in compute shaders
     #: (OpenGL 4.5; render/visibility_buffer.py): meant for GPUs whose graphics pipeline is a
     #: small part of the chip (the H100); slower on llvmpipe (docs/performance.md)
@@ -138,6 +140,18 @@ class Pipeline(enum.Enum):
     @classmethod
     def parse(cls, value: str | Pipeline) -> Pipeline:
         return parse_enum(cls, value, "pipeline")
+
+
+#: ``Pipeline.AUTO`` picks the compute pipeline on a hardware GPU with OpenGL 4.5, for an
+#: offscreen target, when the scene draws at least this many instances; else the raster one.
+#: Measured on the H100 at 1920x1080 (2026-12-15, docs/performance.md): 1k, 10k, 100k and 1M
+#: instanced cubes under a spot light ran at 1662 / 1804 / 1588 / 943 fps with the compute
+#: pipeline against 623 / 539 / 110 / 12.5 with the raster one. With a few objects the raster
+#: one read back more images a second (`shadows` 2279 against 1532 at 640x480, 424 against 377
+#: at 1920x1080: the compute pass's dispatches cost about 0.2 ms more CPU a frame), though the
+#: compute camera pass took less GPU time (0.24 against 0.99 ms at 1920x1080). On llvmpipe the
+#: raster pipeline is faster everywhere (7.5x on `shadows` at 640x480).
+AUTO_COMPUTE_INSTANCES = 1000
 
 
 @dataclass(frozen=True)
@@ -156,7 +170,7 @@ class RenderSettings:
     shadows: bool = True
     aov: AOV = AOV.COLOR
     aov_light: int = 0
-    pipeline: Pipeline = Pipeline.RASTER
+    pipeline: Pipeline = Pipeline.AUTO
 
     def __post_init__(self) -> None:
         # A string such as "off" is truthy: taken as a switch it would turn the feature on.
@@ -183,7 +197,8 @@ class FrameStats:
     ``shadow_texels_rendered`` texels (a map that only a moved caster changed is redrawn within
     the caster's footprint, before and after the move);
     ``culled``: instanced draws skipped because the group's world box lies outside the camera's
-    frustum (forward pass) or a shadow view's (depth pass)."""
+    frustum (forward pass) or a shadow view's (depth pass); ``pipeline``: the camera pass's
+    pipeline (what Pipeline.AUTO chose)."""
 
     cpu_ms: float = 0.0
     draw_calls: int = 0
@@ -191,6 +206,7 @@ class FrameStats:
     shadow_maps: int = 0
     shadow_maps_rendered: int = 0
     shadow_texels_rendered: int = 0
+    pipeline: Pipeline = Pipeline.RASTER
     extra: dict = field(default_factory=dict)
     _query: object = field(default=None, repr=False)
     _gpu_ms: float | None = field(default=None, repr=False)
@@ -703,6 +719,9 @@ class Renderer:
         self._depth_sampler: moderngl.Sampler | None = None
         self._moments: tuple | None = None  # (atlas, scratch, fbo, scratch fbo, sampler)
         self._targets: dict[tuple, moderngl.Framebuffer] = {}
+        self._compute_capable = (self.ctx.version_code >= visibility_buffer.MIN_GL_VERSION
+                                 and not is_software(self.ctx))
+        self._auto_settings: dict[tuple, RenderSettings] = {}
         # A ring of timer queries: a frame's GPU time is read a few frames later, when it is
         # ready, so that timing does not stall the pipeline.
         self._queries = [self.ctx.query(time=True) for _ in range(QUERIES_IN_FLIGHT)]
@@ -734,7 +753,7 @@ class Renderer:
     # public API
     def render(self, scene: Scene, size=(640, 480), aov: str | AOV = "color",
                normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
-               pipeline: str | Pipeline = Pipeline.RASTER) -> np.ndarray:
+               pipeline: str | Pipeline = Pipeline.AUTO) -> np.ndarray:
         """Render ``scene`` and read it back.
 
         Returns (H, W, 3) uint8 sRGB for ``color``; float32 (H, W) for ``visibility``,
@@ -803,7 +822,7 @@ class Renderer:
         # ctx.screen or detect_framebuffer, lists none (None) and brings its own depth buffer.
         # Without one every surface would be drawn, the last in draw order on top.
         if fbo.depth_attachment is None and fbo.color_attachments is not None and \
-                settings.pipeline is Pipeline.RASTER and settings.aov is not AOV.SHADOW_MAP:
+                settings.pipeline is not Pipeline.COMPUTE and settings.aov is not AOV.SHADOW_MAP:
             raise InputError("fbo: has no depth attachment; the forward pass depth-tests (add "
                              "ctx.depth_renderbuffer(size))")
         w, h = fbo.size
@@ -824,11 +843,13 @@ class Renderer:
             state = self._scenes[scene] = _SceneState(self.ctx)
             weakref.finalize(scene, self._graveyard.put, state)
         state.update(scene)
+        if settings.pipeline is Pipeline.AUTO:
+            settings = self._auto(settings, fbo, state)
         slot = self._frame % QUERIES_IN_FLIGHT
         self._frame += 1
         if self._query_owner[slot] is not None:
             self._query_owner[slot].resolve()  # read before the query is reused
-        stats = FrameStats(_query=self._queries[slot])
+        stats = FrameStats(pipeline=settings.pipeline, _query=self._queries[slot])
         self._query_owner[slot] = stats
         w, h = fbo.size
         # The camera's field values, once per frame: the cascades' plan, the frame block and the
@@ -846,7 +867,7 @@ class Renderer:
 
     def render_many(self, scene: Scene, cameras, size=(640, 480), aov: str | AOV = "color",
                     normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
-                    pipeline: str | Pipeline = Pipeline.RASTER):
+                    pipeline: str | Pipeline = Pipeline.AUTO):
         """Render ``scene`` from each camera in turn, yielding arrays as :meth:`render` returns
         them, in order. Frames are pipelined: frame n is read back (asynchronously, into one of
         two pixel buffers) while frame n + 1 renders, so the GPU never waits for Python. Shadow
@@ -1097,6 +1118,20 @@ class Renderer:
             self._blur_moments(scene, {i: [views[i][k] for k, _ in redraw]
                                        for i, redraw in stale.items()})
         return static, len(flat)
+
+    def _auto(self, settings: RenderSettings, fbo: moderngl.Framebuffer, state: _SceneState
+              ) -> RenderSettings:
+        """``settings`` with Pipeline.AUTO resolved (see :data:`AUTO_COMPUTE_INSTANCES`). A
+        window's framebuffer keeps the raster pipeline: the compute one leaves the depth buffer
+        unwritten, and a window draws on top of the frame."""
+        compute = self._compute_capable and fbo.color_attachments is not None and (
+            sum(g.count for g in state.forward.values()) >= AUTO_COMPUTE_INSTANCES)
+        key = (settings, compute)
+        resolved = self._auto_settings.get(key)
+        if resolved is None:  # a frozen dataclass per combination, not one per frame
+            resolved = self._auto_settings[key] = dataclasses.replace(
+                settings, pipeline=Pipeline.COMPUTE if compute else Pipeline.RASTER)
+        return resolved
 
     def _blur_moments(self, scene: Scene, views: dict[int, list[ShadowView]]) -> None:
         """Separable Gaussian over each EVSM tile (atlas -> scratch -> atlas), then mipmaps."""

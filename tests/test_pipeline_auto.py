@@ -1,0 +1,81 @@
+"""Pipeline.AUTO, the default: the compute pipeline where it was measured faster (a hardware
+GPU with OpenGL 4.5, an offscreen target, a scene of AUTO_COMPUTE_INSTANCES instances), else
+the raster one. The choice is checked through
+FrameStats.pipeline, and the image against the one the chosen pipeline renders when named."""
+
+import numpy as np
+import pytest
+
+import sjena
+from sjena import Node, RenderSettings
+from sjena.geometry.primitives import cube
+from sjena.render.renderer import AUTO_COMPUTE_INSTANCES, Pipeline
+
+
+def test_auto_is_the_default_everywhere():
+    assert RenderSettings().pipeline is Pipeline.AUTO
+    assert RenderSettings(pipeline="AUTO").pipeline is Pipeline.AUTO
+
+
+def test_llvmpipe_keeps_the_raster_pipeline(renderer):
+    """A software rasteriser runs the raster pipeline whatever the frame (7.5x faster there)."""
+    assert "llvmpipe" in renderer.info.renderer.lower()  # what CI runs on
+    scene = sjena.load_scene("shadows")
+    renderer.render(scene, (1920, 1080))
+    assert renderer.last_stats.pipeline is Pipeline.RASTER
+
+
+@pytest.fixture
+def gpu_like(renderer, monkeypatch):
+    """The shared renderer, told that its context can run the compute pipeline well (llvmpipe
+    can run it, slowly)."""
+    monkeypatch.setattr(renderer, "_compute_capable", True)
+    return renderer
+
+
+def _cubes(count: int) -> sjena.Scene:
+    scene = sjena.load_scene("shadows")
+    rng = np.random.default_rng(1)
+    inst = np.tile(np.eye(4), (count, 1, 1))
+    inst[:, :3, :3] *= 0.05
+    inst[:, :3, 3] = rng.uniform(-2, 2, (count, 3)) + (0, 2.5, 0)
+    scene.nodes.append(Node(cube(1.0), sjena.Material(), instances=inst, name="swarm"))
+    return scene
+
+
+@pytest.mark.parametrize(("size", "count", "want"), [
+    ((32, 24), 0, Pipeline.RASTER),  # a few objects: raster
+    ((192, 108), 0, Pipeline.RASTER),  # whatever the size
+    ((32, 24), AUTO_COMPUTE_INSTANCES, Pipeline.COMPUTE),  # at the instance threshold
+    ((32, 24), AUTO_COMPUTE_INSTANCES - 20, Pipeline.RASTER),  # the scene has ~10 more
+])
+def test_auto_picks_by_instances(gpu_like, size, count, want):
+    scene = _cubes(count) if count else sjena.load_scene("shadows")
+    got = gpu_like.render(scene, size)
+    assert gpu_like.last_stats.pipeline is want
+    named = gpu_like.render(scene, size, pipeline=want)
+    assert np.array_equal(got, named)
+
+
+def test_a_window_framebuffer_keeps_the_raster_pipeline(gpu_like):
+    """The compute pipeline leaves the target's depth unwritten, and a window draws over the
+    frame: AUTO keeps raster for a framebuffer without listed attachments (a window's)."""
+    fbo = gpu_like.ctx.simple_framebuffer((32, 24))
+
+    class Window:  # what ctx.detect_framebuffer gives: attachments not listed
+        size = fbo.size
+        color_attachments = None
+
+    settings, scene = RenderSettings(), _cubes(AUTO_COMPUTE_INSTANCES)
+    gpu_like.render(scene, (8, 6))
+    state = gpu_like._scenes[scene]
+    assert gpu_like._auto(settings, fbo, state).pipeline is Pipeline.COMPUTE
+    assert gpu_like._auto(settings, Window(), state).pipeline is Pipeline.RASTER
+
+
+def test_auto_settings_are_made_once_per_combination(gpu_like):
+    scene = sjena.load_scene("shadows")
+    gpu_like.render(scene, (32, 24))
+    cached = dict(gpu_like._auto_settings)
+    gpu_like.render(scene, (32, 24))
+    assert gpu_like._auto_settings == cached
