@@ -211,14 +211,18 @@ def test_each_group_is_shaded_on_the_tiles_it_shows(renderer):
 def test_one_pass_with_64_bit_atomics_or_a_clear_error(renderer):
     """Where the driver has 64-bit storage atomics (NVIDIA), the one-pass visibility buffer
     gives the same frames as the two passes, bit for bit (the same winner per pixel); where it
-    has not (Mesa), asking for it is a one-line error. The default is the two passes."""
+    has not (Mesa), asking for it is a one-line error and the default is the two passes."""
     ctx = renderer.ctx
     if not vb.supports_atomic64(ctx):
         with renderer._current(), pytest.raises(GPUError, match=r"^the one-pass visibility "
                                                 r"buffer needs GL_ARB_gpu_shader_int64 and "
                                                 r"GL_NV_shader_atomic_int64, which this driver "
-                                                r"lacks: leave atomic64 False$"):
+                                                r"lacks: leave atomic64 unset$"):
             vb.VisibilityBuffer(ctx, renderer.programs, [], atomic64=True)
+        r = Renderer()
+        r.render(cubes(), (32, 24), pipeline="compute")
+        assert r._vis.atomic64 is False and r._vis._words is None
+        r.release()
         return
     frames = {}
     for atomic64 in (False, True):
@@ -267,12 +271,4 @@ def test_material_values_reach_the_shading():
     red = a[..., 0].astype(int) - a[..., 1]
     assert (red > 40).mean() > 0.2
     assert np.abs(a.astype(int) - b).max(axis=2).mean() < 0.5
-    r.release()
-
-
-def test_the_default_is_two_passes():
-    """Measured faster than the one pass on the H100 (VisibilityBuffer's docstring)."""
-    r = Renderer()
-    r.render(cubes(), (32, 24), pipeline="compute")
-    assert r._vis.atomic64 is False and r._vis._words is None
     r.release()

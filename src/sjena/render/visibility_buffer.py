@@ -11,9 +11,8 @@
    This pass keeps each pixel's nearest depth (atomicMin);
 3. the same two again, writing the id of the triangle at exactly that depth (atomicMax on ties,
    so the image does not depend on scheduling). Where the driver has 64-bit atomics on storage
-   buffers (:func:`supports_atomic64`: NVIDIA's) one pass can do both, on one word per pixel
-   (depth bits above the inverted id: the same winner, at half the rasterisation), if asked
-   (``VisibilityBuffer(atomic64=True)``): measured slower than the two passes on the H100;
+   buffers (:func:`supports_atomic64`: NVIDIA's) one pass does both, on one word per pixel
+   (depth bits above the inverted id: the same winner, at half the rasterisation);
 4. ``classify.comp``: the tiles (:data:`TILE` pixels a side) each group shows, as one list per
    group (counted, laid out by ``args.comp``, then filled);
 5. per group, ``shade.comp`` on its tiles: each pixel of the group's triangles interpolates
@@ -144,19 +143,17 @@ class VisibilityBuffer:
     """The visibility images of one target size and the programs that fill them (one per
     renderer; the shading programs are the renderer's, one per forward variant, built with
     :attr:`defines`). ``row_layout``: the (format, name) pairs of a forward group's instance
-    rows. ``atomic64``: fill it in one pass with 64-bit atomics (where
-    :func:`supports_atomic64`). The default is the two passes: on the H100 they took 0.342 ms
-    against one pass's 0.499 at 1920x1080 on `shadows`, and 0.462 against 0.863 with 100k
-    cubes, frames bit-identical (benchmarks/vb_atomic64.py, 2026-12-15, the two passes timed
-    first, on a GPU still warming up): the 64-bit atomics on one word per pixel contend more than
-    two 32-bit passes cost."""
+    rows. ``atomic64``: fill it in one pass with 64-bit atomics (None: where
+    :func:`supports_atomic64`); False keeps the two passes."""
 
-    def __init__(self, ctx: moderngl.Context, programs, row_layout, atomic64: bool = False):
+    def __init__(self, ctx: moderngl.Context, programs, row_layout, atomic64: bool | None = None):
         check_supported(ctx)
-        if atomic64 and not supports_atomic64(ctx):
+        if atomic64 is None:
+            atomic64 = supports_atomic64(ctx)
+        elif atomic64 and not supports_atomic64(ctx):
             raise GPUError("the one-pass visibility buffer needs "
                            f"{' and '.join(ATOMIC64_EXTENSIONS)}, which this driver lacks: "
-                           "leave atomic64 False")
+                           "leave atomic64 unset")
         self.ctx = ctx
         self._programs = programs
         self.atomic64 = atomic64
