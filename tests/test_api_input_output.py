@@ -356,3 +356,11 @@ def test_table_csv_and_plot_check_rows_and_paths(tmp_path):
     assert "pcf" in q.table(tuple(report.rows))
     paths = q.write_outputs(tmp_path, report)
     assert sorted(p.name for p in paths.values()) == ["mosaic.png", "quality.csv", "quality.png"]
+
+
+@pytest.mark.parametrize("shape", [(0, 5), (5, 0), (0, 0)])
+def test_dilate_of_an_empty_mask_is_empty(shape):
+    from sjena.reference.raycast import dilate
+
+    out = dilate(np.zeros(shape, bool), 2)
+    assert out.shape == shape and out.dtype == np.bool_

@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 
+import sjena
 from sjena import CascadeSettings, InputError, ShadowSettings
 from sjena.scene import transforms as tf
 from sjena.scene.model import Camera, SpotLight
@@ -194,3 +195,26 @@ def test_spot_light_aimed_points_from_position_to_target():
     spot = SpotLight.aimed(np.array([0.0, 3.0, 0.0]), (0, 0, 4), outer_cone_deg=30.0)
     assert spot.position == (0.0, 3.0, 0.0) and spot.outer_cone_deg == 30.0
     np.testing.assert_allclose(spot.direction, (0.0, -0.6, 0.8))
+
+
+def test_lights_at_the_coordinate_limit_still_render(renderer):
+    """A light may stand at MAX_VIEW_M (1e11 m); what it looks at lies a little beyond."""
+    for light in (sjena.PointLight(position=(1e11, 1.0, 0.0)),
+                  sjena.SpotLight(position=(0.0, 1e11, 0.0), direction=(0.0, 1.0, 0.0))):
+        scene = sjena.load_scene("shadows")
+        scene.lights = [light]
+        assert renderer.render(scene, (16, 12)).shape == (12, 16, 3)
+
+
+def test_normal_matrix_of_nested_small_scales():
+    """Each node's transform is held to |det| >= 1e-12; their product may be smaller and is
+    still invertible (the reference ray caster takes normal matrices of world matrices)."""
+    m = np.diag([1e-5, 1e-5, 1e-5, 1.0])
+    np.testing.assert_allclose(tf.normal_matrix(m), np.eye(3) * 1e5)
+    with pytest.raises(InputError, match="model: its upper 3x3 is singular"):
+        tf.normal_matrix(np.diag([1.0, 0.0, 1.0, 1.0]))
+
+
+def test_rotation_axes_as_short_as_scene_files_allow():
+    np.testing.assert_allclose(tf.rotation((1e-10, 0, 0), 90)[:3, :3],
+                               [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12)

@@ -259,3 +259,40 @@ def test_image_sizes_are_checked(renderer, size, message):
 
 def test_numpy_integer_sizes_are_taken(renderer):
     assert renderer.render(_scene(), (np.int64(8), np.int32(6))).shape == (6, 8, 3)
+
+
+def test_re_checking_a_light_keeps_its_direction_bit_for_bit(renderer):
+    """Assigning one field re-runs the light's checks; the direction, already unit length, must
+    not move in its last bits, or the no-op would re-render the maps (lights compare by value)."""
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        sun = sjena.DirectionalLight(direction=tuple(rng.normal(size=3)))
+        before = sun.direction
+        sun.diffuse = sun.diffuse
+        assert sun.direction == before
+    scene = sjena.load_scene("sun")
+    renderer.render(scene, (16, 12))
+    scene.lights[0].diffuse = scene.lights[0].diffuse
+    renderer.render(scene, (16, 12))
+    assert renderer.last_stats.shadow_maps_rendered == 0
+
+
+def test_the_hint_names_only_fields_of_the_object():
+    with pytest.raises(InputError, match=r"^a:b.shininess: expected a number in \(0.0, "
+                                         r"10000.0\], got -1$"):
+        sjena.Material(name="a:b").shininess = -1
+    tex = sjena.Texture(np.full((4, 4, 3), 128, np.uint8), color_space="linear")
+    with pytest.raises(InputError, match=r"four-channel normal map$"):  # a nested check: no hint
+        sjena.Material(normal_map=tex).parallax = sjena.scene.model.Parallax()
+
+
+def test_preorder_names_the_first_bad_child():
+    scene = _scene()
+    scene.nodes[0].children.extend([Node(name="fine"), 1, "two"])
+    with pytest.raises(InputError, match=r"^quad.children\[1\]: expected a sjena Node, got int"):
+        scene.preorder()
+
+
+def test_vectors_refuse_bool_arrays():
+    with pytest.raises(InputError, match="camera.eye: expected 3 numbers"):
+        sjena.Camera(eye=np.array([True, False, True]))

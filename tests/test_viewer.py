@@ -472,3 +472,16 @@ def test_the_window_asks_for_the_newest_context_first():
         assert glfw.tried == tried
         assert window == (f"window {tried[-1]}" if newest >= 33 else None)
         assert glfw.hints[glfw.OPENGL_PROFILE] == glfw.OPENGL_CORE_PROFILE
+
+
+def test_strength_slider_leaves_object_space_maps_at_one():
+    """Object-space normals are absolute (their strength must be 1): the slider scales the
+    tangent-space maps only, instead of failing on the first object-space one."""
+    from sjena.geometry.primitives import plane
+
+    tex = sjena.Texture(np.full((4, 4, 3), 200, np.uint8), color_space="linear")
+    obj = sjena.Material(normal_map=tex, normal_map_space="object", name="obj")
+    tan = sjena.Material(normal_map=tex, name="tan")
+    edits = SceneEdits(sjena.Scene(nodes=[sjena.Node(plane(), obj), sjena.Node(plane(), tan)]))
+    edits.set_normal_map_strength(0.5)
+    assert obj.normal_map_strength == 1.0 and tan.normal_map_strength == 0.5

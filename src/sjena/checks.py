@@ -79,7 +79,8 @@ def vector(name: str, value, n: int = 3, lo: float | None = None, hi: float = MA
         if all(math.isfinite(x) and abs(x) <= hi and (lo is None or x >= lo) for x in t):
             return t
     if isinstance(value, (str, bytes)) or _is_bool(value) or (
-            isinstance(value, (tuple, list)) and any(_is_bool(x) for x in value)):
+            isinstance(value, (tuple, list)) and any(_is_bool(x) for x in value)) or (
+            isinstance(value, np.ndarray) and value.dtype == np.bool_):
         raise InputError(f"{name}: expected {n} numbers, got {value!r}")
     try:
         a = np.asarray(value, dtype=np.float64).reshape(-1)
@@ -99,12 +100,17 @@ def vector(name: str, value, n: int = 3, lo: float | None = None, hi: float = MA
     return tuple(float(x) for x in a)
 
 
-def direction(name: str, value) -> tuple[float, float, float]:
-    """3 finite numbers, not all zero, normalised to unit length."""
+def direction(name: str, value, min_length: float = 1e-9) -> tuple[float, float, float]:
+    """3 finite numbers, at least ``min_length`` long, normalised to unit length. A vector
+    already of unit length (to 2 ulp) is returned as it is: dividing again can move its last
+    bits, and an object re-checked after another field's assignment must keep its value (a
+    light compared by value would re-render its maps)."""
     d = vector(name, value, 3, scalar=False)
     length = math.hypot(*d)
-    if length < 1e-9:
+    if length < min_length:
         raise InputError(f"{name}: must not be the zero vector")
+    if abs(length - 1.0) <= 4.5e-16:
+        return d
     return tuple(x / length for x in d)
 
 

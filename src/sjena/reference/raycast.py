@@ -901,6 +901,8 @@ def dilate(mask, radius: int = 2) -> np.ndarray:
         raise InputError(f"mask: expected a bool array, got dtype {a.dtype}")
     # bounded as image sides are: a larger radius is a mistake (and reaches no farther)
     r = integer("radius", radius, 0, MAX_IMAGE_SIDE)
+    if a.size == 0:
+        return a.copy()
     # the square is separable: dilate the rows, then the columns
     return _spread(_spread(a, r, 1), r, 0)
 

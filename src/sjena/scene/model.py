@@ -125,7 +125,9 @@ class _Checked:
             cls.__post_init__ = counted_post_init
 
     def __setattr__(self, name, value):
-        if self.__dict__.get("_post_inits", 1) or name not in _field_names(type(self)):
+        # A name is only a label (messages use it): renaming a mesh re-checks no arrays.
+        if self.__dict__.get("_post_inits", 1) or name == "name" or \
+                name not in _field_names(type(self)):
             self._store(name, value)
         elif name in self._frozen_fields:
             what = type(self).__name__
@@ -146,8 +148,9 @@ class _Checked:
         except InputError as e:
             self._store(name, old)
             message = str(e)
-            other = message.split(":", 1)[0].rpartition(".")[2]
-            if other != name:  # a field that depends on the one assigned (or a nested check)
+            other = message.split(": ", 1)[0].rpartition(".")[2]
+            # A field of this object that depends on the one assigned (not a nested check's)
+            if other != name and other in _field_names(type(self)):
                 message += (f" (checked on assigning {name}: assign {other} first, or both at "
                             f"once with dataclasses.replace(obj, {name}=..., {other}=...))")
             raise InputError(message) from None
@@ -929,15 +932,14 @@ class Scene(_Tracked):
             on_path.add(id(node))
             todo.append((None, p))
             children = node.children
-            for j in range(len(children) - 1, -1, -1):
-                c = children[j]
+            for j, c in enumerate(children):  # in order: the first bad child is named
                 if not isinstance(c, Node):
                     raise _not_a_node(f"{node.name}.children[{j}]", c)
                 if id(c) in on_path:
                     raise InputError(f"{node.name}.children[{j}]: node {c.name!r} is inside "
                                      "itself (it is its own ancestor); a node may be a child "
                                      "in several places, but not below itself")
-                todo.append((c, p, world))
+            todo.extend((c, p, world) for c in reversed(children))
         return nodes, parents, ends, worlds
 
     def draw_items(self) -> list[DrawItem]:

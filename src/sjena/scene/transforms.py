@@ -15,7 +15,9 @@ from ..errors import InputError
 
 #: Largest eye or target coordinate of ``look_at``, metres: a camera or light may stand farther
 #: out than any scene coordinate (the scene model's MAX_VIEW_M, which cameras and lights obey).
-_MAX_EYE_M = 100 * MAX_COORD_M
+#: Cameras and lights may stand at model.MAX_VIEW_M (1e11 m); what they look at lies beyond
+#: (a light's position plus its direction), so eye and target are bounded ten times farther.
+_MAX_EYE_M = 1000 * MAX_COORD_M
 
 
 def _vec3(name: str, v, hi: float = MAX_COORD_M) -> list[float]:
@@ -66,7 +68,7 @@ def scaling(factors) -> np.ndarray:
 
 def rotation(axis, angle_deg: float) -> np.ndarray:
     """Rotation by ``angle_deg`` degrees about ``axis`` (right-hand rule)."""
-    x, y, z = direction("axis", axis)
+    x, y, z = direction("axis", axis, min_length=1e-12)  # as scene files check it
     a = math.radians(number("angle_deg", angle_deg))
     c, s, t = math.cos(a), math.sin(a), 1 - math.cos(a)
     m = np.eye(4)
@@ -150,7 +152,9 @@ def transform_points(m: np.ndarray, points: np.ndarray) -> np.ndarray:
 def normal_matrix(model: np.ndarray) -> np.ndarray:
     """Inverse transpose of the upper 3x3: transforms normals correctly under non-uniform scale."""
     r = array("model", model, (4, 4))[:3, :3]
-    if abs(np.linalg.det(r)) < 1e-12:  # the threshold Node transforms are held to
+    # Exactly singular only: each node's own transform is held to |det| >= 1e-12, but their
+    # product (small scales nested) may well be smaller and is still invertible.
+    if np.linalg.det(r) == 0:
         raise InputError("model: its upper 3x3 is singular (zero scale?), so normals have no "
                          "transform")
     return np.linalg.inv(r).T

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..render.renderer import RenderSettings
 from ..render.shadow_mapping import ShadowFilter
-from ..scene.model import Material, Scene
+from ..scene.model import Material, NormalMapSpace, Scene
 from .fields import Kind, attribute_docs, documented_range, field_specs, to_plain
 
 #: The split view's technique that compares two shadow filters rather than a RenderSettings switch.
@@ -153,6 +153,8 @@ class SceneEdits:
             return
         lo, hi = strength_range()
         for m in self._materials:
+            if m.normal_map_space is NormalMapSpace.OBJECT:
+                continue  # absolute normals: their strength is 1 (Material checks it)
             # In place: the renderer keys its GPU state by material, so copies would re-upload.
             m.normal_map_strength = min(max(self._base_strength[id(m)] * factor, lo), hi)
         self._strength = factor
