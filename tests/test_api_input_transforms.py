@@ -218,3 +218,8 @@ def test_normal_matrix_of_nested_small_scales():
 def test_rotation_axes_as_short_as_scene_files_allow():
     np.testing.assert_allclose(tf.rotation((1e-10, 0, 0), 90)[:3, :3],
                                [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12)
+
+
+def test_a_spot_aimed_from_the_coordinate_limit():
+    spot = SpotLight.aimed((1e11, 1e11, 1e11), (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(spot.direction, -np.ones(3) / math.sqrt(3), rtol=1e-12)

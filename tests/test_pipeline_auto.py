@@ -57,20 +57,30 @@ def test_auto_picks_by_instances(gpu_like, size, count, want):
     assert np.array_equal(got, named)
 
 
-def test_a_window_framebuffer_keeps_the_raster_pipeline(gpu_like):
-    """The compute pipeline leaves the target's depth unwritten, and a window draws over the
-    frame: AUTO keeps raster for a framebuffer without listed attachments (a window's)."""
+def test_only_the_renderers_own_targets_get_the_compute_pipeline(gpu_like):
+    """The compute pipeline leaves the depth buffer unwritten: a caller's framebuffer (a
+    window's, or one it draws into afterwards) keeps the raster pipeline under AUTO, and gets
+    the compute one when it is named."""
+    scene = _cubes(AUTO_COMPUTE_INSTANCES)
     fbo = gpu_like.ctx.simple_framebuffer((32, 24))
+    assert gpu_like.render_to(fbo, scene).pipeline is Pipeline.RASTER
+    named = RenderSettings(pipeline="compute")
+    assert gpu_like.render_to(fbo, scene, named).pipeline is Pipeline.COMPUTE
+    gpu_like.render(scene, (32, 24))
+    assert gpu_like.last_stats.pipeline is Pipeline.COMPUTE
 
-    class Window:  # what ctx.detect_framebuffer gives: attachments not listed
-        size = fbo.size
-        color_attachments = None
 
-    settings, scene = RenderSettings(), _cubes(AUTO_COMPUTE_INSTANCES)
-    gpu_like.render(scene, (8, 6))
-    state = gpu_like._scenes[scene]
-    assert gpu_like._auto(settings, fbo, state).pipeline is Pipeline.COMPUTE
-    assert gpu_like._auto(settings, Window(), state).pipeline is Pipeline.RASTER
+def test_a_frame_past_the_compute_pipelines_triangle_ids_stays_raster(gpu_like, monkeypatch):
+    """Its ids are 32-bit: a frame of more triangles would fail there, so AUTO keeps raster."""
+    from sjena.render import visibility_buffer as vb
+
+    scene = _cubes(AUTO_COMPUTE_INSTANCES)
+    monkeypatch.setattr(vb, "MAX_FRAME_TRIANGLES", 12 * AUTO_COMPUTE_INSTANCES)
+    gpu_like.render(scene, (32, 24))
+    assert gpu_like.last_stats.pipeline is Pipeline.RASTER
+    with pytest.raises(sjena.GPUError, match=r"triangles in one frame exceed the visibility "
+                                             r"buffer's 32-bit ids; use pipeline 'raster'"):
+        gpu_like.render(scene, (32, 24), pipeline="compute")
 
 
 def test_auto_settings_are_made_once_per_combination(gpu_like):

@@ -105,7 +105,9 @@ def direction(name: str, value, min_length: float = 1e-9) -> tuple[float, float,
     already of unit length (to 2 ulp) is returned as it is: dividing again can move its last
     bits, and an object re-checked after another field's assignment must keep its value (a
     light compared by value would re-render its maps)."""
-    d = vector(name, value, 3, scalar=False)
+    # Any finite length normalises (SpotLight.aimed passes target - position, up to 2e11 m);
+    # below 1e300 the length cannot overflow.
+    d = vector(name, value, 3, hi=1e300, scalar=False)
     length = math.hypot(*d)
     if length < min_length:
         raise InputError(f"{name}: must not be the zero vector")

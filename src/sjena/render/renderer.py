@@ -142,8 +142,9 @@ class Pipeline(enum.Enum):
         return parse_enum(cls, value, "pipeline")
 
 
-#: ``Pipeline.AUTO`` picks the compute pipeline on a hardware GPU with OpenGL 4.5, for an
-#: offscreen target, when the scene draws at least this many instances; else the raster one.
+#: ``Pipeline.AUTO`` picks the compute pipeline on a hardware GPU with OpenGL 4.5, for the
+#: renderer's own targets (render, render_many), when the scene draws at least this many
+#: instances; else the raster one.
 #: Measured on the H100 at 1920x1080 (2026-12-15, docs/performance.md): 1k, 10k, 100k and 1M
 #: instanced cubes under a spot light ran at 1662 / 1804 / 1588 / 943 fps with the compute
 #: pipeline against 623 / 539 / 110 / 12.5 with the raster one. With a few objects the raster
@@ -722,6 +723,7 @@ class Renderer:
         self._compute_capable = (self.ctx.version_code >= visibility_buffer.MIN_GL_VERSION
                                  and not is_software(self.ctx))
         self._auto_settings: dict[tuple, RenderSettings] = {}
+        self._own_targets: weakref.WeakSet = weakref.WeakSet()  # what _target made
         # A ring of timer queries: a frame's GPU time is read a few frames later, when it is
         # ready, so that timing does not stall the pipeline.
         self._queries = [self.ctx.query(time=True) for _ in range(QUERIES_IN_FLIGHT)]
@@ -1121,11 +1123,16 @@ class Renderer:
 
     def _auto(self, settings: RenderSettings, fbo: moderngl.Framebuffer, state: _SceneState
               ) -> RenderSettings:
-        """``settings`` with Pipeline.AUTO resolved (see :data:`AUTO_COMPUTE_INSTANCES`). A
-        window's framebuffer keeps the raster pipeline: the compute one leaves the depth buffer
-        unwritten, and a window draws on top of the frame."""
-        compute = self._compute_capable and fbo.color_attachments is not None and (
-            sum(g.count for g in state.forward.values()) >= AUTO_COMPUTE_INSTANCES)
+        """``settings`` with Pipeline.AUTO resolved (see :data:`AUTO_COMPUTE_INSTANCES`). Only
+        the renderer's own targets (render, render_many) may get the compute pipeline: it
+        leaves the depth buffer unwritten, which a caller's framebuffer (a window's, or one it
+        draws into afterwards) may need; and only for frames its 32-bit triangle ids can
+        number."""
+        groups = state.forward.values()
+        compute = self._compute_capable and fbo in self._own_targets and (
+            sum(g.count for g in groups) >= AUTO_COMPUTE_INSTANCES) and (
+            sum(g.mesh.triangle_count * g.count for g in groups)
+            < visibility_buffer.MAX_FRAME_TRIANGLES)
         key = (settings, compute)
         resolved = self._auto_settings.get(key)
         if resolved is None:  # a frozen dataclass per combination, not one per frame
@@ -1372,6 +1379,7 @@ class Renderer:
             attachment = self.ctx.texture((w, h), 4, dtype="f1" if color else "f4")
             fbo = self._targets[key] = self.ctx.framebuffer(
                 [attachment], self.ctx.depth_renderbuffer((w, h)))
+            self._own_targets.add(fbo)
         return fbo
 
 

@@ -109,6 +109,16 @@ SHADER_DEFINES = {
 }
 
 
+#: Triangles one frame may draw: ids are 32-bit, 0 meaning empty.
+MAX_FRAME_TRIANGLES = 2 ** 32 - 1
+
+
+def frame_triangles(groups, meshes) -> int:
+    """Triangles the instanced ``groups`` draw (``meshes``: anything with ``index_count``)."""
+    return sum(mesh.index_count // 3 * group.count
+               for group, mesh in zip(groups, meshes, strict=True))
+
+
 def out_format(float_output: bool) -> str:
     """The output image's GLSL format qualifier: uint8 colour, or float32 AOVs."""
     return "rgba32f" if float_output else "rgba8"
@@ -242,6 +252,11 @@ class VisibilityBuffer:
         # Ids count from 1 (0: empty) over the groups' triangles, in draw order. Each group's
         # chunk list gets room for what its triangles can make, up to MAX_CHUNKS_PER_GROUP.
         most_chunks = -(-h // CHUNK_ROWS) * -(-w // CHUNK_COLS)  # one triangle's at most
+        # Checked first: past 2^32 the table's uint32 columns would overflow before the sum.
+        total = frame_triangles(groups, meshes)
+        if total >= MAX_FRAME_TRIANGLES:
+            raise GPUError(f"pipeline 'compute': {total} triangles in one frame exceed the "
+                           "visibility buffer's 32-bit ids; use pipeline 'raster'")
         table = np.zeros((len(groups), len(GROUP_FIELDS)), np.uint32)
         column = {name: table[:, k] for k, name in enumerate(GROUP_FIELDS)}
         ranges, base, offset = [], 0, 0
@@ -256,9 +271,6 @@ class VisibilityBuffer:
             column["front_sign"].view(np.float32)[k] = -1.0 if group.mirrored else 1.0
             base += triangles * group.count
             offset += capacity
-        if base >= 2 ** 32 - 1:
-            raise GPUError(f"pipeline 'compute': {base} triangles in one frame exceed the "
-                           "visibility buffer's 32-bit ids; use pipeline 'raster'")
         self.ranges = ranges
         if not ranges:
             return
