@@ -137,6 +137,14 @@ def test_mtllib_of_several_files_names_the_missing_one(tmp_path):
            f"{tmp_path / 'gone.mtl'}, and for {tmp_path / 'a.mtl gone.mtl'} as one name)")
 
 
+def _mtl_line_fails(folder, line, message, textured=False):
+    """An OBJ whose one material a.mtl gives ``line`` (on its line 2) fails with ``message``."""
+    faces = (TRI_VT_VN + "usemtl a\nf 1/1/1 2/2/1 3/3/1\n" if textured
+             else TRI + "usemtl a\nf 1 2 3\n")
+    _fails(_write(folder, "mtllib a.mtl\n" + faces, f"newmtl a\n{line}\n"),
+           f"a.mtl: line 2: {message}")
+
+
 @pytest.mark.parametrize("map_line, message", [
     ("map_Kd -clamp maybe rgb.png", "option -clamp: expected on or off, got 'maybe'"),
     ("map_Kd -clamp rgb.png", "option -clamp: expected on or off, got 'rgb.png'"),
@@ -147,9 +155,7 @@ def test_mtllib_of_several_files_names_the_missing_one(tmp_path):
     ("map_Kd -boost nan rgb.png", "option -boost: expected 1 number(s), got 'nan'"),
 ])
 def test_texture_option_values_are_checked(tmp_path, map_line, message):
-    text = "mtllib a.mtl\n" + TRI_VT_VN + "usemtl a\nf 1/1/1 2/2/1 3/3/1\n"
-    _fails(_write(tmp_path, text, f"newmtl a\n{map_line}\n"),
-           f"a.mtl: line 2: {map_line.split()[0]}: {message}")
+    _mtl_line_fails(tmp_path, map_line, f"{map_line.split()[0]}: {message}", textured=True)
 
 
 def test_clamp_on_and_off_still_load(tmp_path):
@@ -170,8 +176,7 @@ def test_clamp_on_and_off_still_load(tmp_path):
     ("Tr -0.5", "Tr: expected a number in [0, 1], got '-0.5'"),
 ])
 def test_mtl_values_are_range_checked_with_file_line_and_key(tmp_path, line, message):
-    text = "mtllib a.mtl\n" + TRI + "usemtl a\nf 1 2 3\n"
-    _fails(_write(tmp_path, text, f"newmtl a\n{line}\n"), f"a.mtl: line 2: {message}")
+    _mtl_line_fails(tmp_path, line, message)
 
 
 def test_in_range_mtl_values_load(tmp_path):

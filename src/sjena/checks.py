@@ -44,9 +44,9 @@ def number(name: str, value, lo=None, hi=None, lo_open: bool = False,
     bad = bad or (lo is not None and (v <= lo if lo_open else v < lo))
     bad = bad or (hi is not None and (v >= hi if hi_open else v > hi))
     if bad:
-        want = " finite" if lo is None and hi is None else " " + _range_text(lo, hi, lo_open,
-                                                                              hi_open)
-        raise InputError(f"{name}: expected a number{want}, got {value!r}")
+        want = ("a finite number" if lo is None and hi is None
+                else "a number " + _range_text(lo, hi, lo_open, hi_open))
+        raise InputError(f"{name}: expected {want}, got {value!r}")
     return v
 
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..checks import array, integer
+from ..checks import array, integer, number
 from ..errors import InputError
 from ..render.renderer import MAX_IMAGE_SIDE
 from ..scene import transforms as tf
@@ -796,9 +796,7 @@ def scored_mask(ref: dict, n_dot_l_min: float = 0.1) -> np.ndarray:
     legitimately disagree about which surface a pixel shows.
     """
     a = _ref_arrays(ref)
-    if isinstance(n_dot_l_min, bool) or not isinstance(n_dot_l_min, (int, float, np.number)) \
-            or not math.isfinite(n_dot_l_min):
-        raise InputError(f"n_dot_l_min: expected a finite number, got {n_dot_l_min!r}")
+    n_dot_l_min = number("n_dot_l_min", n_dot_l_min)
     ndl = np.nan_to_num(a["n_dot_l"].astype(np.float64), nan=-np.inf)
     return a["hit"] & a["in_cone"] & (ndl > n_dot_l_min) & ~silhouette_mask(a["object_id"])
 

@@ -176,10 +176,7 @@ class RenderSettings:
     def __post_init__(self) -> None:
         # A string such as "off" is truthy: taken as a switch it would turn the feature on.
         for name in ("normal_mapping", "shadows"):
-            value = getattr(self, name)
-            if not isinstance(value, (bool, np.bool_)):
-                raise InputError(f"{name}: expected True or False, got {value!r}")
-            object.__setattr__(self, name, bool(value))
+            object.__setattr__(self, name, checks.boolean(name, getattr(self, name)))
         if isinstance(self.aov_light, (bool, np.bool_)) or not isinstance(
                 self.aov_light, (int, np.integer)):
             raise InputError(f"aov_light: expected a light index (an integer), got "

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ..checks import MAX_COORD_M, integer, number, vector
+from ..checks import MAX_COORD_M, boolean, integer, number, vector
 from ..checks import direction as _direction
 from ..enums import parse_enum
 from ..errors import InputError
@@ -578,9 +578,7 @@ class Light(_Checked):
         self.ambient = vector(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
         self.diffuse = vector(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
         self.specular = vector(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
-        if not isinstance(self.casts_shadows, (bool, np.bool_)):
-            raise InputError(f"{n}.casts_shadows: expected True or False, got "
-                             f"{self.casts_shadows!r}")
+        boolean(f"{n}.casts_shadows", self.casts_shadows)
         if not isinstance(self.shadow, ShadowSettings):
             raise InputError(
                 f"{n}.shadow: expected ShadowSettings, got {type(self.shadow).__name__}")
@@ -758,8 +756,7 @@ class Node(_Tracked):
                 raise InputError(f"{where}: expected a sjena {cls.__name__} or None, got "
                                  f"{type(value).__name__}{hint}")
         elif name == "casts_shadows":
-            if not isinstance(value, (bool, np.bool_)):
-                raise InputError(f"{where}: expected True or False, got {value!r}")
+            boolean(where, value)
         elif name == "children":
             if not isinstance(value, list):
                 raise InputError(f"{where}: expected a list of Nodes, got "

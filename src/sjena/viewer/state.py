@@ -124,7 +124,10 @@ class SceneEdits:
 
     def __init__(self, scene: Scene):
         self.scene = scene
-        materials = {id(i.material): i.material for i in scene.draw_items()}
+        # The strength scales tangent-space maps; object-space normals are absolute (their
+        # strength is 1, which Material checks).
+        materials = {id(i.material): i.material for i in scene.draw_items()
+                     if i.material.normal_map_space is not NormalMapSpace.OBJECT}
         self._base_strength = {k: m.normal_map_strength for k, m in materials.items()}
         self._materials = list(materials.values())
         self._strength = 1.0
@@ -153,8 +156,6 @@ class SceneEdits:
             return
         lo, hi = strength_range()
         for m in self._materials:
-            if m.normal_map_space is NormalMapSpace.OBJECT:
-                continue  # absolute normals: their strength is 1 (Material checks it)
             # In place: the renderer keys its GPU state by material, so copies would re-upload.
             m.normal_map_strength = min(max(self._base_strength[id(m)] * factor, lo), hi)
         self._strength = factor
