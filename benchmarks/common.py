@@ -283,7 +283,7 @@ def distinct_scene(count: int = 100, seed: int = 3):
     from sjena import Material, Node
     from sjena.geometry.primitives import cube, torus, uv_sphere
     from sjena.scene import transforms as tf
-    from sjena.scene.builtin import load
+    from sjena.scenes.builtin import load
 
     scene = load("shadows")
     ground = scene.nodes[0]

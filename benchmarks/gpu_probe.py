@@ -365,7 +365,7 @@ def readback(size=(640, 480), frames: int = 400) -> dict:
     import moderngl
 
     from sjena import Renderer, RenderSettings
-    from sjena.scene.builtin import load
+    from sjena.scenes.builtin import load
 
     out = {}
     ctx = moderngl.create_context(standalone=True, backend="egl")
@@ -416,7 +416,7 @@ def sjena_passes(cubes: int, size=SIZE, frames: int = 12) -> dict:
     sys.path.insert(0, str(Path(__file__).parent))
     from common import many_scene
     from sjena import Renderer
-    from sjena.scene.builtin import load
+    from sjena.scenes.builtin import load
 
     r = Renderer()
     out = {}

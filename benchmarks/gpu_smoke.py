@@ -11,8 +11,8 @@ import numpy as np
 
 import sjena
 from sjena.geometry.primitives import cube, plane
-from sjena.scene.builtin import shadows
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
+from sjena.scenes.builtin import shadows
 from sjena.textures.procedural import brick_textures
 
 

@@ -240,7 +240,7 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
     from common import export_scene, orbit
     from sjena.gpu.context import create_context
-    from sjena.scene.builtin import load
+    from sjena.scenes.builtin import load
 
     scene = load("shadows")
     with tempfile.TemporaryDirectory() as tmp:

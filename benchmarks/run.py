@@ -233,7 +233,7 @@ def bench_startup(cfg: Config) -> dict:
 
 
 def bench_shadows(cfg: Config, name: str = "shadows") -> dict:
-    from sjena.scene.builtin import load
+    from sjena.scenes.builtin import load
 
     r = _renderer()
     out = {"gpu": r.info.renderer, "sizes": {}}
@@ -252,7 +252,7 @@ def bench_cubes(cfg: Config) -> dict:
 def bench_raw(cfg: Config) -> dict:
     import raw_moderngl
     from sjena.gpu.context import create_context
-    from sjena.scene.builtin import load
+    from sjena.scenes.builtin import load
 
     scene = load("shadows")
     ctx = create_context()
@@ -302,7 +302,7 @@ def _pyrender_python(args) -> tuple[list[str], dict, str]:
 
 
 def bench_pyrender(cfg: Config, args) -> dict:
-    from sjena.scene.builtin import load
+    from sjena.scenes.builtin import load
 
     py, env, origin = _pyrender_python(args)
     scene = load("shadows")
@@ -362,7 +362,7 @@ def bench_cpu(cfg: Config) -> dict:
     timing): nothing changing; the camera moving; one node moving per frame."""
     import moderngl
 
-    from sjena.render.renderer import RenderSettings
+    from sjena import RenderSettings
 
     # Time inside VertexArray.render, to report cpu_ms without it: llvmpipe does the vertex
     # work inside each draw call, so on it only the rest is the renderer's own CPU cost. This
@@ -443,7 +443,7 @@ def bench_many(cfg: Config) -> dict:
     timed to ctx.finish(). Rows: spot (camera orbiting, map cached), spot with the map
     re-rendered every frame (light nudged), sun with 4 cascades (re-rendered every frame as the
     camera moves)."""
-    from sjena.render.renderer import RenderSettings
+    from sjena import RenderSettings
 
     r = _renderer()
     w, h = cfg.many_size
@@ -514,9 +514,8 @@ def bench_soak(cfg: Config) -> dict:
     """cfg.soak_frames frames of a light ``shadows``-like scene (common.soak_scene: a spot and
     a cascaded sun) at cfg.soak_size with everything changing; RSS and GPU memory sampled every
     cfg.soak_every frames (after gc.collect and ctx.finish)."""
-    from sjena import CascadeSettings, Material, Node, ShadowFilter, Texture
+    from sjena import CascadeSettings, Material, Node, RenderSettings, ShadowFilter, Texture
     from sjena.geometry.primitives import uv_sphere
-    from sjena.render.renderer import RenderSettings
     from sjena.scene import transforms as tf
     from sjena.textures.procedural import normal_map_from_height
 

@@ -8,7 +8,7 @@ the file renders exactly as the built-in.
 
 from pathlib import Path
 
-from sjena.scene.light_scenes import SUN_GROUND, sun, sun_direction
+from sjena.scenes.light_scenes import SUN_GROUND, sun, sun_direction
 
 HEADER = f'''# The built-in scene "sun" (sjena/scene/light_scenes.py) as a scene file: a low sun
 # over a 200 m field of 320 boxes, pillars and walls. `sjena render sun.toml` renders the same

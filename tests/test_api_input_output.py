@@ -16,10 +16,10 @@ from PIL import Image
 import sjena
 from sjena import quality as q
 from sjena.errors import InputError
+from sjena.limits import MAX_IMAGE_SIDE
 from sjena.reference import raycast as rc
 from sjena.render.figures import side_by_side
 from sjena.render.output import encode, save
-from sjena.render.renderer import MAX_IMAGE_SIDE
 
 from .test_reference import box_scene
 

@@ -9,7 +9,7 @@ import sjena
 from sjena import InputError, PointLight, Renderer, RenderSettings, SpotLight
 from sjena.gpu import context
 from sjena.render import renderer as renderer_module
-from sjena.scene.builtin import shadows
+from sjena.scenes.builtin import shadows
 
 SIZE = (64, 48)
 

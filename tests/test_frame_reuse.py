@@ -7,8 +7,8 @@ import numpy as np
 from sjena import DirectionalLight, ShadowSettings
 from sjena.geometry.primitives import cube
 from sjena.scene import transforms as tf
-from sjena.scene.builtin import shadows
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
+from sjena.scenes.builtin import shadows
 
 
 def test_shadow_maps_are_rendered_only_when_their_inputs_change(renderer):

@@ -14,8 +14,8 @@ from sjena.reference import raycast as rc
 from sjena.render.culling import boxes_outside, frustum_planes
 from sjena.scene import model
 from sjena.scene import transforms as tf
-from sjena.scene.builtin import shadows
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
+from sjena.scenes.builtin import shadows
 
 from .scenes import hit_plane, pixel_rays, quad_mesh
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from sjena.reference import raycast as rc
-from sjena.scene.builtin import BUILTIN, load
-from sjena.scene.light_scenes import ROOM
 from sjena.scene.model import DirectionalLight, PointLight, SpotLight
+from sjena.scenes.builtin import BUILTIN, load
+from sjena.scenes.light_scenes import ROOM
 
 
 def test_registered_with_descriptions():

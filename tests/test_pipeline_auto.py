@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import sjena
-from sjena import Node, RenderSettings
+from sjena import Node, Pipeline, RenderSettings
 from sjena.geometry.primitives import cube
-from sjena.render.renderer import AUTO_COMPUTE_INSTANCES, Pipeline
+from sjena.render.renderer import AUTO_COMPUTE_INSTANCES
 
 
 def test_auto_is_the_default_everywhere():

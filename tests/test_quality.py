@@ -17,7 +17,7 @@ from PIL import Image
 from sjena import quality as q
 from sjena.errors import InputError
 from sjena.reference import raycast as rc
-from sjena.scene.builtin import load
+from sjena.scenes.builtin import load
 
 
 def sjena(*args):

@@ -143,7 +143,7 @@ def test_the_largest_allowed_coordinates_still_render(renderer):
     img = renderer.render(scene, (8, 8))
     assert img.shape == (8, 8, 3) and img.max() > 0
     # A model at the geometry bound is framed from farther than it: the camera's bound is looser.
-    from sjena.scene.scenefile import framing_camera
+    from sjena.scenes.scenefile import framing_camera
 
     corner = Node(quad_mesh(1.0), transform=np.diag([9e8, 1, 9e8, 1]) @ np.eye(4), name="c")
     corner.transform[:3, 3] = (-9e8, 9e8, 9e8)

@@ -9,10 +9,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sjena
-import sjena.scene.scenefile
+import sjena.scenes.scenefile
 from sjena.errors import InputError
-from sjena.scene.builtin import BUILTIN
-from sjena.scene.scenefile import LIGHT_TYPES, parse
+from sjena.scenes.builtin import BUILTIN
+from sjena.scenes.scenefile import LIGHT_TYPES, parse
 
 from .test_cli import _fails_cleanly, _ok
 from .test_cli import sjena as run_cli
@@ -179,7 +179,7 @@ def test_the_documented_example_parses(tmp_path):
     p, n, uv, idx, t = _plane(False)
     write_plane(tmp_path / "models" / "statue.glb", p, n, uv, idx, tangents=t)
     (tmp_path / "yard.toml").write_text(text)
-    sf = sjena.scene.scenefile.load(tmp_path / "yard.toml")
+    sf = sjena.scenes.scenefile.load(tmp_path / "yard.toml")
     assert [type(x).__name__ for x in sf.scene.lights] == ["SpotLight", "DirectionalLight",
                                                           "PointLight"]
     assert sf.render.size == (1280, 720) and len(sf.scene.draw_items()) == 2

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sjena.reference import raycast as rc
-from sjena.scene.builtin import shadows
+from sjena.scenes.builtin import shadows
 
 W, H = 1920, 1080
 

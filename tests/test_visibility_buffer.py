@@ -8,13 +8,13 @@ import moderngl
 import numpy as np
 import pytest
 
-from sjena import Camera, Material, Node, Renderer
+from sjena import Camera, Material, Node, Pipeline, Renderer, RenderSettings
 from sjena.errors import GPUError, InputError
 from sjena.reference import raycast as rc
 from sjena.render import visibility_buffer as vb
-from sjena.render.renderer import _INSTANCE_FORMAT, _MATERIAL_FORMAT, Pipeline, RenderSettings
+from sjena.render.renderer import _INSTANCE_FORMAT, _MATERIAL_FORMAT
 from sjena.scene import transforms as tf
-from sjena.scene.builtin import cubes, shadows
+from sjena.scenes.builtin import cubes, shadows
 from tests.test_reference import box, box_scene
 
 W, H = 1920, 1080

@@ -10,8 +10,7 @@ For many frames keep a :class:`Renderer`: it holds the context, programs and GPU
 from __future__ import annotations
 
 from .errors import GPUError, InputError, OutputError, SjenaError
-from .render.renderer import AOV, FrameStats, Pipeline, Renderer, RenderSettings
-from .render.shadow_mapping import CascadeSettings, ShadowFilter, ShadowSettings
+from .render.renderer import FrameStats, Renderer
 from .scene import (
     Camera,
     ColorSpace,
@@ -26,6 +25,8 @@ from .scene import (
     SpotLight,
     Texture,
 )
+from .scene.settings import AOV, Pipeline, RenderSettings
+from .scene.shadow_settings import CascadeSettings, ShadowFilter, ShadowSettings
 
 __version__ = "0.1.0"
 
@@ -47,7 +48,7 @@ def load_scene(name_or_scene) -> Scene:
     scene itself."""
     if isinstance(name_or_scene, Scene):
         return name_or_scene
-    from .scene.scenefile import load_any
+    from .scenes.scenefile import load_any
 
     return load_any(name_or_scene)[0]
 

@@ -14,6 +14,7 @@ import numbers
 import numpy as np
 
 from .errors import InputError
+from .limits import MAX_IMAGE_SIDE
 
 #: Largest coordinate, metres, that positions, translations and transform entries may have.
 #: Beyond it float32 (what the GPU stores) spaces values 64 m apart or more, and products in
@@ -141,3 +142,16 @@ def array(name: str, value, shape: tuple, kinds: str = "fiu", finite: bool = Tru
     if finite and a.dtype.kind == "f" and not np.isfinite(a).all():
         raise InputError(f"{name}: contains NaN or infinity")
     return a
+
+
+def image_size(size) -> tuple[int, int]:
+    """An image's (width, height): two integers in 1..MAX_IMAGE_SIDE."""
+    try:
+        w, h = (int(v) for v in size)
+        if (w, h) != tuple(size) or any(isinstance(v, (bool, np.bool_)) for v in size):
+            raise ValueError
+    except (TypeError, ValueError):
+        raise InputError(f"size: expected (width, height) integers, got {size!r}") from None
+    if not (1 <= w <= MAX_IMAGE_SIDE and 1 <= h <= MAX_IMAGE_SIDE):
+        raise InputError(f"size: expected 1..{MAX_IMAGE_SIDE} per side, got {w}x{h}")
+    return w, h

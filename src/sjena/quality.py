@@ -38,10 +38,11 @@ import numpy as np
 
 from .checks import boolean, integer
 from .errors import InputError
+from .limits import MAX_IMAGE_SIDE
 from .reference import raycast as rc
-from .render.renderer import MAX_IMAGE_SIDE, Renderer
-from .render.shadow_mapping import ShadowFilter
+from .render.renderer import Renderer
 from .scene.model import DirectionalLight, Scene
+from .scene.shadow_settings import ShadowFilter
 
 #: Filter names whose filter models an area light (scored against the area-light truth).
 AREA_LIGHT_FILTERS = frozenset({"PCSS"})
@@ -243,7 +244,7 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
     counts.
     """
     if isinstance(scene, str):
-        from .scene.builtin import load
+        from .scenes.builtin import load
 
         scene = load(scene)
     if not isinstance(scene, Scene):

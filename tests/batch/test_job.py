@@ -16,7 +16,7 @@ from sjena.batch.job import OutputSettings, load_job
 from sjena.batch.manifest import ManifestWriter, parse_manifest, read_manifest
 from sjena.batch.views import apply_view, describe, generate_views, intrinsics
 from sjena.errors import InputError, SjenaError
-from sjena.scene.builtin import load
+from sjena.scenes.builtin import load
 
 BASE = """\
 scene = "shadows"

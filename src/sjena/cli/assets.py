@@ -90,7 +90,7 @@ def scene_with_defaults(scene_arg: str, size: str, aov: str, no_normal_map: bool
     """
     from click.core import ParameterSource
 
-    from ..scene.scenefile import load_any
+    from ..scenes.scenefile import load_any
 
     scene, defaults = load_any(scene_arg)
     ctx = click.get_current_context()

@@ -4,33 +4,19 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-from pathlib import Path
 
 import click
 
 from ..errors import InputError, SjenaError
-
-EXIT_USAGE = 2
-AOV_CHOICES = ["color", "visibility", "normal", "tangent", "depth", "cascade", "shadow-depth",
-               "shadow-map"]
-FILTER_CHOICES = ["hard", "pcf", "poisson", "pcss", "evsm"]
-
-
-def _parse_size(value: str) -> tuple[int, int]:
-    try:
-        w, h = (int(v) for v in value.lower().split("x"))
-    except ValueError:
-        raise InputError(f"--size: expected WIDTHxHEIGHT such as 1920x1080, got {value!r}"
-                         ) from None
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise InputError(f"--size: each side must be 1..16384, got {value!r}")
-    return w, h
-
-
-def _renderer(device: int | None):
-    from ..render.renderer import Renderer
-
-    return Renderer(device_index=device)
+from .common import (
+    AOV_CHOICES,
+    EXIT_USAGE,
+    FILTER_CHOICES,
+    PIPELINE_CHOICES,
+    make_folder,
+    parse_size,
+    renderer_for,
+)
 
 
 def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None,
@@ -49,16 +35,6 @@ def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None,
         for light in scene.lights:
             light.shadow = dataclasses.replace(light.shadow, **changes)
     return scene
-
-
-def make_folder(path) -> Path:
-    """Create an output folder (and its parents), or one clear error."""
-    folder = Path(path)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise SjenaError(f"{folder}: cannot create output folder ({e.strerror})") from None
-    return folder
 
 
 def _load(name: str):
@@ -113,7 +89,7 @@ def cli():
                    "(shadow-depth), or its shadow map(s) themselves, side by side (shadow-map).")
 @click.option("--light", "light_index", type=int, default=0, show_default=True,
               help="Light whose visibility, cascades or shadow map the AOV shows.")
-@click.option("--pipeline", type=click.Choice(["auto", "raster", "compute"]), default="auto",
+@click.option("--pipeline", type=click.Choice(PIPELINE_CHOICES), default="auto",
               show_default=True,
               help="Camera pass: draw calls (raster), or a visibility buffer rasterised and "
                    "shaded in compute shaders (compute: OpenGL 4.5, meant for GPUs with few "
@@ -130,11 +106,11 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
     out = check_output_path(output)
     loaded, size, aov, no_normal_map, no_shadows = scene_with_defaults(
         scene, size, aov, no_normal_map, no_shadows)
-    w, h = _parse_size(size)
+    w, h = parse_size(size)
     sc = _configure(loaded, shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
     if not 0 <= light_index < max(len(sc.lights), 1):
         raise InputError(f"--light: scene has {len(sc.lights)} light(s), got {light_index}")
-    r = _renderer(device)
+    r = renderer_for(device)
     if aov == "shadow-map":
         maps = r.shadow_maps(sc, light_index)
         img = np.hstack(maps)
@@ -161,12 +137,12 @@ def compare(scene, toggle, output, size, shadow_map_size, shadow_filter, pcf_rad
     """Render SCENE with a technique off and on, side by side, labelled."""
     from ..render.output import check_output_path, save
 
-    w, h = _parse_size(size)
+    w, h = parse_size(size)
     out = check_output_path(output)
     if out.suffix.lower() != ".png":
         raise InputError(f"{out}: compare writes a picture; give a .png name")
     sc = _configure(_load(scene), shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
-    figure = _compare(_renderer(device), sc, toggle, (w, h))
+    figure = _compare(renderer_for(device), sc, toggle, (w, h))
     save(out, figure, "color")
     click.echo(f"wrote {out}")
 
@@ -186,7 +162,7 @@ def _compare(renderer, scene, toggle, size, singles=None):
 @cli.command()
 def scenes():
     """List the built-in scenes."""
-    from ..scene.builtin import BUILTIN
+    from ..scenes.builtin import BUILTIN
 
     for name, (_, description) in sorted(BUILTIN.items()):
         click.echo(f"{name:10s} {description}")
@@ -227,9 +203,9 @@ def demo(out_dir, size, device):
 
     from ..render.output import save
 
-    w, h = _parse_size(size)
+    w, h = parse_size(size)
     folder = make_folder(out_dir)
-    r = _renderer(device)
+    r = renderer_for(device)
     jobs = [("cubes", "normal-map", "normal_map"), ("shadows", "shadows", "shadows")]
     for scene_name, toggle, stem in tqdm(jobs, desc="demo", unit="figure"):
         singles: list = []

@@ -12,8 +12,8 @@ from ..errors import InputError
 REFERENCE_AOVS = ["visibility"]
 
 
-def _parse_size(value: str) -> tuple[int, int]:
-    from .main import _parse_size as parse
+def parse_size(value: str) -> tuple[int, int]:
+    from .common import parse_size as parse
 
     return parse(value)
 
@@ -75,7 +75,7 @@ def reference(scene, aov, output, size, light_index, soft, radius, samples):
     from ..reference import raycast as rc
     from ..render.output import check_output_path, save
 
-    w, h = _parse_size(size)
+    w, h = parse_size(size)
     if not soft and (radius is not None or samples is not None):
         which = "--radius" if radius is not None else "--samples"
         raise InputError(f"{which}: only with --soft (the hard truth has no light size)")
@@ -134,9 +134,9 @@ crops of one shadow edge per filter at the 2048 map, with the references).
               help="EGL device index (default: $SJENA_EGL_DEVICE or 0).")
 def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades, device):
     from .. import quality as q
-    from .main import _renderer, make_folder
+    from .common import make_folder, renderer_for
 
-    w, h = _parse_size(size)
+    w, h = parse_size(size)
     _samples(samples)
     try:
         fl = q.parse_filters(filters)
@@ -149,7 +149,7 @@ def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades
     if cc is not None and not any(type(li).__name__ == "DirectionalLight" for li in sc.lights):
         raise InputError(f"--cascades: scene {sc.name!r} has no directional light")
     folder = make_folder(out_dir)
-    renderer = _renderer(device)
+    renderer = renderer_for(device)
     limit = renderer.info.max_shadow_map_size
     if max(ms) > limit:
         raise InputError(f"--sizes: {max(ms)} exceeds this GPU's shadow-map limit {limit}")

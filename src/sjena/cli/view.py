@@ -44,9 +44,9 @@ def _check_dir(path: str) -> Path:
               help="Quit after this many frames (scripts, measurements).")
 def view(scene, size, screenshot_dir, frames):
     from ..viewer.app import ViewerOptions, run
-    from .main import _parse_size
+    from .common import parse_size
 
-    w, h = _parse_size(size)
+    w, h = parse_size(size)
     if frames is not None and frames < 1:
         raise InputError(f"--frames: expected a positive number, got {frames}")
     options = ViewerOptions(size=(w, h), screenshot_dir=_check_dir(screenshot_dir),

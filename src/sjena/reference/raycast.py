@@ -39,7 +39,7 @@ import numpy as np
 
 from ..checks import array, integer, number
 from ..errors import InputError
-from ..render.renderer import MAX_IMAGE_SIDE
+from ..limits import MAX_IMAGE_SIDE
 from ..scene import transforms as tf
 from ..scene.model import MAX_VIEW_M, Camera, DirectionalLight, PointLight, Scene, SpotLight
 

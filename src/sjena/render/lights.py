@@ -9,12 +9,12 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
 from ..scene.model import DirectionalLight, Light, PointLight, SpotLight
-from .shadow_mapping import ShadowFilter, ShadowView
+from ..scene.shadow_settings import ShadowFilter
+from .shadow_mapping import ShadowView
 
 #: Size of the uniform arrays; defines in the shaders, so one program serves any count.
-MAX_LIGHTS = 8
-MAX_SHADOW_VIEWS = 32
 _LIGHT_VEC4S = 11
 _VIEW_VEC4S = 4 + 3  # one mat4, three vec4
 LIGHT_BLOCK_BYTES = MAX_LIGHTS * _LIGHT_VEC4S * 16 + 16

@@ -21,7 +21,7 @@ from PIL import Image
 
 from ..checks import number
 from ..errors import InputError, OutputError
-from .renderer import AOV
+from ..scene.settings import AOV
 
 FORMATS = (".png", ".npy")
 #: Cascade debug colours: none (black), then cascades 0..3 (red, green, blue, yellow).

@@ -13,7 +13,6 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
-import enum
 import functools
 import time
 import weakref
@@ -23,7 +22,6 @@ import moderngl
 import numpy as np
 
 from .. import checks
-from ..enums import parse_enum
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
 from ..gpu.resources import (
@@ -35,6 +33,7 @@ from ..gpu.resources import (
     is_software,
 )
 from ..gpu.shaders import ProgramCache, enum_defines
+from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
 from ..scene.model import (
     Camera,
     Light,
@@ -49,13 +48,13 @@ from ..scene.model import (
     moves_since,
     world_boxes,
 )
+from ..scene.settings import AOV, Pipeline, RenderSettings
+from ..scene.shadow_settings import ShadowFilter
 from . import normal_mapping, visibility_buffer
 from .cascades import cascade_views
 from .culling import boxes_outside, frustum_planes
 from .lights import (
     LIGHT_BLOCK_BYTES,
-    MAX_LIGHTS,
-    MAX_SHADOW_VIEWS,
     SHADOW_BLOCK_BYTES,
     LightType,
     light_type,
@@ -66,7 +65,6 @@ from .lights import (
 )
 from .shadow_mapping import (
     MAX_RECEIVER_SLOPE,
-    ShadowFilter,
     ShadowView,
     pack_atlas,
     point_views,
@@ -74,6 +72,7 @@ from .shadow_mapping import (
     tiles_needed,
 )
 
+_DEFAULT_SETTINGS = RenderSettings()
 FRAME_BINDING = 0
 LIGHT_BINDING = 1
 SHADOW_BINDING = 2
@@ -102,46 +101,6 @@ SHADER_CONSTANTS = {
     # flickering on flat receivers where the filtered variance rounds to 0.
     "EVSM_MIN_VARIANCE": 1e-7,
 }
-#: Largest render target side accepted (the GPU's viewport limit is checked too).
-MAX_IMAGE_SIDE = 16384
-
-
-class AOV(enum.IntEnum):
-    """What a frame outputs. Values become the ``OUTPUT_*`` defines of forward.frag."""
-
-    COLOR = 0  #: lit colour, sRGB-encoded uint8 RGB
-    VISIBILITY = 1  #: shadow factor of one light, 1 lit .. 0 blocked; background 0
-    NORMAL = 2  #: world-space shading normal after normal mapping; background 0
-    DEPTH = 3  #: linear view depth in metres; background 0
-    CASCADE = 4  #: index of the cascade shading the point (directional light), -1 none
-    TANGENT = 5  #: world-space tangent of the shading frame (bitangent: w cross(N, T)); bg 0
-    SHADOW_DEPTH = 6  #: the light's shadow map projected onto the scene: the stored depth at
-    #: each point's texel, linear and normalised over the view's range (1 = no caster); bg 0
-    SHADOW_MAP = 7  #: the light's shadow maps themselves, side by side across the frame, linear
-    #: depth normalised (1 = no caster); 0 where the light has none
-
-    @classmethod
-    def parse(cls, value: str | AOV) -> AOV:
-        return parse_enum(cls, value, "aov")
-
-
-class Pipeline(enum.Enum):
-    """How the camera pass finds and shades surfaces (the shadow maps are rasterised either way).
-
-    Both shade with the same code (shaders/forward/shade.glsl) and give the same images up to
-    rasterisation rounding at triangle edges; they differ in where the GPU spends its time."""
-
-    AUTO = "auto"  #: the default: COMPUTE where it was measured faster, else RASTER (below)
-    RASTER = "raster"  #: instanced draw calls through the graphics pipeline
-    COMPUTE = "compute"  #: a visibility buffer rasterised and shaded in compute shaders
-    #: (OpenGL 4.5; render/visibility_buffer.py): meant for GPUs whose graphics pipeline is a
-    #: small part of the chip (the H100); slower on llvmpipe (docs/performance.md)
-
-    @classmethod
-    def parse(cls, value: str | Pipeline) -> Pipeline:
-        return parse_enum(cls, value, "pipeline")
-
-
 #: ``Pipeline.AUTO`` picks the compute pipeline on a hardware GPU with OpenGL 4.5, for the
 #: renderer's own targets (render, render_many), when the scene draws at least this many
 #: instances; else the raster one.
@@ -153,37 +112,6 @@ class Pipeline(enum.Enum):
 #: compute camera pass took less GPU time (0.24 against 0.99 ms at 1920x1080). On llvmpipe the
 #: raster pipeline is faster everywhere (7.5x on `shadows` at 640x480).
 AUTO_COMPUTE_INSTANCES = 1000
-
-
-@dataclass(frozen=True)
-class RenderSettings:
-    """Frame-wide switches (per-light shadow settings live on each light).
-
-    Attributes:
-        normal_mapping: apply materials' normal maps (off: vertex normals only).
-        shadows: render and apply shadow maps (off: every light reaches everything in its cone).
-        aov: what to output.
-        aov_light: index of the light whose visibility the ``visibility`` AOV shows.
-        pipeline: how the camera pass runs (:class:`Pipeline`, or its name).
-    """
-
-    normal_mapping: bool = True
-    shadows: bool = True
-    aov: AOV = AOV.COLOR
-    aov_light: int = 0
-    pipeline: Pipeline = Pipeline.AUTO
-
-    def __post_init__(self) -> None:
-        # A string such as "off" is truthy: taken as a switch it would turn the feature on.
-        for name in ("normal_mapping", "shadows"):
-            object.__setattr__(self, name, checks.boolean(name, getattr(self, name)))
-        if isinstance(self.aov_light, (bool, np.bool_)) or not isinstance(
-                self.aov_light, (int, np.integer)):
-            raise InputError(f"aov_light: expected a light index (an integer), got "
-                             f"{self.aov_light!r}")
-        object.__setattr__(self, "aov_light", int(self.aov_light))
-        object.__setattr__(self, "aov", AOV.parse(self.aov))
-        object.__setattr__(self, "pipeline", Pipeline.parse(self.pipeline))
 
 
 @dataclass
@@ -219,18 +147,6 @@ class FrameStats:
     def resolve(self) -> None:
         """Read the GPU time now (before its query object is reused)."""
         _ = self.gpu_ms
-
-
-def _check_size(size) -> tuple[int, int]:
-    try:
-        w, h = (int(v) for v in size)
-        if (w, h) != tuple(size) or any(isinstance(v, (bool, np.bool_)) for v in size):
-            raise ValueError
-    except (TypeError, ValueError):
-        raise InputError(f"size: expected (width, height) integers, got {size!r}") from None
-    if not (1 <= w <= MAX_IMAGE_SIDE and 1 <= h <= MAX_IMAGE_SIDE):
-        raise InputError(f"size: expected 1..{MAX_IMAGE_SIDE} per side, got {w}x{h}")
-    return w, h
 
 
 #: Per-instance attributes: transforms, and for the forward pass the material's values (so that
@@ -761,7 +677,7 @@ class Renderer:
         ``pipeline``: see :class:`Pipeline`.
         """
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline)
-        w, h = _check_size(size)
+        w, h = checks.image_size(size)
         with self._current():
             fbo = self._target(w, h, settings.aov is AOV.COLOR)
             self.render_to(fbo, scene, settings)
@@ -810,7 +726,7 @@ class Renderer:
         return out
 
     def render_to(self, fbo: moderngl.Framebuffer, scene: Scene,
-                  settings: RenderSettings = RenderSettings()) -> FrameStats:
+                  settings: RenderSettings = _DEFAULT_SETTINGS) -> FrameStats:
         """Render into ``fbo`` (any framebuffer: offscreen, or a window's). Returns the stats.
 
         An offscreen framebuffer needs a depth attachment (the raster pipeline depth-tests)."""
@@ -876,7 +792,7 @@ class Renderer:
         may come from a generator). The scene's own camera is put back after the last frame,
         or when the frames are abandoned early."""
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline)
-        w, h = _check_size(size)
+        w, h = checks.image_size(size)
         _check_scene(scene, settings)
         try:
             cameras = iter(cameras)

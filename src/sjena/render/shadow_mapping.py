@@ -23,162 +23,25 @@ Bias, four parts (see docs/shadow_mapping.md):
 
 from __future__ import annotations
 
-import enum
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..checks import integer, number
-from ..enums import parse_enum
-from ..errors import InputError
+from ..errors import GPUError
+from ..limits import MIN_SHADOW_MAP_SIZE
+from ..scene import transforms as tf
+from ..scene.model import DirectionalLight, PointLight
+from ..scene.shadow_settings import ShadowSettings
 
 #: Receiver-plane depth slopes are clamped to this tangent (depth change along the light per unit
 #: of distance across it; 5.7 = 80 degrees from facing the light): a receiver nearly edge-on to
 #: the light would otherwise extrapolate its plane past real occluders at shadow edges.
 MAX_RECEIVER_SLOPE = 5.67
 
-MIN_SHADOW_MAP_SIZE = 16
-
 #: Extra field of view of each cube face, beyond 90 degrees, in texels: a filter kernel at a face's
 #: edge then still reads that face's own texels.
 CUBE_FACE_MARGIN_TEXELS = 8
-
-
-class ShadowFilter(enum.IntEnum):
-    """Shadow filters. Values become ``SHADOW_FILTER_*`` defines and the per-light filter id."""
-
-    HARD = 0  #: binary: the half level of four bilinear compares (the seed's test, between texels)
-    PCF = 1  #: percentage-closer filtering: (2r+2)^2 bilinear hardware comparisons
-    POISSON = 2  #: a Vogel disc of taps, rotated per pixel by interleaved gradient noise
-    PCSS = 3  #: percentage-closer soft shadows: blocker search, penumbra from the light size
-    EVSM = 4  #: exponential variance shadow maps: blurred, mipmapped moments, Chebyshev bound
-
-    @classmethod
-    def parse(cls, value: str | ShadowFilter) -> ShadowFilter:
-        return parse_enum(cls, value, "shadow filter")
-
-
-@dataclass(frozen=True)
-class ShadowSettings:
-    """Per-light shadow-map settings.
-
-    Attributes:
-        map_size: side of each square shadow map in texels (per cube face, per cascade),
-            16 .. the GPU's limit. Default 2048.
-        filter: the :class:`ShadowFilter`. Default PCF.
-        pcf_radius: PCF kernel radius in texels: a (2r+2)^2 grid of bilinear compares one texel
-            apart at half-texel offsets, reaching r + 1.5 texels from the point, 0 .. 8.
-            Default 0: four compares, a 3x3 binomial (one compare places edges less well).
-        disc_radius_texels: Poisson/Vogel disc radius in texels, in (0, 32]. Default 1.5.
-        edge_sharpness: how many times the PCF, Poisson and EVSM filters' transition is narrowed
-            about its half level (``clamp((v - 1/2) s + 1/2, 0, 1)``), in [1, 16]; 1 leaves the
-            filter as it is. Default 3: the transition of a wide kernel (which places the edge
-            well) over a third of its texels. On ``shadows`` at 2048 and 1920x1080 lit pixels
-            rendered darker than 0.9 beside edges fall from 0.120 % to 0.033 % (Poisson) and
-            0.124 % to 0.037 % (EVSM) and the outline does not move (docs/shadow_mapping.md).
-            PCSS is left alone: its penumbra is the light's.
-        taps: taps of the Poisson disc and of the PCSS filter, 1 .. 64. Default 16.
-        blocker_taps: taps of the PCSS blocker search, 1 .. 64. Default 16.
-        max_penumbra_texels: largest PCSS filter radius, texels, in (0, 64]. Default 24.
-        evsm_exponents: EVSM warp exponents (positive, negative), each in (0, 42] (fp32 range).
-            Default (40, 40): both warps as steep as 32-bit moments allow (Lauritzen & McCool
-            2008). The negative warp bounds the light that the positive one's bound lets bleed
-            through at a shadow edge; at 5 it hardly did (on ``shadows``, 2048: leak 0.188 %
-            at (40, 5), 0.064 % at (40, 40)).
-        evsm_blur_texels: EVSM separable Gaussian blur radius, texels, 0 .. 8. Default 1.
-        light_bleeding: EVSM light-bleeding reduction: probabilities below it become 0, the rest
-            rescale to [0, 1], in [0, 1). Default 0.1: with both warps at 40 the Chebyshev
-            bound is tight and only a little is left to cut (0.3 made lit pixels beside edges
-            darker; measured in docs/shadow_mapping.md).
-        evsm_anisotropy: anisotropic filtering of the EVSM moments, 1..16. Default 1: on Mesa's
-            llvmpipe 16x makes a 1080p frame 20x slower (measured); raise it on a GPU.
-        constant_bias_m: depth bias in metres along the light ray, >= 0. Default 0.002.
-        slope_scale: ``glPolygonOffset`` factor in the depth pass (in units of the caster's
-            depth slope), >= 0. Default 1.5.
-        offset_units: ``glPolygonOffset`` units (smallest resolvable depth steps), >= 0.
-            Default 1.
-        normal_offset_texels: receiver displacement along its normal, in shadow-map texels at the
-            receiver's distance, >= 0. Default 0: the receiver-plane depth bias already removes
-            acne on flat receivers, and any offset moves shadow edges (measured in
-            docs/shadow_mapping.md); raise it for curved receivers at grazing light.
-        near_m: smallest near plane a light's frustum is fitted with, metres, > 0. Default 0.05.
-    """
-
-    map_size: int = 2048
-    filter: ShadowFilter = ShadowFilter.PCF
-    pcf_radius: int = 0
-    disc_radius_texels: float = 1.5
-    edge_sharpness: float = 3.0
-    taps: int = 16
-    blocker_taps: int = 16
-    max_penumbra_texels: float = 24.0
-    evsm_exponents: tuple = (40.0, 40.0)
-    evsm_blur_texels: int = 1
-    light_bleeding: float = 0.1
-    evsm_anisotropy: float = 1.0
-    constant_bias_m: float = 0.002
-    slope_scale: float = 1.5
-    offset_units: float = 1.0
-    normal_offset_texels: float = 0.0
-    near_m: float = 0.05
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "filter", ShadowFilter.parse(self.filter))
-        # Each check returns the canonical value (an int, a float), stored in place of what was
-        # given: a numpy scalar in, a Python number out; a bool is no number.
-        for name, lo, hi in (("map_size", MIN_SHADOW_MAP_SIZE, None), ("pcf_radius", 0, 8),
-                             ("taps", 1, 64), ("blocker_taps", 1, 64),
-                             ("evsm_blur_texels", 0, 8)):
-            object.__setattr__(self, name, integer(f"shadow {name}", getattr(self, name), lo, hi))
-        for name, lo, hi, lo_open in (
-                ("disc_radius_texels", 0.0, 32.0, True), ("edge_sharpness", 1.0, 16.0, False),
-                ("max_penumbra_texels", 0.0, 64.0, True), ("light_bleeding", 0.0, 0.999, False),
-                ("evsm_anisotropy", 1.0, 16.0, False), ("constant_bias_m", 0.0, None, False),
-                ("slope_scale", 0.0, None, False), ("offset_units", 0.0, None, False),
-                ("normal_offset_texels", 0.0, None, False), ("near_m", 0.0, None, True)):
-            object.__setattr__(self, name, number(f"shadow {name}", getattr(self, name), lo, hi,
-                                                  lo_open))
-        e = self.evsm_exponents
-        if isinstance(e, np.ndarray):
-            e = e.tolist()
-        if not isinstance(e, (tuple, list)) or len(e) != 2:
-            raise InputError("shadow evsm_exponents: expected two numbers (positive, negative), "
-                             f"got {self.evsm_exponents!r}")
-        object.__setattr__(self, "evsm_exponents", tuple(
-            number(f"shadow evsm_exponents[{k}]", x, 0.0, 42.0, lo_open=True)
-            for k, x in enumerate(e)))
-
-
-@dataclass(frozen=True)
-class CascadeSettings:
-    """Cascaded shadow maps of a directional light (Engel, "Cascaded shadow maps", ShaderX5 2006;
-    Zhang et al., "Parallel-split shadow maps", 2006).
-
-    Attributes:
-        count: number of cascades, 1..4. Default 4.
-        split_lambda: blend of logarithmic (1) and uniform (0) split distances, in [0, 1]
-            (the practical split scheme). Default 0.9: with a near plane of centimetres and a
-            far one of hundreds of metres, the uniform part would otherwise make the first
-            cascade tens of metres deep.
-        blend_fraction: width of the band at a cascade's far end where it is blended into the
-            next, as a fraction of the cascade's depth range, in [0, 0.5]. Default 0.1.
-        max_distance_m: view distance the cascades cover, metres, > 0; None: the camera's far
-            plane. Beyond it points are lit.
-    """
-
-    count: int = 4
-    split_lambda: float = 0.9
-    blend_fraction: float = 0.1
-    max_distance_m: float | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "count", integer("cascades count", self.count, 1, 4))
-        for name, hi in (("split_lambda", 1.0), ("blend_fraction", 0.5)):
-            object.__setattr__(self, name, number(f"cascades {name}", getattr(self, name), 0, hi))
-        if self.max_distance_m is not None:
-            object.__setattr__(self, "max_distance_m", number(
-                "cascades max_distance_m", self.max_distance_m, 0, lo_open=True))
 
 
 @dataclass(frozen=True)
@@ -285,8 +148,6 @@ CUBE_FACES = (((1, 0, 0), (0, -1, 0)), ((-1, 0, 0), (0, -1, 0)), ((0, 1, 0), (0,
 def point_views(light, caster_points: np.ndarray, tiles: list) -> list[ShadowView]:
     """Six perspective views, one per cube face (the shader picks a face by the major axis of
     light-to-point). Each covers a little more than 90 degrees so kernels at edges stay inside."""
-    from ..scene import transforms as tf
-
     p = np.asarray(light.position)
     half = 1.0 + 2.0 * CUBE_FACE_MARGIN_TEXELS / light.shadow.map_size
     return [fit_perspective(tf.look_at(p, p + np.asarray(fwd, float), up), half, light.shadow,
@@ -295,8 +156,6 @@ def point_views(light, caster_points: np.ndarray, tiles: list) -> list[ShadowVie
 
 
 def tiles_needed(light) -> int:
-    from ..scene.model import DirectionalLight, PointLight
-
     if isinstance(light, PointLight):
         return 6
     if isinstance(light, DirectionalLight):
@@ -329,8 +188,6 @@ def pack_atlas(sizes: list[int], max_size: int) -> tuple[int, list[tuple[int, in
         if ok:
             return side, [placed[i] for i in range(len(sizes))]
         if side * 2 > max_size:
-            from ..errors import GPUError
-
             raise GPUError(f"shadow maps of sizes {sorted(sizes, reverse=True)} do not fit one "
                            f"{max_size}x{max_size} atlas (the GPU's limit): use smaller map_size "
                            "values or fewer shadowed lights")

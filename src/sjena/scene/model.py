@@ -20,8 +20,8 @@ from ..checks import MAX_COORD_M, boolean, integer, number, vector
 from ..checks import direction as _direction
 from ..enums import parse_enum
 from ..errors import InputError
-from ..render.shadow_mapping import CascadeSettings, ShadowSettings
 from . import transforms as tf
+from .shadow_settings import CascadeSettings, ShadowSettings
 
 # --- change tracking ------------------------------------------------------------------------
 # Renderers keep GPU copies of the scene graph (instance buffers, shadow maps). Rather than

@@ -20,7 +20,8 @@ import numpy as np
 from imgui_bundle import imgui
 
 from ..errors import SjenaError
-from ..render.shadow_mapping import MIN_SHADOW_MAP_SIZE, ShadowFilter
+from ..limits import MIN_SHADOW_MAP_SIZE
+from ..scene.shadow_settings import ShadowFilter
 from .camera import CameraController
 from .controls import help_lines
 from .fields import FieldSpec, Kind, field_specs, replaced

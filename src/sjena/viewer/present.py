@@ -20,7 +20,8 @@ import numpy as np
 
 from ..gpu.shaders import enum_defines
 from ..render.output import CASCADE_COLORS
-from ..render.renderer import AOV, FrameStats, Renderer
+from ..render.renderer import FrameStats, Renderer
+from ..scene.settings import AOV
 from .state import SceneEdits, ViewState
 
 UNIT_LEFT = 0

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..render.renderer import RenderSettings
-from ..render.shadow_mapping import ShadowFilter
 from ..scene.model import Material, NormalMapSpace, Scene
+from ..scene.settings import RenderSettings
+from ..scene.shadow_settings import ShadowFilter
 from .fields import Kind, attribute_docs, documented_range, field_specs, to_plain
 
 #: The split view's technique that compares two shadow filters rather than a RenderSettings switch.

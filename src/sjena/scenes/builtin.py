@@ -7,11 +7,11 @@ from collections.abc import Callable
 
 from ..errors import InputError
 from ..geometry.primitives import cube, plane, uv_sphere
-from ..render.shadow_mapping import ShadowSettings
+from ..scene import transforms as tf
+from ..scene.model import Camera, Material, Node, Scene, SpotLight
+from ..scene.shadow_settings import ShadowSettings
 from ..textures.procedural import brick_textures, checker
-from . import transforms as tf
 from .light_scenes import lamp, sun
-from .model import Camera, Material, Node, Scene, SpotLight
 
 
 @functools.lru_cache(maxsize=4)

@@ -22,9 +22,8 @@ import numpy as np
 from ..enums import enum_label
 from ..errors import InputError
 from ..geometry import primitives
-from ..textures import procedural
-from . import transforms as tf
-from .model import (
+from ..scene import transforms as tf
+from ..scene.model import (
     Camera,
     ColorSpace,
     DirectionalLight,
@@ -36,6 +35,8 @@ from .model import (
     SpotLight,
     Texture,
 )
+from ..scene.settings import AOV
+from ..textures import procedural
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -365,7 +366,7 @@ def _material(c: _Ctx, key: str, value, textures: dict, name: str) -> Material:
         if mk in t:
             kwargs[mk] = _matrix(c, f"{key}.{mk}", t.pop(mk), 2, 3)
     if "normal_map_encoding" in t:
-        from .model import NormalMapEncoding
+        from ..scene.model import NormalMapEncoding
 
         kwargs["normal_map_encoding"] = _enum_value(c, f"{key}.normal_map_encoding",
                                                     NormalMapEncoding,
@@ -534,8 +535,6 @@ def _camera(c: _Ctx, value) -> Camera:
 
 
 def _render(c: _Ctx, value) -> RenderDefaults:
-    from ..render.renderer import AOV
-
     t = _table(c, "render", value, [f.name for f in dataclasses.fields(RenderDefaults)])
     kwargs = {}
     if "size" in t:

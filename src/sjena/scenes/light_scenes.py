@@ -1,6 +1,6 @@
 """Built-in scenes for the other light types: ``sun`` (a directional light over a wide field,
 the case one shadow map cannot serve) and ``lamp`` (a point light inside a closed room, shadows
-in every direction). Registered in :mod:`sjena.scene.builtin`.
+in every direction). Registered in :mod:`sjena.scenes.builtin`.
 
 Both are deterministic: object layouts come from fixed numpy seeds.
 """
@@ -12,9 +12,9 @@ import math
 import numpy as np
 
 from ..geometry.primitives import cube, plane, torus, uv_sphere
+from ..scene import transforms as tf
+from ..scene.model import Camera, DirectionalLight, Material, Node, PointLight, Scene
 from ..textures.procedural import checker
-from . import transforms as tf
-from .model import Camera, DirectionalLight, Material, Node, PointLight, Scene
 
 #: ``sun``: the ground's side, metres; objects stand within +-SUN_FIELD_HALF of its centre.
 SUN_GROUND = 200.0

@@ -1,0 +1,44 @@
+"""What the CLI's commands share: option choices, size parsing, the renderer, output folders."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..enums import enum_label
+from ..errors import InputError, SjenaError
+from ..limits import MAX_IMAGE_SIDE
+from ..scene.settings import AOV, Pipeline
+from ..scene.shadow_settings import ShadowFilter
+
+EXIT_USAGE = 2
+#: Choices offered on the command line, from the enums themselves (a new member appears here).
+AOV_CHOICES = [enum_label(a).replace("_", "-") for a in AOV]
+FILTER_CHOICES = [enum_label(f) for f in ShadowFilter]
+PIPELINE_CHOICES = [enum_label(p) for p in Pipeline]
+
+
+def parse_size(value: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--size: expected WIDTHxHEIGHT such as 1920x1080, got {value!r}"
+                         ) from None
+    if not (1 <= w <= MAX_IMAGE_SIDE and 1 <= h <= MAX_IMAGE_SIDE):
+        raise InputError(f"--size: each side must be 1..{MAX_IMAGE_SIDE}, got {value!r}")
+    return w, h
+
+
+def renderer_for(device: int | None):
+    from ..render.renderer import Renderer
+
+    return Renderer(device_index=device)
+
+
+def make_folder(path) -> Path:
+    """Create an output folder (and its parents), or one clear error."""
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise SjenaError(f"{folder}: cannot create output folder ({e.strerror})") from None
+    return folder

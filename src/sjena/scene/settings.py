@@ -1,0 +1,84 @@
+"""Per-frame settings: what a frame outputs and how it is rendered.
+
+Scene vocabulary (imports nothing from render/): the renderer, the CLI, the viewer and batch
+jobs all build a :class:`RenderSettings` and hand it to the renderer; nothing per frame is
+changed on the scene itself.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import checks
+from ..enums import parse_enum
+from ..errors import InputError
+
+
+class AOV(enum.IntEnum):
+    """What a frame outputs. Values become the ``OUTPUT_*`` defines of forward.frag."""
+
+    COLOR = 0  #: lit colour, sRGB-encoded uint8 RGB
+    VISIBILITY = 1  #: shadow factor of one light, 1 lit .. 0 blocked; background 0
+    NORMAL = 2  #: world-space shading normal after normal mapping; background 0
+    DEPTH = 3  #: linear view depth in metres; background 0
+    CASCADE = 4  #: index of the cascade shading the point (directional light), -1 none
+    TANGENT = 5  #: world-space tangent of the shading frame (bitangent: w cross(N, T)); bg 0
+    SHADOW_DEPTH = 6  #: the light's shadow map projected onto the scene: the stored depth at
+    #: each point's texel, linear and normalised over the view's range (1 = no caster); bg 0
+    SHADOW_MAP = 7  #: the light's shadow maps themselves, side by side across the frame, linear
+    #: depth normalised (1 = no caster); 0 where the light has none
+
+    @classmethod
+    def parse(cls, value: str | AOV) -> AOV:
+        return parse_enum(cls, value, "aov")
+
+
+class Pipeline(enum.Enum):
+    """How the camera pass finds and shades surfaces (the shadow maps are rasterised either way).
+
+    Both shade with the same code (shaders/forward/shade.glsl) and give the same images up to
+    rasterisation rounding at triangle edges; they differ in where the GPU spends its time."""
+
+    AUTO = "auto"  #: the default: COMPUTE where it was measured faster, else RASTER (below)
+    RASTER = "raster"  #: instanced draw calls through the graphics pipeline
+    COMPUTE = "compute"  #: a visibility buffer rasterised and shaded in compute shaders
+    #: (OpenGL 4.5; render/visibility_buffer.py): meant for GPUs whose graphics pipeline is a
+    #: small part of the chip (the H100); slower on llvmpipe (docs/performance.md)
+
+    @classmethod
+    def parse(cls, value: str | Pipeline) -> Pipeline:
+        return parse_enum(cls, value, "pipeline")
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """Frame-wide switches (per-light shadow settings live on each light).
+
+    Attributes:
+        normal_mapping: apply materials' normal maps (off: vertex normals only).
+        shadows: render and apply shadow maps (off: every light reaches everything in its cone).
+        aov: what to output.
+        aov_light: index of the light whose visibility the ``visibility`` AOV shows.
+        pipeline: how the camera pass runs (:class:`Pipeline`, or its name).
+    """
+
+    normal_mapping: bool = True
+    shadows: bool = True
+    aov: AOV = AOV.COLOR
+    aov_light: int = 0
+    pipeline: Pipeline = Pipeline.AUTO
+
+    def __post_init__(self) -> None:
+        # A string such as "off" is truthy: taken as a switch it would turn the feature on.
+        for name in ("normal_mapping", "shadows"):
+            object.__setattr__(self, name, checks.boolean(name, getattr(self, name)))
+        if isinstance(self.aov_light, (bool, np.bool_)) or not isinstance(
+                self.aov_light, (int, np.integer)):
+            raise InputError(f"aov_light: expected a light index (an integer), got "
+                             f"{self.aov_light!r}")
+        object.__setattr__(self, "aov_light", int(self.aov_light))
+        object.__setattr__(self, "aov", AOV.parse(self.aov))
+        object.__setattr__(self, "pipeline", Pipeline.parse(self.pipeline))

@@ -1,0 +1,98 @@
+"""The package's layers point down only, and no modules import each other in a circle.
+
+Read from the source with ``ast`` (every import, at module level or inside a function), so a
+cycle hidden in a function body counts too.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import sjena
+
+ROOT = Path(sjena.__file__).parent
+
+#: What each layer may not import (the scene vocabulary is the bottom; reference/ judges the
+#: renderer, so it may not lean on it).
+FORBIDDEN = {
+    "sjena.scene": ("sjena.render", "sjena.reference", "sjena.cli", "sjena.viewer",
+                    "sjena.batch", "sjena.scenes", "sjena.assets", "sjena.quality"),
+    "sjena.reference": ("sjena.render", "sjena.cli", "sjena.viewer", "sjena.batch"),
+    "sjena.render": ("sjena.cli", "sjena.viewer", "sjena.batch", "sjena.reference"),
+    "sjena.limits": ("sjena.",),
+    "sjena.errors": ("sjena.",),
+    "sjena.enums": ("sjena.render", "sjena.scene"),
+    "sjena.checks": ("sjena.render", "sjena.scene"),
+}
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(ROOT.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _imports(path: Path) -> set[str]:
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names if a.name.startswith("sjena"))
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if not mod.startswith("sjena"):
+                continue
+            out.add(mod)
+            for a in node.names:  # `from . import x` imports the submodule x
+                if (ROOT.parent / Path(*f"{mod}.{a.name}".split("."))).with_suffix(".py").exists():
+                    out.add(f"{mod}.{a.name}")
+    return out
+
+
+def _graph() -> dict[str, set[str]]:
+    return {_module_name(p): _imports(p) for p in ROOT.rglob("*.py")}
+
+
+def test_layers_point_down():
+    bad = []
+    for mod, deps in _graph().items():
+        for layer, forbidden in FORBIDDEN.items():
+            if mod == layer or mod.startswith(layer + "."):
+                bad += [f"{mod} -> {d}" for d in deps if d.startswith(forbidden)]
+    assert not bad, "imports against the layers:\n" + "\n".join(sorted(bad))
+
+
+def test_no_import_cycles():
+    graph = _graph()
+    # A package's __init__ re-exporting its own modules is not a cycle of concern: drop edges
+    # from a package to modules inside it.
+    edges = {m: {d for d in deps if d in graph and d != m and not d.startswith(m + ".")}
+             for m, deps in graph.items()}
+    # Importing a submodule runs its package's __init__ first: that edge is real.
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(m: str, stack: list[str]) -> None:
+        state[m] = 1
+        stack.append(m)
+        for d in sorted(edges[m]):
+            if state.get(d) == 1:
+                cycles.append(stack[stack.index(d):] + [d])
+            elif d not in state:
+                visit(d, stack)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(edges):
+        if m not in state:
+            visit(m, [])
+    assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
