@@ -8,6 +8,7 @@ import sys
 import click
 
 from ..errors import InputError, SjenaError
+from ..log import install_cli_handler
 from .common import (
     AOV_CHOICES,
     EXIT_USAGE,
@@ -265,12 +266,17 @@ from .quality import quality, reference  # noqa: E402
 cli.add_command(reference)
 cli.add_command(quality)
 
+from .orbit import orbit  # noqa: E402
+
+cli.add_command(orbit)
+
 
 def main(argv=None) -> int:
     """Entry point: runs the click group, turning every user error into one line and exit 2."""
     args = sys.argv[1:] if argv is None else list(argv)
     if not args:  # bare `sjena`: help, not an error
         args = ["--help"]
+    install_cli_handler()
     try:
         rc = cli.main(args=args, prog_name="sjena", standalone_mode=False)
     except click.UsageError as e:
