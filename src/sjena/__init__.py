@@ -42,6 +42,30 @@ def default_renderer() -> Renderer:
     return _default_renderer
 
 
+def framing_camera(scene: Scene) -> Camera:
+    """A camera that frames every drawn node of ``scene`` (as ``sjena render model.glb`` picks
+    one for a model without a camera of its own)."""
+    from .scenes.scenefile import framing_camera as _framing_camera
+
+    return _framing_camera(scene)
+
+
+def headlight(scene: Scene) -> SpotLight:
+    """A shadow-casting spot light near the framing camera, aimed at the scene's centre (the
+    light ``sjena render`` gives a model that brings none)."""
+    from .scenes.scenefile import headlight as _headlight
+
+    return _headlight(scene)
+
+
+def show(scene_or_image, size=(640, 480), **render_kwargs):
+    """Display a scene (rendered) or an image inline in a notebook; see
+    :func:`sjena.notebook.show`."""
+    from .notebook import show as _show
+
+    return _show(scene_or_image, size=size, **render_kwargs)
+
+
 def load_scene(name_or_scene) -> Scene:
     """A built-in scene by name (see ``sjena scenes``), a scene file (``.toml``) or a model
     (``.gltf``, ``.glb``, ``.obj``; framed by a default camera and headlight) by path, or the
@@ -66,6 +90,6 @@ __all__ = [
     "AOV", "CascadeSettings", "Camera", "ColorSpace", "DirectionalLight", "FrameStats",
     "GPUError", "InputError", "Light", "Material", "Mesh", "Node", "NormalMapConvention",
     "OutputError", "Pipeline", "PointLight", "RenderSettings", "Renderer", "Scene", "ShadowFilter",
-    "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer", "load_scene",
-    "render",
+    "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer", "framing_camera",
+    "headlight", "load_scene", "render", "show",
 ]

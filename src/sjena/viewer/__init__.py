@@ -7,3 +7,7 @@ discovered from the dataclasses), :mod:`.state` (what the UI edits), :mod:`.pres
 rendering and the copy into the window). Needs the ``viewer`` extra (glfw, imgui-bundle); see
 docs/viewer.md.
 """
+
+from .app import ViewerOptions, run
+
+__all__ = ["ViewerOptions", "run"]
