@@ -94,10 +94,11 @@ class ResourceCache:
                 data = np.repeat(data[:, :, :1], 3, axis=2)
                 comps = 3
             internal = GL_SRGB8_ALPHA8 if comps == 4 else GL_SRGB8
-        # Image row 0 is the top (v = 1); GL's first row is v = 0.
+        # Image row 0 is the top (v = 1); GL's first row is v = 0. The flipped array goes to GL
+        # as it is (a buffer), not through tobytes(): that would be a second host copy.
         flipped = np.ascontiguousarray(data[::-1])
-        gl_tex = self.ctx.texture(tex.size, comps, flipped.tobytes(), alignment=1,
-                                  internal_format=internal)
+        gl_tex = self.ctx.texture(tex.size, comps, flipped, alignment=1, internal_format=internal)
+        del flipped
         if tex.mipmaps:
             gl_tex.build_mipmaps()
         configure_sampling(gl_tex, tex, self.max_anisotropy)
