@@ -1,7 +1,7 @@
 """What a large texture costs: peak RSS and time of one frame with a big PNG as each map kind.
 
     python benchmarks/texture_memory.py [--sizes 4096,8192] [--patterns flat,noisy]
-                                        [--kinds none,color,normal,normal_noaa,height]
+                                        [--kinds none,color,normal,normal_noaa,height,...]
                                         [--frame 640x480] [--out results.json]
 
 For every size and pattern a PNG normal map is written to a temporary directory (``flat``: every
@@ -10,12 +10,16 @@ do not compress), then each kind runs in a fresh worker process: a scene file wi
 plane under a shadowing spot light, the PNG as its colour map (``color``), its normal map with
 and without specular anti-aliasing (``normal``, ``normal_noaa``) or its parallax height map
 (``height``); ``none`` is the same plane without maps, the fixed cost (interpreter, GL context,
-shadow atlas, frame). The worker loads the scene file and renders one frame and reports its
-load and render times and its peak RSS after each step: ``VmHWM`` of /proc/self/status, the
-high-water mark of its own address space (textures included on a software rasteriser, where they
-are host memory). ``ru_maxrss`` (from ``os.wait4``) is printed beside it; Linux carries the
-spawning process's peak into it across ``exec``, so the PNGs are written by a child process too
-and this parent stays small. Bytes per texel are ``(peak - peak of none) / texels``. Results:
+a 64-texel shadow map, frame). ``shadow_pcf`` and ``shadow_evsm`` are that plane with a shadow
+map of the benchmarked side (at most 4096) filtered by PCF (a depth atlas) or EVSM (the depth
+atlas and its float moments); their bytes per texel are per shadow-map texel.
+
+The worker loads the scene file, renders one frame and reports its load and render times and
+its peak RSS after each step: ``VmHWM`` of /proc/self/status, the high-water mark of its own
+address space (textures included on a software rasteriser, where they are host memory).
+``ru_maxrss`` (from ``os.wait4``) is printed beside it; Linux carries the spawning process's
+peak into it across ``exec``, so the PNGs are written by a child process too and this parent
+stays small. Bytes per texel are ``(peak - peak of none) / texels``. Results:
 docs/performance.md, "Texture memory".
 """
 
@@ -34,7 +38,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
-KINDS = ("none", "color", "normal", "normal_noaa", "height")
+KINDS = ("none", "color", "normal", "normal_noaa", "height", "shadow_pcf", "shadow_evsm")
+#: Shadow-map side of every kind but the shadow ones (whose map is the size benchmarked, up to
+#: MAX_SHADOW_SIDE): small, so that the fixed cost hardly holds an atlas.
+BASE_SHADOW_SIDE = 64
+MAX_SHADOW_SIDE = 4096
 PATTERNS = ("flat", "noisy")
 #: Rows written per block when building a noisy map, so that the parent stays small too.
 BLOCK_ROWS = 1024
@@ -62,15 +70,20 @@ name = "key"
 position = [-1.5, 3.0, 1.5]
 target = [0.0, 0.0, 0.0]
 outer_cone_deg = 50.0
+shadow = {{ map_size = {map_size}, filter = "{filter}" }}
 """
 
 
-def scene_text(kind: str, png: Path) -> str:
-    """The worker's scene file: the plane with ``png`` as the ``kind`` of map."""
-    path = json.dumps(str(png))
-    if kind == "none":
-        return SCENE.format(textures="", material="")
+def scene_text(kind: str, png: Path, side: int) -> str:
+    """The worker's scene file: the plane with ``png`` as the ``kind`` of map, or with a
+    ``side``-texel shadow map (``shadow_*``)."""
+    shadow = {"map_size": BASE_SHADOW_SIDE, "filter": "pcf"}
+    if kind.startswith("shadow_"):
+        shadow = {"map_size": min(side, MAX_SHADOW_SIDE), "filter": kind.removeprefix("shadow_")}
+    if kind == "none" or kind.startswith("shadow_"):
+        return SCENE.format(textures="", material="", **shadow)
     space = "srgb" if kind == "color" else "linear"
+    path = json.dumps(str(png))
     textures = f'[textures.t]\ntype = "file"\npath = {path}\ncolor_space = "{space}"\n'
     material = {
         "color": 'color_map = "t"',
@@ -78,7 +91,7 @@ def scene_text(kind: str, png: Path) -> str:
         "normal_noaa": 'normal_map = "t"\nspecular_aa = false',
         "height": 'parallax = { depth = 0.03, height_map = "t" }',
     }[kind]
-    return SCENE.format(textures=textures, material=material)
+    return SCENE.format(textures=textures, material=material, **shadow)
 
 
 def write_png(path: Path, side: int, pattern: str) -> None:
@@ -116,7 +129,7 @@ def vm_hwm_mb(field: str = "VmHWM") -> float | None:
     return None
 
 
-def worker(kind: str, png: str, frame: tuple[int, int]) -> None:
+def worker(kind: str, png: str, side: int, frame: tuple[int, int]) -> None:
     """In the child: load the scene file, render one frame, print the step timings as JSON."""
     import resource
 
@@ -128,7 +141,7 @@ def worker(kind: str, png: str, frame: tuple[int, int]) -> None:
     from sjena.scenes.scenefile import load_any
 
     scene_file = Path(png).with_name(f"scene_{kind}.toml")
-    scene_file.write_text(scene_text(kind, Path(png)))
+    scene_file.write_text(scene_text(kind, Path(png), side))
     renderer = sjena.Renderer()
     renderer.render(sjena.Scene(name="warm-up"), size=(16, 16))  # context up: not the texture's
     t1, p1 = time.perf_counter(), peak_mb()
@@ -141,12 +154,13 @@ def worker(kind: str, png: str, frame: tuple[int, int]) -> None:
         "peak_mb_after_startup": p1, "peak_mb_after_load": p2, "peak_mb_after_render": p3,
         "rss_mb_after_render": vm_hwm_mb("VmRSS"),
         "mean_pixel": float(img.mean()), "gl_renderer": renderer.ctx.info["GL_RENDERER"],
+        "shadow_map_texels": sum(v.tile[2] ** 2 for v in renderer.last_views),
     }))
 
 
-def run_worker(kind: str, png: Path, frame: tuple[int, int]) -> dict:
+def run_worker(kind: str, png: Path, side: int, frame: tuple[int, int]) -> dict:
     """One worker process; its peak RSS (MiB) from ``os.wait4`` and its own report."""
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", kind, str(png),
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", kind, str(png), str(side),
            "--frame", f"{frame[0]}x{frame[1]}"]
     t0 = time.perf_counter()
     with tempfile.TemporaryFile("w+") as err_file, subprocess.Popen(
@@ -174,13 +188,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--kinds", default=",".join(KINDS))
     ap.add_argument("--frame", default="640x480", help="frame size WxH")
     ap.add_argument("--out", type=Path, help="write every figure as JSON here")
-    ap.add_argument("--worker", nargs=2, metavar=("KIND", "PNG"), help=argparse.SUPPRESS)
+    ap.add_argument("--worker", nargs=3, metavar=("KIND", "PNG", "SIDE"), help=argparse.SUPPRESS)
     ap.add_argument("--make-png", nargs=3, metavar=("PATH", "SIDE", "PATTERN"),
                     help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     frame = tuple(int(v) for v in args.frame.lower().split("x"))
     if args.worker:
-        worker(args.worker[0], args.worker[1], frame)
+        worker(args.worker[0], args.worker[1], int(args.worker[2]), frame)
         return 0
     if args.make_png:
         write_png(Path(args.make_png[0]), int(args.make_png[1]), args.make_png[2])
@@ -204,13 +218,16 @@ def main(argv: list[str] | None = None) -> int:
                                 str(png), str(side), pattern], check=True)
                 base = None
                 for kind in kinds:
-                    rep = run_worker(kind, png, frame)
+                    rep = run_worker(kind, png, side, frame)
                     rep.update(size=side, pattern=pattern, kind=kind,
                                png_bytes=png.stat().st_size)
                     if kind == "none" and "error" not in rep:
                         base = rep["peak_rss_mb"]
+                    texels = side**2
+                    if kind.startswith("shadow_"):
+                        texels = rep.get("shadow_map_texels") or min(side, MAX_SHADOW_SIDE)**2
                     per = (None if base is None or kind == "none"
-                           else (rep["peak_rss_mb"] - base) * 2**20 / side**2)
+                           else (rep["peak_rss_mb"] - base) * 2**20 / texels)
                     rep["bytes_per_texel_over_none"] = per
                     results.append(rep)
                     if "error" in rep:
