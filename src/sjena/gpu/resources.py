@@ -6,6 +6,7 @@ import ctypes
 import functools
 import numbers
 import weakref
+from collections.abc import Callable, Hashable
 
 import moderngl
 import numpy as np
@@ -68,6 +69,7 @@ class ResourceCache:
         self.graveyard = graveyard if graveyard is not None else ReleaseQueue()
         self._meshes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._textures: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._derived: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     def mesh(self, mesh: Mesh) -> MeshGPU:
         gpu = self._meshes.get(mesh)
@@ -81,6 +83,19 @@ class ResourceCache:
         if gpu is None:
             gpu = self._textures[tex] = self._upload(tex)
             weakref.finalize(tex, self.graveyard.put, gpu)
+        return gpu
+
+    def derived(self, tex: Texture, key: Hashable, build: Callable[[], FloatTexture]
+                ) -> FloatTexture:
+        """A GPU object made from ``tex`` by ``build()`` (once per ``key``: what else it is made
+        of), released with ``tex`` through the graveyard, as its upload is."""
+        per_tex = self._derived.get(tex)
+        if per_tex is None:
+            per_tex = self._derived[tex] = {}
+            weakref.finalize(tex, _bury_all, self.graveyard, per_tex)
+        gpu = per_tex.get(key)
+        if gpu is None:
+            gpu = per_tex[key] = build()
         return gpu
 
     def _upload(self, tex: Texture) -> moderngl.Texture:
@@ -103,6 +118,12 @@ class ResourceCache:
             gl_tex.build_mipmaps()
         configure_sampling(gl_tex, tex, self.max_anisotropy)
         return gl_tex
+
+
+def _bury_all(graveyard: ReleaseQueue, per_tex: dict) -> None:
+    for gpu in per_tex.values():
+        graveyard.put(gpu)
+    per_tex.clear()
 
 
 #: Largest anisotropy OpenGL drivers offer (GL_MAX_TEXTURE_MAX_ANISOTROPY is 16 on common GPUs);
@@ -163,6 +184,9 @@ _MIN_FILTERS = {
 }
 
 GL_TEXTURE_2D = 0x0DE1
+GL_TEXTURE0 = 0x84C0
+GL_RGB32F = 0x8815
+GL_RGBA32F = 0x8814
 GL_TEXTURE_WRAP_S = 0x2802
 GL_TEXTURE_WRAP_T = 0x2803
 GL_MIRRORED_REPEAT = 0x8370
@@ -193,3 +217,72 @@ def set_mirrored_repeat(gl_tex: moderngl.Texture, u: bool, v: bool) -> None:
         fn(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_MIRRORED_REPEAT)
     if v:
         fn(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_MIRRORED_REPEAT)
+
+
+class FloatTexture:
+    """A 32-bit float texture (``texture``, 3 or 4 channels) whose storage, every mip level of
+    it with ``mipmaps``, exists before anything is drawn into it.
+
+    Drawn into level 0 and then mipmapped, a texture made by ``ctx.texture`` is reallocated by
+    Mesa with its chain, level 0 copied, so that both copies are alive at once (and the level a
+    framebuffer drew into stays alive beside the chain: docs/performance.md, "Texture memory").
+    Where the context has glTexStorage2D (GL 4.2, ARB_texture_storage) the storage is allocated
+    once, immutable; moderngl wraps it (``external_texture``) and :meth:`release` deletes it,
+    which moderngl leaves to whoever made it. Elsewhere the chain is built once while empty.
+    """
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], components: int,
+                 mipmaps: bool):
+        self._name: ctypes.c_uint | None = None
+        levels = max(size).bit_length() if mipmaps else 1  # floor(log2(side)) + 1
+        storage = _gl_storage_functions() if (
+            ctx.version_code >= 420 or "GL_ARB_texture_storage" in ctx.extensions) else None
+        if storage is None:
+            ctx.clear_errors()
+            self.texture = ctx.texture(size, components, dtype="f4")
+            if mipmaps:
+                self.texture.build_mipmaps()
+            error = ctx.error  # moderngl does not check: a texture too large is left empty
+            if error != "GL_NO_ERROR":
+                self.texture.release()
+                raise GPUError(f"cannot allocate a {size[0]} x {size[1]} float texture ({error})")
+            return
+        gen, active, bind, tex_storage, _ = storage
+        name = ctypes.c_uint(0)
+        ctx.clear_errors()
+        gen(1, ctypes.byref(name))
+        # moderngl's own unit for uploads: every unit a pass binds keeps its texture.
+        active(GL_TEXTURE0 + ctx.default_texture_unit)
+        bind(GL_TEXTURE_2D, name.value)
+        tex_storage(GL_TEXTURE_2D, levels, GL_RGB32F if components == 3 else GL_RGBA32F, *size)
+        error = ctx.error
+        if error != "GL_NO_ERROR":
+            storage[4](1, ctypes.byref(name))
+            raise GPUError(f"cannot allocate a {size[0]} x {size[1]} float texture ({error})")
+        self._name = name
+        self.texture = ctx.external_texture(name.value, size, components, 0, "f4")
+
+    def release(self) -> None:
+        self.texture.release()
+        if self._name is not None:
+            _gl_storage_functions()[4](1, ctypes.byref(self._name))
+            self._name = None
+
+
+@functools.lru_cache(maxsize=1)
+def _gl_storage_functions() -> tuple | None:
+    """glGenTextures, glActiveTexture, glBindTexture, glTexStorage2D, glDeleteTextures of
+    libGL.so.1 (glvnd: dispatched to the current context, as :func:`_gl_tex_parameteri`), or
+    None where it has no glTexStorage2D."""
+    try:
+        lib = ctypes.CDLL("libGL.so.1")
+        fns = (lib.glGenTextures, lib.glActiveTexture, lib.glBindTexture, lib.glTexStorage2D,
+               lib.glDeleteTextures)
+    except (OSError, AttributeError):
+        return None
+    uint, sizei, p_uint = ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_uint)
+    for fn, args in zip(fns, ([sizei, p_uint], [uint], [uint, uint],
+                              [uint, sizei, uint, sizei, sizei], [sizei, p_uint]), strict=True):
+        fn.argtypes = args
+        fn.restype = None
+    return fns

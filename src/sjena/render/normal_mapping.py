@@ -9,8 +9,8 @@ mapping off, or no map, the interpolated vertex normal is used unchanged.
 
 Parallax occlusion mapping (``parallax.glsl``) moves the uvs every map is sampled at; specular
 anti-aliasing (``specular_aa.glsl``) widens the specular lobe by the variance of the normals under
-the pixel, read from a float texture of slope moments built here once per normal map (see
-:func:`normal_moments`). Turning normal mapping off turns all three off.
+the pixel, read from a float texture of slope moments built on the GPU once per normal map (see
+:func:`build_moments`). Turning normal mapping off turns all three off.
 """
 
 from __future__ import annotations
@@ -21,7 +21,9 @@ import weakref
 import moderngl
 import numpy as np
 
-from ..gpu.resources import ResourceCache, configure_sampling
+from ..errors import GPUError
+from ..gpu.resources import FloatTexture, ResourceCache, configure_sampling
+from ..gpu.shaders import ProgramCache
 from ..scene.model import (
     Material,
     NormalMapConvention,
@@ -68,68 +70,105 @@ SHADER_DEFINES = {
 _IDENTITY3 = np.eye(3)
 
 
-def normal_moments(data: np.ndarray, space: NormalMapSpace, encoding: NormalMapEncoding
-                   ) -> np.ndarray:
-    """Level-0 moments of a normal map's texels for specular anti-aliasing, (H, W, 4) float32.
+#: Moment-pass programs and their vertex arrays per ResourceCache (one per renderer), by
+#: (space, encoding); they live as long as the renderer's context.
+_moment_programs: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def moments_texture(resources: ResourceCache, material: Material) -> moderngl.Texture:
+    """The slope-moment texture of ``material``'s normal map for specular anti-aliasing: built
+    on first use by :func:`build_moments`, kept (and released) with the normal map."""
+    tex = material.normal_map
+    space, encoding = material.normal_map_space, material.normal_map_encoding
+    return resources.derived(tex, ("normal_moments", space, encoding),
+                             lambda: build_moments(resources, tex, space, encoding)).texture
+
+
+def build_moments(resources: ResourceCache, tex: Texture, space: NormalMapSpace,
+                  encoding: NormalMapEncoding) -> FloatTexture:
+    """Moments of the normal map ``tex`` for specular anti-aliasing, a float texture of its size
+    (RGB32F, or RGBA32F where the driver cannot draw into RGB32F), computed on the GPU from the
+    uploaded map by ``shaders/normal_mapping/normal_moments.frag``, then given the map's mip
+    chain (the GPU's box filter) and sampling.
 
     Tangent space: with the decoded normal n (z rebuilt for ``xy``) and its slope
-    ``b = (n.x, n.y) / max(n.z, SLOPE_MIN_Z)``, the channels are ``(b.x, b.y, |b|^2, 0)``. Slopes
+    ``b = (n.x, n.y) / max(n.z, SLOPE_MIN_Z)``, the channels are ``(b.x, b.y, |b|^2)``. Slopes
     scale linearly with the material's strength, so one texture serves every strength, and
     filtering them (mip chain, anisotropy, bilinear) gives the mean and second moment under the
     footprint, whose difference is the slope variance (Olano and Baker 2010). Object space:
-    ``(n, 0)`` with n normalised, so that the filtered length is Toksvig's 1 - variance measure
-    with no 8-bit quantisation in it.
+    ``n`` normalised, so that the filtered length is Toksvig's 1 - variance measure with no
+    8-bit quantisation in it.
+
+    On the GPU, not in numpy: the map is there already, and the host holds nothing per texel
+    for it (docs/performance.md, "Texture memory"). May be called in the middle of a pass: the
+    framebuffer and enable flags are restored (a moderngl scope), and the map is bound to
+    :data:`UNIT_NORMAL_MOMENTS`, which the moments take next.
     """
-    c = data.astype(np.float64) * (2.0 / 255.0) - 1.0
-    if encoding is NormalMapEncoding.XY:
-        xy = c[..., :2]
-        n = np.concatenate([xy, np.sqrt(np.maximum(1.0 - np.sum(xy * xy, axis=-1,
-                                                                keepdims=True), 0.0))], axis=-1)
-    else:
-        n = c[..., :3]
-    out = np.zeros(data.shape[:2] + (4,), dtype=np.float64)
-    if space is NormalMapSpace.OBJECT:
-        out[..., :3] = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
-    else:
-        b = n[..., :2] / np.maximum(n[..., 2:3], SLOPE_MIN_Z)
-        out[..., :2] = b
-        out[..., 2] = np.sum(b * b, axis=-1)
-    return out.astype(np.float32)
+    ctx = resources.ctx
+    source = resources.texture(tex)
+    try:
+        moments, fbo = _moment_target(ctx, tex.size, tex.mipmaps)
+    except GPUError as e:
+        w, h = tex.size
+        gib = w * h * 12 * (4 / 3 if tex.mipmaps else 1) / 2**30
+        raise GPUError(f"{tex.name}: the specular-AA moments of this {w} x {h} normal map "
+                       f"({gib:.1f} GiB of float texture) do not fit this GPU: {e}; set "
+                       "specular_aa = false on its material, or downscale the map") from None
+    prog, vao = _moment_program(resources, space, encoding)
+    prog["u_normal_map"].value = UNIT_NORMAL_MOMENTS
+    scope = ctx.scope(fbo, enable_only=moderngl.NOTHING)
+    try:
+        with scope:
+            # Bound here, not by the scope's own texture list: moderngl 5.13's scope left the
+            # unit empty (every texel read 0).
+            source.use(UNIT_NORMAL_MOMENTS)
+            vao.render(moderngl.TRIANGLES, vertices=3)
+    finally:
+        scope.release()
+        fbo.release()
+    if tex.mipmaps:
+        moments.texture.build_mipmaps()
+    configure_sampling(moments.texture, tex, resources.max_anisotropy)
+    return moments
 
 
-class _MomentsCache:
-    """Moment textures per (normal map, space, encoding), released with the normal map."""
-
-    def __init__(self):
-        self._by_texture: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-    def get(self, resources: ResourceCache, tex: Texture, material: Material
-            ) -> moderngl.Texture:
-        per_tex = self._by_texture.get(tex)
-        if per_tex is None:
-            per_tex = self._by_texture[tex] = {}
-            weakref.finalize(tex, _release_all, per_tex)
-        key = (id(resources.ctx), material.normal_map_space, material.normal_map_encoding)
-        gl_tex = per_tex.get(key)
-        if gl_tex is None:
-            m = normal_moments(tex.data, material.normal_map_space, material.normal_map_encoding)
-            # Row 0 is the top (v = 1); GL's first row is v = 0, as for every texture.
-            gl_tex = resources.ctx.texture(tex.size, 4, np.ascontiguousarray(m[::-1]).tobytes(),
-                                           dtype="f4")
-            if tex.mipmaps:
-                gl_tex.build_mipmaps()
-            configure_sampling(gl_tex, tex, resources.max_anisotropy)
-            per_tex[key] = gl_tex
-        return gl_tex
+def _moment_target(ctx: moderngl.Context, size: tuple[int, int], mipmaps: bool
+                   ) -> tuple[FloatTexture, moderngl.Framebuffer]:
+    """A float texture of ``size`` and a framebuffer that draws into its level 0."""
+    # RGB32F first: a quarter less memory than RGBA32F; GL requires only the latter to be
+    # renderable (GL 4.5 core, table 8.12), so a driver may refuse the former.
+    try:
+        return _drawable(FloatTexture(ctx, size, 3, mipmaps))
+    except moderngl.Error:
+        return _drawable(FloatTexture(ctx, size, 4, mipmaps))
 
 
-def _release_all(per_tex: dict) -> None:
-    for gl_tex in per_tex.values():
-        gl_tex.release()
-    per_tex.clear()
+def _drawable(moments: FloatTexture) -> tuple[FloatTexture, moderngl.Framebuffer]:
+    try:
+        return moments, moments.texture.ctx.framebuffer([moments.texture])
+    except moderngl.Error:
+        moments.release()
+        raise
 
 
-_moments = _MomentsCache()
+def _moment_program(resources: ResourceCache, space: NormalMapSpace,
+                    encoding: NormalMapEncoding
+                    ) -> tuple[moderngl.Program, moderngl.VertexArray]:
+    per_cache = _moment_programs.get(resources)
+    if per_cache is None:
+        per_cache = _moment_programs[resources] = {}
+    entry = per_cache.get((space, encoding))
+    if entry is None:
+        defines = {
+            **{k: v for k, v in SHADER_DEFINES.items() if k.startswith("NORMAL_MAP_")},
+            "NORMAL_MOMENTS_SPACE": int(ShaderSpace[space.name]),
+            "NORMAL_MOMENTS_ENCODING": int(ShaderEncoding[encoding.name]),
+            "NORMAL_MOMENTS_SLOPE_MIN_Z": SLOPE_MIN_Z,
+        }
+        prog = ProgramCache(resources.ctx).build(
+            "common/fullscreen.vert", "normal_mapping/normal_moments.frag", defines)
+        entry = per_cache[(space, encoding)] = (prog, resources.ctx.vertex_array(prog, []))
+    return entry
 
 
 def tilt_rotation(uv_transform: np.ndarray | None) -> np.ndarray:
@@ -227,4 +266,4 @@ def bind_textures(prog: moderngl.Program, material: Material, resources: Resourc
         return
     resources.texture(material.normal_map).use(unit)
     if material.specular_aa and prog.get("u_normal_moments", None) is not None:
-        _moments.get(resources, material.normal_map, material).use(UNIT_NORMAL_MOMENTS)
+        moments_texture(resources, material).use(UNIT_NORMAL_MOMENTS)
