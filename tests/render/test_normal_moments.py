@@ -227,3 +227,35 @@ def test_the_moments_go_with_their_normal_map(renderer):
         gc.collect()
     assert type(moments.texture.mglo).__name__ == "InvalidObject"  # released
     assert moments._name is None  # and its storage deleted (or it never had its own)
+
+
+@pytest.mark.parametrize("path", ["no_texture_storage", "no_rgb32f_target"])
+def test_the_fallbacks_give_the_same_moments(renderer, monkeypatch, path):
+    """Without glTexStorage2D (GL 3.3 without ARB_texture_storage) the chain is built while the
+    texture is empty; a driver that cannot draw into RGB32F gets RGBA32F."""
+    from sjena.gpu import resources
+
+    if path == "no_texture_storage":
+        monkeypatch.setattr(resources, "_gl_storage_functions", lambda: None)
+    else:
+        ctx = renderer.ctx
+        framebuffer = ctx.framebuffer
+
+        def no_rgb32f(color_attachments=(), depth_attachment=None):
+            if color_attachments and color_attachments[0].components == 3:
+                raise nm.moderngl.Error("the framebuffer is not complete")
+            return framebuffer(color_attachments, depth_attachment)
+
+        monkeypatch.setattr(ctx, "framebuffer", no_rgb32f)
+    data = random_texels((32, 32, 3), seed=11)
+    mat = Material(normal_map=Texture(data, color_space=ColorSpace.LINEAR))
+    want = reference_moments(data, mat.normal_map_space, mat.normal_map_encoding)
+    with renderer._current():
+        t = nm.moments_texture(renderer.resources, mat)
+        assert t.components == (4 if path == "no_rgb32f_target" else 3)
+        (moments,) = renderer.resources._derived[mat.normal_map].values()
+        assert (moments._name is None) == (path == "no_texture_storage")
+    assert ulps_apart(gpu_moments(renderer, mat), want).max() <= 2
+    level1 = want.reshape(16, 2, 16, 2, 3).mean(axis=(1, 3))
+    np.testing.assert_allclose(gpu_moments(renderer, mat, 1), level1, rtol=0,
+                               atol=1e-7 * np.abs(want).max())
