@@ -19,7 +19,8 @@ its peak RSS after each step: ``VmHWM`` of /proc/self/status, the high-water mar
 address space (textures included on a software rasteriser, where they are host memory).
 ``ru_maxrss`` (from ``os.wait4``) is printed beside it; Linux carries the spawning process's
 peak into it across ``exec``, so the PNGs are written by a child process too and this parent
-stays small. Bytes per texel are ``(peak - peak of none) / texels``. Results:
+stays small. GPU memory in use after the frame (NVIDIA: GL_NVX_gpu_memory_info, as run.py) is
+reported where there is any. Bytes per texel are ``(peak - peak of none) / texels``. Results:
 docs/performance.md, "Texture memory".
 """
 
@@ -148,13 +149,20 @@ def worker(kind: str, png: str, side: int, frame: tuple[int, int]) -> None:
     scene = load_any(str(scene_file))[0]
     t2, p2 = time.perf_counter(), peak_mb()
     img = renderer.render(scene, size=frame)
+    renderer.ctx.finish()
     t3, p3 = time.perf_counter(), peak_mb()
+    sys.path.insert(0, str(HERE))
+    import common
+
+    with renderer._current():  # its context current for the GL query
+        gpu = common.gpu_memory(renderer.ctx)
     print(json.dumps({
         "startup_s": t1 - t0, "load_s": t2 - t1, "render_s": t3 - t2,
         "peak_mb_after_startup": p1, "peak_mb_after_load": p2, "peak_mb_after_render": p3,
         "rss_mb_after_render": vm_hwm_mb("VmRSS"),
         "mean_pixel": float(img.mean()), "gl_renderer": renderer.ctx.info["GL_RENDERER"],
         "shadow_map_texels": sum(v.tile[2] ** 2 for v in renderer.last_views),
+        "gpu_memory_mb": gpu["used_mb"], "gpu_memory_source": gpu["source"] or gpu["reason"],
     }))
 
 
@@ -208,8 +216,8 @@ def main(argv: list[str] | None = None) -> int:
                  f"{', '.join(PATTERNS)}")
     results: list[dict] = []
     print("| size | pattern | kind | peak RSS MiB | B/texel over none | load s | render s | "
-          "ru_maxrss MiB |")
-    print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: |")
+          "ru_maxrss MiB | GPU MiB |")
+    print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     with tempfile.TemporaryDirectory(prefix="sjena-texmem-") as tmp:
         for side in sizes:
             for pattern in patterns:
@@ -236,12 +244,17 @@ def main(argv: list[str] | None = None) -> int:
                         continue
                     print(f"| {side} | {pattern} | {kind} | {rep['peak_rss_mb']:.0f} | "
                           f"{'' if per is None else f'{per:.1f}'} | {rep['load_s']:.2f} | "
-                          f"{rep['render_s']:.2f} | {rep['ru_maxrss_mb']:.0f} |", flush=True)
+                          f"{rep['render_s']:.2f} | {rep['ru_maxrss_mb']:.0f} | "
+                          f"{_mb(rep['gpu_memory_mb'])} |", flush=True)
                 png.unlink()
     if args.out:
         args.out.write_text(json.dumps({"machine": platform.platform(), "cpu": _cpu(),
                                         "frame": frame, "results": results}, indent=1))
     return 1 if any("error" in r for r in results) else 0
+
+
+def _mb(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.0f}"
 
 
 def _cpu() -> str:
