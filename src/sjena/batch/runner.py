@@ -13,6 +13,7 @@ import contextlib
 import dataclasses
 import hashlib
 import os
+import re
 import signal
 import tempfile
 import threading
@@ -23,6 +24,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..errors import InputError, OutputError
+from ..render.output import remove_stray_temporaries
 from .job import Job
 from .local import LocalOptions, LocalPool
 from .manifest import ManifestWriter, read_manifest
@@ -104,13 +106,22 @@ def prepare_output(job: Job) -> None:
 
 
 def _remove_stale_temporaries(job: Job) -> int:
-    """Temporary files that workers killed mid-write left behind (``.000012.png.*.tmp``)."""
+    """Temporary files that workers killed mid-write left behind: those whose writer is gone
+    (:func:`~sjena.render.output.remove_stray_temporaries`), and those of earlier sjena
+    versions, named by ``mkstemp`` without a process id (``.000012.png.k3j_x9a2.tmp``), which
+    only a batch run's workers write into these folders (and none runs now: the driver holds
+    the lock, and its workers are not started or are gone)."""
+    legacy = re.compile(rf"\.[0-9]{{6,}}{re.escape(job.output.suffix)}\.[a-z0-9_]{{8}}\.tmp")
     n = 0
     for aov in job.aovs:
-        for p in (job.output.folder / aov).glob(f".*{job.output.suffix}.*.tmp"):
-            with contextlib.suppress(OSError):
-                p.unlink()
-                n += 1
+        folder = job.output.folder / aov
+        n += remove_stray_temporaries(folder)
+        with contextlib.suppress(OSError), os.scandir(folder) as entries:
+            for e in entries:
+                if legacy.fullmatch(e.name) and e.is_file(follow_symlinks=False):
+                    with contextlib.suppress(OSError):
+                        os.unlink(e.path)
+                        n += 1
     return n
 
 

@@ -4,15 +4,22 @@ PNG: colour as 8-bit sRGB RGB; visibility and shadow depths as 16-bit grey (6553
 and tangents as 16-bit RGB of (n + 1) / 2; depth as 16-bit grey of depth / far (65535 = the
 camera's far plane); cascade indices as 8-bit colours (:data:`CASCADE_COLORS`). NPY: the
 float32 array itself, unquantised. Every file is written to a temporary name in the target folder
-and renamed, so no reader ever sees half a file and a failure leaves nothing behind.
+and renamed, so no reader ever sees half a file and a failure leaves nothing behind; a write
+killed midway leaves a temporary file that names its writer's process, which the next write into
+that folder removes.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import os
-import tempfile
+import re
+import secrets
+import socket
+import stat
+import time
 from pathlib import Path
 
 import numpy as np
@@ -80,30 +87,109 @@ def check_writable(path: str | os.PathLike, want: str = "a file name") -> Path:
     return p
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+#: Temporary files of :func:`write_atomic`: ``.<name>.sjena-<host>-<pid>-<random>.tmp``, the
+#: writer's host (8 hex digits of the sha256 of its host name) and process id in the name, so a
+#: later write can tell the litter of a killed writer from the file of one still writing.
+_TEMP_NAME = re.compile(r"\..*\.sjena-([0-9a-f]{8})-([0-9]{1,7})-[0-9a-f]{8}\.tmp", re.DOTALL)
+#: A temporary file whose writer is on another host (or in another PID namespace, or its PID
+#: was reused) counts as litter only once it has gone unwritten this long: a live writer writes
+#: to it continuously, and renames it the moment it is done.
+STRAY_MAX_AGE_S = 24 * 3600.0
+#: Bytes of the target's name kept in a temporary name (NAME_MAX is 255 bytes, and the rest of
+#: the name takes 33).
+_NAME_KEPT = 200
+_HOST = hashlib.sha256(socket.gethostname().encode()).hexdigest()[:8]
+#: Folders this process has swept for strays already (once each: a batch worker writes
+#: thousands of files into one folder, and each sweep reads the whole folder).
+_swept: set[str] = set()
+
+
+def temporary_name(name: str) -> str:
+    """The temporary name :func:`write_atomic` writes ``name`` under, before renaming it."""
+    kept = os.fsencode(name)[:_NAME_KEPT]
+    return (f".{os.fsdecode(kept)}.sjena-{_HOST}-{os.getpid()}-{secrets.token_hex(4)}.tmp")
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # EPERM: it exists, another user's
+        return True
+    return True
+
+
+def remove_stray_temporaries(folder: str | os.PathLike, now: float | None = None) -> int:
+    """Remove the temporary files that killed :func:`write_atomic` calls left in ``folder``;
+    how many. Only regular files named as :func:`temporary_name` names them, and of those only
+    the ones whose writer was a process of this host that is gone, or that have not been
+    written for :data:`STRAY_MAX_AGE_S`: a live writer's file is never touched."""
+    now = time.time() if now is None else now
+    removed = 0
+    try:
+        entries = os.scandir(folder)
+    except OSError:
+        return 0
+    with entries:
+        for e in entries:
+            m = _TEMP_NAME.fullmatch(e.name) if e.name.endswith(".tmp") else None
+            if m is None:
+                continue
+            try:
+                st = e.stat(follow_symlinks=False)
+            except OSError:
+                continue
+            pid = int(m.group(2))
+            gone = m.group(1) == _HOST and pid > 0 and not _pid_alive(pid)
+            if stat.S_ISREG(st.st_mode) and (gone or now - st.st_mtime > STRAY_MAX_AGE_S):
+                with contextlib.suppress(OSError):
+                    os.unlink(e.path)
+                    removed += 1
+    return removed
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
 
 
 def write_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` whole or not at all: to a temporary file in its folder,
+    renamed over ``path`` (a link at ``path`` is replaced, never followed). The first write of a
+    process into a folder removes the temporary files killed writers left there
+    (:func:`remove_stray_temporaries`).
+
+    Not an unnamed file (``O_TMPFILE``, which the kernel frees if the writer dies): it needs
+    ``linkat`` through ``/proc/self/fd`` to get a name, which fails with EXDEV on some systems
+    (the sandboxed ext4 sjena is developed on), or ``AT_EMPTY_PATH``, which needs
+    CAP_DAC_READ_SEARCH; a named file that says whose it is works everywhere."""
     p = Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
+    folder = p.parent
+    key = os.path.abspath(folder)
+    if key not in _swept:
+        _swept.add(key)
+        remove_stray_temporaries(folder)
+    tmp = folder / temporary_name(p.name)
+    try:  # O_EXCL: a new file, never an existing one, nor a link's target
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
+                     0o666)
     except OSError as e:
         raise OutputError(f"{p}: cannot write ({e.strerror})") from None
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual file mode
+        try:
+            _write_all(fd, data)
+        finally:
+            os.close(fd)
         os.replace(tmp, p)
-    except OSError as e:
+    except BaseException as e:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
-        raise OutputError(f"{p}: cannot write ({e.strerror})") from None
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+        if isinstance(e, OSError):
+            raise OutputError(f"{p}: cannot write ({e.strerror})") from None
         raise
 
 
