@@ -5,16 +5,24 @@ files of the views it lists; views whose record has the view's key and whose fil
 the recorded sha256 are skipped. The rest go to the backend; each finished view's record is
 appended to the manifest (fsynced) as it arrives, so a run killed at any moment loses only the
 views in flight, and the next run picks up from there.
+
+Nothing in the output folder is followed through a symbolic link: the manifest and its lock are
+opened with ``O_NOFOLLOW`` (:mod:`.manifest`), an AOV folder that is a link is refused, a view's
+file that is a link counts as missing (and is replaced by a file when the view is rendered
+again), and files are written by renaming over their name (:func:`~sjena.render.output.
+write_atomic`), which replaces a link and never writes through it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import errno
 import hashlib
 import os
 import re
 import signal
+import stat
 import tempfile
 import threading
 import time
@@ -27,7 +35,7 @@ from ..errors import InputError, OutputError
 from ..render.output import remove_stray_temporaries
 from .job import Job
 from .local import LocalOptions, LocalPool
-from .manifest import ManifestWriter, read_manifest
+from .manifest import DAMAGED_NAME, ManifestWriter, read_manifest
 from .pool import BatchError, Stop, WorkerStats
 from .progress import Progress
 from .views import View, apply_view, describe, generate_views
@@ -95,6 +103,11 @@ def prepare_output(job: Job) -> None:
         raise OutputError(f"{where}: a file is in the way of the folder") from None
     except OSError as e:
         raise OutputError(f"{where}: cannot create ({e.strerror})") from None
+    for aov in job.aovs:
+        if (folder / aov).is_symlink():
+            raise OutputError(f"{where}: {folder / aov} is a symbolic link; sjena writes no files "
+                              "through links in the output folder (make it a folder, or point "
+                              "output.folder at the real place)")
     for sub in [folder, *(folder / aov for aov in job.aovs)]:
         # Permission bits do not say it for root or read-only mounts: try.
         try:
@@ -126,13 +139,21 @@ def _remove_stale_temporaries(job: Job) -> int:
 
 
 def _sha256(path: Path) -> str | None:
+    """The file's sha256; None if it cannot be read, or is not a regular file (a link is not
+    followed; a FIFO is not waited on)."""
     h = hashlib.sha256()
     try:
-        with open(path, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                h.update(chunk)
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError:
         return None
+    with open(fd, "rb") as f:
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return None
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        except OSError:
+            return None
     return h.hexdigest()
 
 
@@ -140,9 +161,15 @@ def _file_problem(folder: Path, entry: dict) -> str | None:
     """Why a recorded file does not match, or None."""
     path = folder / entry["path"]
     try:
-        size = path.stat().st_size
-    except OSError:
-        return f"{entry['path']}: missing"
+        st = path.lstat()
+    except OSError as e:
+        return f"{entry['path']}: missing" if e.errno in (errno.ENOENT, errno.ENOTDIR) else \
+            f"{entry['path']}: {e.strerror}"
+    if stat.S_ISLNK(st.st_mode):
+        return f"{entry['path']}: is a symbolic link, not the file rendered"
+    if not stat.S_ISREG(st.st_mode):
+        return f"{entry['path']}: is not a regular file"
+    size = st.st_size
     if size != entry.get("bytes"):
         return f"{entry['path']}: {size} bytes, the manifest says {entry.get('bytes')}"
     digest = _sha256(path)
@@ -232,16 +259,23 @@ def run_job(job: Job, backend=None, progress: str | None = None) -> BatchReport:
         writer.close()
 
 
+def _lines_named(numbers: list[int], shown: int = 5) -> str:
+    text = ", ".join(str(n) for n in numbers[:shown])
+    return text + (f" and {len(numbers) - shown} more" if len(numbers) > shown else "")
+
+
 def _run(job, backend, progress, writer, views, scene, base_camera, base_lights) -> BatchReport:
     folder = job.output.folder
     contents = writer.read()
     report = BatchReport(str(job.path), str(folder), "", len(views), 0)
     if contents.torn_tail:
         report.notices.append("manifest: cut off a torn last line (a run was killed mid-write)")
-    if contents.damaged:
-        report.notices.append(f"manifest: skipped {len(contents.damaged)} damaged line(s) "
-                              f"(first: line {contents.damaged[0]}); their views are rendered "
-                              "again")
+    if contents.damage:
+        n = len(contents.damage)
+        report.notices.append(
+            f"manifest: moved {n} damaged line(s) to {DAMAGED_NAME} (line(s) "
+            f"{_lines_named(contents.damaged)}: {contents.damage[0].reason}"
+            f"{', ...' if n > 1 else ''}); views without a record are rendered again")
     stale = _remove_stale_temporaries(job)
     if stale:
         report.notices.append(f"removed {stale} temporary file(s) of views cut short")
@@ -332,7 +366,9 @@ def verify_job(job: Job) -> VerifyReport:
         return VerifyReport(len(views), 0, [f"{folder}: output folder does not exist (nothing "
                                             "rendered yet)"])
     contents = read_manifest(folder)
-    problems = [f"manifest line {n}: not a view record" for n in contents.damaged]
+    problems = [f"manifest line {d.line}: {d.reason}" for d in contents.damage]
+    problems += [f"{folder / aov}: is a symbolic link (a run refuses it)" for aov in job.aovs
+                 if (folder / aov).is_symlink()]
     by_view = _check(job, views, contents.records)
     for v in views:
         problems.extend(by_view[v.id])
