@@ -181,6 +181,8 @@ class LocalPool:
         failure: str | None = None
         try:
             while True:
+                if stop.forced:
+                    raise KeyboardInterrupt
                 live = [s for s in slots if s.alive]
                 inflight = sum(len(s.inflight) for s in live)
                 dispatching = not stop.requested and failure is None
@@ -216,9 +218,9 @@ class LocalPool:
                             except OSError:
                                 break  # it died: the sentinel says so next round
         except BaseException:  # a forced stop (second Ctrl-C) or a bug: no views to wait for
-            self._shutdown(slots, force=True)
+            self._shutdown(slots, stop, force=True)
             raise
-        self._shutdown(slots)
+        self._shutdown(slots, stop)
         if failure is not None:
             raise BatchError(failure)
 
@@ -247,7 +249,7 @@ class LocalPool:
             pass  # it died mid-message; the caller sees the dead process
         return failure
 
-    def _shutdown(self, slots: list[_Slot], force: bool = False) -> None:
+    def _shutdown(self, slots: list[_Slot], stop: Stop, force: bool = False) -> None:
         """Tell every worker to exit (or, with ``force``, terminate them) and reap them."""
         for s in slots:
             if s.process.is_alive():
@@ -258,7 +260,9 @@ class LocalPool:
                         s.conn.send(None)
         deadline = time.monotonic() + JOIN_S
         for s in slots:
-            s.process.join(max(0.0, deadline - time.monotonic()))
+            while (s.process.is_alive() and not stop.forced
+                   and time.monotonic() < deadline):
+                s.process.join(POLL_S)
             if s.process.is_alive():
                 s.process.kill()
                 s.process.join()

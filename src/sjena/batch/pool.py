@@ -15,9 +15,12 @@ class BatchError(SjenaError):
 
 @dataclass
 class Stop:
-    """Set by the runner's signal handler: stop handing out views, finish those in flight."""
+    """Set by the runner's signal handler. ``requested``: stop handing out views, finish those
+    in flight. ``forced``: stop now (backends look at it between two messages, so a view being
+    recorded is recorded whole, and counted)."""
 
     requested: bool = False
+    forced: bool = False
 
 
 @dataclass

@@ -198,6 +198,8 @@ class RayPool:
                 self.workers.append(stats)
                 info[a.handle.info.remote()] = a
             while True:
+                if stop.forced:
+                    raise KeyboardInterrupt
                 dispatching = not stop.requested and failure is None
                 if not tasks and (not pending or not dispatching):
                     break

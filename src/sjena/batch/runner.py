@@ -219,17 +219,24 @@ def _backend(job: Job, backend, log):
 
 @contextlib.contextmanager
 def _stop_on_signals(stop: Stop, log):
-    """First Ctrl-C or SIGTERM: finish the views in flight, then stop. Second: stop now."""
+    """First Ctrl-C or SIGTERM: finish the views in flight, then stop. Second: stop now.
+
+    Neither raises in the driver: an exception at whatever line the signal lands on could fall
+    between a record's append and its count (the manifest would hold a view the report does
+    not). The backends look at the flags between two messages."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(signum, frame):
+        name = signal.Signals(signum).name
         if stop.requested:
-            raise KeyboardInterrupt
+            stop.forced = True
+            log(f"batch: {name} again: stopping now")
+            return
         stop.requested = True
-        log(f"batch: {signal.Signals(signum).name}: finishing the views in flight, then "
-            "stopping (Ctrl-C again to stop at once)")
+        log(f"batch: {name}: finishing the views in flight, then stopping (Ctrl-C again to "
+            "stop at once)")
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
