@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -148,3 +149,34 @@ def test_ray_cluster_too_small_or_unreachable(tmp_path, ray_cluster):
     assert "no Ray head node answers there" in res.stderr.strip().splitlines()[-1]
     res = sjena_batch(job, "--ray", "nonsense")
     assert res.returncode == 2 and "expected auto, HOST:PORT" in res.stderr
+
+
+def test_ray_actor_stopped_is_killed_and_its_views_rendered(tmp_path, reference, ray_cluster):
+    """SIGSTOP to an actor: Ray sees a live process; the view timeout finds it stuck."""
+    timeout = 15.0
+    job = write_job(tmp_path)
+    folder = tmp_path / "out"
+    proc = subprocess.Popen(batch_cmd(job, "--ray", ray_cluster, "-j", 2, "--batch-size", 1,
+                                      "--view-timeout", timeout),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stopped = None
+    try:
+        wait_for(lambda: {r["worker"] for r in records(folder)} == {"ray-0", "ray-1"},
+                 what="a view of each actor")
+        actors = ray_actor_pids()
+        assert len(actors) == 2
+        stopped = actors[0]
+        os.kill(stopped, signal.SIGSTOP)
+        t_stop = time.monotonic()
+        out, err = proc.communicate(timeout=600)
+        took = time.monotonic() - t_stop
+    finally:
+        proc.kill()
+        if stopped is not None and alive(stopped):
+            os.kill(stopped, signal.SIGKILL)
+            os.kill(stopped, signal.SIGCONT)
+    assert proc.returncode == 0, err
+    assert took < 2 * timeout, (took, err)
+    assert "spent over 15 s on a batch of 1 view(s)" in err and "handed out again" in err, err
+    assert_complete(folder, reference.checksums)
+    wait_for(lambda: not alive(stopped), timeout=60, what="the stopped actor to end")

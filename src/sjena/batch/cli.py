@@ -1,8 +1,9 @@
 """``sjena batch``: what the command prints and which exit status it returns.
 
-Exit status: 0 done (or verified intact); 1 ``--verify`` found problems; 2 a user error (bad job
-file, unwritable folder, no GPU driver; one line on stderr, from the CLI's handler); 130
-interrupted (Ctrl-C or SIGTERM; what finished is recorded, a rerun resumes).
+Exit status: 0 done (or verified intact); 1 ``--verify`` found problems, or views were given up
+(one line each on stderr); 2 a user error (bad job file, unwritable folder, no GPU driver; one
+line on stderr, from the CLI's handler); 130 interrupted (Ctrl-C or SIGTERM; what finished is
+recorded, a rerun resumes).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import click
 
 from ..errors import InputError
 from .job import load_job
+from .pool import check_view_timeout
 from .runner import BatchReport, run_job, verify_job
 
 EXIT_PROBLEMS = 1
@@ -36,7 +38,8 @@ def parse_devices(value: str | None) -> tuple[int, ...] | None:
 
 def batch_command(job_path: str, workers: int | None, devices: str | None, ray: str | None,
                   batch_size: int, ray_files: str, verify: bool, progress: str | None,
-                  report_path: str | None) -> int:
+                  report_path: str | None, view_timeout: float | None = None) -> int:
+    check_view_timeout(view_timeout)
     job = load_job(job_path)
     if report_path:  # before the job, not after hours of rendering
         from ..render.output import check_writable
@@ -49,11 +52,12 @@ def batch_command(job_path: str, workers: int | None, devices: str | None, ray: 
             raise InputError("--devices: Ray assigns GPUs itself; leave --devices out with --ray")
         from .ray_backend import RayOptions
 
-        backend = RayOptions(ray, workers, batch_size, files=ray_files)
+        backend = RayOptions(ray, workers, batch_size, files=ray_files,
+                             view_timeout_s=view_timeout)
     else:
         from .local import LocalOptions
 
-        backend = LocalOptions(workers, parse_devices(devices))
+        backend = LocalOptions(workers, parse_devices(devices), view_timeout_s=view_timeout)
     click.echo(f"batch: {job.path} -> {job.output.folder}: {job.view_count} views x "
                f"{len(job.aovs)} AOV(s) ({', '.join(job.aovs)}), {job.size[0]}x{job.size[1]} "
                f"{job.output.format}")
@@ -63,11 +67,18 @@ def batch_command(job_path: str, workers: int | None, devices: str | None, ray: 
         from ..render.output import write_atomic
 
         write_atomic(report_path, (json.dumps(report.as_dict(), indent=2) + "\n").encode())
+    for line in report.failed:
+        click.echo(f"sjena: {line}", err=True)
+    done = report.total - report.remaining
     if report.interrupted:
-        click.echo(f"sjena: interrupted: {report.total - report.remaining} of {report.total} "
-                   f"views done ({report.rendered} in this run); run the same command again to "
-                   "resume", err=True)
+        click.echo(f"sjena: interrupted: {done} of {report.total} views done ({report.rendered} "
+                   "in this run); run the same command again to resume", err=True)
         return EXIT_INTERRUPTED
+    if report.failed:
+        click.echo(f"sjena: {len(report.failed)} view(s) failed; {done} of {report.total} views "
+                   f"done ({report.rendered} in this run); run the same command again to try "
+                   "them again", err=True)
+        return EXIT_PROBLEMS
     return 0
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from ..assets import MODEL_SUFFIXES
 from ..errors import InputError
 from ..scene.model import MAX_COORD_M
+from .pool import MAX_VIEW_TIMEOUT_S
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -288,6 +289,9 @@ class Job:
         normal_mapping, shadows, aov_light: as :meth:`sjena.Renderer.render`.
         output: :class:`OutputSettings`.
         views: the view sets, in order; view ids run on across them from 0.
+        view_timeout_s: seconds a worker may spend on one view before it counts as stuck (is
+            killed, and its views handed out again); None for the default, derived from the
+            views' times (docs/batch.md, Liveness). Not part of any view's key.
     """
 
     path: Path
@@ -300,6 +304,7 @@ class Job:
     aov_light: int
     output: OutputSettings
     views: tuple[ViewSet, ...]
+    view_timeout_s: float | None = None
 
     @property
     def view_count(self) -> int:
@@ -336,6 +341,7 @@ def parse_job(data: dict, path: Path, where: str | None = None) -> Job:
     normal_mapping = top.boolean("normal_mapping", True)
     shadows = top.boolean("shadows", True)
     aov_light = top.integer("aov_light", 0, lo=0)
+    view_timeout = top.number("view_timeout_s", None, 0.0, MAX_VIEW_TIMEOUT_S, lo_open=True)
     out_t = top.table("output")
     output = _output(out_t, base)
     views_raw = top.raw("views")
@@ -345,7 +351,7 @@ def parse_job(data: dict, path: Path, where: str | None = None) -> Job:
     views = tuple(_view_set(_Table(v, where, f"views[{i}]")) for i, v in enumerate(views_raw))
     top.finish()
     job = Job(path, scene, scene_sha, size, aovs, normal_mapping, shadows, aov_light, output,
-              views)
+              views, view_timeout)
     if job.view_count > MAX_VIEWS:
         raise top.error("views", f"expected at most {MAX_VIEWS} views in all, got "
                         f"{job.view_count}")

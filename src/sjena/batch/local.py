@@ -5,6 +5,13 @@ The driver hands views out one at a time over a pipe per worker, keeping ``prefe
 per worker so none waits for the next; a slow worker simply asks less often. Workers write their
 files themselves. A worker that dies loses only the views it held: they are handed out again, and
 a replacement worker is started (as many replacements in a run as there are workers).
+
+Liveness: each worker sends a heartbeat every :data:`~sjena.batch.pool.HEARTBEAT_S` from a thread
+of its own. A worker that sends nothing for longer than the view timeout, or spends longer than
+it on one view (:class:`~sjena.batch.pool.ViewTimeout`), or is not ready after
+:data:`~sjena.batch.pool.START_TIMEOUT_S`, is killed (SIGKILL: it may be stopped, or deadlocked)
+and counts as dead. A view that :data:`~sjena.batch.pool.MAX_VIEW_ATTEMPTS` workers were lost on
+is given up and reported (:attr:`LocalPool.failed`).
 """
 
 from __future__ import annotations
@@ -12,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import threading
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -21,7 +29,18 @@ from multiprocessing.connection import wait
 from ..errors import InputError, SjenaError
 from ..gpu.devices import cuda_visible_devices, egl_index_for_cuda, gpu_egl_devices
 from .job import Job
-from .pool import BatchError, Log, OnResults, Stop, WorkerStats
+from .pool import (
+    HEARTBEAT_S,
+    MAX_VIEW_ATTEMPTS,
+    START_TIMEOUT_S,
+    BatchError,
+    Log,
+    OnResults,
+    Stop,
+    ViewTimeout,
+    WorkerStats,
+    check_view_timeout,
+)
 from .views import View
 
 #: How long an idle driver waits for a message before it checks the stop flag again.
@@ -40,11 +59,15 @@ class LocalOptions:
             of ``CUDA_VISIBLE_DEVICES`` where it is set (mapped to EGL devices by PCI
             address), else every hardware EGL device, else the default device (llvmpipe).
         prefetch: views in flight per worker, >= 1.
+        view_timeout_s: seconds a worker may spend on one view, or stay silent, before it is
+            killed and its views handed out again; None for the job's ``view_timeout_s``, or
+            where that is unset too, the derived default (:class:`~sjena.batch.pool.ViewTimeout`).
     """
 
     workers: int | None = None
     devices: tuple[int, ...] | None = None
     prefetch: int = 2
+    view_timeout_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.workers is not None and self.workers < 1:
@@ -54,6 +77,7 @@ class LocalOptions:
                              f"{list(self.devices)}")
         if self.prefetch < 1:
             raise InputError(f"prefetch: expected an integer >= 1, got {self.prefetch}")
+        check_view_timeout(self.view_timeout_s)
 
 
 def default_workers(gpus: int) -> int:
@@ -92,17 +116,33 @@ def choose_devices(options: LocalOptions, log: Log) -> tuple[list[int | None], b
 
 
 def _worker_main(conn, job: Job, name: str, device_index: int | None) -> None:
-    """A worker process: make a renderer, then render views until told to stop."""
+    """A worker process: make a renderer, then render views until told to stop; a thread of its
+    own sends a heartbeat meanwhile (the pipe is shared: one lock around every send)."""
+    lock = threading.Lock()
+
+    def send(message) -> None:
+        with lock:
+            conn.send(message)
+
+    def heartbeat() -> None:
+        while True:
+            time.sleep(HEARTBEAT_S)
+            try:
+                send(("beat",))
+            except (OSError, ValueError):
+                return  # the pipe is closed: the driver is gone, or this process is ending
+
+    threading.Thread(target=heartbeat, name="sjena-heartbeat", daemon=True).start()
     from .worker import ViewRenderer
 
     try:
         renderer = ViewRenderer(job, device_index)
     except Exception as e:  # report any start-up failure as one line, then exit
         with contextlib.suppress(OSError):
-            conn.send(("failed", None, _one_line(e)))
+            send(("failed", None, _one_line(e)))
         return
     try:
-        conn.send(("ready", renderer.device))
+        send(("ready", renderer.device))
         while True:
             view = conn.recv()
             if view is None:
@@ -110,9 +150,9 @@ def _worker_main(conn, job: Job, name: str, device_index: int | None) -> None:
             try:
                 result = renderer.render(view, name)
             except Exception as e:
-                conn.send(("failed", view.id, _one_line(e)))
+                send(("failed", view.id, _one_line(e)))
                 return
-            conn.send(("done", result))
+            send(("done", result))
     except (EOFError, OSError):
         return  # the driver is gone: nothing more to do
 
@@ -127,9 +167,13 @@ class _Slot:
         self.name = name
         self.device = device
         self.stats = WorkerStats(name)
-        self.inflight: dict[int, View] = {}
+        self.inflight: dict[int, View] = {}  #: in the order sent, which the worker keeps
         self.alive = True
         self.failed = False
+        self.started = time.monotonic()
+        self.heard = self.started  #: when its last message (of any kind) came
+        self.busy_since: float | None = None  #: when it began its first view in flight
+        self.kill_reason: str | None = None  #: why the driver killed it, if it did
         self.conn, child = ctx.Pipe()
         self.process = ctx.Process(target=_worker_main, args=(child, job, name, device),
                                    name=f"sjena-batch-{name}", daemon=True)
@@ -149,7 +193,9 @@ class _Slot:
 
 
 class LocalPool:
-    """Runs views on worker processes of this machine."""
+    """Runs views on worker processes of this machine.
+
+    ``failed``: after :meth:`run`, view id -> why it was given up (one line)."""
 
     def __init__(self, job: Job, options: LocalOptions, log: Log):
         self.job = job
@@ -157,6 +203,9 @@ class LocalPool:
         self.log = log
         self.devices, self.gpu = choose_devices(options, log)
         self.workers: list[WorkerStats] = []
+        self.timeout = ViewTimeout(options.view_timeout_s)
+        self.failed: dict[int, str] = {}
+        self._attempts: dict[int, int] = {}
 
     def describe(self) -> str:
         if self.gpu:
@@ -196,14 +245,7 @@ class LocalPool:
                     failure = self._drain(s, on_results) or failure
                     if s.alive and not s.process.is_alive():
                         failure = self._drain(s, on_results) or failure
-                        s.alive = False
-                        lost = list(s.inflight.values())
-                        s.inflight.clear()
-                        pending.extendleft(reversed(lost))
-                        if not s.failed:
-                            self.log(f"worker {s.name} (pid {s.process.pid}) "
-                                     f"{_how(s.process.exitcode)}; its {len(lost)} view(s) in "
-                                     "flight are handed out again")
+                        self._lost(s, pending)
                         if (not s.failed and restarts_left and pending
                                 and not stop.requested and failure is None):
                             restarts_left -= 1
@@ -212,11 +254,14 @@ class LocalPool:
                             and failure is None):
                         while pending and len(s.inflight) < self.options.prefetch:
                             view = pending.popleft()
+                            if not s.inflight:
+                                s.busy_since = time.monotonic()
                             s.inflight[view.id] = view
                             try:
                                 s.conn.send(view)
                             except OSError:
                                 break  # it died: the sentinel says so next round
+                self._kill_stuck(live)
         except BaseException:  # a forced stop (second Ctrl-C) or a bug: no views to wait for
             self._shutdown(slots, stop, force=True)
             raise
@@ -224,19 +269,69 @@ class LocalPool:
         if failure is not None:
             raise BatchError(failure)
 
+    def _kill_stuck(self, live: list[_Slot]) -> None:
+        """Kill every worker that is stuck (after every message waiting has been read: a
+        driver that was itself held up does not take its workers' silence for theirs)."""
+        now = time.monotonic()
+        limit = self.timeout.seconds
+        for s in live:
+            if not s.alive or s.kill_reason is not None:
+                continue
+            if s.stats.ready is None:
+                allowed = max(limit, START_TIMEOUT_S)
+                if now - s.started > allowed:
+                    s.kill_reason = f"was not ready after {allowed:g} s"
+            elif s.busy_since is not None and now - s.busy_since > limit:
+                s.kill_reason = (f"spent over {limit:g} s on view {next(iter(s.inflight))} "
+                                 f"({self.timeout.describe()})")
+            elif now - s.heard > limit:
+                s.kill_reason = (f"sent no heartbeat for {now - s.heard:.0f} s "
+                                 f"({self.timeout.describe()})")
+            if s.kill_reason is not None:
+                with contextlib.suppress(OSError):
+                    s.process.kill()  # SIGKILL: it ends a stopped process too
+
+    def _lost(self, s: _Slot, pending: deque[View]) -> None:
+        """``s`` is dead: its views in flight go back to the front of the queue, but for the
+        one it was rendering if that has now taken MAX_VIEW_ATTEMPTS workers down."""
+        s.alive = False
+        lost = list(s.inflight.values())
+        s.inflight.clear()
+        if s.failed:  # it reported its own failure, which stops the run
+            pending.extendleft(reversed(lost))
+            return
+        how = f"{s.kill_reason}: killed" if s.kill_reason else _how(s.process.exitcode)
+        given_up = ""
+        if lost:
+            head = lost[0].id
+            self._attempts[head] = self._attempts.get(head, 0) + 1
+            if self._attempts[head] >= MAX_VIEW_ATTEMPTS:
+                self.failed[head] = (f"view {head}: not rendered: {MAX_VIEW_ATTEMPTS} workers "
+                                     f"were lost on it, the last one, {s.name}, {how}")
+                lost = lost[1:]
+                given_up = f"; view {head} is given up ({MAX_VIEW_ATTEMPTS} workers lost on it)"
+        pending.extendleft(reversed(lost))
+        self.log(f"worker {s.name} (pid {s.process.pid}) {how}; its {len(lost)} view(s) in "
+                 f"flight are handed out again{given_up}")
+
     def _drain(self, s: _Slot, on_results: OnResults) -> str | None:
         """Handle every message waiting from ``s``; a failure's one-line message, if any."""
         failure = None
         try:
             while s.alive and s.conn.poll():
                 kind, *payload = s.conn.recv()
+                s.heard = time.monotonic()
+                if kind == "beat":
+                    continue
                 if kind == "ready":
                     s.stats.device, s.stats.ready = payload[0], time.perf_counter()
                 elif kind == "done":
                     result = payload[0]
                     s.inflight.pop(result.view_id, None)
+                    s.busy_since = s.heard if s.inflight else None
                     s.stats.views += 1
                     s.stats.last = time.perf_counter()
+                    self.timeout.record(result.seconds)
                     on_results([result])
                 else:
                     view_id, message = payload
@@ -250,10 +345,11 @@ class LocalPool:
         return failure
 
     def _shutdown(self, slots: list[_Slot], stop: Stop, force: bool = False) -> None:
-        """Tell every worker to exit (or, with ``force``, terminate them) and reap them."""
+        """Tell every worker to exit (or, with ``force``, terminate them) and reap them. One
+        still starting holds no views: it is terminated at once, not waited for."""
         for s in slots:
             if s.process.is_alive():
-                if force:
+                if force or s.stats.ready is None:
                     s.process.terminate()
                 else:
                     with contextlib.suppress(OSError):

@@ -6,6 +6,11 @@ maps the GPU Ray assigned it (a CUDA id) to its EGL device by PCI address
 ``in_flight`` batches per actor at a time. An actor that can read a probe file the driver wrote
 into the output folder shares that folder and writes its files itself; any other returns the file
 bytes and the driver writes them. Views of an actor that dies are handed to the others.
+
+Liveness: an actor whose oldest task (a batch of views) has run longer than the view timeout per
+view of it, or that is not ready after :data:`~sjena.batch.pool.START_TIMEOUT_S`, is killed
+(``ray.kill``) and counts as dead: its batches go to the others. (Ray watches its actors'
+processes itself; there is no heartbeat of sjena's own here.)
 """
 
 from __future__ import annotations
@@ -21,7 +26,16 @@ from pathlib import Path
 from ..errors import InputError
 from .job import Job
 from .local import _one_line
-from .pool import BatchError, Log, OnResults, Stop, WorkerStats
+from .pool import (
+    START_TIMEOUT_S,
+    BatchError,
+    Log,
+    OnResults,
+    Stop,
+    ViewTimeout,
+    WorkerStats,
+    check_view_timeout,
+)
 from .views import View
 
 #: Seconds ray.wait blocks before the driver looks at the stop flag again.
@@ -42,6 +56,8 @@ class RayOptions:
         files: who writes the files: ``auto`` (actors that see the output folder, the driver
             for the others) or ``driver`` (always the driver: for a folder only it should write,
             such as a bucket mounted on the driver alone).
+        view_timeout_s: as :class:`~sjena.batch.local.LocalOptions`' (a task of n views may
+            run n times as long).
     """
 
     address: str
@@ -49,6 +65,7 @@ class RayOptions:
     batch_size: int = 4
     in_flight: int = 2
     files: str = "auto"
+    view_timeout_s: float | None = None
 
     def __post_init__(self) -> None:
         if not self.address.strip():
@@ -60,6 +77,7 @@ class RayOptions:
                 raise InputError(f"{name}: expected an integer >= 1, got {getattr(self, name)}")
         if self.workers is not None and self.workers < 1:
             raise InputError(f"--workers: expected an integer >= 1, got {self.workers}")
+        check_view_timeout(self.view_timeout_s)
 
 
 #: Seconds to wait for a TCP answer from a HOST:PORT given to --ray (ray.init itself waits for
@@ -133,6 +151,9 @@ class _Actor:
         self.alive = True
         self.ready = False
         self.tasks = 0
+        self.started = time.monotonic()
+        self.queue: deque[int] = deque()  #: its tasks' view counts, in the order submitted
+        self.busy_since: float | None = None  #: when its oldest task in flight began
 
 
 class RayPool:
@@ -148,6 +169,8 @@ class RayPool:
         self.options = options
         self.log = log
         self.workers: list[WorkerStats] = []
+        self.timeout = ViewTimeout(options.view_timeout_s)
+        self.failed: dict[int, str] = {}  # Ray's views are never given up: no attempts kept
         self.connected_here = not ray.is_initialized()
         if self.connected_here:
             _check_reachable(options.address)
@@ -220,7 +243,11 @@ class RayPool:
                             batch = [pending.popleft()
                                      for _ in range(min(self.options.batch_size, len(pending)))]
                             tasks[a.handle.render.remote(batch)] = (a, batch)
+                            if not a.queue:
+                                a.busy_since = time.monotonic()
                             a.tasks += 1
+                            a.queue.append(len(batch))
+                self._kill_stuck(actors)
             if failure is not None:
                 raise BatchError(failure)
         finally:
@@ -228,6 +255,27 @@ class RayPool:
                 ray.kill(a.handle)
             probe.unlink(missing_ok=True)
             self.close()
+
+    def _kill_stuck(self, actors: list[_Actor]) -> None:
+        """Kill the actors that are stuck; their tasks then fail with RayActorError, and
+        :meth:`_finished` hands their views out again."""
+        now = time.monotonic()
+        limit = self.timeout.seconds
+        for a in actors:
+            why = None
+            if not a.alive:
+                continue
+            if not a.ready:
+                if now - a.started > max(limit, START_TIMEOUT_S):
+                    why = f"was not ready after {max(limit, START_TIMEOUT_S):g} s"
+            elif a.busy_since is not None and now - a.busy_since > limit * a.queue[0]:
+                why = (f"spent over {limit * a.queue[0]:g} s on a batch of {a.queue[0]} "
+                       f"view(s) ({self.timeout.describe()})")
+            if why is not None:
+                a.alive = False
+                self.log(f"Ray actor {a.stats.name} {why}: killed; its views in flight are "
+                         "handed out again")
+                self.ray.kill(a.handle)
 
     def _started(self, a: _Actor, ref) -> str | None:
         try:
@@ -253,6 +301,9 @@ class RayPool:
     def _finished(self, a: _Actor, batch: list[View], ref, pending: deque,
                   on_results: OnResults) -> str | None:
         a.tasks -= 1
+        if a.queue:
+            a.queue.popleft()
+        a.busy_since = time.monotonic() if a.queue else None
         try:
             out = self.ray.get(ref)
         except self.ray.exceptions.RayActorError as e:
@@ -267,6 +318,8 @@ class RayPool:
         if out["results"]:
             a.stats.views += len(out["results"])
             a.stats.last = time.perf_counter()
+            for r in out["results"]:
+                self.timeout.record(r.seconds)
             on_results(out["results"])
         if out["failed"] is not None:
             view_id, message = out["failed"]

@@ -51,7 +51,7 @@ class BatchReport:
 
     Attributes:
         total: the job's views. skipped: already done before this run. rendered: in this run.
-        remaining: not done when the run ended (0 unless interrupted or failed).
+        remaining: not done when the run ended (0 unless interrupted or views failed).
         elapsed_s: the run's wall time from starting the workers to the last view.
         startup_s: from starting the workers until the first one was ready.
         views_per_s: rendered / elapsed_s (start-up included).
@@ -59,6 +59,9 @@ class BatchReport:
         workers: per worker: device, views, views per second (:class:`WorkerStats`).
         interrupted: stopped by Ctrl-C / SIGTERM before the end.
         notices: one-line notices of the run (torn manifest line cut, worker deaths, ...).
+        failed: one line per view given up (``view 17: not rendered: ...``), in id order;
+            a rerun tries them again.
+        view_timeout: the view timeout at the end of the run, as the backend describes it.
     """
 
     job: str
@@ -75,6 +78,8 @@ class BatchReport:
     workers: list[WorkerStats] = field(default_factory=list)
     interrupted: bool = False
     notices: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+    view_timeout: str = ""
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -266,6 +271,13 @@ def run_job(job: Job, backend=None, progress: str | None = None) -> BatchReport:
         writer.close()
 
 
+def _with_timeout(job: Job, backend):
+    """The backend's options, with the job's view timeout where the options set none."""
+    if job.view_timeout_s is not None and backend.view_timeout_s is None:
+        return dataclasses.replace(backend, view_timeout_s=job.view_timeout_s)
+    return backend
+
+
 def _lines_named(numbers: list[int], shown: int = 5) -> str:
     text = ", ".join(str(n) for n in numbers[:shown])
     return text + (f" and {len(numbers) - shown} more" if len(numbers) > shown else "")
@@ -321,7 +333,7 @@ def _run(job, backend, progress, writer, views, scene, base_camera, base_lights)
         report.remaining -= len(results)
         bar.update(len(results))
 
-    pool = _backend(job, backend, log)
+    pool = _backend(job, _with_timeout(job, backend), log)
     report.backend = pool.describe()
     stop = Stop()
     t0 = time.perf_counter()
@@ -336,10 +348,13 @@ def _run(job, backend, progress, writer, views, scene, base_camera, base_lights)
     finally:
         bar.close()
         report.workers = list(pool.workers)
+        report.failed = [pool.failed[k] for k in sorted(pool.failed)]
+        report.view_timeout = pool.timeout.describe()
         _finish_timing(report, t0)
         # Every worker is gone now: what a killed one left half-written is litter.
         _remove_stale_temporaries(job)
-    report.interrupted = report.interrupted or (stop.requested and report.remaining > 0)
+    report.interrupted = report.interrupted or (
+        stop.requested and report.remaining > len(report.failed))
     return report
 
 

@@ -7,6 +7,7 @@ import sys
 
 import click
 
+from ..batch.pool import VIEW_TIMEOUT_FACTOR, VIEW_TIMEOUT_FLOOR_S
 from ..errors import InputError, SjenaError
 from .common import (
     AOV_CHOICES,
@@ -239,13 +240,18 @@ def demo(out_dir, size, device):
               help="Progress on stderr (default: a bar on a terminal, else a line every 10 s).")
 @click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False),
               help="Also write the run's throughput report as JSON to this file.")
+@click.option("--view-timeout", type=float, default=None, metavar="SECONDS",
+              help="Kill a worker that spends longer on one view, or sends no heartbeat for as "
+                   "long, and hand its views out again (default: the job's view_timeout_s, else "
+                   f"{VIEW_TIMEOUT_FACTOR:g} x the median view time, at least "
+                   f"{VIEW_TIMEOUT_FLOOR_S:g} s).")
 def batch(job, workers, devices, ray_address, batch_size, ray_files, verify, progress,
-          report_path):
+          report_path, view_timeout):
     """Render every view of JOB (a .toml job file, see docs/batch.md); resumes where it stopped."""
     from ..batch.cli import batch_command
 
     return batch_command(job, workers, devices, ray_address, batch_size, ray_files, verify,
-                         progress, report_path)
+                         progress, report_path, view_timeout)
 
 
 from .view import view  # noqa: E402 (the command lives in its own module)
