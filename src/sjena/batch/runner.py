@@ -5,15 +5,24 @@ files of the views it lists; views whose record has the view's key and whose fil
 the recorded sha256 are skipped. The rest go to the backend; each finished view's record is
 appended to the manifest (fsynced) as it arrives, so a run killed at any moment loses only the
 views in flight, and the next run picks up from there.
+
+Nothing in the output folder is followed through a symbolic link: the manifest and its lock are
+opened with ``O_NOFOLLOW`` (:mod:`.manifest`), an AOV folder that is a link is refused, a view's
+file that is a link counts as missing (and is replaced by a file when the view is rendered
+again), and files are written by renaming over their name (:func:`~sjena.render.output.
+write_atomic`), which replaces a link and never writes through it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import errno
 import hashlib
 import os
+import re
 import signal
+import stat
 import tempfile
 import threading
 import time
@@ -23,9 +32,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..errors import InputError, OutputError
+from ..render.output import remove_stray_temporaries
 from .job import Job
 from .local import LocalOptions, LocalPool
-from .manifest import ManifestWriter, read_manifest
+from .manifest import DAMAGED_NAME, ManifestWriter, read_manifest
 from .pool import BatchError, Stop, WorkerStats
 from .progress import Progress
 from .views import View, apply_view, describe, generate_views
@@ -41,7 +51,7 @@ class BatchReport:
 
     Attributes:
         total: the job's views. skipped: already done before this run. rendered: in this run.
-        remaining: not done when the run ended (0 unless interrupted or failed).
+        remaining: not done when the run ended (0 unless interrupted or views failed).
         elapsed_s: the run's wall time from starting the workers to the last view.
         startup_s: from starting the workers until the first one was ready.
         views_per_s: rendered / elapsed_s (start-up included).
@@ -49,6 +59,9 @@ class BatchReport:
         workers: per worker: device, views, views per second (:class:`WorkerStats`).
         interrupted: stopped by Ctrl-C / SIGTERM before the end.
         notices: one-line notices of the run (torn manifest line cut, worker deaths, ...).
+        failed: one line per view given up (``view 17: not rendered: ...``), in id order;
+            a rerun tries them again.
+        view_timeout: the view timeout at the end of the run, as the backend describes it.
     """
 
     job: str
@@ -65,6 +78,8 @@ class BatchReport:
     workers: list[WorkerStats] = field(default_factory=list)
     interrupted: bool = False
     notices: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+    view_timeout: str = ""
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -93,6 +108,11 @@ def prepare_output(job: Job) -> None:
         raise OutputError(f"{where}: a file is in the way of the folder") from None
     except OSError as e:
         raise OutputError(f"{where}: cannot create ({e.strerror})") from None
+    for aov in job.aovs:
+        if (folder / aov).is_symlink():
+            raise OutputError(f"{where}: {folder / aov} is a symbolic link; sjena writes no files "
+                              "through links in the output folder (make it a folder, or point "
+                              "output.folder at the real place)")
     for sub in [folder, *(folder / aov for aov in job.aovs)]:
         # Permission bits do not say it for root or read-only mounts: try.
         try:
@@ -104,24 +124,41 @@ def prepare_output(job: Job) -> None:
 
 
 def _remove_stale_temporaries(job: Job) -> int:
-    """Temporary files that workers killed mid-write left behind (``.000012.png.*.tmp``)."""
+    """Temporary files that workers killed mid-write left behind: those whose writer is gone
+    (:func:`~sjena.render.output.remove_stray_temporaries`), and those of earlier sjena
+    versions, named by ``mkstemp`` without a process id (``.000012.png.k3j_x9a2.tmp``), which
+    only a batch run's workers write into these folders (and none runs now: the driver holds
+    the lock, and its workers are not started or are gone)."""
+    legacy = re.compile(rf"\.[0-9]{{6,}}{re.escape(job.output.suffix)}\.[a-z0-9_]{{8}}\.tmp")
     n = 0
     for aov in job.aovs:
-        for p in (job.output.folder / aov).glob(f".*{job.output.suffix}.*.tmp"):
-            with contextlib.suppress(OSError):
-                p.unlink()
-                n += 1
+        folder = job.output.folder / aov
+        n += remove_stray_temporaries(folder)
+        with contextlib.suppress(OSError), os.scandir(folder) as entries:
+            for e in entries:
+                if legacy.fullmatch(e.name) and e.is_file(follow_symlinks=False):
+                    with contextlib.suppress(OSError):
+                        os.unlink(e.path)
+                        n += 1
     return n
 
 
 def _sha256(path: Path) -> str | None:
+    """The file's sha256; None if it cannot be read, or is not a regular file (a link is not
+    followed; a FIFO is not waited on)."""
     h = hashlib.sha256()
     try:
-        with open(path, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                h.update(chunk)
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError:
         return None
+    with open(fd, "rb") as f:
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return None
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        except OSError:
+            return None
     return h.hexdigest()
 
 
@@ -129,9 +166,15 @@ def _file_problem(folder: Path, entry: dict) -> str | None:
     """Why a recorded file does not match, or None."""
     path = folder / entry["path"]
     try:
-        size = path.stat().st_size
-    except OSError:
-        return f"{entry['path']}: missing"
+        st = path.lstat()
+    except OSError as e:
+        return f"{entry['path']}: missing" if e.errno in (errno.ENOENT, errno.ENOTDIR) else \
+            f"{entry['path']}: {e.strerror}"
+    if stat.S_ISLNK(st.st_mode):
+        return f"{entry['path']}: is a symbolic link, not the file rendered"
+    if not stat.S_ISREG(st.st_mode):
+        return f"{entry['path']}: is not a regular file"
+    size = st.st_size
     if size != entry.get("bytes"):
         return f"{entry['path']}: {size} bytes, the manifest says {entry.get('bytes')}"
     digest = _sha256(path)
@@ -181,17 +224,24 @@ def _backend(job: Job, backend, log):
 
 @contextlib.contextmanager
 def _stop_on_signals(stop: Stop, log):
-    """First Ctrl-C or SIGTERM: finish the views in flight, then stop. Second: stop now."""
+    """First Ctrl-C or SIGTERM: finish the views in flight, then stop. Second: stop now.
+
+    Neither raises in the driver: an exception at whatever line the signal lands on could fall
+    between a record's append and its count (the manifest would hold a view the report does
+    not). The backends look at the flags between two messages."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(signum, frame):
+        name = signal.Signals(signum).name
         if stop.requested:
-            raise KeyboardInterrupt
+            stop.forced = True
+            log(f"batch: {name} again: stopping now")
+            return
         stop.requested = True
-        log(f"batch: {signal.Signals(signum).name}: finishing the views in flight, then "
-            "stopping (Ctrl-C again to stop at once)")
+        log(f"batch: {name}: finishing the views in flight, then stopping (Ctrl-C again to "
+            "stop at once)")
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -221,16 +271,30 @@ def run_job(job: Job, backend=None, progress: str | None = None) -> BatchReport:
         writer.close()
 
 
+def _with_timeout(job: Job, backend):
+    """The backend's options, with the job's view timeout where the options set none."""
+    if job.view_timeout_s is not None and backend.view_timeout_s is None:
+        return dataclasses.replace(backend, view_timeout_s=job.view_timeout_s)
+    return backend
+
+
+def _lines_named(numbers: list[int], shown: int = 5) -> str:
+    text = ", ".join(str(n) for n in numbers[:shown])
+    return text + (f" and {len(numbers) - shown} more" if len(numbers) > shown else "")
+
+
 def _run(job, backend, progress, writer, views, scene, base_camera, base_lights) -> BatchReport:
     folder = job.output.folder
     contents = writer.read()
     report = BatchReport(str(job.path), str(folder), "", len(views), 0)
     if contents.torn_tail:
         report.notices.append("manifest: cut off a torn last line (a run was killed mid-write)")
-    if contents.damaged:
-        report.notices.append(f"manifest: skipped {len(contents.damaged)} damaged line(s) "
-                              f"(first: line {contents.damaged[0]}); their views are rendered "
-                              "again")
+    if contents.damage:
+        n = len(contents.damage)
+        report.notices.append(
+            f"manifest: moved {n} damaged line(s) to {DAMAGED_NAME} (line(s) "
+            f"{_lines_named(contents.damaged)}: {contents.damage[0].reason}"
+            f"{', ...' if n > 1 else ''}); views without a record are rendered again")
     stale = _remove_stale_temporaries(job)
     if stale:
         report.notices.append(f"removed {stale} temporary file(s) of views cut short")
@@ -269,7 +333,7 @@ def _run(job, backend, progress, writer, views, scene, base_camera, base_lights)
         report.remaining -= len(results)
         bar.update(len(results))
 
-    pool = _backend(job, backend, log)
+    pool = _backend(job, _with_timeout(job, backend), log)
     report.backend = pool.describe()
     stop = Stop()
     t0 = time.perf_counter()
@@ -284,10 +348,13 @@ def _run(job, backend, progress, writer, views, scene, base_camera, base_lights)
     finally:
         bar.close()
         report.workers = list(pool.workers)
+        report.failed = [pool.failed[k] for k in sorted(pool.failed)]
+        report.view_timeout = pool.timeout.describe()
         _finish_timing(report, t0)
         # Every worker is gone now: what a killed one left half-written is litter.
         _remove_stale_temporaries(job)
-    report.interrupted = report.interrupted or (stop.requested and report.remaining > 0)
+    report.interrupted = report.interrupted or (
+        stop.requested and report.remaining > len(report.failed))
     return report
 
 
@@ -321,7 +388,9 @@ def verify_job(job: Job) -> VerifyReport:
         return VerifyReport(len(views), 0, [f"{folder}: output folder does not exist (nothing "
                                             "rendered yet)"])
     contents = read_manifest(folder)
-    problems = [f"manifest line {n}: not a view record" for n in contents.damaged]
+    problems = [f"manifest line {d.line}: {d.reason}" for d in contents.damage]
+    problems += [f"{folder / aov}: is a symbolic link (a run refuses it)" for aov in job.aovs
+                 if (folder / aov).is_symlink()]
     by_view = _check(job, views, contents.records)
     for v in views:
         problems.extend(by_view[v.id])
