@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import png
@@ -19,25 +16,7 @@ from sjena.errors import InputError
 from sjena.reference import raycast as rc
 from sjena.scenes.builtin import load
 
-
-def sjena(*args):
-    return subprocess.run([sys.executable, "-m", "sjena", *map(str, args)], capture_output=True,
-                          text=True, env=dict(os.environ), timeout=300)
-
-
-def _fails_cleanly(capsys, args, *needles):
-    """In-process (argument errors come before any rendering): exit 2, one line on stderr."""
-    from sjena.cli.main import main
-
-    capsys.readouterr()
-    code = main([str(a) for a in args])
-    err = capsys.readouterr().err
-    assert code == 2, (code, err)
-    lines = [x for x in err.splitlines() if x.strip()]
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for n in needles:
-        assert n in lines[0], lines[0]
-
+from .helpers import fails_cleanly_in_process, sjena
 
 # ------------------------------------------------------------------------------- end to end
 
@@ -101,14 +80,15 @@ def test_quality_bad_arguments_exit_2(tmp_path, capsys):
         (["--size", "0x5"], "--size"),
     ]
     for extra, needle in cases:
-        _fails_cleanly(capsys, ["quality", "shadows", "-o", tmp_path / "q", "--size", "32x18",
-                                *extra], needle)
-    _fails_cleanly(capsys, ["quality", "nowhere", "-o", tmp_path / "q"], "nowhere")
-    _fails_cleanly(capsys, ["quality", "shadows"], "--output")
+        fails_cleanly_in_process(capsys, ["quality", "shadows", "-o", tmp_path / "q", "--size",
+                                          "32x18", *extra], needle)
+    fails_cleanly_in_process(capsys, ["quality", "nowhere", "-o", tmp_path / "q"], "nowhere")
+    fails_cleanly_in_process(capsys, ["quality", "shadows"], "--output")
     assert not (tmp_path / "q").exists()
     afile = tmp_path / "file"
     afile.write_text("x")
-    _fails_cleanly(capsys, ["quality", "shadows", "-o", afile, "--size", "32x18"], str(afile))
+    fails_cleanly_in_process(capsys, ["quality", "shadows", "-o", afile, "--size", "32x18"],
+                             str(afile))
     # and as a process: one line, exit 2
     res = sjena("quality", "shadows", "-o", tmp_path / "q", "--filters", "nope")
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
@@ -164,11 +144,11 @@ def test_reference_bad_arguments_exit_2(tmp_path, capsys):
         (["--size", "12"], "--size"),
     ]
     for extra, *needles in cases:
-        _fails_cleanly(capsys, ["reference", "shadows", "-o", out, "--size", "16x9", *extra],
-                       *needles)
-    _fails_cleanly(capsys, ["reference", "shadows", "-o", tmp_path / "x.txt"], ".txt")
-    _fails_cleanly(capsys, ["reference", "sun", "-o", out, "--size", "16x9", "--soft",
-                            "--radius", "95"], "--radius", "degrees")
+        fails_cleanly_in_process(capsys, ["reference", "shadows", "-o", out, "--size", "16x9",
+                                          *extra], *needles)
+    fails_cleanly_in_process(capsys, ["reference", "shadows", "-o", tmp_path / "x.txt"], ".txt")
+    fails_cleanly_in_process(capsys, ["reference", "sun", "-o", out, "--size", "16x9", "--soft",
+                                      "--radius", "95"], "--radius", "degrees")
     assert not out.exists()
 
 

@@ -14,43 +14,10 @@ import pytest
 from sjena.assets import gltf
 from sjena.geometry import primitives
 from sjena.scene.model import Filter, Wrap
-from sjena.textures.procedural import encode_normals
 
+from ..helpers import angle_deg, fails_cleanly, ok, sjena
 from .gltf_files import png_bytes, write_plane
-from .test_cli import _fails_cleanly, _ok, sjena
-from .test_normal_mapping import _pixel_points_on_ground
-
-# 3 x 3 regions of TILE texels; region (row r from the top, column c) tilts the normal by
-# x = TILTS[c] along +u and y = TILTS[2 - r] along +v (up the image), as Khronos' test's bumps.
-TILTS = (-0.5, 0.0, 0.5)
-TILE = 16
-SIZE = 96
-
-
-def _region_normals_ts():
-    n = np.zeros((3, 3, 3))
-    for r in range(3):
-        for c in range(3):
-            x, y = TILTS[c], TILTS[2 - r]
-            n[r, c] = (x, y, np.sqrt(1 - x * x - y * y))
-    return n
-
-
-def _normal_map_png():
-    n = np.repeat(np.repeat(_region_normals_ts(), TILE, axis=0), TILE, axis=1)
-    return png_bytes(encode_normals(n))
-
-
-def _plane(mirrored):
-    """A 2 x 2 m plane at y = 0 facing +Y; glTF uvs (v down: v = 0 at z = -1, the image top
-    seen from above with -Z up); mirrored: u runs along -X. Tangents: T = dP/du, w chosen so
-    that w * cross(N, T) points up the image (-Z), as glTF defines the bitangent."""
-    p = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float)
-    u = (1 - p[:, 0]) / 2 if mirrored else (p[:, 0] + 1) / 2
-    uv = np.stack([u, (p[:, 2] + 1) / 2], axis=1)
-    n = np.tile([0.0, 1.0, 0.0], (4, 1))
-    t = np.tile([-1.0 if mirrored else 1.0, 0.0, 0.0, -1.0 if mirrored else 1.0], (4, 1))
-    return p, n, uv, np.array([[0, 1, 2], [0, 2, 3]]), t
+from .tangent_plane import SIZE, analytic_normals, normal_map_png, plane_arrays
 
 
 def _scene_file(folder, model):
@@ -75,54 +42,26 @@ inner_cone_deg = 50.0
     return path
 
 
-def _analytic_normals(mirrored):
-    """World normal per pixel of the top-down view, and a mask of pixels inside a region's
-    interior (3 texels from its borders: bilinear filtering blends across them)."""
-    from sjena.scene.model import Camera, Scene
-
-    cam = Camera(eye=(0.0, 4.0, 0.0001), target=(0, 0, 0), up=(0, 0, -1), fov_y_deg=30.0)
-    p = _pixel_points_on_ground(Scene(camera=cam), SIZE, SIZE)
-    x, z = p[..., 0], p[..., 2]
-    u = (1 - x) / 2 if mirrored else (x + 1) / 2
-    v = (1 - z) / 2  # sjena's v up
-    col = np.clip(np.floor(u * 3), 0, 2).astype(int)
-    row = np.clip(np.floor((1 - v) * 3), 0, 2).astype(int)
-    t = np.stack([u * 3 - col, (1 - v) * 3 - row], axis=-1)
-    margin = 3 / TILE
-    inside = (np.abs(x) < 1) & (np.abs(z) < 1) & (t > margin).all(-1) & (t < 1 - margin).all(-1)
-    n_ts = _region_normals_ts()[row, col]
-    tu = np.array([-1.0 if mirrored else 1.0, 0.0, 0.0])  # dP/du
-    tv = np.array([0.0, 0.0, -1.0])  # dP/dv (v up)
-    want = n_ts[..., :1] * tu + n_ts[..., 1:2] * tv + n_ts[..., 2:] * np.array([0, 1.0, 0])
-    return want, inside
-
-
-def _angles(a, b):
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1, 1)))
-
-
 @pytest.mark.parametrize("mirrored", [False, True], ids=["NormalTangentTest", "MirrorTest"])
 @pytest.mark.parametrize("with_tangents", [True, False], ids=["tangents", "generated"])
 def test_normal_tangent_test_through_the_cli(tmp_path, mirrored, with_tangents):
-    p, n, uv, idx, t = _plane(mirrored)
+    p, n, uv, idx, t = plane_arrays(mirrored)
     write_plane(tmp_path / "plane.glb", p, n, uv, idx, tangents=t if with_tangents else None,
-                normal_png=_normal_map_png())
+                normal_png=normal_map_png())
     out = tmp_path / "n.npy"
-    _ok(sjena("render", _scene_file(tmp_path, "plane.glb"), "--aov", "normal", "-o", out,
-              "--size", f"{SIZE}x{SIZE}"))
+    ok(sjena("render", _scene_file(tmp_path, "plane.glb"), "--aov", "normal", "-o", out,
+             "--size", f"{SIZE}x{SIZE}"))
     got = np.load(out)
-    want, inside = _analytic_normals(mirrored)
+    want, inside = analytic_normals(mirrored)
     assert inside.sum() > 1500
-    err = _angles(got[inside], want[inside])
+    err = angle_deg(got[inside], want[inside])
     assert err.max() < 2.0, err.max()
 
 
 def test_generated_and_stored_tangents_agree(tmp_path):
-    p, n, uv, idx, t = _plane(True)
-    write_plane(tmp_path / "a.glb", p, n, uv, idx, tangents=t, normal_png=_normal_map_png())
-    write_plane(tmp_path / "b.glb", p, n, uv, idx, normal_png=_normal_map_png())
+    p, n, uv, idx, t = plane_arrays(True)
+    write_plane(tmp_path / "a.glb", p, n, uv, idx, tangents=t, normal_png=normal_map_png())
+    write_plane(tmp_path / "b.glb", p, n, uv, idx, normal_png=normal_map_png())
     a = gltf.load(tmp_path / "a.glb").draw_items()[0].mesh
     b = gltf.load(tmp_path / "b.glb").draw_items()[0].mesh
     assert np.allclose(a.tangents, b.tangents, atol=1e-6)
@@ -131,11 +70,11 @@ def test_generated_and_stored_tangents_agree(tmp_path):
 
 @pytest.mark.parametrize("mode", ["glb", "gltf", "embedded"])
 def test_containers_give_the_same_scene(tmp_path, mode, renderer):
-    p, n, uv, idx, t = _plane(False)
+    p, n, uv, idx, t = plane_arrays(False)
     color = png_bytes(np.array([[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 0]]],
                                np.uint8))
     path = write_plane(tmp_path / f"m.{'glb' if mode == 'glb' else 'gltf'}", p, n, uv, idx,
-                       tangents=t, normal_png=_normal_map_png(), color_png=color, mode=mode,
+                       tangents=t, normal_png=normal_map_png(), color_png=color, mode=mode,
                        normal_scale=0.5)
     scene = gltf.load(path)
     item = scene.draw_items()[0]
@@ -148,13 +87,13 @@ def test_containers_give_the_same_scene(tmp_path, mode, renderer):
 
 
 def test_node_matrix_and_sampler_and_texture_transform(tmp_path):
-    p, n, uv, idx, t = _plane(False)
+    p, n, uv, idx, t = plane_arrays(False)
     m = np.eye(4)
     m[:3, 3] = (1.0, 2.0, 3.0)
     sampler = {"wrapS": 33648, "wrapT": 33071, "magFilter": 9728, "minFilter": 9985}
     khr = {"offset": [0.25, 0.5], "rotation": 0.3, "scale": [2.0, 3.0]}
     path = write_plane(tmp_path / "t.glb", p, n, uv, idx, tangents=t,
-                       normal_png=_normal_map_png(), node_matrix=m, sampler=sampler,
+                       normal_png=normal_map_png(), node_matrix=m, sampler=sampler,
                        texture_transform=khr)
     item = gltf.load(path).draw_items()[0]
     assert np.allclose(item.world_from_object[0], m)
@@ -180,7 +119,7 @@ def mikktspace(tmp_path_factory):
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler for the MikkTSpace reference")
-    src = Path(__file__).parent / "mikktspace"
+    src = Path(__file__).parents[1] / "mikktspace"
     lib = tmp_path_factory.mktemp("mikk") / "libmikk.so"
     subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(lib), str(src / "mikktspace.c"),
                     str(src / "shim.c"), "-lm"], check=True, capture_output=True)
@@ -217,7 +156,7 @@ def test_imported_tangents_match_mikktspace(tmp_path, mikktspace, name):
     n = n / np.linalg.norm(n, axis=1, keepdims=True)
     # Written as glTF without tangents (glTF's v is down), imported, tangents generated.
     path = write_plane(tmp_path / "m.glb", p, n, np.stack([uv[:, 0], 1 - uv[:, 1]], 1), idx,
-                       normal_png=_normal_map_png())
+                       normal_png=normal_map_png())
     mesh = gltf.load(path).draw_items()[0].mesh
     ref = mikktspace(p, n, uv, idx)  # per corner, on sjena's (v up) uvs
     ours = mesh.tangents[mesh.indices.astype(np.int64)]
@@ -231,41 +170,41 @@ def test_imported_tangents_match_mikktspace(tmp_path, mikktspace, name):
 
 
 def _good(tmp_path, mode="glb", **kw):
-    p, n, uv, idx, t = _plane(False)
+    p, n, uv, idx, t = plane_arrays(False)
     name = "bad.glb" if mode == "glb" else "bad.gltf"
-    return write_plane(tmp_path / name, p, n, uv, idx, tangents=t, normal_png=_normal_map_png(),
+    return write_plane(tmp_path / name, p, n, uv, idx, tangents=t, normal_png=normal_map_png(),
                        mode=mode, **kw)
 
 
 def test_truncated_glb(tmp_path):
     path = _good(tmp_path)
     path.write_bytes(path.read_bytes()[:-100])
-    line = _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
-                          "bad.glb", "truncated")
+    line = fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
+                         "bad.glb", "truncated")
     assert not (tmp_path / "x.png").exists(), line
 
 
 def test_missing_texture(tmp_path):
     path = _good(tmp_path, mode="gltf")
     (tmp_path / "bad_normal.png").unlink()
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
-                   "bad.gltf: images[0].uri: image file 'bad_normal.png' not found")
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
+                  "bad.gltf: images[0].uri: image file 'bad_normal.png' not found")
 
 
 def test_wrong_accessor_type(tmp_path):
     path = _good(tmp_path, position_type="VEC4")
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
-                   "bad.glb: accessors[0].type: expected VEC3 for "
-                   "meshes[0].primitives[0].attributes.POSITION, got 'VEC4'")
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
+                  "bad.glb: accessors[0].type: expected VEC3 for "
+                  "meshes[0].primitives[0].attributes.POSITION, got 'VEC4'")
 
 
 def test_missing_buffer_and_bad_json(tmp_path):
     path = _good(tmp_path, mode="gltf")
     (tmp_path / "bad.bin").unlink()
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"),
-                   "bad.gltf: buffers[0].uri: buffer file 'bad.bin' not found")
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"),
+                  "bad.gltf: buffers[0].uri: buffer file 'bad.bin' not found")
     path.write_text("{ not json")
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"), "bad.gltf", "invalid JSON")
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"), "bad.gltf", "invalid JSON")
 
 
 def test_model_without_normals_gets_flat_normals(tmp_path, renderer):

@@ -1,6 +1,6 @@
 """glTF files that break the specification's rules (or sjena's bounds): each is one InputError
 naming the file and the JSON key, never a traceback, a huge allocation or a silently wrong
-scene. The documents are built as JSON dicts (tests/gltf_files.triangle_doc) and edited."""
+scene. The documents are built as JSON dicts (tests/assets/gltf_files.triangle_doc) and edited."""
 
 import base64
 import re
@@ -15,8 +15,8 @@ from PIL import Image
 from sjena.assets import gltf
 from sjena.errors import InputError
 
+from ..helpers import fails_cleanly, sjena
 from .gltf_files import add_view, triangle_doc, write_doc
-from .test_cli import _fails_cleanly, sjena
 
 
 def _fails(tmp_path, doc, message):
@@ -145,8 +145,8 @@ def test_huge_positions_through_the_cli(tmp_path):
     # Once a ZeroDivisionError traceback from the framing camera.
     doc = triangle_doc(POSITION=np.array([[0, 0, 0], [3e38, 0, 0], [0, 3e38, 0]], np.float32))
     path = write_doc(tmp_path / "m.gltf", doc)
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
-                   "m.gltf: accessors[0]: position 1 is (3e+38, 0, 0)")
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
+                  "m.gltf: accessors[0]: position 1 is (3e+38, 0, 0)")
 
 
 @pytest.mark.parametrize(("field", "value", "n"), [

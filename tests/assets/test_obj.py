@@ -6,11 +6,11 @@ from PIL import Image
 from sjena.assets import obj
 from sjena.scene.model import Camera
 
-from .test_cli import _fails_cleanly, sjena
-from .test_gltf import SIZE, _analytic_normals, _angles, _region_normals_ts
-from .test_normal_mapping import _light
+from ..helpers import angle_deg, fails_cleanly, sjena
+from ..render.small_scenes import top_down_light
+from .tangent_plane import SIZE, analytic_normals, region_normals_ts
 
-# The plane of tests/test_gltf.py: 2 x 2 m at y = 0 facing +Y; OBJ's vt has v up as sjena's.
+# The plane of tangent_plane.py: 2 x 2 m at y = 0 facing +Y; OBJ's vt has v up as sjena's.
 OBJ = """mtllib plane.mtl
 v -1 0 1
 v 1 0 1
@@ -29,7 +29,7 @@ f 1/1/1 2/2/1 3/3/1 4/4/1
 def _files(folder, bump_line="norm -bm 0.5 normal.png", with_normals=True):
     from sjena.textures.procedural import encode_normals
 
-    n = np.repeat(np.repeat(_region_normals_ts(), 16, axis=0), 16, axis=1)
+    n = np.repeat(np.repeat(region_normals_ts(), 16, axis=0), 16, axis=1)
     Image.fromarray(encode_normals(n)).save(folder / "normal.png")
     Image.fromarray(np.full((4, 4, 3), (200, 100, 50), np.uint8)).save(folder / "color.png")
     Image.fromarray(np.full((4, 4), 128, np.uint8)).save(folder / "height.png")
@@ -61,10 +61,10 @@ def test_obj_normal_map_through_the_renderer(tmp_path, renderer):
     scene = obj.load(path)
     scene.camera = Camera(eye=(0.0, 4.0, 0.0001), target=(0, 0, 0), up=(0, 0, -1),
                           fov_y_deg=30.0)
-    scene.lights = [_light()]
+    scene.lights = [top_down_light()]
     got = renderer.render(scene, (SIZE, SIZE), aov="normal")
-    want, inside = _analytic_normals(False)
-    assert _angles(got[inside], want[inside]).max() < 2.0
+    want, inside = analytic_normals(False)
+    assert angle_deg(got[inside], want[inside]).max() < 2.0
 
 
 def test_obj_without_normals_gets_flat_ones(tmp_path):
@@ -75,13 +75,13 @@ def test_obj_without_normals_gets_flat_ones(tmp_path):
 
 def test_obj_errors_exit_2(tmp_path):
     path = _files(tmp_path, bump_line="bump height.png")
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
-                   "plane.mtl: line 7: bump: 'height.png' is a grey height (bump) map",
-                   "sjena normalmap")
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
+                  "plane.mtl: line 7: bump: 'height.png' is a grey height (bump) map",
+                  "sjena normalmap")
     path = _files(tmp_path, bump_line="norm missing.png")
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
-                   "plane.mtl: line 7: norm: texture file 'missing.png' not found")
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
+                  "plane.mtl: line 7: norm: texture file 'missing.png' not found")
     (tmp_path / "plane.mtl").unlink()
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
-                   "plane.obj: line 1: mtllib: material library 'plane.mtl' not found")
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
+                  "plane.obj: line 1: mtllib: material library 'plane.mtl' not found")
     assert not (tmp_path / "x.png").exists()

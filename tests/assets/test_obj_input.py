@@ -11,7 +11,7 @@ from sjena import load_scene
 from sjena.assets import obj
 from sjena.errors import InputError
 
-from .test_cli import _fails_cleanly, sjena
+from ..helpers import fails_cleanly, sjena
 
 TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
 TRI_VT_VN = TRI + "vt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\n"
@@ -242,8 +242,8 @@ def test_polygons_are_fanned(tmp_path):
 ])
 def test_cli_says_one_line(tmp_path, text, message):
     path = _write(tmp_path, text)
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
-                   message)
+    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
+                  message)
     assert not (tmp_path / "x.png").exists()
 
 

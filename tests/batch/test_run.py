@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from ..helpers import fails_cleanly
 from .support import (
     JOB,
     VIEWS,
@@ -161,15 +162,6 @@ def test_verify_finds_damage_and_a_rerun_repairs_exactly_that(tmp_path):
     assert sjena_batch(job, "--verify").returncode == 0
 
 
-def _fails_cleanly(res, *needles):
-    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
-    lines = [x for x in res.stderr.splitlines() if x.strip()]
-    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
-    for n in needles:
-        assert n in lines[0], lines[0]
-    return lines[0]
-
-
 @pytest.mark.parametrize("text, needles", [
     ('scene = "shadows"\nsize = [64, 48]\n', ["job.toml: output: required key is missing"]),
     (JOB.replace('count = 20\n', 'count = -3\n', 1), ["job.toml: views[0].count: expected"]),
@@ -181,27 +173,27 @@ def _fails_cleanly(res, *needles):
 ])
 def test_bad_job_files_exit_2_with_one_line(tmp_path, text, needles):
     job = write_job(tmp_path, text=text.replace("{folder}", "out") if "{" in text else text)
-    _fails_cleanly(sjena_batch(job), *needles)
+    fails_cleanly(sjena_batch(job), *needles)
     assert not (tmp_path / "out").exists()
 
 
 def test_bad_options_and_missing_job(tmp_path):
     job = write_job(tmp_path)
-    _fails_cleanly(sjena_batch(tmp_path / "missing.toml"), "missing.toml: job file not found")
-    _fails_cleanly(sjena_batch(job, "-j", 0), "--workers: expected an integer >= 1")
-    _fails_cleanly(sjena_batch(job, "--devices", "a,b"), "--devices")
-    _fails_cleanly(sjena_batch(job, "--ray", "auto", "--devices", "0"), "--devices")
-    line = _fails_cleanly(sjena_batch(job, "--devices", "97"), "worker local-0: starting")
+    fails_cleanly(sjena_batch(tmp_path / "missing.toml"), "missing.toml: job file not found")
+    fails_cleanly(sjena_batch(job, "-j", 0), "--workers: expected an integer >= 1")
+    fails_cleanly(sjena_batch(job, "--devices", "a,b"), "--devices")
+    fails_cleanly(sjena_batch(job, "--ray", "auto", "--devices", "0"), "--devices")
+    line = fails_cleanly(sjena_batch(job, "--devices", "97"), "worker local-0: starting")
     assert "EGL device 97" in line
 
 
 def test_unwritable_output_folder_exits_2(tmp_path):
     (tmp_path / "afile").write_text("not a folder")
     job = write_job(tmp_path, folder="afile/out")
-    _fails_cleanly(sjena_batch(job), "job.toml: output.folder", "cannot create")
+    fails_cleanly(sjena_batch(job), "job.toml: output.folder", "cannot create")
     if Path("/sys/kernel").is_dir():  # sysfs refuses new entries, even to root
         job = write_job(tmp_path, folder="/sys/kernel/sjena-batch-out")
-        _fails_cleanly(sjena_batch(job), "output.folder", "/sys/kernel/sjena-batch-out")
+        fails_cleanly(sjena_batch(job), "output.folder", "/sys/kernel/sjena-batch-out")
     if os.geteuid() != 0:  # permission bits bind everyone but root
         ro = tmp_path / "ro"
         (ro / "color").mkdir(parents=True)
@@ -209,7 +201,7 @@ def test_unwritable_output_folder_exits_2(tmp_path):
         ro.chmod(0o555)
         try:
             job = write_job(tmp_path, folder="ro")
-            _fails_cleanly(sjena_batch(job), "output.folder", "not writable")
+            fails_cleanly(sjena_batch(job), "output.folder", "not writable")
         finally:
             ro.chmod(0o755)
 

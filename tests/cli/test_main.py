@@ -1,8 +1,5 @@
 """Every CLI command end to end, and every bad input: one line on stderr, exit 2, no file."""
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,35 +7,16 @@ import png
 import pytest
 from PIL import Image
 
-
-def sjena(*args, env=None, cwd=None):
-    full_env = {**os.environ, **(env or {})}
-    return subprocess.run([sys.executable, "-m", "sjena", *map(str, args)], capture_output=True,
-                          text=True, env=full_env, cwd=cwd, timeout=300)
-
-
-def _ok(res):
-    assert res.returncode == 0, res.stderr
-    return res
-
-
-def _fails_cleanly(res, *needles):
-    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
-    lines = [x for x in res.stderr.splitlines() if x.strip()]
-    assert len(lines) == 1, res.stderr
-    assert "Traceback" not in res.stderr
-    for n in needles:
-        assert n in lines[0], lines[0]
-    return lines[0]
+from ..helpers import fails_cleanly, ok, sjena
 
 
 def test_scenes_lists_the_builtins():
-    out = _ok(sjena("scenes")).stdout
+    out = ok(sjena("scenes")).stdout
     assert "cubes" in out and "shadows" in out
 
 
 def test_info_reports_renderer_and_limits():
-    out = _ok(sjena("info", "--devices")).stdout
+    out = ok(sjena("info", "--devices")).stdout
     for key in ("renderer", "GL version", "EGL device", "max texture size", "max samples",
                 "max shadow-map size", "EGL devices"):
         assert key in out
@@ -46,7 +24,7 @@ def test_info_reports_renderer_and_limits():
 
 def test_render_color_png(tmp_path):
     out = tmp_path / "a.png"
-    _ok(sjena("render", "shadows", "-o", out, "--size", "160x90"))
+    ok(sjena("render", "shadows", "-o", out, "--size", "160x90"))
     img = np.asarray(Image.open(out))
     assert img.shape == (90, 160, 3) and img.dtype == np.uint8
     assert img.std() > 5
@@ -57,8 +35,8 @@ def test_render_color_png(tmp_path):
 def test_render_aovs_to_npy_and_png(tmp_path, aov, shape):
     npy = tmp_path / f"{aov}.npy"
     pngf = tmp_path / f"{aov}.png"
-    _ok(sjena("render", "shadows", "-o", npy, "--size", "80x60", "--aov", aov))
-    _ok(sjena("render", "shadows", "-o", pngf, "--size", "80x60", "--aov", aov))
+    ok(sjena("render", "shadows", "-o", npy, "--size", "80x60", "--aov", aov))
+    ok(sjena("render", "shadows", "-o", pngf, "--size", "80x60", "--aov", aov))
     a = np.load(npy)
     assert a.shape == shape and a.dtype == np.float32
     w, h, rows, meta = png.Reader(filename=str(pngf)).read()
@@ -76,34 +54,34 @@ def test_render_aovs_to_npy_and_png(tmp_path, aov, shape):
 
 def test_render_options(tmp_path):
     base = tmp_path / "base.npy"
-    _ok(sjena("render", "shadows", "-o", base, "--size", "64x48", "--aov", "visibility"))
+    ok(sjena("render", "shadows", "-o", base, "--size", "64x48", "--aov", "visibility"))
     off = tmp_path / "off.npy"
-    _ok(sjena("render", "shadows", "-o", off, "--size", "64x48", "--aov", "visibility",
-              "--no-shadows"))
+    ok(sjena("render", "shadows", "-o", off, "--size", "64x48", "--aov", "visibility",
+             "--no-shadows"))
     hard = tmp_path / "hard.npy"
-    _ok(sjena("render", "shadows", "-o", hard, "--size", "64x48", "--aov", "visibility",
-              "--shadow-filter", "hard", "--shadow-map-size", "512"))
+    ok(sjena("render", "shadows", "-o", hard, "--size", "64x48", "--aov", "visibility",
+             "--shadow-filter", "hard", "--shadow-map-size", "512"))
     a, b, c = np.load(base), np.load(off), np.load(hard)
     assert (a < 0.5).sum() > 50 and (b[b > 0] == 1).all()
     assert set(np.unique(c)) <= {0.0, 1.0}
     n1, n2 = tmp_path / "n1.npy", tmp_path / "n2.npy"
-    _ok(sjena("render", "cubes", "-o", n1, "--size", "64x48", "--aov", "normal"))
-    _ok(sjena("render", "cubes", "-o", n2, "--size", "64x48", "--aov", "normal",
-              "--no-normal-map"))
+    ok(sjena("render", "cubes", "-o", n1, "--size", "64x48", "--aov", "normal"))
+    ok(sjena("render", "cubes", "-o", n2, "--size", "64x48", "--aov", "normal",
+             "--no-normal-map"))
     assert np.abs(np.load(n1) - np.load(n2)).max() > 0.1
     # The compute pipeline: the same image up to rasterisation rounding at triangle edges.
     comp = tmp_path / "comp.npy"
-    _ok(sjena("render", "shadows", "-o", comp, "--size", "64x48", "--aov", "visibility",
-              "--pipeline", "compute"))
+    ok(sjena("render", "shadows", "-o", comp, "--size", "64x48", "--aov", "visibility",
+             "--pipeline", "compute"))
     assert (np.abs(np.load(comp) - a) > 0.02).mean() < 0.01
 
 
 def test_compare_and_demo(tmp_path):
     out = tmp_path / "cmp.png"
-    _ok(sjena("compare", "cubes", "--toggle", "normal-map", "-o", out, "--size", "120x80"))
+    ok(sjena("compare", "cubes", "--toggle", "normal-map", "-o", out, "--size", "120x80"))
     img = np.asarray(Image.open(out))
     assert img.shape[1] == 2 * 120 + 3 * 8 and img.shape[0] > 80
-    _ok(sjena("demo", "-o", tmp_path / "demo", "--size", "96x64"))
+    ok(sjena("demo", "-o", tmp_path / "demo", "--size", "96x64"))
     names = sorted(p.name for p in (tmp_path / "demo").glob("*.png"))
     assert names == sorted(f"{s}_{t}_{k}.png" for s, t in (("cubes", "normal_map"),
                                                              ("shadows", "shadows"))
@@ -132,23 +110,23 @@ def test_compare_and_demo(tmp_path):
 def test_bad_input_gives_one_line_and_exit_2(tmp_path, args, needles):
     res = sjena(*[a.format(d=tmp_path) for a in args], "--size", "32x32") if "--size" not in args \
         and args[0] in ("render", "compare") else sjena(*[a.format(d=tmp_path) for a in args])
-    _fails_cleanly(res, *needles)
+    fails_cleanly(res, *needles)
     assert [p for p in Path(tmp_path).rglob("*") if p.is_file()] == []
 
 
 def test_no_driver_is_one_clear_line(tmp_path):
     res = sjena("render", "shadows", "-o", tmp_path / "x.png", "--size", "32x32",
                 env={"__EGL_VENDOR_LIBRARY_FILENAMES": str(tmp_path / "none.json")})
-    line = _fails_cleanly(res, "no usable OpenGL", "apt-get install")
+    line = fails_cleanly(res, "no usable OpenGL", "apt-get install")
     assert "libegl" in line
     assert not (tmp_path / "x.png").exists()
 
 
 def test_bad_device_index_is_one_clear_line(tmp_path):
     res = sjena("info", env={"SJENA_EGL_DEVICE": "seven"})
-    _fails_cleanly(res, "SJENA_EGL_DEVICE")
+    fails_cleanly(res, "SJENA_EGL_DEVICE")
     res = sjena("info", "--device", "99")
-    _fails_cleanly(res, "99")
+    fails_cleanly(res, "99")
 
 
 def test_a_failed_render_leaves_an_existing_file_untouched(tmp_path):

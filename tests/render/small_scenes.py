@@ -46,3 +46,16 @@ def hit_plane(a, b, y: float):
     """Where the rays from a to b meet the plane at height y."""
     t = (a[..., 1] - y) / (a[..., 1] - b[..., 1])
     return a + (b - a) * t[..., None]
+
+
+def top_down_light(**kw) -> SpotLight:
+    """The spot light of :func:`top_down_scene`'s tests: above and beside the quad, aimed at its
+    centre, its cone wide enough to light all of it evenly (``kw``: SpotLight fields)."""
+    kw.setdefault("inner_cone_deg", 75.0)
+    kw.setdefault("outer_cone_deg", 80.0)
+    return SpotLight.aimed((0.6, 2.5, 0.4), (0.0, 0.0, 0.0), **kw)
+
+
+def pixel_points_on_ground(scene: Scene, w: int, h: int):
+    """World points where each pixel centre's ray meets y = 0 (the quad), row 0 at the top."""
+    return hit_plane(*pixel_rays(scene, w, h), 0.0)

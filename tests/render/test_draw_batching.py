@@ -7,15 +7,11 @@ import pytest
 from sjena import Renderer
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
 
-from .scenes import hit_plane, pixel_rays, quad_mesh, translated
+from ..helpers import srgb
+from .small_scenes import hit_plane, pixel_rays, quad_mesh, translated
 
 SIZE = (64, 48)
 CENTRES = [(-0.5, -0.5), (0.5, -0.5), (-0.5, 0.5), (0.5, 0.5)]  # (x, z) of four quads
-
-
-def _srgb(c):
-    c = np.clip(c, 0, 1)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
 
 
 def _scene(materials):
@@ -60,7 +56,7 @@ def _expected(scene, materials):
         spec = np.where(ndl > 0, np.maximum(hv @ n, 0) ** m.shininess, 0)
         lin = (np.multiply(m.ambient, light.ambient) + ndl[..., None] * np.multiply(
             m.diffuse, light.diffuse) + spec[..., None] * np.multiply(m.specular, light.specular))
-        want[inside] = np.round(_srgb(lin) * 255)[inside]
+        want[inside] = np.round(srgb(lin) * 255)[inside]
     return want
 
 

@@ -17,7 +17,7 @@ from sjena.scene import transforms as tf
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
 from sjena.scenes.builtin import shadows
 
-from .scenes import hit_plane, pixel_rays, quad_mesh
+from .small_scenes import hit_plane, pixel_rays, quad_mesh
 
 HALF = 0.3  # half side of the moved quads
 

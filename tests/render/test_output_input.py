@@ -21,7 +21,7 @@ from sjena.reference import raycast as rc
 from sjena.render.figures import side_by_side
 from sjena.render.output import encode, save
 
-from .test_reference import box_scene
+from ..reference.box_scenes import box_scene
 
 # ---------------------------------------------------------------------------------- reference
 

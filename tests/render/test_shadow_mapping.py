@@ -10,7 +10,7 @@ from sjena.render.shadow_mapping import pack_atlas, spot_views
 from sjena.scene import transforms as tf
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
 
-from .scenes import hit_plane, pixel_rays, quad_mesh
+from .small_scenes import hit_plane, pixel_rays, quad_mesh
 
 MAP = 16
 

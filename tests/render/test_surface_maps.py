@@ -21,27 +21,16 @@ from sjena.scene.model import (
 )
 from sjena.textures.procedural import encode_normals, normal_map_from_height
 
-from .scenes import quad_mesh, top_down_scene
+from ..helpers import angle_deg
+from .small_scenes import quad_mesh, top_down_light, top_down_scene
 
 SIZE = (48, 40)
-
-
-def _light(**kw):
-    kw.setdefault("inner_cone_deg", 75.0)
-    kw.setdefault("outer_cone_deg", 80.0)
-    return SpotLight.aimed((0.6, 2.5, 0.4), (0.0, 0.0, 0.0), **kw)
 
 
 def _ambient_light():
     """Ambient only: the colour is exactly Ma * La * colour map."""
     return SpotLight.aimed((0.0, 5.0, 0.0), (0.0, 0.0, 0.0), ambient=(1.0, 1.0, 1.0),
                            diffuse=(0.0,) * 3, specular=(0.0,) * 3, casts_shadows=False)
-
-
-def _angle_deg(a, b):
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)))
 
 
 def _srgb_to_linear(c):
@@ -59,13 +48,13 @@ def test_two_channel_map_reconstructs_z(renderer):
     rg = encode_normals(np.broadcast_to(tilt, (4, 4, 3)))[..., :2]
     mat = Material(normal_map=Texture(rg, color_space="linear"))
     assert mat.normal_map_encoding.value == "xy"
-    n_ws = renderer.render(top_down_scene(mat, _light(), half=2.0), SIZE, aov="normal")
+    n_ws = renderer.render(top_down_scene(mat, top_down_light(), half=2.0), SIZE, aov="normal")
     # numpy reference: decode the stored red/green, rebuild z = sqrt(1 - x^2 - y^2)
     xy = rg[0, 0].astype(float) * 2 / 255 - 1
     n_ts = np.array([xy[0], xy[1], np.sqrt(1 - xy @ xy)])
     want = n_ts[0] * np.array([1.0, 0, 0]) + n_ts[1] * np.array([0, 0, -1.0]) + n_ts[2] * np.array(
         [0, 1.0, 0])
-    assert _angle_deg(n_ws.reshape(-1, 3), want[None]).max() < 0.05
+    assert angle_deg(n_ws.reshape(-1, 3), want[None]).max() < 0.05
 
 
 def test_object_space_map_goes_through_the_normal_matrix(renderer):
@@ -73,7 +62,7 @@ def test_object_space_map_goes_through_the_normal_matrix(renderer):
     n_os /= np.linalg.norm(n_os)
     tex = Texture(encode_normals(np.broadcast_to(n_os, (4, 4, 3))), color_space="linear")
     mat = Material(normal_map=tex, normal_map_space="object")
-    scene = top_down_scene(mat, _light(), half=1.0)
+    scene = top_down_scene(mat, top_down_light(), half=1.0)
     model = tf.rotation((1, 0, 0), 12.0) @ tf.scaling((1.5, 1.0, 0.7))
     scene.nodes[0].transform = model
     n_ws = renderer.render(scene, SIZE, aov="normal")
@@ -81,7 +70,7 @@ def test_object_space_map_goes_through_the_normal_matrix(renderer):
     decoded = tex.data[0, 0].astype(float) * 2 / 255 - 1
     want = np.linalg.inv(model[:3, :3]).T @ decoded
     assert covered.sum() > 200
-    assert _angle_deg(n_ws[covered], want[None]).max() < 0.05
+    assert angle_deg(n_ws[covered], want[None]).max() < 0.05
 
 
 def test_object_space_map_rejects_tangent_space_options():
@@ -99,12 +88,12 @@ def test_rotated_normal_map_transform_rotates_the_tilt_back(renderer):
     # the texture's -x, so a tilt toward the texture's +x is a tilt toward the mesh's -v.
     rot = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     mat = Material(normal_map=tex, normal_map_transform=rot)
-    n_ws = renderer.render(top_down_scene(mat, _light(), half=2.0), SIZE, aov="normal")
+    n_ws = renderer.render(top_down_scene(mat, top_down_light(), half=2.0), SIZE, aov="normal")
     d = tex.data[0, 0].astype(float) * 2 / 255 - 1
     x_mesh, y_mesh = d[1], -d[0]
     want = x_mesh * np.array([1.0, 0, 0]) + y_mesh * np.array([0, 0, -1.0]) + d[2] * np.array(
         [0, 1.0, 0])
-    assert _angle_deg(n_ws.reshape(-1, 3), want[None]).max() < 0.05
+    assert angle_deg(n_ws.reshape(-1, 3), want[None]).max() < 0.05
 
 
 # ---------------------------------------------------------------------------------------------
@@ -369,5 +358,5 @@ def test_vertex_normals_take_the_inverse_transpose_under_skew_scale_and_mirror(r
     assert inside.sum() > 1500
     # Up to a degree apart: the GPU interpolates the transformed normals before normalising,
     # the reference after (a wrong matrix is tens of degrees off, a wrong sign 180).
-    angle = _angle_deg(n_gl[inside], ref["normal_ws"][inside])
+    angle = angle_deg(n_gl[inside], ref["normal_ws"][inside])
     assert angle.max() < 2.0 and angle.mean() < 0.25, (angle.max(), angle.mean())

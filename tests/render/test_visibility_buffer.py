@@ -15,7 +15,8 @@ from sjena.render import visibility_buffer as vb
 from sjena.render.renderer import _INSTANCE_FORMAT, _MATERIAL_FORMAT
 from sjena.scene import transforms as tf
 from sjena.scenes.builtin import cubes, shadows
-from tests.test_reference import box, box_scene
+
+from ..reference.box_scenes import box, box_scene
 
 W, H = 1920, 1080
 

@@ -11,7 +11,7 @@ from sjena import InputError, RenderSettings
 from sjena.scene.model import Node, Scene
 from sjena.scene.transforms import translation
 
-from .scenes import quad_mesh
+from ..render.small_scenes import quad_mesh
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [

@@ -14,8 +14,8 @@ from sjena.errors import InputError
 from sjena.scenes.builtin import BUILTIN
 from sjena.scenes.scenefile import LIGHT_TYPES, parse
 
-from .test_cli import _fails_cleanly, _ok
-from .test_cli import sjena as run_cli
+from ..helpers import fails_cleanly, ok
+from ..helpers import sjena as run_cli
 
 
 def _shipped(name):
@@ -36,11 +36,11 @@ def test_every_builtin_ships_as_a_scene_file_that_renders_the_same(renderer, nam
 def test_render_a_scene_file_with_its_render_table(tmp_path):
     text = _shipped("cubes").read_text() + '\n[render]\nsize = [40, 30]\naov = "depth"\n'
     (tmp_path / "s.toml").write_text(text)
-    _ok(run_cli("render", tmp_path / "s.toml", "-o", tmp_path / "d.npy"))
+    ok(run_cli("render", tmp_path / "s.toml", "-o", tmp_path / "d.npy"))
     d = np.load(tmp_path / "d.npy")
     assert d.shape == (30, 40) and d.max() > 1  # the [render] size and aov were used
-    _ok(run_cli("render", tmp_path / "s.toml", "-o", tmp_path / "c.png", "--size", "20x10",
-                "--aov", "color"))
+    ok(run_cli("render", tmp_path / "s.toml", "-o", tmp_path / "c.png", "--size", "20x10",
+               "--aov", "color"))
 
 
 MINIMAL = '''
@@ -93,11 +93,11 @@ def test_unknown_top_level_key():
 def test_unknown_key_on_the_command_line_exits_2(tmp_path):
     (tmp_path / "s.toml").write_text(MINIMAL + '\n[[objects]]\nmesh = { type = "cube" }\n'
                                               'colour = "red"\n')
-    _fails_cleanly(run_cli("render", tmp_path / "s.toml", "-o", tmp_path / "x.png"),
-                   "s.toml: objects[1].colour: unknown key")
+    fails_cleanly(run_cli("render", tmp_path / "s.toml", "-o", tmp_path / "x.png"),
+                  "s.toml: objects[1].colour: unknown key")
     assert not (tmp_path / "x.png").exists()
-    _fails_cleanly(run_cli("render", tmp_path / "missing.toml", "-o", tmp_path / "x.png"),
-                   "missing.toml: scene file not found")
+    fails_cleanly(run_cli("render", tmp_path / "missing.toml", "-o", tmp_path / "x.png"),
+                  "missing.toml: scene file not found")
 
 
 def test_every_light_type_and_defaults():
@@ -168,15 +168,15 @@ def test_the_documented_example_parses(tmp_path):
 
     from PIL import Image
 
-    from .gltf_files import write_plane
-    from .test_gltf import _plane
+    from ..assets.gltf_files import write_plane
+    from ..assets.tangent_plane import plane_arrays
 
-    doc = (Path(__file__).parent.parent / "docs" / "assets.md").read_text()
+    doc = (Path(__file__).parents[2] / "docs" / "assets.md").read_text()
     text = doc.split("```toml\n", 1)[1].split("```", 1)[0]
     (tmp_path / "textures").mkdir()
     (tmp_path / "models").mkdir()
     Image.fromarray(np.zeros((4, 4, 3), np.uint8)).save(tmp_path / "textures" / "photo.png")
-    p, n, uv, idx, t = _plane(False)
+    p, n, uv, idx, t = plane_arrays(False)
     write_plane(tmp_path / "models" / "statue.glb", p, n, uv, idx, tangents=t)
     (tmp_path / "yard.toml").write_text(text)
     sf = sjena.scenes.scenefile.load(tmp_path / "yard.toml")

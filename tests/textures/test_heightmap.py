@@ -7,7 +7,7 @@ from PIL import Image
 
 from sjena.textures.heightmap import height_from_normals, normals_from_height
 
-from .test_cli import _fails_cleanly, _ok, sjena
+from ..helpers import fails_cleanly, ok, sjena
 
 W, H = 64, 48
 
@@ -36,7 +36,7 @@ def test_normalmap_matches_closed_form_slopes(tmp_path):
         png.Writer(W, H, greyscale=True, bitdepth=16).write(f, np.rint(h * 65535).astype(np.uint16))
     out = tmp_path / "n.png"
     strength = 6.0
-    _ok(sjena("normalmap", src, "-o", out, "--strength", strength))
+    ok(sjena("normalmap", src, "-o", out, "--strength", strength))
     rgb = np.asarray(Image.open(out)).astype(float)
     n = rgb * 2 / 255 - 1
     # relief `strength` texels: x = -S dh/dc, y = +S dh/dr * H / W (v up, texture widths), z = 1
@@ -45,7 +45,7 @@ def test_normalmap_matches_closed_form_slopes(tmp_path):
     assert np.abs(n - want).max() < 1.5 / 255 + 1e-3
     # DirectX: the same with green negated
     out_dx = tmp_path / "n_dx.png"
-    _ok(sjena("normalmap", src, "-o", out_dx, "--strength", strength, "--convention", "dx"))
+    ok(sjena("normalmap", src, "-o", out_dx, "--strength", strength, "--convention", "dx"))
     dx = np.asarray(Image.open(out_dx)).astype(int)
     assert np.abs(dx[..., 1] - (255 - rgb[..., 1])).max() <= 1
     assert np.array_equal(dx[..., [0, 2]], rgb[..., [0, 2]])
@@ -57,8 +57,8 @@ def test_height_integrates_the_normal_map_back(tmp_path):
     h = (h - h.min()) / (h.max() - h.min())
     src = tmp_path / "h.png"
     Image.fromarray(np.rint(h * 255).astype(np.uint8)).save(src)
-    _ok(sjena("normalmap", src, "-o", tmp_path / "n.png", "--strength", 5))
-    res = _ok(sjena("height", tmp_path / "n.png", "-o", tmp_path / "back.png"))
+    ok(sjena("normalmap", src, "-o", tmp_path / "n.png", "--strength", 5))
+    res = ok(sjena("height", tmp_path / "n.png", "-o", tmp_path / "back.png"))
     back = _read16(tmp_path / "back.png")
     stored = np.rint(h * 255) / 255
     assert np.abs(back - stored).max() < 0.01
@@ -95,5 +95,5 @@ def test_bad_inputs_fail_cleanly(tmp_path, args, needle):
     Image.fromarray(np.zeros((4, 4), np.uint8)).save(tmp_path / "h.png")
     (tmp_path / "bad.png").write_bytes(b"not a png")
     res = sjena(*args, cwd=tmp_path)
-    _fails_cleanly(res, needle)
+    fails_cleanly(res, needle)
     assert not (tmp_path / "n.png").exists() and not (tmp_path / "x.png").exists()

@@ -29,6 +29,8 @@ from sjena.viewer.controls import BINDINGS, MOD_CONTROL, MOUSE_LEFT, Controls, h
 from sjena.viewer.fields import Kind, field_specs, replaced
 from sjena.viewer.state import FILTER_TECHNIQUE, SceneEdits, ViewState, techniques
 
+from ..helpers import fails_cleanly
+from ..helpers import sjena as sjena_cli
 from . import xvfb
 
 TOLERANCE = 1  # per channel, of 255
@@ -218,18 +220,6 @@ def test_presenter_copies_the_renderer_pixels(renderer):
 
 
 # ---- the command ------------------------------------------------------------------------------
-def sjena_cli(*args, env=None, timeout=120):
-    return subprocess.run([sys.executable, "-m", "sjena", *map(str, args)], capture_output=True,
-                          text=True, env=env or os.environ, timeout=timeout)
-
-
-def _one_line_exit_2(res, needle):
-    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
-    lines = [x for x in res.stderr.splitlines() if x.strip()]
-    assert len(lines) == 1 and needle in lines[0], res.stderr
-    return lines[0]
-
-
 def test_view_help_lists_every_key():
     out = sjena_cli("view", "--help").stdout
     for keys, what in help_lines():
@@ -237,7 +227,7 @@ def test_view_help_lists_every_key():
 
 
 def test_docs_list_every_control():
-    doc = (Path(__file__).parents[1] / "docs" / "viewer.md").read_text()
+    doc = (Path(__file__).parents[2] / "docs" / "viewer.md").read_text()
     for keys, what in help_lines():
         assert f"| {keys} | {what} |" in doc, keys
 
@@ -247,20 +237,20 @@ def test_view_without_a_display_exits_2_with_one_line(monkeypatch):
     monkeypatch.setenv("SJENA_NO_XVFB", "1")  # as on a machine without Xvfb
     with xvfb.display() as d:
         assert d is None
-    line = _one_line_exit_2(sjena_cli("view", "shadows"), "no display")
+    line = fails_cleanly(sjena_cli("view", "shadows"), "no display")
     assert "xvfb-run" in line
 
 
 def test_view_with_an_unreachable_display_exits_2_with_one_line(monkeypatch):
     monkeypatch.setenv("DISPLAY", ":65000")  # no server there
-    _one_line_exit_2(sjena_cli("view", "shadows"), "cannot open a window")
+    fails_cleanly(sjena_cli("view", "shadows"), "cannot open a window")
 
 
 def test_view_rejects_bad_arguments_in_one_line(tmp_path):
-    _one_line_exit_2(sjena_cli("view", "shadows", "--size", "big"), "--size")
-    _one_line_exit_2(sjena_cli("view", "shadows", "--screenshot-dir", tmp_path / "nope"),
-                     "--screenshot-dir")
-    _one_line_exit_2(sjena_cli("view", "shadows", "--frames", "0"), "--frames")
+    fails_cleanly(sjena_cli("view", "shadows", "--size", "big"), "--size")
+    fails_cleanly(sjena_cli("view", "shadows", "--screenshot-dir", tmp_path / "nope"),
+                  "--screenshot-dir")
+    fails_cleanly(sjena_cli("view", "shadows", "--frames", "0"), "--frames")
 
 
 # ---- a real window ----------------------------------------------------------------------------
@@ -435,7 +425,7 @@ def test_window_opens_a_scene_file(xdisplay, tmp_path, renderer):
 
 def test_view_rejects_an_unknown_scene_with_a_display(xdisplay):
     env = {**os.environ, "DISPLAY": xdisplay}
-    _one_line_exit_2(sjena_cli("view", "nope", env=env), "unknown scene")
+    fails_cleanly(sjena_cli("view", "nope", env=env), "unknown scene")
 
 
 def test_every_binding_has_a_key_glfw_knows():
