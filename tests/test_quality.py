@@ -14,6 +14,7 @@ from PIL import Image
 from sjena import quality as q
 from sjena.errors import InputError
 from sjena.reference import raycast as rc
+from sjena.reference.metrics import scored_mask
 from sjena.scenes.builtin import load
 
 from .helpers import fails_cleanly_in_process, sjena
@@ -126,7 +127,7 @@ def test_reference_matches_the_renderers_pixels(tmp_path):
     assert sjena("render", "shadows", "-o", ren, "--size", f"{w}x{h}", "--aov",
                  "visibility", "--shadow-filter", "hard").returncode == 0
     truth = rc.visibility(load("shadows"), w, h)
-    mask = rc.scored_mask(truth)
+    mask = scored_mask(truth)
     agree = ((np.load(ren) >= 0.5) == (np.load(ref) >= 0.5))[mask].mean()
     assert agree > 0.99, agree
 
@@ -165,7 +166,7 @@ def synthetic():
     ids = np.zeros((h, w), np.int32)
     hard = {"visibility": hard_vis, "hit": np.ones((h, w), bool), "object_id": ids,
             "in_cone": np.ones((h, w), bool), "n_dot_l": np.ones((h, w))}
-    return hard, soft, rc.scored_mask(hard)
+    return hard, soft, scored_mask(hard)
 
 
 def test_area_light_filters_are_scored_against_the_area_truth():
@@ -190,7 +191,7 @@ def test_crop_box_finds_the_edge_deterministically():
     big = {k: np.pad(v, ((0, 60), (0, 80)), mode="edge") for k, v in hard.items()}
     big["visibility"] = np.pad(hard["visibility"], ((0, 60), (0, 80)), constant_values=1)
     s = np.pad(soft, ((0, 60), (0, 80)), constant_values=1)
-    report = q.QualityReport([], big, s, rc.scored_mask(big), 2048)
+    report = q.QualityReport([], big, s, scored_mask(big), 2048)
     r, c, side = q.crop_box(report, crop=16)
     assert side == 16
     assert r <= 11 - 2 and c <= 6 and c + side >= 12  # covers the edge and its penumbra

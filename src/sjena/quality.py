@@ -1,7 +1,7 @@
 """Shadow quality: every filter at every shadow-map size, scored against the ray-cast reference.
 
 :func:`evaluate` renders the visibility AOV of one light for each (filter, map size[, cascade
-count]) and scores it over :func:`~sjena.reference.raycast.scored_mask` against the references,
+count]) and scores it over :func:`~sjena.reference.metrics.scored_mask` against the references,
 computed once per run: the hard truth (:func:`~sjena.reference.raycast.visibility`, a point
 light at the light's centre) and the area-light truth
 (:func:`~sjena.reference.raycast.soft_visibility`, the light's disc or cone).
@@ -39,6 +39,7 @@ import numpy as np
 from .checks import boolean, integer
 from .errors import InputError
 from .limits import MAX_IMAGE_SIDE
+from .reference import metrics
 from .reference import raycast as rc
 from .render.renderer import Renderer
 from .scene.model import DirectionalLight, Scene
@@ -191,10 +192,10 @@ def score(rendered: np.ndarray, hard: dict, soft: np.ndarray, mask: np.ndarray,
           area_light: bool) -> dict:
     """The metrics of one render (see the module docstring for the convention)."""
     truth = hard["visibility"]
-    outline = rc.shadow_metrics(rendered, truth, mask)
+    outline = metrics.shadow_metrics(rendered, truth, mask)
     if area_light:
         sure = mask & ((soft == 0) | (soft == 1))
-        ref = rc.shadow_metrics(rendered, (soft == 1).astype(np.float32), sure)
+        ref = metrics.shadow_metrics(rendered, (soft == 1).astype(np.float32), sure)
     else:
         ref = outline
     pen = mask & (soft > 0) & (soft < 1)
@@ -203,10 +204,10 @@ def score(rendered: np.ndarray, hard: dict, soft: np.ndarray, mask: np.ndarray,
         "acne": ref["acne"], "leak": ref["leak"], "lit": ref["lit"],
         "shadowed": ref["shadowed"],
         "outline_error": outline["outline_error"],
-        "penumbra_error": rc.penumbra_error(rendered, soft, mask),
+        "penumbra_error": metrics.penumbra_error(rendered, soft, mask),
         "scored": outline["scored"], "boundary_pixels": outline["boundary_pixels"],
         "misclassified": outline["misclassified"],
-        "penumbra_pixels": int((rc.dilate(pen, 2) & mask).sum()),
+        "penumbra_pixels": int((metrics.dilate(pen, 2) & mask).sum()),
     }
 
 
@@ -293,7 +294,7 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
                                   seed=seed)
         bar.update()
         t1 = time.perf_counter()
-        mask = rc.scored_mask(hard)
+        mask = metrics.scored_mask(hard)
         saved = {li: (li.shadow, getattr(li, "cascades", None)) for li in scene.lights}
         report = QualityReport([], hard, soft, mask, keep, reference_s=t1 - t0)
         try:
@@ -426,10 +427,10 @@ def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
 
     fig = Figure(figsize=(11, 4.4), dpi=110, layout="constrained")
     axes = fig.subplots(1, 2)
-    metrics = (("outline_error", "outline error (misclassified px per boundary px)"),
-               ("penumbra_error", "penumbra error (mean |rendered - area truth|)"))
+    panels = (("outline_error", "outline error (misclassified px per boundary px)"),
+              ("penumbra_error", "penumbra error (mean |rendered - area truth|)"))
     sizes = sorted({r.map_size for r in rows})
-    for ax, (key, label) in zip(axes, metrics, strict=True):
+    for ax, (key, label) in zip(axes, panels, strict=True):
         plotted = False
         for name, rs in _series(rows).items():
             pts = sorted((r.map_size, getattr(r, key)) for r in rs)
@@ -465,7 +466,7 @@ def crop_box(report: QualityReport, crop: int = CROP) -> tuple[int, int, int]:
     crop = integer("crop", crop, lo=1)
     h, w = mask.shape
     side = max(1, min(crop, h, w))
-    boundary = rc.boundary_mask(report.hard["visibility"], mask)
+    boundary = metrics.boundary_mask(report.hard["visibility"], mask)
     pen = mask & (report.soft > 0) & (report.soft < 1)
 
     def windows(a):

@@ -11,6 +11,7 @@ import pytest
 from sjena import DirectionalLight, Renderer, ShadowSettings
 from sjena.geometry.primitives import cube
 from sjena.reference import raycast as rc
+from sjena.reference.metrics import scored_mask, shadow_metrics
 from sjena.render.culling import boxes_outside, frustum_planes
 from sjena.scene import model
 from sjena.scene import transforms as tf
@@ -173,8 +174,8 @@ def test_moving_a_non_caster_keeps_the_maps_and_moving_a_caster_moves_its_shadow
     assert renderer.last_stats.shadow_maps_rendered == 1
     assert state.full_resyncs == full
     after = rc.visibility(scene, w, h)
-    mask = rc.scored_mask(after, n_dot_l_min=0.1) & rc.scored_mask(before, n_dot_l_min=0.1)
-    m = rc.shadow_metrics(vis, after["visibility"], mask)
+    mask = scored_mask(after, n_dot_l_min=0.1) & scored_mask(before, n_dot_l_min=0.1)
+    m = shadow_metrics(vis, after["visibility"], mask)
     assert m["leak"] < 0.005 and m["acne"] < 0.005 and m["outline_error"] < 0.3, m
     # The shadow did move: the old truth is far from what was drawn.
     changed = mask & (before["visibility"] != after["visibility"])

@@ -18,6 +18,7 @@ from sjena import quality as q
 from sjena.errors import InputError
 from sjena.limits import MAX_IMAGE_SIDE
 from sjena.reference import raycast as rc
+from sjena.reference.metrics import dilate, penumbra_error, scored_mask, shadow_metrics
 from sjena.render.figures import side_by_side
 from sjena.render.output import encode, save
 
@@ -53,14 +54,14 @@ def test_dilate_checks_radius_and_mask():
     m[2, 3] = True
     for radius in (-1, 1.5, True, "2", 10 ** 6):
         with pytest.raises(InputError, match="radius"):
-            rc.dilate(m, radius)
+            dilate(m, radius)
     for bad in (m.astype(float), m.astype(np.uint8), np.zeros(5, bool)):
         with pytest.raises(InputError, match="mask"):
-            rc.dilate(bad, 1)
+            dilate(bad, 1)
     # a radius as large as the largest image side is fine and cheap: everything is reached
-    assert rc.dilate(m, MAX_IMAGE_SIDE).all()
-    assert not rc.dilate(np.zeros((5, 6), bool), MAX_IMAGE_SIDE).any()
-    assert rc.dilate(m, 0).tolist() == m.tolist()
+    assert dilate(m, MAX_IMAGE_SIDE).all()
+    assert not dilate(np.zeros((5, 6), bool), MAX_IMAGE_SIDE).any()
+    assert dilate(m, 0).tolist() == m.tolist()
 
 
 def test_dilate_matches_the_square_by_brute_force():
@@ -70,7 +71,7 @@ def test_dilate_matches_the_square_by_brute_force():
         want = np.zeros(shape, bool)
         for r, c in zip(*np.nonzero(m), strict=True):
             want[max(0, r - radius):r + radius + 1, max(0, c - radius):c + radius + 1] = True
-        assert rc.dilate(m, radius).tolist() == want.tolist(), (shape, radius)
+        assert dilate(m, radius).tolist() == want.tolist(), (shape, radius)
 
 
 def test_scored_mask_checks_the_refs_dtypes():
@@ -80,8 +81,8 @@ def test_scored_mask_checks_the_refs_dtypes():
     for key, value in (("n_dot_l", np.full((4, 4), "x")), ("in_cone", np.full((4, 4), 0.5)),
                        ("hit", np.ones((4, 4))), ("object_id", np.zeros((4, 4)))):
         with pytest.raises(InputError, match=f"ref\\['{key}'\\]: expected"):
-            rc.scored_mask({**good, key: value})
-    assert rc.scored_mask(good).shape == (4, 4)
+            scored_mask({**good, key: value})
+    assert scored_mask(good).shape == (4, 4)
 
 
 def test_shadow_metrics_wants_a_shadow_factor_in_0_1():
@@ -89,15 +90,15 @@ def test_shadow_metrics_wants_a_shadow_factor_in_0_1():
     mask = np.ones(truth.shape, bool)
     for rendered in (truth * 255, np.full(truth.shape, 5.0), truth - 0.5):
         with pytest.raises(InputError, match=r"rendered: expected values in \[0, 1\]"):
-            rc.shadow_metrics(rendered, truth, mask)
+            shadow_metrics(rendered, truth, mask)
     # float32 rounding just past 1 (a cascade blend) is still a shadow factor
-    m = rc.shadow_metrics(np.where(truth == 1, np.float32(1 + 1e-7), 0), truth, mask)
+    m = shadow_metrics(np.where(truth == 1, np.float32(1 + 1e-7), 0), truth, mask)
     assert m["misclassified"] == 0
     # unscored pixels are not judged
     outside = truth * 1.0
     outside[0, 0] = 255
     mask[0, 0] = False
-    assert rc.shadow_metrics(outside, truth, mask)["scored"] == 11
+    assert shadow_metrics(outside, truth, mask)["scored"] == 11
 
 
 def test_penumbra_error_rejects_a_nan_or_out_of_range_truth():
@@ -108,8 +109,8 @@ def test_penumbra_error_rejects_a_nan_or_out_of_range_truth():
         s = soft.copy()
         s[3, 3] = bad
         with pytest.raises(InputError, match="soft_truth"):
-            rc.penumbra_error(rendered, s, mask)
-    assert rc.penumbra_error(rendered, soft, mask) == pytest.approx(0.1)
+            penumbra_error(rendered, s, mask)
+    assert penumbra_error(rendered, soft, mask) == pytest.approx(0.1)
 
 
 def test_rays_beyond_float32_are_rejected_not_missed():
@@ -278,7 +279,7 @@ def _report():
     hard = {"visibility": (cols >= 10).astype(np.float32), "hit": np.ones((h, w), bool),
             "object_id": np.zeros((h, w), np.int32), "in_cone": np.ones((h, w), bool),
             "n_dot_l": np.ones((h, w))}
-    mask = rc.scored_mask(hard)
+    mask = scored_mask(hard)
     row = q.QualityRow("synthetic", 0, "SpotLight", "pcf", 512, None, w, h, "point",
                        **{k: v for k, v in q.score(soft, hard, soft, mask, False).items()
                           if k != "truth"}, gpu_ms=1.0)
@@ -360,7 +361,5 @@ def test_table_csv_and_plot_check_rows_and_paths(tmp_path):
 
 @pytest.mark.parametrize("shape", [(0, 5), (5, 0), (0, 0)])
 def test_dilate_of_an_empty_mask_is_empty(shape):
-    from sjena.reference.raycast import dilate
-
     out = dilate(np.zeros(shape, bool), 2)
     assert out.shape == shape and out.dtype == np.bool_

@@ -9,6 +9,7 @@ import pytest
 from sjena import CascadeSettings, InputError, ShadowFilter, ShadowSettings
 from sjena.geometry.primitives import cube, plane, uv_sphere
 from sjena.reference import raycast as rc
+from sjena.reference.metrics import penumbra_error, scored_mask, shadow_metrics, silhouette_mask
 from sjena.render.cascades import cascade_views, split_distances
 from sjena.scene import transforms as tf
 from sjena.scene.model import (
@@ -49,7 +50,7 @@ def spot_reference():
     scene = _scene(_spot())
     ref = rc.visibility(scene, W, H)
     soft = rc.soft_visibility(scene, W, H, radius=scene.lights[0].radius_m, samples=64)
-    return ref, soft, rc.scored_mask(ref)
+    return ref, soft, scored_mask(ref)
 
 
 @pytest.mark.parametrize("filter", list(ShadowFilter))
@@ -61,7 +62,7 @@ def test_each_filter_matches_the_reference(renderer, spot_reference, filter):
     lit, shadowed = mask & (truth == 1), mask & (truth == 0)
     acne = (vis[lit] < 0.9).mean()
     leak = (vis[shadowed] > 0.5).mean()
-    outline = rc.shadow_metrics(vis, ref["visibility"], mask)["outline_error"]
+    outline = shadow_metrics(vis, ref["visibility"], mask)["outline_error"]
     assert shadowed.sum() > 2000
     assert acne < 0.006, acne
     assert leak < 0.02, leak
@@ -73,7 +74,7 @@ def test_pcss_penumbra_beats_fixed_radius_filters(renderer, spot_reference):
     errors = {}
     for f in (ShadowFilter.PCF, ShadowFilter.POISSON, ShadowFilter.PCSS):
         vis = renderer.render(_scene(_spot(filter=f, map_size=1024)), (W, H), aov="visibility")
-        errors[f] = rc.penumbra_error(vis, soft, mask)
+        errors[f] = penumbra_error(vis, soft, mask)
     assert errors[ShadowFilter.PCSS] < 0.06, errors
     assert errors[ShadowFilter.PCSS] < min(errors[ShadowFilter.PCF],
                                            errors[ShadowFilter.POISSON]), errors
@@ -108,14 +109,14 @@ def test_no_peter_panning_at_contact(renderer):
 def test_directional_cascades_against_the_reference(renderer):
     scene = _scene(DirectionalLight(direction=(0.8, -1.0, -0.5)))
     ref = rc.visibility(scene, W, H)
-    mask = rc.scored_mask(ref)
+    mask = scored_mask(ref)
     metrics = {}
     for count in (1, 4):
         scene.lights[0] = DirectionalLight(
             direction=(0.8, -1.0, -0.5), shadow=ShadowSettings(filter="hard", map_size=1024),
             cascades=CascadeSettings(count=count, max_distance_m=40.0))
         vis = renderer.render(scene, (W, H), aov="visibility")
-        metrics[count] = rc.shadow_metrics(vis, ref["visibility"], mask)
+        metrics[count] = shadow_metrics(vis, ref["visibility"], mask)
     m = metrics[4]
     assert m["leak"] < 0.02 and m["acne"] < 0.003 and m["outline_error"] < 0.25, m
     # One map over 40 m is coarse where the camera is close; cascades put texels there.
@@ -177,9 +178,9 @@ def test_point_light_uses_all_six_faces(renderer):
     scene = Scene(room + props, [light], Camera(eye=(4.2, 4.2, 4.2), target=(0, 2.0, 0),
                                                 fov_y_deg=100, near=0.05, far=30))
     ref = rc.visibility(scene, 320, 240)
-    mask = rc.scored_mask(ref)
+    mask = scored_mask(ref)
     vis = renderer.render(scene, (320, 240), aov="visibility")
-    m = rc.shadow_metrics(vis, ref["visibility"], mask)
+    m = shadow_metrics(vis, ref["visibility"], mask)
     assert m["shadowed"] > 3000
     assert m["acne"] < 0.005 and m["leak"] < 0.03 and m["outline_error"] < 0.5, m
     # Shadows fall on at least four different walls, so several faces carried one.
@@ -195,10 +196,10 @@ def test_four_shadowed_lights_in_one_frame(renderer):
     scene = Scene(_objects(), lights, Camera(eye=(5, 6, 6), target=(0, 0.3, 0), fov_y_deg=50))
     for k in range(4):
         ref = rc.visibility(scene, 320, 240, light_index=k)
-        mask = rc.scored_mask(ref)
+        mask = scored_mask(ref)
         vis = renderer.render(scene, (320, 240), aov="visibility", aov_light=k)
         assert renderer.last_stats.shadow_maps == 4
-        m = rc.shadow_metrics(vis, ref["visibility"], mask)
+        m = shadow_metrics(vis, ref["visibility"], mask)
         assert m["acne"] < 0.01 and m["leak"] < 0.05, (k, m)
     img = renderer.render(scene, (320, 240))
     assert img.std() > 10
@@ -231,7 +232,7 @@ def test_shadow_depth_aov_is_the_stored_depth(renderer):
     p = ref["position_ws"].reshape(H, W, 3)
     d = -(p @ view.view_from_world[2, :3] + view.view_from_world[2, 3])
     own = np.minimum((d - view.near) / (view.far - view.near), 1.0)  # beyond far: 1
-    hit = ref["hit"] & ~rc.silhouette_mask(ref["object_id"])
+    hit = ref["hit"] & ~silhouette_mask(ref["object_id"])
     lit, shadowed = hit & (vis == 1.0), hit & (vis == 0.0)
     assert (stored[lit] > own[lit] - 2e-3).mean() > 0.99
     caster_lit = lit & (ref["object_id"] > 0)  # the box, slab and sphere: in the map

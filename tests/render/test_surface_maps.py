@@ -344,6 +344,7 @@ def test_vertex_normals_take_the_inverse_transpose_under_skew_scale_and_mirror(r
     matrix from the model matrix on the GPU)."""
     from sjena.geometry.primitives import uv_sphere
     from sjena.reference import raycast as rc
+    from sjena.reference.metrics import scored_mask
     from sjena.scene.model import Camera, Node, Scene, SpotLight
 
     model = (tf.rotation((0.3, 1, 0.2), 35.0) @ tf.scaling((1.6 * mirror, 0.9, 0.5))
@@ -354,7 +355,7 @@ def test_vertex_normals_take_the_inverse_transpose_under_skew_scale_and_mirror(r
     w, h = 96, 80
     n_gl = renderer.render(scene, (w, h), aov="normal")
     ref = rc.visibility(scene, w, h, 0)
-    inside = rc.scored_mask(ref, n_dot_l_min=-2.0)  # hit, away from the silhouette
+    inside = scored_mask(ref, n_dot_l_min=-2.0)  # hit, away from the silhouette
     assert inside.sum() > 1500
     # Up to a degree apart: the GPU interpolates the transformed normals before normalising,
     # the reference after (a wrong matrix is tens of degrees off, a wrong sign 180).

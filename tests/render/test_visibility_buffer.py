@@ -11,6 +11,7 @@ import pytest
 from sjena import Camera, Material, Node, Pipeline, Renderer, RenderSettings
 from sjena.errors import GPUError, InputError
 from sjena.reference import raycast as rc
+from sjena.reference.metrics import scored_mask, shadow_metrics, silhouette_mask
 from sjena.render import visibility_buffer as vb
 from sjena.render.renderer import _INSTANCE_FORMAT, _MATERIAL_FORMAT
 from sjena.scene import transforms as tf
@@ -34,7 +35,7 @@ def _check_depth(renderer, scene, w, h, coverage=0.999):
     depth = renderer.render(scene, (w, h), aov="depth", pipeline="compute")
     hit = ref["hit"]
     assert ((depth > 0) == hit).mean() > coverage
-    both = hit & (depth > 0) & ~rc.silhouette_mask(ref["object_id"])
+    both = hit & (depth > 0) & ~silhouette_mask(ref["object_id"])
     assert both.sum() > 0.2 * w * h
     want = _view_depth(scene, ref, w, h)
     err = np.abs(depth[both] - want[both])
@@ -65,7 +66,7 @@ def test_mirrored_instances_face_the_right_way(renderer):
     ref = rc.visibility(scene, 320, 240)
     n = renderer.render(scene, (320, 240), aov="normal", normal_mapping=False,
                         pipeline="compute")
-    both = ref["hit"] & ~rc.silhouette_mask(ref["object_id"])
+    both = ref["hit"] & ~silhouette_mask(ref["object_id"])
     cos = np.einsum("ij,ij->i", n[both], ref["normal_ws"][both])
     assert np.percentile(cos, 0.1) > 0.9999  # analytic interpolation, exact normals
 
@@ -73,7 +74,7 @@ def test_mirrored_instances_face_the_right_way(renderer):
 @pytest.fixture(scope="module")
 def shadows_reference():
     ref = rc.visibility(shadows(), W, H)
-    return ref, rc.scored_mask(ref, n_dot_l_min=0.1)
+    return ref, scored_mask(ref, n_dot_l_min=0.1)
 
 
 @pytest.mark.parametrize("filter, limits", [
@@ -89,7 +90,7 @@ def test_shadow_targets_hold_in_the_compute_pipeline(renderer, shadows_reference
     for light in scene.lights:
         light.shadow = dataclasses.replace(light.shadow, filter=filter, map_size=2048)
     vis = renderer.render(scene, (W, H), aov="visibility", pipeline="compute")
-    m = rc.shadow_metrics(vis, ref["visibility"], mask)
+    m = shadow_metrics(vis, ref["visibility"], mask)
     assert m["boundary_pixels"] > 3000
     for key, limit in limits.items():
         assert m[key] < limit, m

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from sjena.reference import raycast as rc
+from sjena.reference.metrics import dilate, scored_mask
 from sjena.scene.model import DirectionalLight, PointLight, SpotLight
 from sjena.scenes.builtin import BUILTIN, load
 from sjena.scenes.light_scenes import ROOM
@@ -91,7 +92,7 @@ def test_sun_reference_matches_a_slab_test(sun):
     w, h = 160, 90
     ref = rc.visibility(sun, w, h)
     assert ref["in_cone"].all()
-    mask = rc.scored_mask(ref)
+    mask = scored_mask(ref)
     ground = mask & (ref["object_id"] == 0)
     vis = ref["visibility"]
     assert ground.sum() > 3000
@@ -112,12 +113,12 @@ def test_sun_soft_reference_blurs_edges_only(sun):
     w, h = 160, 90
     ref = rc.visibility(sun, w, h)
     soft = rc.soft_visibility(sun, w, h, samples=16)
-    m = rc.scored_mask(ref)
+    m = scored_mask(ref)
     pen = m & (soft > 0) & (soft < 1)
     assert pen.sum() > 5
     # penumbra pixels lie next to a hard edge (the sun is 0.27 degrees: narrow penumbrae)
-    edge = rc.dilate(rc.dilate(ref["visibility"] > 0.5, 1) & rc.dilate(ref["visibility"] < 0.5,
-                                                                     1), 2)
+    edge = dilate(dilate(ref["visibility"] > 0.5, 1) & dilate(ref["visibility"] < 0.5,
+                                                                  1), 2)
     assert edge[pen].mean() > 0.9
     assert (soft[m & ~edge] == ref["visibility"][m & ~edge]).mean() > 0.999
 
@@ -156,7 +157,7 @@ def test_lamp_reference_shadows_everywhere(lamp):
     ref = rc.visibility(lamp, w, h)
     assert ref["hit"].all()  # a closed room: no background
     assert ref["in_cone"].all()
-    m = rc.scored_mask(ref)
+    m = scored_mask(ref)
     names = [it.node.name for it in lamp.draw_items()]
     vis = ref["visibility"]
     shadowed_on = {}
