@@ -1,6 +1,6 @@
 """Hand-built scenes with exactly known geometry for the ray-cast reference's tests (and the
 render tests that compare against it): quads, a unit box, the box on a ground quad under a
-spot light."""
+spot light, occluders hung above the ground; and a synthetic reference dict for the metrics."""
 
 from __future__ import annotations
 
@@ -58,3 +58,25 @@ def box_scene(box_casts=True, camera=None) -> Scene:
     s.lights.append(SpotLight(position=(0, 6, 0), direction=(0, -1, 0), inner_cone_deg=20,
                               outer_cone_deg=30))
     return s
+
+
+def side_camera():
+    # low camera: sees the ground under occluders hung at y = 3 from below the occluder plane
+    return Camera(eye=(0.0, 1.0, 5.0), target=(0.0, 0.0, 0.0), fov_y_deg=60)
+
+
+def occluder_scene(u_half, v_half, centre, radius_light=True) -> Scene:
+    s = Scene(camera=side_camera())
+    s.add(Node(ground(), name="ground"))
+    if u_half:
+        # a one-sided quad facing down at y = 3; u = x, v = z: cross(x, z) = -y
+        s.add(Node(quad_mesh(centre, (1, 0, 0), (0, 0, 1), u_half, v_half, "occ")))
+    s.lights.append(SpotLight(position=(0, 6, 0), direction=(0, -1, 0), outer_cone_deg=80))
+    return s
+
+
+def synthetic_ref(ids, n_dot_l=None, in_cone=None):
+    ids = np.asarray(ids, np.int32)
+    return {"hit": ids >= 0, "object_id": ids,
+            "n_dot_l": np.ones(ids.shape) if n_dot_l is None else n_dot_l,
+            "in_cone": np.ones(ids.shape, bool) if in_cone is None else in_cone}

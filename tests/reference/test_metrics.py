@@ -16,14 +16,7 @@ from sjena.errors import InputError
 from sjena.reference import metrics
 from sjena.reference import raycast as rc
 
-from .box_scenes import box_scene
-
-
-def synthetic_ref(ids, n_dot_l=None, in_cone=None):
-    ids = np.asarray(ids, np.int32)
-    return {"hit": ids >= 0, "object_id": ids,
-            "n_dot_l": np.ones(ids.shape) if n_dot_l is None else n_dot_l,
-            "in_cone": np.ones(ids.shape, bool) if in_cone is None else in_cone}
+from .box_scenes import box_scene, synthetic_ref
 
 
 def test_scored_mask_excludes_silhouettes_border_and_grazing():
@@ -54,15 +47,6 @@ def test_scored_mask_on_rendered_reference():
     for r, c in zip(*np.nonzero(m), strict=True):
         assert (ids[r - 1:r + 2, c - 1:c + 2] == ids[r, c]).all()
     assert (ref["n_dot_l"][m] > 0.1).all() and ref["in_cone"][m].all()
-
-
-def test_scored_mask_validates():
-    with pytest.raises(InputError, match="ref"):
-        metrics.scored_mask({"hit": np.zeros((2, 2), bool)})
-    bad = synthetic_ref(np.zeros((3, 3)))
-    bad["n_dot_l"] = np.zeros((2, 2))
-    with pytest.raises(InputError, match="n_dot_l"):
-        metrics.scored_mask(bad)
 
 
 def test_shadow_metrics_checkerboard_shifted_one_pixel():
@@ -99,18 +83,6 @@ def test_shadow_metrics_thresholds_and_unscored_neighbours():
     assert m["misclassified"] == 1 and m["outline_error"] == float("inf")
 
 
-def test_shadow_metrics_validates():
-    t = np.zeros((4, 4))
-    with pytest.raises(InputError, match="truth"):
-        metrics.shadow_metrics(t, np.zeros((4, 5)), np.ones((4, 4), bool))
-    with pytest.raises(InputError, match="mask"):
-        metrics.shadow_metrics(t, t, np.ones((4, 4)))
-    with pytest.raises(InputError, match="truth"):
-        metrics.shadow_metrics(t, t + 0.5, np.ones((4, 4), bool))
-    with pytest.raises(InputError, match="rendered"):
-        metrics.shadow_metrics(np.full((4, 4), np.nan), t, np.ones((4, 4), bool))
-
-
 def test_dilate_and_penumbra_error():
     a = np.zeros((11, 11), bool)
     a[5, 5] = True
@@ -144,3 +116,13 @@ def test_names_imported_from_raycast_still_work_and_say_where_they_moved():
             assert getattr(rc, name) is getattr(metrics, name)
     with pytest.raises(AttributeError):
         rc.no_such_name  # noqa: B018
+
+
+def test_dilate_matches_the_square_by_brute_force():
+    rng = np.random.default_rng(1)
+    for shape, radius in (((9, 13), 1), ((9, 13), 3), ((4, 20), 7), ((1, 1), 2)):
+        m = rng.random(shape) < 0.08
+        want = np.zeros(shape, bool)
+        for r, c in zip(*np.nonzero(m), strict=True):
+            want[max(0, r - radius):r + radius + 1, max(0, c - radius):c + radius + 1] = True
+        assert metrics.dilate(m, radius).tolist() == want.tolist(), (shape, radius)

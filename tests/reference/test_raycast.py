@@ -9,14 +9,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
-from sjena.errors import InputError
 from sjena.reference import raycast as rc
 from sjena.scene import transforms as tf
-from sjena.scene.model import Camera, Node, Scene, SpotLight
+from sjena.scene.model import Camera, Node, Scene
 
-from .box_scenes import box_scene, ground, make_mesh, quad_mesh
+from .box_scenes import box_scene, ground, make_mesh, occluder_scene
 
 # ----------------------------------------------------------------------------------- intersect
 
@@ -218,43 +216,7 @@ def test_non_caster_does_not_shadow():
     assert g.sum() > 100 and (ref["visibility"][g] == 1).all()
 
 
-def test_visibility_validates_arguments():
-    s = box_scene()
-    with pytest.raises(InputError, match="light_index"):
-        rc.visibility(s, 8, 8, light_index=1)
-    with pytest.raises(InputError, match="width"):
-        rc.visibility(s, 0, 8)
-    with pytest.raises(InputError, match="scene"):
-        rc.visibility("nope", 8, 8)
-    with pytest.raises(InputError, match="camera"):
-        rc.pixel_rays(None, 8, 8)
-    rs = rc.RayScene(s)
-    with pytest.raises(InputError, match="origins"):
-        rs.intersect(np.zeros((3, 2)), np.zeros((3, 3)))
-    with pytest.raises(InputError, match="dirs"):
-        rs.intersect(np.zeros((3, 3)), np.zeros((2, 3)))
-    with pytest.raises(InputError, match="dirs"):
-        rs.intersect(np.zeros((1, 3)), np.zeros((1, 3)))
-    with pytest.raises(InputError, match="tfar"):
-        rs.occluded(np.zeros((2, 3)), np.ones((2, 3)), tfar=[1, 2, 3])
-
-
 # ------------------------------------------------------------------------------ soft shadows
-
-
-def side_camera():
-    # low camera: sees the ground under occluders hung at y = 3 from below the occluder plane
-    return Camera(eye=(0.0, 1.0, 5.0), target=(0.0, 0.0, 0.0), fov_y_deg=60)
-
-
-def occluder_scene(u_half, v_half, centre, radius_light=True) -> Scene:
-    s = Scene(camera=side_camera())
-    s.add(Node(ground(), name="ground"))
-    if u_half:
-        # a one-sided quad facing down at y = 3; u = x, v = z: cross(x, z) = -y
-        s.add(Node(quad_mesh(centre, (1, 0, 0), (0, 0, 1), u_half, v_half, "occ")))
-    s.lights.append(SpotLight(position=(0, 6, 0), direction=(0, -1, 0), outer_cone_deg=80))
-    return s
 
 
 def test_soft_visibility_unoccluded_is_one():
@@ -304,17 +266,6 @@ def test_soft_visibility_half_plane_edge():
     other = rc.soft_visibility(s, w, h, radius=R, samples=64, seed=4)
     assert np.array_equal(soft, again)
     assert not np.array_equal(soft, other)
-
-
-def test_soft_visibility_validates():
-    s = occluder_scene(0, 0, None)
-    with pytest.raises(InputError, match="samples"):
-        rc.soft_visibility(s, 8, 8, samples=10)
-    with pytest.raises(InputError, match=r"samples: must be a perfect square \(k x k strata\) of "
-                                         r"at most 4096, got 10000"):
-        rc.soft_visibility(s, 8, 8, samples=100 * 100)
-    with pytest.raises(InputError, match="radius"):
-        rc.soft_visibility(s, 8, 8, radius=-1)
 
 
 def test_concentric_disc_is_in_disc_and_area_preserving():

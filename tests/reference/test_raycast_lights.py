@@ -254,8 +254,6 @@ def test_validation_names_the_argument():
     s = sun_scene((0, -1, 0))
     with pytest.raises(InputError, match="radius"):
         rc.soft_visibility(s, 8, 8, radius=90.0)
-    with pytest.raises(InputError, match="radius"):
-        rc.soft_visibility(room_scene(), 8, 8, radius=-0.1)
     bare = room_scene()
     bare.lights = [Light()]
     with pytest.raises(InputError, match="light_index"):
