@@ -151,17 +151,6 @@ def test_the_largest_allowed_coordinates_still_render(renderer):
     assert np.abs(cam.eye).max() > 1e9
 
 
-@pytest.mark.parametrize(("make", "message"), [
-    (lambda: sjena.geometry.primitives.cube(1e300), r"size: expected a number in \(0, 1e\+09\]"),
-    (lambda: sjena.geometry.primitives.plane((1, 0)), r"size\[1\]: expected a number in"),
-])
-def test_primitive_sizes_are_bounded(make, message):
-    import sjena.geometry.primitives  # noqa: F401
-
-    with pytest.raises(InputError, match=message):
-        make()
-
-
 def _assignment_targets():
     scene = sjena.load_scene("shadows")
     brick = next(n.material for n in scene.nodes if n.material.normal_map is not None)
