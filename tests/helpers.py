@@ -1,5 +1,6 @@
 """Helpers shared by test modules of several folders: running the CLI, checking that a command
-failed cleanly, and the small numpy references (sRGB encoding, angles between vectors).
+or a call failed cleanly, and the small numpy references (sRGB encoding, angles between
+vectors).
 
 Helpers of one folder's tests live beside them (``render/small_scenes.py``,
 ``assets/gltf_files.py``, ``batch/support.py``, ...); fixtures are in ``conftest.py``.
@@ -8,10 +9,12 @@ Helpers of one folder's tests live beside them (``render/small_scenes.py``,
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 
 def sjena(*args, env: dict | None = None, cwd=None, timeout: float = 300
@@ -53,6 +56,15 @@ def fails_cleanly_in_process(capsys, args, *needles: str) -> str:
     code = main([str(a) for a in args])
     out = capsys.readouterr()
     return _one_error_line(code, out.out, out.err, needles)
+
+
+def raises_input_error(message: str, make) -> None:
+    """``make()`` raises sjena's InputError, whose message starts with ``message`` (literal
+    text, not a pattern)."""
+    from sjena.errors import InputError
+
+    with pytest.raises(InputError, match="^" + re.escape(message)):
+        make()
 
 
 def srgb(c):

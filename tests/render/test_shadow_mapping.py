@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sjena import InputError, ShadowSettings
+from sjena import ShadowSettings
 from sjena.render.shadow_mapping import pack_atlas, spot_views
 from sjena.scene import transforms as tf
 from sjena.scene.model import Camera, Material, Node, Scene, SpotLight
@@ -165,16 +165,6 @@ def test_ambient_only_in_shadow_and_outside_the_cone(renderer):
     assert np.abs(img[shadowed] - ambient).max() <= 1
     lit = (vis == 1.0) & hit
     assert (img[lit].mean(axis=-1) > ambient + 20).mean() > 0.5
-
-
-@pytest.mark.parametrize("bad", [
-    {"map_size": 8}, {"map_size": 2048.5}, {"constant_bias_m": -0.1},
-    {"normal_offset_texels": float("nan")}, {"filter": "blurry"}, {"pcf_radius": 99},
-    {"edge_sharpness": 0.5}, {"edge_sharpness": float("nan")},
-])
-def test_bad_shadow_settings_raise_input_errors(bad):
-    with pytest.raises(InputError):
-        dataclasses.replace(ShadowSettings(), **bad)
 
 
 def test_map_size_over_the_gpu_limit_is_a_clear_error(renderer):

@@ -1,6 +1,9 @@
-"""Bad input to the renderer's entry points: one InputError naming the field, never a
-traceback from deep inside the renderer, and nothing rendered with a wrong guess."""
+"""Bad input to the scene vocabulary (sjena.scene.model: Scene, Node, Mesh, Texture, Material,
+the lights, Camera), at construction, on assignment and at the next frame: one InputError naming
+the object and the field, never a traceback from deep inside the renderer, and nothing rendered
+with a wrong guess."""
 
+import math
 import re
 
 import numpy as np
@@ -8,10 +11,13 @@ import pytest
 
 import sjena
 from sjena import InputError, RenderSettings
-from sjena.scene.model import Node, Scene
+from sjena.scene.model import Camera, Node, Scene, SpotLight
 from sjena.scene.transforms import translation
 
+from ..helpers import raises_input_error
 from ..render.small_scenes import quad_mesh
+
+NAN, INF = float("nan"), float("inf")
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
@@ -285,3 +291,54 @@ def test_preorder_names_the_first_bad_child():
 def test_vectors_refuse_bool_arrays():
     with pytest.raises(InputError, match="camera.eye: expected 3 numbers"):
         sjena.Camera(eye=np.array([True, False, True]))
+
+
+@pytest.mark.parametrize(("aspect", "message"), [
+    (0, "aspect: expected a number > 0, got 0"),
+    (-1, "aspect: expected a number > 0, got -1"),
+    (NAN, "aspect: expected a number > 0, got nan"),
+    (INF, "aspect: expected a number > 0, got inf"),
+    ("a", "aspect: expected a number, got 'a'"),
+    (True, "aspect: expected a number, got True"),
+])
+def test_camera_projection_checks_the_aspect(aspect, message):
+    raises_input_error(message, lambda: Camera().clip_from_view(aspect))
+    raises_input_error(message, lambda: Camera().clip_from_world(aspect))
+
+
+def test_camera_projection_takes_numpy_aspects():
+    cam = Camera()
+    np.testing.assert_array_equal(cam.clip_from_view(np.float32(1.5)), cam.clip_from_view(1.5))
+
+
+@pytest.mark.parametrize(("position", "target", "message"), [
+    ((0, 3, 0), "abc", "target: expected 3 numbers, got 'abc'"),
+    ((0, 3, 0), (1, 2), "target: expected 3 numbers, got 2"),
+    ((0, 3, 0), 1.0, "target: expected 3 numbers, got 1"),  # one number is not a point
+    ((0, 3, 0), (0, NAN, 0), "target: contains NaN or infinity"),
+    ((0, 3), (0, 0, 0), "position: expected 3 numbers, got 2"),
+    (None, (0, 0, 0), "position: expected 3 numbers, got 1"),
+    ((0, 3, 0), (0, 3, 0), "target: must differ from position"),
+])
+def test_spot_light_aimed_checks_position_and_target(position, target, message):
+    raises_input_error(message, lambda: SpotLight.aimed(position, target))
+
+
+def test_spot_light_aimed_points_from_position_to_target():
+    spot = SpotLight.aimed(np.array([0.0, 3.0, 0.0]), (0, 0, 4), outer_cone_deg=30.0)
+    assert spot.position == (0.0, 3.0, 0.0) and spot.outer_cone_deg == 30.0
+    np.testing.assert_allclose(spot.direction, (0.0, -0.6, 0.8))
+
+
+def test_lights_at_the_coordinate_limit_still_render(renderer):
+    """A light may stand at MAX_VIEW_M (1e11 m); what it looks at lies a little beyond."""
+    for light in (sjena.PointLight(position=(1e11, 1.0, 0.0)),
+                  sjena.SpotLight(position=(0.0, 1e11, 0.0), direction=(0.0, 1.0, 0.0))):
+        scene = sjena.load_scene("shadows")
+        scene.lights = [light]
+        assert renderer.render(scene, (16, 12)).shape == (12, 16, 3)
+
+
+def test_a_spot_aimed_from_the_coordinate_limit():
+    spot = SpotLight.aimed((1e11, 1e11, 1e11), (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(spot.direction, -np.ones(3) / math.sqrt(3), rtol=1e-12)

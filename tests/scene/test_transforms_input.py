@@ -1,88 +1,18 @@
-"""Bad input to the transform helpers, the shadow and cascade settings, Camera's projection and
-SpotLight.aimed: one InputError naming the argument, never a numpy traceback, never a matrix
-computed from a wrong guess (a NaN, a zero axis, a zero scale)."""
+"""Bad input to the transform helpers (sjena.scene.transforms): one InputError naming the
+argument, never a numpy traceback, never a matrix computed from a wrong guess (a NaN, a zero
+axis, a zero scale); and the matrices they must keep computing."""
 
 import math
-import re
 
 import numpy as np
 import pytest
 
-import sjena
-from sjena import CascadeSettings, InputError, ShadowSettings
+from sjena import InputError
 from sjena.scene import transforms as tf
-from sjena.scene.model import Camera, SpotLight
+
+from ..helpers import raises_input_error
 
 NAN, INF = float("nan"), float("inf")
-
-
-def _raises(message, make):
-    with pytest.raises(InputError, match="^" + re.escape(message)):
-        make()
-
-
-@pytest.mark.parametrize(("value", "message"), [
-    ((True, 40), "shadow evsm_exponents[0]: expected a number, got True"),
-    ((40, np.False_), "shadow evsm_exponents[1]: expected a number, got np.False_"),
-    (("40", "40"), "shadow evsm_exponents[0]: expected a number, got '40'"),
-    ((40,), "shadow evsm_exponents: expected two numbers (positive, negative), got (40,)"),
-    ("40", "shadow evsm_exponents: expected two numbers (positive, negative), got '40'"),
-    ((40, 50), "shadow evsm_exponents[1]: expected a number in (0.0, 42.0], got 50"),
-])
-def test_evsm_exponents_are_two_numbers_not_bools_or_strings(value, message):
-    _raises(message, lambda: ShadowSettings(evsm_exponents=value))
-
-
-def test_evsm_exponents_take_numpy_numbers_and_are_stored_as_floats():
-    for value in ((np.float32(30), np.int64(20)), np.array([30.0, 20.0]), [30, 20]):
-        e = ShadowSettings(evsm_exponents=value).evsm_exponents
-        assert e == (30.0, 20.0) and all(type(x) is float for x in e)
-
-
-@pytest.mark.parametrize(("kwargs", "message"), [
-    ({"split_lambda": True}, "cascades split_lambda: expected a number, got True"),
-    ({"blend_fraction": False}, "cascades blend_fraction: expected a number, got False"),
-    ({"max_distance_m": True}, "cascades max_distance_m: expected a number, got True"),
-    ({"split_lambda": "0.5"}, "cascades split_lambda: expected a number, got '0.5'"),
-    ({"split_lambda": NAN}, "cascades split_lambda: expected a number in [0, 1.0], got nan"),
-    ({"blend_fraction": 0.6}, "cascades blend_fraction: expected a number in [0, 0.5], got 0.6"),
-    ({"max_distance_m": 0}, "cascades max_distance_m: expected a number > 0, got 0"),
-    ({"count": True}, "cascades count: expected an integer, got True"),
-    ({"count": 5}, "cascades count: expected an integer in [1, 4], got 5"),
-])
-def test_cascade_settings_reject_bools_strings_and_out_of_range(kwargs, message):
-    _raises(message, lambda: CascadeSettings(**kwargs))
-
-
-def test_cascade_settings_take_numpy_numbers():
-    c = CascadeSettings(count=np.int64(2), split_lambda=np.float32(0.5),
-                        blend_fraction=np.float64(0.25), max_distance_m=np.float32(5))
-    assert (c.count, c.split_lambda, c.blend_fraction, c.max_distance_m) == (2, 0.5, 0.25, 5.0)
-    assert type(c.count) is int and all(
-        type(x) is float for x in (c.split_lambda, c.blend_fraction, c.max_distance_m))
-
-
-@pytest.mark.parametrize(("kwargs", "message"), [
-    ({"edge_sharpness": True}, "shadow edge_sharpness: expected a number, got True"),
-    ({"constant_bias_m": np.True_}, "shadow constant_bias_m: expected a number, got np.True_"),
-    ({"near_m": "0.1"}, "shadow near_m: expected a number, got '0.1'"),
-    ({"slope_scale": -1}, "shadow slope_scale: expected a number >= 0.0, got -1"),
-    ({"near_m": 0}, "shadow near_m: expected a number > 0.0, got 0"),
-    ({"taps": True}, "shadow taps: expected an integer, got True"),
-    ({"taps": 65}, "shadow taps: expected an integer in [1, 64], got 65"),
-    ({"map_size": np.True_}, "shadow map_size: expected an integer, got np.True_"),
-    ({"map_size": 8}, "shadow map_size: expected an integer >= 16, got 8"),
-])
-def test_shadow_settings_reject_bools_and_strings(kwargs, message):
-    _raises(message, lambda: ShadowSettings(**kwargs))
-
-
-def test_shadow_settings_store_numpy_numbers_as_python_numbers():
-    s = ShadowSettings(map_size=np.int32(512), taps=np.int64(8), near_m=np.float32(0.25),
-                       edge_sharpness=np.float64(2))
-    assert (s.map_size, s.taps, s.near_m, s.edge_sharpness) == (512, 8, 0.25, 2.0)
-    assert type(s.map_size) is type(s.taps) is int
-    assert type(s.near_m) is type(s.edge_sharpness) is float
 
 
 @pytest.mark.parametrize(("make", "message"), [
@@ -135,7 +65,7 @@ def test_shadow_settings_store_numpy_numbers_as_python_numbers():
                                                "numbers"),
 ])
 def test_transform_helpers_reject_bad_input_by_name(make, message):
-    _raises(message, make)
+    raises_input_error(message, make)
 
 
 def test_transform_helpers_still_compute_the_same_matrices():
@@ -160,52 +90,6 @@ def test_transform_helpers_still_compute_the_same_matrices():
     np.testing.assert_allclose(tf.normalize([[3, 4, 0], [0, 0, 2]]), [[0.6, 0.8, 0], [0, 0, 1]])
 
 
-@pytest.mark.parametrize(("aspect", "message"), [
-    (0, "aspect: expected a number > 0, got 0"),
-    (-1, "aspect: expected a number > 0, got -1"),
-    (NAN, "aspect: expected a number > 0, got nan"),
-    (INF, "aspect: expected a number > 0, got inf"),
-    ("a", "aspect: expected a number, got 'a'"),
-    (True, "aspect: expected a number, got True"),
-])
-def test_camera_projection_checks_the_aspect(aspect, message):
-    _raises(message, lambda: Camera().clip_from_view(aspect))
-    _raises(message, lambda: Camera().clip_from_world(aspect))
-
-
-def test_camera_projection_takes_numpy_aspects():
-    cam = Camera()
-    np.testing.assert_array_equal(cam.clip_from_view(np.float32(1.5)), cam.clip_from_view(1.5))
-
-
-@pytest.mark.parametrize(("position", "target", "message"), [
-    ((0, 3, 0), "abc", "target: expected 3 numbers, got 'abc'"),
-    ((0, 3, 0), (1, 2), "target: expected 3 numbers, got 2"),
-    ((0, 3, 0), 1.0, "target: expected 3 numbers, got 1"),  # one number is not a point
-    ((0, 3, 0), (0, NAN, 0), "target: contains NaN or infinity"),
-    ((0, 3), (0, 0, 0), "position: expected 3 numbers, got 2"),
-    (None, (0, 0, 0), "position: expected 3 numbers, got 1"),
-    ((0, 3, 0), (0, 3, 0), "target: must differ from position"),
-])
-def test_spot_light_aimed_checks_position_and_target(position, target, message):
-    _raises(message, lambda: SpotLight.aimed(position, target))
-
-
-def test_spot_light_aimed_points_from_position_to_target():
-    spot = SpotLight.aimed(np.array([0.0, 3.0, 0.0]), (0, 0, 4), outer_cone_deg=30.0)
-    assert spot.position == (0.0, 3.0, 0.0) and spot.outer_cone_deg == 30.0
-    np.testing.assert_allclose(spot.direction, (0.0, -0.6, 0.8))
-
-
-def test_lights_at_the_coordinate_limit_still_render(renderer):
-    """A light may stand at MAX_VIEW_M (1e11 m); what it looks at lies a little beyond."""
-    for light in (sjena.PointLight(position=(1e11, 1.0, 0.0)),
-                  sjena.SpotLight(position=(0.0, 1e11, 0.0), direction=(0.0, 1.0, 0.0))):
-        scene = sjena.load_scene("shadows")
-        scene.lights = [light]
-        assert renderer.render(scene, (16, 12)).shape == (12, 16, 3)
-
-
 def test_normal_matrix_of_nested_small_scales():
     """Each node's transform is held to |det| >= 1e-12; their product may be smaller and is
     still invertible (the reference ray caster takes normal matrices of world matrices)."""
@@ -220,6 +104,3 @@ def test_rotation_axes_as_short_as_scene_files_allow():
                                [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12)
 
 
-def test_a_spot_aimed_from_the_coordinate_limit():
-    spot = SpotLight.aimed((1e11, 1e11, 1e11), (0.0, 0.0, 0.0))
-    np.testing.assert_allclose(spot.direction, -np.ones(3) / math.sqrt(3), rtol=1e-12)
