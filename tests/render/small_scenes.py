@@ -16,6 +16,13 @@ def quad_mesh(half: float = 1.0) -> Mesh:
     return Mesh(p, n, uv, np.array([[0, 1, 2], [0, 2, 3]]), tangents=t, name="quad")
 
 
+def lab_scene() -> Scene:
+    """The bad-input tests' scene: the quad of :func:`quad_mesh` (node "quad") under a spot
+    light, named "lab", the names error messages are checked for."""
+    return Scene([Node(quad_mesh(1.0), name="quad")], [SpotLight(position=(0, 3, 0),
+                 direction=(0, -1, 0))], name="lab")
+
+
 def top_down_scene(material: Material, light: SpotLight, half: float = 1.0,
                    eye=(0.0, 3.0, 0.0001), fov=40.0) -> Scene:
     cam = Camera(eye=eye, target=(0, 0, 0), up=(0, 0, -1), fov_y_deg=fov, near=0.1, far=20)

@@ -11,6 +11,8 @@ from sjena.gpu import context
 from sjena.render import renderer as renderer_module
 from sjena.scenes.builtin import shadows
 
+from .small_scenes import lab_scene
+
 SIZE = (64, 48)
 
 
@@ -196,3 +198,32 @@ def test_too_many_shadow_views_keep_the_last_frame_views(renderer):
     with pytest.raises(InputError, match="need 36 shadow maps; at most 32"):
         renderer.render(scene, SIZE)
     assert renderer.last_views is views
+
+
+def test_render_many_names_the_camera_that_is_not_one(renderer):
+    scene = lab_scene()
+    own = scene.camera
+    cameras = [sjena.Camera(eye=(0, 4, 1)), "front"]
+    frames = renderer.render_many(scene, cameras, (8, 8))
+    with pytest.raises(InputError, match=r"cameras\[1\]: expected a sjena Camera, got str"):
+        list(frames)
+    assert scene.camera is own  # the scene's own camera is put back
+
+
+@pytest.mark.parametrize(("size", "message"), [
+    ((0, 10), "size: expected 1..16384 per side, got 0x10"),
+    ((-5, 5), "size: expected 1..16384 per side, got -5x5"),
+    ((100000, 8), "size: expected 1..16384 per side, got 100000x8"),
+    ((10.5, 10), r"size: expected \(width, height\) integers, got \(10.5, 10\)"),
+    ("640x480", r"size: expected \(width, height\) integers, got '640x480'"),
+    ((8,), r"size: expected \(width, height\) integers, got \(8,\)"),
+    (None, r"size: expected \(width, height\) integers, got None"),
+    ((True, 8), r"size: expected \(width, height\) integers, got \(True, 8\)"),
+])
+def test_image_sizes_are_checked(renderer, size, message):
+    with pytest.raises(InputError, match="^" + message):
+        renderer.render(lab_scene(), size)
+
+
+def test_numpy_integer_sizes_are_taken(renderer):
+    assert renderer.render(lab_scene(), (np.int64(8), np.int32(6))).shape == (6, 8, 3)

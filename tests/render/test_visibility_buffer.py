@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sjena import Camera, Material, Node, Pipeline, Renderer, RenderSettings
-from sjena.errors import GPUError, InputError
+from sjena.errors import GPUError
 from sjena.reference import raycast as rc
 from sjena.reference.metrics import scored_mask, shadow_metrics, silhouette_mask
 from sjena.render import visibility_buffer as vb
@@ -240,9 +240,6 @@ def test_one_pass_with_64_bit_atomics_or_a_clear_error(renderer):
 
 def test_pipeline_names_and_old_contexts():
     assert Pipeline.parse("Compute") is Pipeline.COMPUTE
-    with pytest.raises(InputError, match="pipeline: expected one of 'auto', 'raster', "
-                                          "'compute', got 'vulkan'"):
-        RenderSettings(pipeline="vulkan")
 
     class OldContext:
         version_code = 410

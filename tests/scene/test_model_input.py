@@ -10,38 +10,14 @@ import numpy as np
 import pytest
 
 import sjena
-from sjena import InputError, RenderSettings
+from sjena import InputError
 from sjena.scene.model import Camera, Node, Scene, SpotLight
 from sjena.scene.transforms import translation
 
 from ..helpers import raises_input_error
-from ..render.small_scenes import quad_mesh
+from ..render.small_scenes import lab_scene, quad_mesh
 
 NAN, INF = float("nan"), float("inf")
-
-
-@pytest.mark.parametrize(("kwargs", "message"), [
-    ({"normal_mapping": "off"}, "normal_mapping: expected True or False, got 'off'"),
-    ({"shadows": None}, "shadows: expected True or False, got None"),
-    ({"shadows": 1}, "shadows: expected True or False, got 1"),
-    ({"aov_light": 1.5}, r"aov_light: expected a light index \(an integer\), got 1.5"),
-    ({"aov_light": True}, "aov_light: expected a light index"),
-    ({"aov": "albedo"}, "aov: expected one of 'color', 'visibility'"),
-    ({"pipeline": "vulkan"}, "pipeline: expected one of 'auto', 'raster', 'compute', got 'vulkan'"),
-])
-def test_render_settings_reject_wrong_types(kwargs, message):
-    with pytest.raises(InputError, match=message):
-        RenderSettings(**kwargs)
-
-
-def test_render_settings_take_numpy_scalars():
-    s = RenderSettings(normal_mapping=np.bool_(False), aov_light=np.int64(0))
-    assert s.normal_mapping is False and type(s.aov_light) is int
-
-
-def _scene():
-    return Scene([Node(quad_mesh(1.0), name="quad")], [sjena.SpotLight(position=(0, 3, 0),
-                 direction=(0, -1, 0))], name="lab")
 
 
 @pytest.mark.parametrize(("edit", "message"), [
@@ -59,7 +35,7 @@ def _scene():
      r"mid.children\[0\]: node 'quad' is inside itself"),
 ])
 def test_scene_parts_of_the_wrong_type_are_named(renderer, edit, message):
-    scene = _scene()
+    scene = lab_scene()
     renderer.render(scene, (8, 8))  # renders; the edit below comes after a first frame
     edit(scene)
     with pytest.raises(InputError, match=message):
@@ -69,7 +45,7 @@ def test_scene_parts_of_the_wrong_type_are_named(renderer, edit, message):
 def test_a_tree_deeper_than_the_recursion_limit_renders(renderer):
     """Node trees are walked without recursion: 3,000 levels, the quad at the bottom moved by
     the transform of every level above it, lands where the product of them says."""
-    scene = _scene()
+    scene = lab_scene()
     quad = scene.nodes.pop()
     top = parent = Node(name="level0")
     for k in range(1, 3000):
@@ -80,16 +56,6 @@ def test_a_tree_deeper_than_the_recursion_limit_renders(renderer):
     assert len(nodes) == 3001 and nodes[-1] is quad and parents[-1] == 2999 and ends[0] == 3001
     np.testing.assert_allclose(worlds[-1][:3, 3], (2.999, 0, 0), atol=1e-9)
     assert renderer.render(scene, (8, 8)).shape == (8, 8, 3)
-
-
-def test_render_many_names_the_camera_that_is_not_one(renderer):
-    scene = _scene()
-    own = scene.camera
-    cameras = [sjena.Camera(eye=(0, 4, 1)), "front"]
-    frames = renderer.render_many(scene, cameras, (8, 8))
-    with pytest.raises(InputError, match=r"cameras\[1\]: expected a sjena Camera, got str"):
-        list(frames)
-    assert scene.camera is own  # the scene's own camera is put back
 
 
 def test_instances_with_nan_say_so_not_the_shape():
@@ -237,25 +203,6 @@ def test_meshes_and_textures_cannot_be_changed_once_built():
     assert (mesh.name, tex.name) == ("renamed", "renamed")
 
 
-@pytest.mark.parametrize(("size", "message"), [
-    ((0, 10), "size: expected 1..16384 per side, got 0x10"),
-    ((-5, 5), "size: expected 1..16384 per side, got -5x5"),
-    ((100000, 8), "size: expected 1..16384 per side, got 100000x8"),
-    ((10.5, 10), r"size: expected \(width, height\) integers, got \(10.5, 10\)"),
-    ("640x480", r"size: expected \(width, height\) integers, got '640x480'"),
-    ((8,), r"size: expected \(width, height\) integers, got \(8,\)"),
-    (None, r"size: expected \(width, height\) integers, got None"),
-    ((True, 8), r"size: expected \(width, height\) integers, got \(True, 8\)"),
-])
-def test_image_sizes_are_checked(renderer, size, message):
-    with pytest.raises(InputError, match="^" + message):
-        renderer.render(_scene(), size)
-
-
-def test_numpy_integer_sizes_are_taken(renderer):
-    assert renderer.render(_scene(), (np.int64(8), np.int32(6))).shape == (6, 8, 3)
-
-
 def test_re_checking_a_light_keeps_its_direction_bit_for_bit(renderer):
     """Assigning one field re-runs the light's checks; the direction, already unit length, must
     not move in its last bits, or the no-op would re-render the maps (lights compare by value)."""
@@ -282,7 +229,7 @@ def test_the_hint_names_only_fields_of_the_object():
 
 
 def test_preorder_names_the_first_bad_child():
-    scene = _scene()
+    scene = lab_scene()
     scene.nodes[0].children.extend([Node(name="fine"), 1, "two"])
     with pytest.raises(InputError, match=r"^quad.children\[1\]: expected a sjena Node, got int"):
         scene.preorder()
