@@ -1,5 +1,6 @@
 """Objects that differ only in colour are one instanced draw, and still shade with their own
-material: exact small renders against numpy Blinn-Phong. Also the bounded program cache."""
+material: exact small renders against numpy Blinn-Phong. Also the bounded program cache (its
+size's bad input: test_renderer_input.py)."""
 
 import numpy as np
 import pytest
@@ -109,14 +110,6 @@ def test_evicted_programs_are_rebuilt_and_render_the_same():
             assert len(r._forward_programs) == 1
     finally:
         r.release()
-
-
-@pytest.mark.parametrize("bad", [0, -3, 2.5, True, "8"])
-def test_bad_program_cache_size_is_a_clear_error(bad):
-    from sjena.errors import InputError
-
-    with pytest.raises(InputError, match="program_cache_size"):
-        Renderer(program_cache_size=bad)
 
 
 @pytest.mark.parametrize("reverse", [False, True])

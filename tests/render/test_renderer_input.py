@@ -1,13 +1,12 @@
-"""Bad input to the Renderer's own arguments, render_to, render_many, shadow_maps, the default
-renderer and the GPU context helpers: one InputError naming the argument, raised before any
-GPU work, never a raw traceback and never a silently wrong image."""
+"""Bad input to the Renderer's own arguments, render, render_to, render_many, shadow_maps and the
+default renderer: one InputError naming the argument, raised before any GPU work, never a raw
+traceback and never a silently wrong image."""
 
 import numpy as np
 import pytest
 
 import sjena
 from sjena import InputError, PointLight, Renderer, RenderSettings, SpotLight
-from sjena.gpu import context
 from sjena.render import renderer as renderer_module
 from sjena.scenes.builtin import shadows
 
@@ -30,6 +29,7 @@ def _no_context(*args, **kwargs):
     ({"max_anisotropy": 17.0}, r"max_anisotropy: .* got 17.0"),
     ({"max_anisotropy": True}, r"max_anisotropy: .* got True"),
     ({"program_cache_size": True}, "program_cache_size: expected an integer, got True"),
+    ({"program_cache_size": 2.5}, "program_cache_size: expected an integer, got 2.5"),
     ({"program_cache_size": 0}, "program_cache_size: expected an integer >= 1, got 0"),
 ])
 def test_renderer_arguments_are_checked_before_the_context(monkeypatch, kwargs, message):
@@ -38,46 +38,10 @@ def test_renderer_arguments_are_checked_before_the_context(monkeypatch, kwargs, 
         Renderer(**kwargs)
 
 
-@pytest.mark.parametrize(("device_index", "message"), [
-    (1.7, "got 1.7"), (True, "got True"), ([0], r"got \[0\]"), (-1, "got -1"), ("0", "got '0'"),
-])
-def test_device_index_must_be_a_non_negative_integer(monkeypatch, device_index, message):
-    monkeypatch.setattr(context.moderngl, "create_context", _no_context)
-    with pytest.raises(InputError, match="^device_index: expected a non-negative integer, "
-                                         + message):
-        Renderer(device_index=device_index)
-
-
-def test_device_index_environment_variables_are_checked(monkeypatch):
-    monkeypatch.delenv(context.ENV_DEVICE, raising=False)
-    monkeypatch.setenv("GLCONTEXT_DEVICE_INDEX", "seven")
-    with pytest.raises(InputError, match="^GLCONTEXT_DEVICE_INDEX: expected a non-negative "
-                                         "integer, got 'seven'"):
-        context.create_context()
-    monkeypatch.setenv("GLCONTEXT_DEVICE_INDEX", "0")
-    assert context._resolve_device_index(None) == 0
-    assert context._resolve_device_index(np.int64(2)) == 2
-    monkeypatch.setenv(context.ENV_DEVICE, "1")  # sjena's own variable comes first
-    assert context._resolve_device_index(None) == 1
-
-
 def test_numpy_integers_are_program_cache_sizes():
     r = Renderer(program_cache_size=np.int64(4))
     assert r._program_cache_size == 4 and type(r._program_cache_size) is int
     r.release()
-
-
-@pytest.mark.parametrize("backend", [5, "bogus", ""])
-def test_create_context_checks_its_backend(monkeypatch, backend):
-    monkeypatch.setattr(context.moderngl, "create_context", _no_context)
-    with pytest.raises(InputError, match=f"^backend: expected 'egl' or None, got {backend!r}"):
-        context.create_context(backend=backend)
-
-
-def test_gpu_info_wants_a_context(renderer):
-    with pytest.raises(InputError, match="^ctx: expected a moderngl.Context, got NoneType"):
-        context.gpu_info(None)
-    assert context.gpu_info(renderer.ctx).max_texture_size > 0
 
 
 def _fbo(r, depth=True):

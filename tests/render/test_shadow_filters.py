@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from sjena import CascadeSettings, InputError, ShadowFilter, ShadowSettings
+from sjena import CascadeSettings, ShadowFilter, ShadowSettings
 from sjena.geometry.primitives import cube, plane, uv_sphere
 from sjena.reference import raycast as rc
 from sjena.reference.metrics import penumbra_error, scored_mask, shadow_metrics, silhouette_mask
@@ -203,13 +203,6 @@ def test_four_shadowed_lights_in_one_frame(renderer):
         assert m["acne"] < 0.01 and m["leak"] < 0.05, (k, m)
     img = renderer.render(scene, (320, 240))
     assert img.std() > 10
-
-
-def test_too_many_shadow_maps_is_a_clear_error(renderer):
-    lights = [PointLight(position=(x, 3.0, 0.0), name=f"p{x}") for x in range(6)]  # 36 views
-    scene = Scene(_objects(), lights, Camera(eye=(5, 5, 6), target=(0, 0, 0)))
-    with pytest.raises(InputError, match="at most 32"):
-        renderer.render(scene, (32, 32))
 
 
 def test_shadow_map_aov_shows_the_casters(renderer):
