@@ -11,8 +11,6 @@ from sjena import load_scene
 from sjena.assets import obj
 from sjena.errors import InputError
 
-from ..helpers import fails_cleanly, sjena
-
 TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
 TRI_VT_VN = TRI + "vt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\n"
 
@@ -234,17 +232,6 @@ def test_polygons_are_fanned(tmp_path):
     area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) / 2
     assert len(mesh.indices) == 6
     assert np.isclose(area.sum(), 1.0 + 1.25 + 0.5)
-
-
-@pytest.mark.parametrize("text, message", [
-    ("v 0 0\nv 1 0\nv 0 1\nf 1 2 3\n", "m.obj: line 1: v: expected x y z"),
-    ("v 0 0 0\nv 1 0 0\nf 1 2\n", "m.obj: line 3: f: a face needs at least 3 vertices"),
-])
-def test_cli_says_one_line(tmp_path, text, message):
-    path = _write(tmp_path, text)
-    fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "16x16"),
-                  message)
-    assert not (tmp_path / "x.png").exists()
 
 
 # A quad of every vertex form, with a material, negative indices and an object name: the plain

@@ -17,7 +17,7 @@ from sjena.scene.transforms import translation
 from ..helpers import raises_input_error
 from ..render.small_scenes import lab_scene, quad_mesh
 
-NAN, INF = float("nan"), float("inf")
+NAN = float("nan")
 
 
 @pytest.mark.parametrize(("edit", "message"), [
@@ -240,17 +240,12 @@ def test_vectors_refuse_bool_arrays():
         sjena.Camera(eye=np.array([True, False, True]))
 
 
-@pytest.mark.parametrize(("aspect", "message"), [
-    (0, "aspect: expected a number > 0, got 0"),
-    (-1, "aspect: expected a number > 0, got -1"),
-    (NAN, "aspect: expected a number > 0, got nan"),
-    (INF, "aspect: expected a number > 0, got inf"),
-    ("a", "aspect: expected a number, got 'a'"),
-    (True, "aspect: expected a number, got True"),
-])
-def test_camera_projection_checks_the_aspect(aspect, message):
-    raises_input_error(message, lambda: Camera().clip_from_view(aspect))
-    raises_input_error(message, lambda: Camera().clip_from_world(aspect))
+def test_camera_projection_checks_the_aspect():
+    """Camera's projection is tf.perspective's, whose aspect cases are in
+    test_transforms_input.py: here only that both of Camera's entry points reach the check."""
+    message = "aspect: expected a number > 0, got 0"
+    raises_input_error(message, lambda: Camera().clip_from_view(0))
+    raises_input_error(message, lambda: Camera().clip_from_world(0))
 
 
 def test_camera_projection_takes_numpy_aspects():

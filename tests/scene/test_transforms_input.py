@@ -46,6 +46,8 @@ NAN, INF = float("nan"), float("inf")
     (lambda: tf.perspective(45.0, 1.0, 1.0, 1.0), "far: expected a number > near (1.0), got 1.0"),
     (lambda: tf.perspective(45.0, 1.0, 1.0, INF), "far: expected a finite number, got inf"),
     (lambda: tf.perspective("45", 1.0, 0.1, 10.0), "fov_y_deg: expected a number, got '45'"),
+    (lambda: tf.perspective(45.0, "a", 0.1, 10.0), "aspect: expected a number, got 'a'"),
+    (lambda: tf.perspective(45.0, True, 0.1, 10.0), "aspect: expected a number, got True"),
     (lambda: tf.transform_points(np.eye(3), np.zeros((2, 3))),
      "m: expected a (4, 4) array, got shape (3, 3)"),
     (lambda: tf.transform_points(np.full((4, 4), NAN), np.zeros((2, 3))),
