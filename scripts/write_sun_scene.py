@@ -2,8 +2,8 @@
 
 The sun scene places 320 objects with a seeded random layout (sjena/scene/light_scenes.py); a
 scene file cannot run that code, so it lists the resulting instance matrices. Run this after
-changing the layout: ``python scripts/write_sun_scene.py``. tests/test_scenefile.py checks that
-the file renders exactly as the built-in.
+changing the layout: ``python scripts/write_sun_scene.py``. tests/scenes/test_scenefile.py
+checks that the file renders exactly as the built-in.
 """
 
 from pathlib import Path
