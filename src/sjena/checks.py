@@ -74,8 +74,9 @@ def vector(name: str, value, n: int = 3, lo: float | None = None, hi: float = MA
     number stands for all n."""
     if type(value) in (tuple, list) and len(value) == n and all(
             type(x) in (float, int) for x in value):
-        # The common case, plain numbers (a light moved every frame): 2 us rather than the
-        # 18 us of numpy's checks below, which also word the error.
+        # The common case, plain numbers (a light moved every frame), without numpy: the
+        # checks below, which also word the error, cost several times more
+        # (docs/performance.md, "Costs behind code choices").
         t = tuple(map(float, value))
         if all(math.isfinite(x) and abs(x) <= hi and (lo is None or x >= lo) for x in t):
             return t

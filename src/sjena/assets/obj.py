@@ -441,8 +441,8 @@ def _counted_back(runs: list[tuple[int, list[str], tuple[int, int, int]]], form:
 def _quick_scan(p: Path, text: str) -> _ObjScan | None:
     """What _checked_scan returns, for a file without errors or rarely used forms; else None.
 
-    _checked_scan takes about 10 us a line (3.5 s of load()'s 4.2 s for a 360k-line file, 0.9 s
-    of it in _statements); this takes 0.4 s for that file. It passes the statements on in the
+    _checked_scan, line by line, took most of load()'s time on large files; this is far faster
+    (docs/performance.md, "Costs behind code choices"). It passes the statements on in the
     file's own tokens (trimesh reads them as float() does, but for underscores and non-ASCII
     digits), and takes runs of lines that start alike whole where it can: "v x y z", "vt u v"
     and "vn x y z" lines with single spaces, and faces (re-joined where spaced otherwise,

@@ -60,8 +60,8 @@ def default_workers(gpus: int) -> int:
     """One worker per two cores, and at least one per GPU.
 
     On llvmpipe each worker threads its frames over the cores anyway. On a GPU a worker's own CPU
-    work (PNG encoding, read-back) bounds it: on an H100 with 16 cores, 1, 2, 4 and 8 workers on
-    the one GPU rendered 31, 56, 102 and 183 views/s (README, Performance).
+    work (PNG encoding, read-back) bounds it, so views/s grew with the workers on one H100
+    (docs/batch.md has the figures).
     """
     return max(gpus, (os.cpu_count() or 1) // 2, 1)
 

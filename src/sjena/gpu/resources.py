@@ -122,7 +122,7 @@ def check_max_anisotropy(value) -> float | None:
 
 
 #: Software rasterisers, where anisotropic filtering costs more than it gives: on Mesa's llvmpipe
-#: 16x made a 640x480 frame of `shadows` 2.3x slower and a 1080p EVSM frame 20x slower (measured).
+#: 16x multiplied the frame time (docs/performance.md, "Costs behind code choices").
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "lavapipe")
 
 

@@ -58,8 +58,9 @@ def _define_block(defines: tuple) -> str:
     return "\n".join(lines)
 
 
-# Bounded like the renderer's program cache: composed forward sources are ~40 KB each, and a
-# session trying many settings makes hundreds of variants (composing one again takes ~1 ms).
+# Bounded like the renderer's program cache: a composed forward source is tens of KB, a session
+# trying many settings makes hundreds of variants, and composing one again is cheap beside
+# compiling it (docs/performance.md, "Costs behind code choices").
 @functools.lru_cache(maxsize=64)
 def _compose_cached(path: str, defines: tuple) -> tuple[str, tuple[str, ...]]:
     files: list[str] = []  # index = the source-string number used in #line

@@ -164,9 +164,10 @@ def material_defines(material: Material, enabled: bool) -> tuple[tuple[str, int]
     """The ``MATERIAL_*`` defines of the kind of material ``material`` is, with normal mapping
     ``enabled`` or not: which maps it has and how they are encoded. The forward program is built
     per kind (and cached), so that a surface runs only the map code it needs: on a software
-    rasteriser every side of a branch on a uniform runs (measured on ``shadows`` at 640x480,
-    llvmpipe: the normal-map path cost the whole frame 15 ms with uniform flags, though only the
-    cubes have a normal map). Hashable: part of the program's cache key."""
+    rasteriser every side of a branch on a uniform runs, so with uniform flags every surface
+    paid for the normal-map path, though only the cubes of ``shadows`` have a normal map
+    (docs/performance.md, "Costs behind code choices"). Hashable: part of the program's cache
+    key."""
     has_map = enabled and material.normal_map is not None
     p = material.parallax if enabled else None
     return (

@@ -261,7 +261,8 @@ class Mesh(_Checked):
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Object-space box (lo, hi). Cached: a mesh is immutable once drawn, and renderers ask
-        for it on every scene resync (profiled: 5 ms a frame for 100 objects)."""
+        for it on every scene resync, where recomputing it showed in profiles
+        (docs/performance.md, "Costs behind code choices")."""
         cached = self.__dict__.get("_bounds")
         if cached is None or cached[0] is not self.positions:
             lo = self.positions.min(axis=0).astype(np.float64)
@@ -831,8 +832,9 @@ def _transforms(name: str, value, stack: bool) -> np.ndarray:
         raise InputError(f"{name}: expected {'a (K, 4, 4) array' if stack else 'a 4x4 matrix'} "
                          f"of numbers, got {type(value).__name__}") from None
     if not stack and a.shape == (4, 4):
-        # The common case, a node moved: a scalar determinant and one max, 5 us rather than
-        # the 22 us of the general checks below (which also word the error).
+        # The common case, a node moved (every frame of an animation): a scalar determinant
+        # and one max, several times cheaper than the general checks below, which also word
+        # the error (docs/performance.md, "Costs behind code choices").
         r = a[:3, :3].ravel().tolist()
         det = (r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6])
                + r[2] * (r[3] * r[7] - r[4] * r[6]))

@@ -46,9 +46,8 @@ class ShadowSettings:
         edge_sharpness: how many times the PCF, Poisson and EVSM filters' transition is narrowed
             about its half level (``clamp((v - 1/2) s + 1/2, 0, 1)``), in [1, 16]; 1 leaves the
             filter as it is. Default 3: the transition of a wide kernel (which places the edge
-            well) over a third of its texels. On ``shadows`` at 2048 and 1920x1080 lit pixels
-            rendered darker than 0.9 beside edges fall from 0.120 % to 0.033 % (Poisson) and
-            0.124 % to 0.037 % (EVSM) and the outline does not move (docs/shadow_mapping.md).
+            well) over a third of its texels, which takes back most of the wide kernels' acne
+            beside edges without moving the outline (docs/shadow_mapping.md, "Measured").
             PCSS is left alone: its penumbra is the light's.
         taps: taps of the Poisson disc and of the PCSS filter, 1 .. 64. Default 16.
         blocker_taps: taps of the PCSS blocker search, 1 .. 64. Default 16.
@@ -56,15 +55,16 @@ class ShadowSettings:
         evsm_exponents: EVSM warp exponents (positive, negative), each in (0, 42] (fp32 range).
             Default (40, 40): both warps as steep as 32-bit moments allow (Lauritzen & McCool
             2008). The negative warp bounds the light that the positive one's bound lets bleed
-            through at a shadow edge; at 5 it hardly did (on ``shadows``, 2048: leak 0.188 %
-            at (40, 5), 0.064 % at (40, 40)).
+            through at a shadow edge; at 5 it hardly did (docs/shadow_mapping.md: the leak of
+            (40, 5) against (40, 40)).
         evsm_blur_texels: EVSM separable Gaussian blur radius, texels, 0 .. 8. Default 1.
         light_bleeding: EVSM light-bleeding reduction: probabilities below it become 0, the rest
             rescale to [0, 1], in [0, 1). Default 0.1: with both warps at 40 the Chebyshev
             bound is tight and only a little is left to cut (0.3 made lit pixels beside edges
             darker; measured in docs/shadow_mapping.md).
-        evsm_anisotropy: anisotropic filtering of the EVSM moments, 1..16. Default 1: on Mesa's
-            llvmpipe 16x makes a 1080p frame 20x slower (measured); raise it on a GPU.
+        evsm_anisotropy: anisotropic filtering of the EVSM moments, 1..16. Default 1: on a
+            software rasteriser (Mesa's llvmpipe) it multiplies the frame time
+            (docs/performance.md, "Costs behind code choices"); raise it on a GPU.
         constant_bias_m: depth bias in metres along the light ray, >= 0. Default 0.002.
         slope_scale: ``glPolygonOffset`` factor in the depth pass (in units of the caster's
             depth slope), >= 0. Default 1.5.

@@ -23,8 +23,8 @@ _MAX_EYE_M = 1000 * MAX_COORD_M
 def _vec3(name: str, v, hi: float = MAX_COORD_M) -> list[float]:
     """3 finite numbers within +-``hi``, as a list of floats, or an InputError naming ``name``."""
     # What the renderer passes every frame, a camera's checked tuples and light positions and
-    # directions as float arrays: 1 us rather than checks.vector's 2 us (tuples) or 10 us
-    # (arrays), which also word the error.
+    # directions as float arrays, takes this short path; checks.vector, which also words the
+    # error, costs several times more (docs/performance.md, "Costs behind code choices").
     x = v.tolist() if type(v) is np.ndarray and v.shape == (3,) and v.dtype.kind == "f" else (
         list(v) if type(v) is tuple and len(v) == 3 else None)
     if x is not None and all(type(c) is float and math.isfinite(c) and abs(c) <= hi for c in x):
@@ -93,8 +93,8 @@ def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     """``view_from_world`` for a camera at ``eye`` looking at ``target`` (a different point),
     ``up`` not zero (along the view direction, any perpendicular serves).
 
-    On plain floats: it runs once or more per frame, and ``np.cross`` on 3-vectors cost about
-    70 us a call (measured on the 2-core CPU machine), most of a moving camera's frame."""
+    On plain floats: it runs once or more per frame, and ``np.cross`` on 3-vectors was most of
+    a moving camera's frame (docs/performance.md, "Where the time goes")."""
     e, t = _vec3("eye", eye, _MAX_EYE_M), _vec3("target", target, _MAX_EYE_M)
     u = _vec3("up", up)
     forward = [t[0] - e[0], t[1] - e[1], t[2] - e[2]]
@@ -122,8 +122,9 @@ def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.
     0 < fov_y_deg < 180, aspect > 0, 0 < near < far."""
     if not (type(fov_y_deg) is type(aspect) is type(near) is type(far) is float
             and 0 < fov_y_deg < 180 and 0 < aspect < math.inf and 0 < near < far < math.inf):
-        # The test above passes a camera's own checked floats (every frame) in 0.4 us; the
-        # checks here, 5 us, take numpy and int numbers too and word the error for the rest.
+        # The test above passes a camera's own checked floats (every frame) at a fraction of
+        # the cost of the checks here, which take numpy and int numbers too and word the error
+        # for the rest (docs/performance.md, "Costs behind code choices").
         fov_y_deg = number("fov_y_deg", fov_y_deg, 0, 180, lo_open=True, hi_open=True)
         aspect = number("aspect", aspect, 0, lo_open=True)
         near = number("near", near, 0, lo_open=True)

@@ -60,7 +60,8 @@ def shadows() -> Scene:
                                                 color_map=ground_color, uv_scale=(5.0, 5.0),
                                                 name="ground"), name="ground",
                   # The lowest surface can shadow nothing; leaving it out of the depth pass
-                  # lets the light's frustum fit the real casters (4x fewer wasted texels).
+                  # lets the light's frustum fit the real casters (docs/shadow_mapping.md,
+                  # "Fitting the light's frustum").
                   casts_shadows=False)
     unit = cube(1.0)
     bricks = _brick_material()

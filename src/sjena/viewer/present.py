@@ -4,9 +4,9 @@ Each side of the view (one, or two in split view) is rendered by ``Renderer.rend
 offscreen framebuffer of the window's size with the same attachment formats ``Renderer.render``
 uses (RGBA8 colour, or RGBA32F for the other AOVs, plus 24-bit depth). A present pass then copies
 those pixels one to one into the window. The renderer never draws into the window itself, for two
-reasons measured on Mesa 22.3 llvmpipe under Xvfb (docs/viewer.md): a window's default framebuffer
-is stored upside down, so rasterising the scene straight into it differs from an offscreen render
-by up to 5/255 in about 1 % of pixels; and a program that has drawn into the window and then draws
+reasons seen on Mesa's llvmpipe under Xvfb (docs/viewer.md has the figures): a window's default
+framebuffer is stored upside down, so rasterising the scene straight into it differs from an
+offscreen render in a few pixels; and a program that has drawn into the window and then draws
 into a framebuffer object reads a stale, flipped ``gl_FragCoord.y``. Keeping the renderer's
 programs on offscreen targets and the present program on the window avoids both.
 """

@@ -9,8 +9,7 @@
 // the texels' lit/shadowed votes (weights (1 2 1)^2 / 16). The smallest kernel is that one, not
 // a single bilinear compare: one compare's half-level isoline bends towards texel centres at
 // every corner of the staircase, the binomial's follows a straight edge between texel centres
-// (on `shadows`, 2048: shadowed pixels rendered lit 0.119 % with one compare, 0.078 % with four;
-// docs/shadow_mapping.md).
+// (it leaks less: docs/shadow_mapping.md, "Measured").
 float shadow_pcf(ShadowCoord sc, int r) {
     float sum = 0.0;
     for (int y = 0; y <= 2 * r + 1; ++y)
