@@ -1,4 +1,18 @@
 // Lights and their shadow views, two uniform buffers. Layouts mirror sjena/render/lights.py.
+// Defines (the renderer passes them; the defaults let the file compile alone): the blocks'
+// array sizes (sjena.limits), a filter id (ShadowFilter, scene/shadow_settings.py).
+// LIGHT_STATIC_INFO, _LOOPS and _COUNT (lights.static_defines) are optional: light_at() exists
+// only with them.
+#ifndef MAX_LIGHTS
+#define MAX_LIGHTS 8
+#endif
+#ifndef MAX_SHADOW_VIEWS
+#define MAX_SHADOW_VIEWS 32
+#endif
+#ifndef SHADOW_FILTER_PCF
+#define SHADOW_FILTER_PCF 1
+#endif
+
 struct Light {
     vec4 position_ws;    // xyz metres (spot, point)
     vec4 direction_ws;   // xyz unit: where the light points / travels (spot, directional)

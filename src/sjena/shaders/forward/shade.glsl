@@ -3,9 +3,62 @@
 // derivatives; the visibility-buffer pass (visibility_buffer/shade.comp) with attributes it
 // interpolated itself and analytic derivatives. The caller defines SHADE_PIXEL (the pixel centre
 // in window coordinates) before including this file.
-// Defines: MAX_LIGHTS, LIGHT_COUNT, LIGHT_STATIC_* (lights.py), SHADOW_FILTERS (+ the filter
-// ids), OUTPUT (+ values), SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows),
-// MATERIAL_* (the kind of material: which maps it has, normal_mapping.material_defines).
+// Defines, besides its includes' (the renderer passes them all; the defaults, a frame without
+// lights, let the file compile alone): LIGHT_COUNT and LIGHT_STATIC_* (lights.py), OUTPUT and
+// the OUTPUT_* values (the AOV enum), SHADOWS, AOV_LIGHT (the light whose visibility the
+// visibility AOV shows), MATERIAL_COLOR_MAP (normal_mapping.material_defines), LIGHT_DIRECTIONAL
+// (lights.LightType), and SHADE_PIXEL, which the including stage defines.
+#ifndef SHADE_PIXEL
+#define SHADE_PIXEL gl_FragCoord.xy
+#endif
+#ifndef LIGHT_COUNT
+#define LIGHT_COUNT 0
+#endif
+#ifndef LIGHT_STATIC_COUNT
+#define LIGHT_STATIC_COUNT 1
+#endif
+#ifndef LIGHT_STATIC_INFO
+#define LIGHT_STATIC_INFO ivec4[1](ivec4(0, 0, 0, 0))
+#endif
+#ifndef LIGHT_STATIC_LOOPS
+#define LIGHT_STATIC_LOOPS ivec4[1](ivec4(0, 0, 0, 0))
+#endif
+#ifndef OUTPUT_COLOR
+#define OUTPUT_COLOR 0
+#endif
+#ifndef OUTPUT_VISIBILITY
+#define OUTPUT_VISIBILITY 1
+#endif
+#ifndef OUTPUT_NORMAL
+#define OUTPUT_NORMAL 2
+#endif
+#ifndef OUTPUT_DEPTH
+#define OUTPUT_DEPTH 3
+#endif
+#ifndef OUTPUT_CASCADE
+#define OUTPUT_CASCADE 4
+#endif
+#ifndef OUTPUT_TANGENT
+#define OUTPUT_TANGENT 5
+#endif
+#ifndef OUTPUT_SHADOW_DEPTH
+#define OUTPUT_SHADOW_DEPTH 6
+#endif
+#ifndef OUTPUT
+#define OUTPUT OUTPUT_COLOR
+#endif
+#ifndef SHADOWS
+#define SHADOWS 0
+#endif
+#ifndef AOV_LIGHT
+#define AOV_LIGHT 0
+#endif
+#ifndef MATERIAL_COLOR_MAP
+#define MATERIAL_COLOR_MAP 0
+#endif
+#ifndef LIGHT_DIRECTIONAL
+#define LIGHT_DIRECTIONAL 2
+#endif
 #include "../common/frame.glsl"
 #include "../normal_mapping/material_kind.glsl"
 #include "../common/lights.glsl"

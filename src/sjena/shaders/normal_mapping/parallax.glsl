@@ -5,7 +5,17 @@
 #include "surface_maps.glsl"
 
 // MATERIAL_PARALLAX: this material has parallax occlusion mapping; MATERIAL_PARALLAX_HEIGHT_IN_ALPHA:
-// its height is the normal map's alpha, else u_height_map.r; MATERIAL_PARALLAX_SELF_SHADOW.
+// its height is the normal map's alpha, else u_height_map.r; MATERIAL_PARALLAX_SELF_SHADOW. The
+// renderer passes them (normal_mapping.material_defines); by default: no parallax.
+#ifndef MATERIAL_PARALLAX
+#define MATERIAL_PARALLAX 0
+#endif
+#ifndef MATERIAL_PARALLAX_HEIGHT_IN_ALPHA
+#define MATERIAL_PARALLAX_HEIGHT_IN_ALPHA 0
+#endif
+#ifndef MATERIAL_PARALLAX_SELF_SHADOW
+#define MATERIAL_PARALLAX_SELF_SHADOW 0
+#endif
 uniform sampler2D u_height_map;          // linear, sampled through u_normal_map_transform
 uniform float u_parallax_depth;          // relief from height 1 to 0, texture widths (u-units)
 uniform int u_parallax_min_steps;        // layers for a ray along the normal

@@ -7,8 +7,26 @@
 // JGT 10(3), 2005): a lobe cos^s ~ exp(-s theta^2 / 2) convolved with normals of per-axis slope
 // variance var is exp(-s' theta^2 / 2) with 1/s' = 1/s + var, scaled by (1 + s') / (1 + s) so
 // that it reflects the same energy. Needs surface_maps.glsl and blinn_phong.glsl.
+#include "../common/blinn_phong.glsl"
 #include "surface_maps.glsl"
 
+// Defines (normal_mapping.material_defines and SHADER_DEFINES; the renderer passes them, the
+// defaults, a material without maps, let the file compile alone):
+#ifndef MATERIAL_NORMAL_MAP
+#define MATERIAL_NORMAL_MAP 0
+#endif
+#ifndef MATERIAL_NORMAL_MAP_SPACE
+#define MATERIAL_NORMAL_MAP_SPACE 0
+#endif
+#ifndef MATERIAL_SPECULAR_AA
+#define MATERIAL_SPECULAR_AA 0
+#endif
+#ifndef NORMAL_MAP_SPACE_OBJECT
+#define NORMAL_MAP_SPACE_OBJECT 1
+#endif
+#ifndef SPECULAR_AA_MIN_NORMAL_LENGTH
+#define SPECULAR_AA_MIN_NORMAL_LENGTH 0.001
+#endif
 // Compiled in for materials with MATERIAL_NORMAL_MAP and MATERIAL_SPECULAR_AA.
 uniform sampler2D u_normal_moments;  // tangent space: (E[bx], E[by], E[bx^2 + by^2]) of the
                                      // slopes b = xy / z; object space: (E[n]) of unit normals

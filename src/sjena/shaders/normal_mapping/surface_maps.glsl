@@ -1,7 +1,26 @@
 // Where a material's maps are sampled, and the normal they give: the hooks forward.frag calls.
 // Needs the defines of sjena/render/normal_mapping.py (NORMAL_MAP_SPACE_*, NORMAL_MAP_ENCODING_*,
 // SURFACE_MAPS_MIN_UV_AREA) and the material's MATERIAL_* defines (material_defines there: the
-// program is built per kind of material, so that a surface without a map runs no map code).
+// program is built per kind of material, so that a surface without a map runs no map code). The
+// renderer passes them all; the defaults (a material without maps) let the file compile alone.
+#ifndef MATERIAL_NORMAL_MAP
+#define MATERIAL_NORMAL_MAP 0
+#endif
+#ifndef MATERIAL_NORMAL_MAP_SPACE
+#define MATERIAL_NORMAL_MAP_SPACE 0
+#endif
+#ifndef MATERIAL_NORMAL_MAP_ENCODING
+#define MATERIAL_NORMAL_MAP_ENCODING 0
+#endif
+#ifndef NORMAL_MAP_SPACE_OBJECT
+#define NORMAL_MAP_SPACE_OBJECT 1
+#endif
+#ifndef NORMAL_MAP_ENCODING_XY
+#define NORMAL_MAP_ENCODING_XY 1
+#endif
+#ifndef SURFACE_MAPS_MIN_UV_AREA
+#define SURFACE_MAPS_MIN_UV_AREA 1e-06
+#endif
 #include "normal_mapping.glsl"
 
 uniform sampler2D u_normal_map;      // linear

@@ -1,6 +1,38 @@
 // Shadow filters: named functions, each light picks one by id (Light.info.y, the values of the
-// Python enum sjena.render.shadow_mapping.ShadowFilter). SHADOW_FILTERS, a bit mask generated
+// Python enum sjena.scene.shadow_settings.ShadowFilter). SHADOW_FILTERS, a bit mask generated
 // from the same enum, compiles in only the filters the frame uses.
+// Defines (the renderer passes them; the defaults, no filter compiled in, let the file compile
+// alone): SHADOW_FILTERS and the SHADOW_FILTER_* ids, TWO_PI and EVSM_MIN_VARIANCE (the
+// renderer's SHADER_CONSTANTS), and SHADE_PIXEL, which the including stage defines.
+#ifndef SHADOW_FILTERS
+#define SHADOW_FILTERS 0
+#endif
+#ifndef SHADOW_FILTER_HARD
+#define SHADOW_FILTER_HARD 0
+#endif
+#ifndef SHADOW_FILTER_PCF
+#define SHADOW_FILTER_PCF 1
+#endif
+#ifndef SHADOW_FILTER_POISSON
+#define SHADOW_FILTER_POISSON 2
+#endif
+#ifndef SHADOW_FILTER_PCSS
+#define SHADOW_FILTER_PCSS 3
+#endif
+#ifndef SHADOW_FILTER_EVSM
+#define SHADOW_FILTER_EVSM 4
+#endif
+#ifndef TWO_PI
+#define TWO_PI 6.283185307179586
+#endif
+#ifndef EVSM_MIN_VARIANCE
+#define EVSM_MIN_VARIANCE 1e-07
+#endif
+#ifndef SHADE_PIXEL
+#define SHADE_PIXEL gl_FragCoord.xy
+#endif
+#include "../common/lights.glsl"
+#include "shadow_coord.glsl"
 #define SHADOW_FILTER_USED(f) ((SHADOW_FILTERS & (1 << (f))) != 0)
 
 // Percentage-closer filtering (Reeves, Salesin, Cook 1987) over a (2r+2)^2 grid of bilinear

@@ -2,6 +2,9 @@
 // Shadow pass. Depth is written by the rasteriser (with glPolygonOffset's slope-scaled bias).
 // With SHADOW_MOMENTS, also the EVSM moments of the fragment's depth, linearised to [0, 1] over
 // the view's depth range so that precision is spread evenly.
+#ifndef SHADOW_MOMENTS
+#define SHADOW_MOMENTS 0
+#endif
 #if SHADOW_MOMENTS
 uniform vec2 u_depth_range;    // near, far (m)
 uniform bool u_ortho;

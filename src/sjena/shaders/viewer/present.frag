@@ -3,7 +3,27 @@
 // (texelFetch: no filtering, no scaling), so each window pixel of a colour frame is a byte the
 // renderer wrote. In split view, columns left of u_divider_px come from u_left, the rest from
 // u_right. Non-colour AOVs are mapped for display as `sjena render` maps them into PNGs.
-// Defines: DISPLAY_* (the values of sjena.viewer.present.Display), PALETTE_SIZE.
+// Defines: DISPLAY_* (the values of sjena.viewer.present.Display), PALETTE_SIZE (the length of
+// render/output.py's CASCADE_COLORS: "none", then one per cascade); the Presenter passes them,
+// the defaults let the file compile alone.
+#ifndef DISPLAY_GREY
+#define DISPLAY_GREY 1
+#endif
+#ifndef DISPLAY_SIGNED
+#define DISPLAY_SIGNED 2
+#endif
+#ifndef DISPLAY_DEPTH
+#define DISPLAY_DEPTH 3
+#endif
+#ifndef DISPLAY_INDEX
+#define DISPLAY_INDEX 4
+#endif
+#ifndef DISPLAY_CLAMP
+#define DISPLAY_CLAMP 5
+#endif
+#ifndef PALETTE_SIZE
+#define PALETTE_SIZE 5
+#endif
 
 uniform sampler2D u_left;
 uniform sampler2D u_right;

@@ -4,6 +4,23 @@
 // list's capacity), for the large path, at vb_args[group]. VB_ARGS_TILES: per group, its count
 // of tiles, for its shading, at vb_args[u_groups + group]; one invocation also lays the groups'
 // tile lists end to end (a running sum over the groups: a few thousand at most, once a frame).
+// Defines (render/visibility_buffer.py: SHADER_DEFINES and the pass's own; the renderer passes
+// them, the defaults let the file compile alone):
+#ifndef VB_ARGS
+#define VB_ARGS 5
+#endif
+#ifndef VB_ARGS_LARGE
+#define VB_ARGS_LARGE 0
+#endif
+#ifndef VB_ARGS_TILES
+#define VB_ARGS_TILES 1
+#endif
+#ifndef VB_ARGS_OF
+#define VB_ARGS_OF VB_ARGS_LARGE
+#endif
+#ifndef VB_MAX_DISPATCH
+#define VB_MAX_DISPATCH 65535
+#endif
 #include "groups.glsl"
 #if VB_ARGS_OF == VB_ARGS_LARGE
 layout(local_size_x = 64) in;

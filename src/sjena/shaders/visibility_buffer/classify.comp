@@ -7,6 +7,20 @@
 // tiles, args.comp turns the counts into list offsets and indirect dispatches, VB_CLASSIFY_FILL
 // writes each tile into the lists of its groups. The order inside a list is the scheduler's, but
 // a tile shades the same in any order, so frames stay bit-identical.
+// Defines (render/visibility_buffer.py: SHADER_DEFINES and the pass's own; the renderer passes
+// them, the defaults let the file compile alone):
+#ifndef VB_TILE
+#define VB_TILE 8
+#endif
+#ifndef VB_CLASSIFY_COUNT
+#define VB_CLASSIFY_COUNT 0
+#endif
+#ifndef VB_CLASSIFY_FILL
+#define VB_CLASSIFY_FILL 1
+#endif
+#ifndef VB_CLASSIFY
+#define VB_CLASSIFY VB_CLASSIFY_COUNT
+#endif
 #include "visibility.glsl"
 #include "tiles.glsl"
 layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;

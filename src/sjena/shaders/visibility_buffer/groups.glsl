@@ -4,6 +4,11 @@
 // fills in the counters. Not coherent: within a dispatch the counters change only by atomics,
 // and what one dispatch writes the next reads after a glMemoryBarrier; so the fields read on the
 // hot path (triangles, row_floats, front_sign) may come from the cache.
+// Defines (render/visibility_buffer.py's SHADER_DEFINES; the renderer passes it, the default
+// lets the file compile alone):
+#ifndef VB_GROUPS
+#define VB_GROUPS 4
+#endif
 struct Group {
     uint chunks;        // large-triangle chunks listed (raster_small.comp appends them)
     uint overflowed;    // 1: the chunk list was full (raster.glsl)

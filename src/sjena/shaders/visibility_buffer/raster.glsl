@@ -4,6 +4,26 @@
 // triangles at exactly that depth write their id, the largest winning a tie, so the image does
 // not depend on the order threads run in). With VB_ATOMIC64 one pass (VB_PASS_DEPTH) does both
 // (visibility.glsl).
+// Defines (render/visibility_buffer.py: SHADER_DEFINES and the pass's own; the renderer passes
+// them, the defaults let the file compile alone):
+#ifndef VB_LARGE
+#define VB_LARGE 3
+#endif
+#ifndef VB_CHUNK_ROWS
+#define VB_CHUNK_ROWS 16
+#endif
+#ifndef VB_CHUNK_COLS
+#define VB_CHUNK_COLS 256
+#endif
+#ifndef VB_PASS_DEPTH
+#define VB_PASS_DEPTH 0
+#endif
+#ifndef VB_PASS_ID
+#define VB_PASS_ID 1
+#endif
+#ifndef VB_PASS
+#define VB_PASS VB_PASS_DEPTH
+#endif
 #include "visibility.glsl"
 #include "../common/frame.glsl"
 #include "triangle.glsl"

@@ -3,6 +3,7 @@
 // VB_CHUNK_COLS columns of a large triangle's pixel box): its VB_CHUNK_ROWS-square invocations,
 // one row of the chunk per row of them, step across the chunk's columns. Chunks keep a
 // screen-filling triangle spread over the whole GPU and a medium one on a workgroup or two.
+// Defines: raster.glsl's.
 #include "raster.glsl"
 layout(local_size_x = VB_CHUNK_ROWS, local_size_y = VB_CHUNK_ROWS) in;
 

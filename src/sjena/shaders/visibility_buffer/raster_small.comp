@@ -7,6 +7,14 @@
 // If the list is full, the triangle is rasterised here instead and the group marked: its id pass
 // then rasterises every large triangle here too (slow, but each triangle is drawn exactly once
 // per pass, whatever order the appends came in).
+// Defines (render/visibility_buffer.py: SHADER_DEFINES and the pass's own; the renderer passes
+// them, the defaults let the file compile alone):
+#ifndef VB_RASTER_GROUP
+#define VB_RASTER_GROUP 64
+#endif
+#ifndef VB_SMALL_SPAN
+#define VB_SMALL_SPAN 16
+#endif
 #include "raster.glsl"
 layout(local_size_x = VB_RASTER_GROUP) in;
 

@@ -8,6 +8,42 @@
 // and Dachsbacher, "Deferred attribute interpolation for memory-efficient deferred shading",
 // HPG 2015). Then forward/shade.glsl shades it, as it does every fragment of the raster pass.
 // One workgroup per tile of the group's list (classify.comp), an indirect dispatch.
+// Defines (render/visibility_buffer.py: SHADER_DEFINES, out_format, and the renderer's
+// instance-row layout as VB_ROW_* offsets; the renderer passes them, the defaults let the file
+// compile alone), besides forward/shade.glsl's:
+#ifndef VB_TILE
+#define VB_TILE 8
+#endif
+#ifndef VB_IMAGE_OUT
+#define VB_IMAGE_OUT 2
+#endif
+#ifndef VB_OUT_FORMAT
+#define VB_OUT_FORMAT rgba8
+#endif
+#ifndef VB_VERTEX_A_POSITION_OS
+#define VB_VERTEX_A_POSITION_OS 0u
+#endif
+#ifndef VB_VERTEX_A_NORMAL_OS
+#define VB_VERTEX_A_NORMAL_OS 3u
+#endif
+#ifndef VB_VERTEX_A_UV
+#define VB_VERTEX_A_UV 6u
+#endif
+#ifndef VB_VERTEX_A_TANGENT_OS
+#define VB_VERTEX_A_TANGENT_OS 8u
+#endif
+#ifndef VB_ROW_A_AMBIENT_SHININESS
+#define VB_ROW_A_AMBIENT_SHININESS 16u
+#endif
+#ifndef VB_ROW_A_DIFFUSE
+#define VB_ROW_A_DIFFUSE 20u
+#endif
+#ifndef VB_ROW_A_SPECULAR
+#define VB_ROW_A_SPECULAR 23u
+#endif
+#ifndef VB_ROW_A_UV_SCALE
+#define VB_ROW_A_UV_SCALE 26u
+#endif
 #include "visibility.glsl"
 layout(local_size_x = VB_TILE, local_size_y = VB_TILE) in;
 ivec2 vb_pixel;  // this invocation's pixel, set first in main

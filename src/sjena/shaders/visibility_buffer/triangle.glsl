@@ -1,6 +1,7 @@
 // One triangle of an instanced draw, fetched from the mesh's and the group's buffers, and set up
-// for coverage, depth and interpolation. Needs visibility.glsl and frame.glsl. Buffer layouts:
-// sjena/gpu/resources.py (VERTEX_FORMAT) and sjena/render/renderer.py (_Group rows).
+// for coverage, depth and interpolation (with visibility.glsl's u_size and frame.glsl's camera,
+// which it includes). Buffer layouts: sjena/gpu/resources.py (VERTEX_FORMAT) and
+// sjena/render/renderer.py (_Group rows).
 //
 // Coverage and depth: in window coordinates with edge functions (Pineda, "A parallel algorithm
 // for polygon rasterization", SIGGRAPH 1988), relative to an edge's vertex, so that rounding
@@ -11,6 +12,28 @@
 // perspective-correct barycentrics over its clip w, so the pixel is on the triangle and in front
 // of the eye exactly where every e_i >= 0 (not all 0), and the NDC depth is dot(e, z). Those
 // triangles need no clipping. The same e, normalised, interpolates attributes (shade.comp).
+// Defines (render/visibility_buffer.py: SHADER_DEFINES, and the renderer's instance-row layout
+// as VB_ROW_* offsets; the renderer passes them, the defaults let the file compile alone):
+#ifndef VB_VERTICES
+#define VB_VERTICES 0
+#endif
+#ifndef VB_INDICES
+#define VB_INDICES 1
+#endif
+#ifndef VB_INSTANCES
+#define VB_INSTANCES 2
+#endif
+#ifndef VB_VERTEX_FLOATS
+#define VB_VERTEX_FLOATS 12u
+#endif
+#ifndef VB_VERTEX_A_POSITION_OS
+#define VB_VERTEX_A_POSITION_OS 0u
+#endif
+#ifndef VB_ROW_A_WORLD_FROM_OBJECT
+#define VB_ROW_A_WORLD_FROM_OBJECT 0u
+#endif
+#include "visibility.glsl"
+#include "../common/frame.glsl"
 layout(std430, binding = VB_VERTICES) readonly buffer Vertices { float vb_vertices[]; };
 layout(std430, binding = VB_INDICES) readonly buffer Indices { uint vb_indices[]; };
 layout(std430, binding = VB_INSTANCES) readonly buffer Instances { float vb_instances[]; };

@@ -4,6 +4,17 @@
 // pixel, depth bits << 32 | ~id, that a single atomicMin fills in one pass: the nearest depth
 // wins and, at equal depths, the largest id, as in the two passes. Include it before anything
 // else: the extensions must be enabled before the first declaration.
+// Defines (render/visibility_buffer.py's SHADER_DEFINES; the renderer passes them, the
+// defaults let the file compile alone). VB_ATOMIC64 is optional: defined, the one pass.
+#ifndef VB_VIS
+#define VB_VIS 7
+#endif
+#ifndef VB_IMAGE_DEPTH
+#define VB_IMAGE_DEPTH 0
+#endif
+#ifndef VB_IMAGE_ID
+#define VB_IMAGE_ID 1
+#endif
 #ifdef VB_ATOMIC64
 #extension GL_ARB_gpu_shader_int64 : require
 #extension GL_NV_shader_atomic_int64 : require
