@@ -66,6 +66,20 @@ case ",${extras}," in
     ;;
 esac
 
+# --- 1c. The Khronos GLSL validator (extras test) ------------------------------------------
+# tests/gpu/test_shader_files.py compiles every shader file alone with glslangValidator as well
+# as with the driver; without it that half is skipped.
+if [[ ",${extras}," == *,test,* ]] && ! command -v glslangValidator >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "sjena setup: installing glslang-tools (glslangValidator)"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends glslang-tools
+  else
+    echo "sjena setup: note: the shader-file tests also use glslangValidator (sudo apt-get" \
+      "install glslang-tools); until then they check the files with the driver only" >&2
+  fi
+fi
+
 # --- 2. Python environment ------------------------------------------------------------------
 py="${PYTHON:-python3}"
 if ! "$py" -c 'import sys; sys.exit(sys.version_info < (3, 10))' 2>/dev/null; then
