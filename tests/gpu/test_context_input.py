@@ -12,6 +12,18 @@ def _no_context(*args, **kwargs):
     raise AssertionError("a context was created before the arguments were checked")
 
 
+class _FakeContext:
+    """What moderngl.create_context returns, as far as create_context looks: a 4.5 context."""
+
+    version_code = 450
+
+    def __init__(self, require=None, **kwargs):
+        self.extra = None
+
+    def release(self):
+        pass
+
+
 @pytest.mark.parametrize(("device_index", "message"), [
     (1.7, "got 1.7"), (True, "got True"), ([0], r"got \[0\]"), (-1, "got -1"), ("0", "got '0'"),
 ])
@@ -28,9 +40,10 @@ def test_device_index_environment_variables_are_checked(monkeypatch):
     with pytest.raises(InputError, match="^GLCONTEXT_DEVICE_INDEX: expected a non-negative "
                                          "integer, got 'seven'"):
         context.create_context()
-    monkeypatch.setenv("GLCONTEXT_DEVICE_INDEX", "0")
-    assert context._resolve_device_index(None) == 0
-    assert context._resolve_device_index(np.int64(2)) == 2
+    monkeypatch.setenv("GLCONTEXT_DEVICE_INDEX", "3")  # read as glcontext reads it
+    monkeypatch.setattr(context.moderngl, "create_context", _FakeContext)
+    assert context.create_context().extra["device_index"] == 3
+    assert context.create_context(device_index=np.int64(2)).extra["device_index"] == 2
 
 
 @pytest.mark.parametrize("backend", [5, "bogus", ""])
