@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import png
@@ -17,27 +14,10 @@ from PIL import Image
 from sjena import quality as q
 from sjena.errors import InputError
 from sjena.reference import raycast as rc
+from sjena.reference.metrics import scored_mask
 from sjena.scenes.builtin import load
 
-
-def sjena(*args):
-    return subprocess.run([sys.executable, "-m", "sjena", *map(str, args)], capture_output=True,
-                          text=True, env=dict(os.environ), timeout=300)
-
-
-def _fails_cleanly(capsys, args, *needles):
-    """In-process (argument errors come before any rendering): exit 2, one line on stderr."""
-    from sjena.cli.main import main
-
-    capsys.readouterr()
-    code = main([str(a) for a in args])
-    err = capsys.readouterr().err
-    assert code == 2, (code, err)
-    lines = [x for x in err.splitlines() if x.strip()]
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for n in needles:
-        assert n in lines[0], lines[0]
-
+from .helpers import fails_cleanly_in_process, sjena
 
 # ------------------------------------------------------------------------------- end to end
 
@@ -101,14 +81,15 @@ def test_quality_bad_arguments_exit_2(tmp_path, capsys):
         (["--size", "0x5"], "--size"),
     ]
     for extra, needle in cases:
-        _fails_cleanly(capsys, ["quality", "shadows", "-o", tmp_path / "q", "--size", "32x18",
-                                *extra], needle)
-    _fails_cleanly(capsys, ["quality", "nowhere", "-o", tmp_path / "q"], "nowhere")
-    _fails_cleanly(capsys, ["quality", "shadows"], "--output")
+        fails_cleanly_in_process(capsys, ["quality", "shadows", "-o", tmp_path / "q", "--size",
+                                          "32x18", *extra], needle)
+    fails_cleanly_in_process(capsys, ["quality", "nowhere", "-o", tmp_path / "q"], "nowhere")
+    fails_cleanly_in_process(capsys, ["quality", "shadows"], "--output")
     assert not (tmp_path / "q").exists()
     afile = tmp_path / "file"
     afile.write_text("x")
-    _fails_cleanly(capsys, ["quality", "shadows", "-o", afile, "--size", "32x18"], str(afile))
+    fails_cleanly_in_process(capsys, ["quality", "shadows", "-o", afile, "--size", "32x18"],
+                             str(afile))
     # and as a process: one line, exit 2
     res = sjena("quality", "shadows", "-o", tmp_path / "q", "--filters", "nope")
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
@@ -146,7 +127,7 @@ def test_reference_matches_the_renderers_pixels(tmp_path):
     assert sjena("render", "shadows", "-o", ren, "--size", f"{w}x{h}", "--aov",
                  "visibility", "--shadow-filter", "hard").returncode == 0
     truth = rc.visibility(load("shadows"), w, h)
-    mask = rc.scored_mask(truth)
+    mask = scored_mask(truth)
     agree = ((np.load(ren) >= 0.5) == (np.load(ref) >= 0.5))[mask].mean()
     assert agree > 0.99, agree
 
@@ -164,11 +145,11 @@ def test_reference_bad_arguments_exit_2(tmp_path, capsys):
         (["--size", "12"], "--size"),
     ]
     for extra, *needles in cases:
-        _fails_cleanly(capsys, ["reference", "shadows", "-o", out, "--size", "16x9", *extra],
-                       *needles)
-    _fails_cleanly(capsys, ["reference", "shadows", "-o", tmp_path / "x.txt"], ".txt")
-    _fails_cleanly(capsys, ["reference", "sun", "-o", out, "--size", "16x9", "--soft",
-                            "--radius", "95"], "--radius", "degrees")
+        fails_cleanly_in_process(capsys, ["reference", "shadows", "-o", out, "--size", "16x9",
+                                          *extra], *needles)
+    fails_cleanly_in_process(capsys, ["reference", "shadows", "-o", tmp_path / "x.txt"], ".txt")
+    fails_cleanly_in_process(capsys, ["reference", "sun", "-o", out, "--size", "16x9", "--soft",
+                                      "--radius", "95"], "--radius", "degrees")
     assert not out.exists()
 
 
@@ -185,7 +166,7 @@ def synthetic():
     ids = np.zeros((h, w), np.int32)
     hard = {"visibility": hard_vis, "hit": np.ones((h, w), bool), "object_id": ids,
             "in_cone": np.ones((h, w), bool), "n_dot_l": np.ones((h, w))}
-    return hard, soft, rc.scored_mask(hard)
+    return hard, soft, scored_mask(hard)
 
 
 def test_area_light_filters_are_scored_against_the_area_truth():
@@ -210,7 +191,7 @@ def test_crop_box_finds_the_edge_deterministically():
     big = {k: np.pad(v, ((0, 60), (0, 80)), mode="edge") for k, v in hard.items()}
     big["visibility"] = np.pad(hard["visibility"], ((0, 60), (0, 80)), constant_values=1)
     s = np.pad(soft, ((0, 60), (0, 80)), constant_values=1)
-    report = q.QualityReport([], big, s, rc.scored_mask(big), 2048)
+    report = q.QualityReport([], big, s, scored_mask(big), 2048)
     r, c, side = q.crop_box(report, crop=16)
     assert side == 16
     assert r <= 11 - 2 and c <= 6 and c + side >= 12  # covers the edge and its penumbra
