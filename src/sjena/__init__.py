@@ -42,15 +42,21 @@ def default_renderer() -> Renderer:
     return _default_renderer
 
 
-def load_scene(name_or_scene) -> Scene:
+def load_scene(name_or_scene, allow_outside_paths: bool = False, access=None) -> Scene:
     """A built-in scene by name (see ``sjena scenes``), a scene file (``.toml``) or a model
     (``.gltf``, ``.glb``, ``.obj``; framed by a default camera and headlight) by path, or the
-    scene itself."""
+    scene itself.
+
+    Files that a scene file or model names (models, textures, buffers, material libraries) must
+    lie inside the folder of the file naming them, so that a file from elsewhere cannot make
+    sjena read yours; ``allow_outside_paths=True`` lifts that (docs/assets.md, "File access").
+    ``access``: a :class:`sjena.assets.access.FileAccess` to read through instead (it records
+    every file opened)."""
     if isinstance(name_or_scene, Scene):
         return name_or_scene
     from .scenes.scenefile import load_any
 
-    return load_any(name_or_scene)[0]
+    return load_any(name_or_scene, access, allow_outside_paths=allow_outside_paths)[0]
 
 
 def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",

@@ -8,3 +8,9 @@ MIN_SHADOW_MAP_SIZE = 16
 MAX_LIGHTS = 8
 #: Shadow views (spot maps, cube faces, cascades) a frame holds in its atlas.
 MAX_SHADOW_VIEWS = 32
+#: Largest file sjena reads for a model, scene or job (a glTF buffer or .glb, an image, an OBJ):
+#: a bound on the memory one file can take, past any asset sjena draws (docs/assets.md).
+MAX_FILE_BYTES = 2**31
+#: Largest text document parsed into a tree (glTF JSON, TOML scene and job files, MTL): their
+#: parsed form takes several times their size in memory.
+MAX_DOCUMENT_BYTES = 2**28

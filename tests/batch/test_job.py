@@ -118,6 +118,11 @@ def test_a_scene_file_is_found_next_to_the_job_not_in_the_working_directory(tmp_
                                          r"folder\)"):
         load_job(job)
     job.write_text(job.read_text().replace('"here.toml"', '"../here.toml"'))
+    # Outside the job's folder: refused unless allowed (sjena.assets.access).
+    with pytest.raises(InputError, match=r"jobs/job.toml: scene: '../here.toml' is outside the "
+                                         r"folder of job.toml"):
+        load_job(job)
+    job.write_text("allow_outside_paths = true\n" + job.read_text())
     assert load_job(job).scene == str((tmp_path / "here.toml").resolve())
 
 

@@ -10,9 +10,12 @@ from ..errors import InputError
 MODEL_SUFFIXES = (".gltf", ".glb", ".obj")
 
 
-def load_model(path: str | Path):
+def load_model(path: str | Path, access=None, *, allow_outside_paths: bool = False):
     """A :class:`~sjena.scene.Scene` of the model file's meshes and materials (no lights or
-    camera), by suffix: .gltf / .glb (glTF 2.0) or .obj (with its .mtl)."""
+    camera), by suffix: .gltf / .glb (glTF 2.0) or .obj (with its .mtl). ``access``: the
+    :class:`~sjena.assets.access.FileAccess` that opens the files (a new one with
+    ``allow_outside_paths`` if None); files a model names must lie inside its folder unless
+    that allows otherwise."""
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix in (".gltf", ".glb"):
@@ -22,4 +25,4 @@ def load_model(path: str | Path):
     else:
         raise InputError(f"{p}: unsupported model format {p.suffix or '(none)'!r}; expected "
                          f"one of {', '.join(MODEL_SUFFIXES)}")
-    return load(p)
+    return load(p, access, allow_outside_paths=allow_outside_paths)

@@ -26,7 +26,6 @@ import io
 import json
 import math
 import struct
-import urllib.parse
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +35,7 @@ from PIL import Image, UnidentifiedImageError
 
 from ..errors import InputError
 from ..geometry.tangents import generate_tangents, split_mirrored_vertices
+from ..limits import MAX_DOCUMENT_BYTES
 from ..scene.model import (
     MAX_COORD_M,
     ColorSpace,
@@ -49,6 +49,7 @@ from ..scene.model import (
     world_boxes,
 )
 from ..textures.heightmap import ImageTooLarge, open_image
+from .access import FileAccess, access_for, read_up_to
 
 GLB_MAGIC = b"glTF"
 GLB_CHUNK_JSON = 0x4E4F534A
@@ -94,24 +95,33 @@ class _Accessor:
 class _File:
     """One parsed glTF document with its buffers, and the error helper that names the file."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, access: FileAccess):
         import pygltflib
 
         self.path = path
         self.name = path.name
-        try:
-            raw = path.read_bytes()
-        except OSError as e:
-            raise InputError(f"{path}: cannot read ({e.strerror})") from None
+        self.access = access
         self.blob: bytes | None = None
-        if raw[:4] == GLB_MAGIC:
-            text, self.blob = self._glb_chunks(raw)
-        else:
-            try:
-                text = raw.decode("utf-8-sig")
-            except UnicodeDecodeError:
-                raise self.error("", "not a glTF file: neither a .glb container nor UTF-8 "
-                                 "JSON") from None
+        with access.open(path, "glTF file", str(path)) as fh:
+            head = fh.read(12)
+            if head[:4] == GLB_MAGIC:
+                text, self.blob = self._glb_chunks(head, fh)
+            else:
+                if not head:
+                    raise self.error("", "is empty: not a glTF file")
+                if path.suffix.lower() == ".glb":
+                    raise self.error("", "not a binary glTF file: a .glb starts with the bytes "
+                                     "'glTF'")
+                raw = read_up_to(fh, MAX_DOCUMENT_BYTES - len(head))
+                if raw is None:
+                    raise self.error("", f"the glTF JSON is larger than the "
+                                     f"{MAX_DOCUMENT_BYTES} bytes sjena parses "
+                                     "(MAX_DOCUMENT_BYTES)")
+                try:
+                    text = (head + raw).decode("utf-8-sig")
+                except UnicodeDecodeError:
+                    raise self.error("", "not a glTF file: neither a .glb container nor UTF-8 "
+                                     "JSON") from None
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as e:
@@ -144,17 +154,25 @@ class _File:
     def error(self, key: str, message: str) -> InputError:
         return InputError(f"{self.name}: {key}: {message}" if key else f"{self.name}: {message}")
 
-    def _glb_chunks(self, raw: bytes) -> tuple[str, bytes | None]:
-        """The JSON text and BIN chunk of a GLB container, checked against the file's length
+    def _glb_chunks(self, head: bytes, fh) -> tuple[str, bytes | None]:
+        """The JSON text and BIN chunk of a GLB container whose first 12 bytes are ``head``,
+        read from ``fh`` as far as the header's length says, and checked against the file
         (glTF 2.0 specification, section 4.4 "Binary glTF layout")."""
-        if len(raw) < 12:
-            raise self.error("", f"truncated GLB: {len(raw)} bytes, the header alone is 12")
-        _, version, length = struct.unpack_from("<4sII", raw, 0)
+        if len(head) < 12:
+            raise self.error("", "truncated GLB: the file ends inside its 12-byte header")
+        _, version, length = struct.unpack_from("<4sII", head, 0)
         if version != 2:
             raise self.error("", f"GLB container version {version}; expected 2")
-        if length != len(raw):
-            raise self.error("", f"truncated or padded GLB: the header says {length} bytes, "
-                             f"the file has {len(raw)}")
+        if length > self.access.max_file_bytes:
+            raise self.error("", f"the GLB header says {length} bytes, more than the "
+                             f"{self.access.max_file_bytes} sjena reads from one file")
+        raw = head + fh.read(max(length - 12, 0))
+        if len(raw) < length:
+            raise self.error("", f"truncated GLB: the header says {length} bytes, the file "
+                             "is shorter")
+        if fh.read(1) or length < 12:
+            raise self.error("", f"padded GLB: the file is longer than the {length} bytes "
+                             "its header says")
         offset, text, blob = 12, None, None
         while offset < length:
             if offset + 8 > length:
@@ -197,40 +215,47 @@ class _File:
             return self._buffers[index]
         buf = self.item("buffers", index, where)
         key = f"buffers[{index}]"
+        length = buf.byteLength
+        if isinstance(length, bool) or not isinstance(length, int) or length < 1:
+            raise self.error(f"{key}.byteLength", f"expected an integer >= 1, got {length!r}")
         if buf.uri is None:
             if self.blob is None:
                 raise self.error(f"{key}.uri", "missing, and there is no GLB binary chunk")
             data = self.blob
-        else:
+            if len(data) < length:
+                raise self.error(f"{key}.byteLength", f"is {length} but the GLB binary chunk "
+                                 f"holds {len(data)} bytes (truncated file?)")
+        elif isinstance(buf.uri, str) and buf.uri.startswith("data:"):
             data = self.uri_bytes(buf.uri, f"{key}.uri", "buffer")
-        length = buf.byteLength
-        if isinstance(length, bool) or not isinstance(length, int) or length < 1:
-            raise self.error(f"{key}.byteLength", f"expected an integer >= 1, got {length!r}")
-        if len(data) < length:
-            raise self.error(f"{key}.byteLength", f"is {length} but only {len(data)} bytes are "
-                             "there (truncated file?)")
+            if len(data) < length:
+                raise self.error(f"{key}.byteLength", f"is {length} but the data URI holds "
+                                 f"{len(data)} bytes")
+        else:
+            # Only the byteLength bytes the buffer has are read (glTF 2.0 "Buffers": a file
+            # may be longer, padded), and the file must be a regular one within the policy.
+            target = self.uri_path(buf.uri, f"{key}.uri")
+            data = self.access.read(target, "buffer file", f"{self.name}: {key}.uri",
+                                    buf.uri, size=length)
         self._buffers[index] = data
         return data
 
-    def uri_bytes(self, uri, key: str, what: str) -> bytes:
+    def uri_path(self, uri, key: str) -> Path:
+        """The file a (non-data) URI names, as the access policy allows."""
         if not isinstance(uri, str):
             raise self.error(key, f"expected a string, got {uri!r}")
-        if uri.startswith("data:"):
-            head, sep, payload = uri.partition(",")
-            if not sep or not head.endswith(";base64"):
-                raise self.error(key, "expected a base64 data URI (data:...;base64,...)")
-            try:
-                return base64.b64decode(payload, validate=True)
-            except (binascii.Error, ValueError):
-                raise self.error(key, "data URI holds invalid base64") from None
-        target = self.path.parent / urllib.parse.unquote(uri)
+        return self.access.uri(uri, self.path, f"{self.name}: {key}")
+
+    def uri_bytes(self, uri, key: str, what: str) -> bytes:
+        """The bytes of a base64 data URI."""
+        if not isinstance(uri, str):
+            raise self.error(key, f"expected a string, got {uri!r}")
+        head, sep, payload = uri.partition(",")
+        if not sep or not head.endswith(";base64"):
+            raise self.error(key, "expected a base64 data URI (data:...;base64,...)")
         try:
-            return target.read_bytes()
-        except FileNotFoundError:
-            raise self.error(key, f"{what} file {uri!r} not found (looked for {target})"
-                             ) from None
-        except OSError as e:
-            raise self.error(key, f"cannot read {what} file {uri!r} ({e.strerror})") from None
+            return base64.b64decode(payload, validate=True)
+        except (binascii.Error, ValueError):
+            raise self.error(key, "data URI holds invalid base64") from None
 
     def view_bytes(self, index: int, where: str) -> tuple[bytes, int, int, int | None]:
         """(buffer, start, length, byteStride) of bufferViews[index], bounds-checked."""
@@ -468,24 +493,37 @@ class _Textures:
         img = f.item("images", index, where)
         key = f"images[{index}]"
         if img.uri is not None:
-            data = f.uri_bytes(img.uri, f"{key}.uri", "image")
             label = f"{key}.uri"
+            if isinstance(img.uri, str) and img.uri.startswith("data:"):
+                array = self._decode(io.BytesIO(f.uri_bytes(img.uri, label, "image")), key,
+                                     label)
+            else:
+                target = f.uri_path(img.uri, label)
+                with f.access.open(target, "image file", f"{f.name}: {label}", img.uri) as fh:
+                    array = self._decode(fh, key, label)
         elif img.bufferView is not None:
             buf, start, length, _ = f.view_bytes(img.bufferView, f"{key}.bufferView")
-            data = buf[start:start + length]
-            label = f"{key}.bufferView"
+            array = self._decode(io.BytesIO(buf[start:start + length]), key,
+                                 f"{key}.bufferView")
         else:
             raise f.error(key, "has neither uri nor bufferView")
-        try:
-            with open_image(io.BytesIO(data)) as im:
-                im.load()
-                array = _to_uint8(im)
-        except ImageTooLarge as e:
-            raise f.error(key, str(e)) from None
-        except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as e:
-            raise f.error(label, f"cannot decode the image ({e})") from None
         self._images[index] = array
         return array
+
+    def _decode(self, source, key: str, label: str) -> np.ndarray:
+        """The pixels of an image file object; Pillow reads what the header says it needs."""
+        f = self.f
+        try:
+            with open_image(source) as im:
+                im.load()
+                return _to_uint8(im)
+        except ImageTooLarge as e:
+            raise f.error(key, str(e)) from None
+        except UnidentifiedImageError:
+            raise f.error(label, "cannot decode the image: not a format sjena reads (PNG, "
+                          "JPEG, ...)") from None
+        except (OSError, SyntaxError, ValueError) as e:
+            raise f.error(label, f"cannot decode the image ({e})") from None
 
     def texture(self, index, color_space: ColorSpace, where: str) -> Texture:
         f = self.f
@@ -760,7 +798,8 @@ def _attribute(attrs, name: str):
     return value
 
 
-def load(path: str | Path) -> Scene:
+def load(path: str | Path, access: FileAccess | None = None, *,
+         allow_outside_paths: bool = False) -> Scene:
     """A :class:`~sjena.scene.Scene` with the file's default scene: one node per glTF node (its
     local transform), one child node per triangle primitive. No lights or camera are read; the
     scene gets sjena's defaults (callers such as scene files add their own).
@@ -770,12 +809,15 @@ def load(path: str | Path) -> Scene:
             accessor, a required extension that is not supported, or a count, coordinate,
             image size or hierarchy depth past sjena's limits (MAX_ACCESSOR_COUNT,
             MAX_UNSTORED_COUNT, MAX_COORD_M, MAX_TEXTURE_SIDE, MAX_NODE_DEPTH); the message
-            names the file and the key path.
+            names the file and the key path. A buffer or image outside the file's folder, a
+            FIFO, device or other non-regular file, a file past MAX_FILE_BYTES or a URI of
+            another scheme than data: is refused (:mod:`sjena.assets.access`).
+
+    ``access``: the :class:`~sjena.assets.access.FileAccess` that opens the files (and records
+    them); without one, a new one with ``allow_outside_paths``.
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: glTF file not found" if not p.exists() else f"{p}: not a file")
-    f = _File(p)
+    f = _File(p, access_for(access, allow_outside_paths))
     textures = _Textures(f)
     materials: dict = {}
     meshes: dict[tuple[int, int], tuple[Mesh, Material] | None] = {}

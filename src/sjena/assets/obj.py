@@ -37,8 +37,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.tangents import generate_tangents, split_mirrored_vertices
+from ..limits import MAX_DOCUMENT_BYTES
 from ..scene.model import MAX_COORD_M, ColorSpace, Material, Mesh, Node, Scene, Texture, Wrap
 from ..textures.heightmap import read_image
+from .access import FileAccess, access_for
 
 # Number of arguments of each MTL texture option (Wavefront MTL specification, "Texture map
 # statements"); -o, -s and -t take one to three numbers.
@@ -61,9 +63,10 @@ _MAX_SHININESS = 1e4
 
 @dataclass
 class _MapRef:
-    file: Path
+    file: Path  # resolved
     options: dict
     where: str  # "file.mtl: line N: key"
+    name: str  # as the MTL wrote it
 
 
 @dataclass
@@ -74,7 +77,7 @@ class _MtlEntry:
     maps: dict = field(default_factory=dict)
 
 
-def _parse_map(tokens: list[str], where: str, folder: Path) -> _MapRef:
+def _parse_map(tokens: list[str], where: str, mtl: Path, access: FileAccess) -> _MapRef:
     opts: dict = {}
     i = 0
     while i < len(tokens) and tokens[i].startswith("-") and not _is_number(tokens[i]):
@@ -103,7 +106,8 @@ def _parse_map(tokens: list[str], where: str, folder: Path) -> _MapRef:
             raise InputError(f"{where}: unknown texture option {tokens[i]!r}")
     if i >= len(tokens):
         raise InputError(f"{where}: expected a texture file name")
-    return _MapRef(folder / " ".join(tokens[i:]), opts, where)
+    name = " ".join(tokens[i:])
+    return _MapRef(access.resolve(name, mtl, where), opts, where, name)
 
 
 def _is_number(token: str) -> bool:
@@ -121,14 +125,24 @@ def _mtl_number(tokens: list[str], where: str, hi: float) -> float:
     return x
 
 
-def parse_mtl(path: Path) -> dict[str, _MtlEntry]:
-    """The materials of an MTL file by name; raises :class:`InputError` naming file and line."""
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise InputError(f"{path}: material library not found") from None
-    except OSError as e:
-        raise InputError(f"{path}: cannot read ({e.strerror})") from None
+#: MTL statements (Wavefront MTL specification, and the PBR and map extensions exporters write):
+#: a file whose first statement is none of these is not quoted in errors, as it may be any file.
+MTL_KEYWORDS = frozenset({
+    "newmtl", "ka", "kd", "ks", "ke", "ns", "ni", "d", "tr", "tf", "illum", "sharpness",
+    "map_ka", "map_kd", "map_ks", "map_ke", "map_ns", "map_d", "map_tr", "map_bump", "bump",
+    "norm", "disp", "decal", "refl", "map_refl", "map_aat", "pr", "pm", "ps", "pc", "pcr",
+    "aniso", "anisor", "map_pr", "map_pm", "map_ps", "map_norm"})
+
+
+def parse_mtl(path: Path, access: FileAccess | None = None, where: str | None = None,
+              name: str | None = None) -> dict[str, _MtlEntry]:
+    """The materials of an MTL file by name; raises :class:`InputError` naming file and line.
+
+    ``access`` opens the file and the textures it names (a new :class:`FileAccess` if None);
+    ``where`` and ``name``: the OBJ line that names the file and the name as written there."""
+    access = access_for(access)
+    text = access.read_text(path, "material library", where or str(path), name,
+                            limit=MAX_DOCUMENT_BYTES, errors="replace")
     out: dict[str, _MtlEntry] = {}
     current: _MtlEntry | None = None
     for lineno, raw in enumerate(text.splitlines(), start=1):
@@ -146,6 +160,9 @@ def parse_mtl(path: Path) -> dict[str, _MtlEntry]:
             current = out[name] = _MtlEntry(name, where)
             continue
         if current is None:
+            if key not in MTL_KEYWORDS:  # not quoted: this may be any file, even a secret
+                raise InputError(f"{path.name}: line {lineno}: not an MTL statement (is "
+                                 "this a material library?)")
             raise InputError(f"{where}: comes before any newmtl")
         if key in ("ka", "kd", "ks"):
             nums = rest.split()
@@ -171,24 +188,22 @@ def parse_mtl(path: Path) -> dict[str, _MtlEntry]:
             except ValueError as e:
                 raise InputError(f"{where}: {e}") from None
             current.maps["bump" if key in _BUMP_KEYS else key] = _parse_map(
-                tokens, where, path.parent)
+                tokens, where, path, access)
         # Other statements (illum, Tf, Ni, Ke, map_Ks, ...) do not change sjena's
         # Blinn-Phong shading; docs/assets.md lists them as ignored.
     return out
 
 
-def _texture(ref: _MapRef, color_space: ColorSpace, cache: dict) -> Texture:
+def _texture(ref: _MapRef, color_space: ColorSpace, cache: dict, access: FileAccess
+             ) -> Texture:
     key = (ref.file, color_space, tuple(sorted((k, tuple(v)) for k, v in ref.options.items())))
     if key in cache:
         return cache[key]
-    if not ref.file.is_file():
-        raise InputError(f"{ref.where}: texture file '{ref.file.name}' not found (looked for "
-                         f"{ref.file})")
     clamp = ref.options.get("-clamp", ["off"])[0].lower() == "on"
+    data = read_image(ref.file, "texture", access, ref.where, ref.name)
+    if data.dtype != np.uint8:
+        data = np.clip(np.rint(data.astype(np.float64) / 257.0), 0, 255).astype(np.uint8)
     try:
-        data = read_image(ref.file, "texture")
-        if data.dtype != np.uint8:
-            data = np.clip(np.rint(data.astype(np.float64) / 257.0), 0, 255).astype(np.uint8)
         tex = cache[key] = Texture(data, color_space=color_space,
                                    wrap=Wrap.CLAMP if clamp else Wrap.REPEAT, name=ref.file.name)
     except InputError as e:  # name the MTL line that asked for the image
@@ -209,7 +224,8 @@ def _uv_transform(ref: _MapRef) -> np.ndarray | None:
     return np.array([[s[0], 0.0, o[0]], [0.0, s[1], o[1]], [0.0, 0.0, 1.0]])
 
 
-def _material(entry: _MtlEntry | None, name: str, cache: dict) -> Material:
+def _material(entry: _MtlEntry | None, name: str, cache: dict, access: FileAccess
+              ) -> Material:
     if entry is None:
         return Material(name=name)
     v = entry.values
@@ -217,10 +233,10 @@ def _material(entry: _MtlEntry | None, name: str, cache: dict) -> Material:
     strength = 1.0
     if "map_kd" in entry.maps:
         ref = entry.maps["map_kd"]
-        color_map, color_xf = _texture(ref, ColorSpace.SRGB, cache), _uv_transform(ref)
+        color_map, color_xf = _texture(ref, ColorSpace.SRGB, cache, access), _uv_transform(ref)
     if "bump" in entry.maps:
         ref = entry.maps["bump"]
-        normal_map = _texture(ref, ColorSpace.LINEAR, cache)
+        normal_map = _texture(ref, ColorSpace.LINEAR, cache, access)
         rgb = normal_map.data.astype(np.int16)
         if rgb.shape[2] < 3 or (np.abs(rgb[..., 0] - rgb[..., 1]).max() <= _GREY_TOLERANCE
                                 and np.abs(rgb[..., 1] - rgb[..., 2]).max() <= _GREY_TOLERANCE):
@@ -259,11 +275,26 @@ _REF = re.compile(r"[-+]?\d+(/[-+]?\d+)?(/[-+]?\d+)?|[-+]?\d+//[-+]?\d+")
 _LISTED_MATERIALS = 10
 
 
+@dataclass(frozen=True)
+class _Library:
+    """A material library an mtllib statement names."""
+
+    path: Path  # resolved
+    where: str  # "m.obj: line N: mtllib"
+    ref: str  # the name as written
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+
 @dataclass
 class _ObjScan:
     text: str  # the checked statements again, in the form trimesh reads reliably
-    libraries: list[Path]  # the mtllib files, which exist
+    libraries: list  # the mtllib files (_Library), which exist
     usemtl: dict[str, int]  # material name -> line of its first usemtl
+    #: the quick scan's mtllib statements, (line, tokens), resolved by _scan_obj
+    library_lines: list = field(default_factory=list)
 
 
 def _statements(text: str):
@@ -460,7 +491,7 @@ def _quick_scan(p: Path, text: str) -> _ObjScan | None:
     counts = dict.fromkeys(_KINDS, 0)  # how many lines of each kind so far
     faces: tuple[list[str], ...] = tuple([] for _ in _QUICK_FORMS)  # face statements by form
     signed: tuple[list, ...] = tuple([] for _ in _QUICK_FORMS)  # runs for _counted_back
-    out, libraries, usemtl, forms = [], [], {}, {}
+    out, library_lines, usemtl, forms = [], [], {}, {}
     material = form = None  # form: that of the current material's faces (see _checked_scan)
 
     def add_faces(run: list[str], joined: str) -> bool:
@@ -518,7 +549,7 @@ def _quick_scan(p: Path, text: str) -> _ObjScan | None:
             elif key in ("usemtl", "mtllib"):
                 try:
                     if key == "mtllib":
-                        libraries += _library(p, tokens)
+                        library_lines.append((lineno_of_line, tokens))
                         continue
                     material = _material_name(tokens)
                 except InputError:
@@ -542,7 +573,7 @@ def _quick_scan(p: Path, text: str) -> _ObjScan | None:
                 k += len(run)
     if not _numbers_pass(numbers) or not _faces_pass(faces, counts):
         return None
-    return _ObjScan("\n".join(out) + "\n", libraries, usemtl)
+    return _ObjScan("\n".join(out) + "\n", [], usemtl, library_lines)
 
 
 def _numbers_pass(numbers: dict[str, list[str]]) -> bool:
@@ -578,24 +609,31 @@ def _faces_pass(faces: tuple[list[str], ...], totals: dict[str, int]) -> bool:
     return True
 
 
-def _library(p: Path, tokens: list[str]) -> list[Path]:
-    """The files an mtllib statement names, which must exist.
+def _library(p: Path, tokens: list[str], access: FileAccess, where: str) -> list[_Library]:
+    """The files an mtllib statement names, which must exist, as the access policy allows.
 
     The OBJ spec lets one mtllib name several files ("mtllib a.mtl b.mtl"); exporters also write
     one name with spaces in it ("mtllib my model.mtl"). The whole rest of the line is taken as one
     name when such a file exists, else each token as a file of its own.
     """
     name = " ".join(tokens[1:])
-    mtl = p.parent / name
-    if name and mtl.is_file():
-        return [mtl]
+    if not name:
+        raise InputError(f"{where}: expected a file name")
+    mtl = access.resolve(name, p, where)
+    kind = access.kind(mtl)
+    if kind is None:
+        return [_Library(mtl, where, name)]
     if len(tokens) > 2:
-        missing = [t for t in tokens[1:] if not (p.parent / t).is_file()]
+        parts = [(t, access.resolve(t, p, where)) for t in tokens[1:]]
+        missing = [(t, q) for t, q in parts if access.kind(q) == "missing"]
         if not missing:
-            return [p.parent / t for t in tokens[1:]]
-        raise InputError(f"material library '{missing[0]}' not found (looked for "
-                         f"{p.parent / missing[0]}, and for {mtl} as one name)")
-    raise InputError(f"material library '{name}' not found (looked for {mtl})")
+            return [_Library(q, where, t) for t, q in parts]
+        if kind == "missing":
+            t, q = missing[0]
+            raise InputError(f"{where}: material library '{t}' not found (looked for {q}, and "
+                             f"for {mtl} as one name)")
+    access.check(mtl, "material library", where, name)  # raises: missing, a FIFO, ...
+    return [_Library(mtl, where, name)]
 
 
 def _material_name(tokens: list[str]) -> str:
@@ -607,14 +645,22 @@ def _material_name(tokens: list[str]) -> str:
     return name
 
 
-def _scan_obj(p: Path, text: str) -> _ObjScan:
+def _scan_obj(p: Path, text: str, access: FileAccess) -> _ObjScan:
     """Checks the OBJ's statements, naming the line of the first bad one (see the docstring)."""
     # Any error, and any rarely used form, is left to the line by line checks.
     scan = _quick_scan(p, text)
-    return scan if scan is not None else _checked_scan(p, text)
+    if scan is not None:
+        try:
+            scan.libraries = [lib for lineno, tokens in scan.library_lines
+                              for lib in _library(p, tokens, access,
+                                                  f"{p.name}: line {lineno}: {tokens[0]}")]
+            return scan
+        except InputError:
+            pass  # the checks below say which line is the first bad one
+    return _checked_scan(p, text, access)
 
 
-def _checked_scan(p: Path, text: str) -> _ObjScan:
+def _checked_scan(p: Path, text: str, access: FileAccess) -> _ObjScan:
     """_scan_obj's checks, statement by statement: the first bad one raises."""
     statements = list(_statements(text))
     totals = {kind: 0 for kind in _WIDTHS}
@@ -629,6 +675,9 @@ def _checked_scan(p: Path, text: str) -> _ObjScan:
     forms: dict = {}
     for lineno, tokens in statements:
         key = tokens[0].lower()
+        if key == "mtllib":
+            libraries += _library(p, tokens, access, f"{p.name}: line {lineno}: {tokens[0]}")
+            continue
         try:
             if key in _WIDTHS:
                 values = _numbers(tokens[1:])
@@ -652,8 +701,6 @@ def _checked_scan(p: Path, text: str) -> _ObjScan:
                 material = _material_name(tokens)
                 usemtl.setdefault(material, lineno)
                 out.append(f"usemtl {material}")
-            elif key == "mtllib":
-                libraries += _library(p, tokens)
             elif key == "o":
                 out.append(" ".join(tokens))  # trimesh names the geometry after it
             # Other statements (g, s, l, p, curves, ...) do not change what sjena draws.
@@ -723,28 +770,30 @@ def _check_materials(p: Path, scan: _ObjScan, entries: dict[str, _MtlEntry]) -> 
                 "one of those")
 
 
-def load(path: str | Path) -> Scene:
+def load(path: str | Path, access: FileAccess | None = None, *,
+         allow_outside_paths: bool = False) -> Scene:
     """A :class:`~sjena.scene.Scene` with one node per OBJ material group (identity transforms).
 
     Raises:
         InputError: missing or unreadable OBJ, MTL or texture; bad OBJ or MTL statements (short
             or non-finite vertices, faces of fewer than 3 vertices, indices out of range, a
             usemtl the MTL lacks, texture options, values out of range); an OBJ with no faces.
-            Messages name the file and line.
+            Messages name the file and line. A material library or texture outside the
+            folder of the file that names it, a non-regular file or one past MAX_FILE_BYTES is
+            refused (:mod:`sjena.assets.access`).
+
+    ``access``: the :class:`~sjena.assets.access.FileAccess` that opens the files (and records
+    them); without one, a new one with ``allow_outside_paths``.
     """
     from trimesh.exchange.obj import load_obj
 
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: OBJ file not found" if not p.exists() else f"{p}: not a file")
-    try:
-        text = p.read_text(encoding="utf-8", errors="replace")
-    except OSError as e:
-        raise InputError(f"{p}: cannot read ({e.strerror})") from None
-    scan = _scan_obj(p, text)
+    access = access_for(access, allow_outside_paths)
+    text = access.read_text(p, "OBJ file", str(p), errors="replace")
+    scan = _scan_obj(p, text, access)
     entries: dict[str, _MtlEntry] = {}
-    for mtl in scan.libraries:
-        entries.update(parse_mtl(mtl))
+    for lib in scan.libraries:
+        entries.update(parse_mtl(lib.path, access, lib.where, lib.ref))
     _check_materials(p, scan, entries)
     # The rewritten OBJ names one library, served by the resolver, when the file has any.
     obj_text = ("mtllib materials.mtl\n" if scan.libraries else "") + scan.text
@@ -768,7 +817,8 @@ def load(path: str | Path) -> Scene:
         mat = getattr(visual, "material", None)
         mname = getattr(mat, "name", None)
         if mname not in materials:
-            materials[mname] = _material(entries.get(mname), mname or "default", cache)
+            materials[mname] = _material(entries.get(mname), mname or "default", cache,
+                                         access)
         material = materials[mname]
         textured = material.normal_map is not None or material.color_map is not None
         if textured and getattr(visual, "uv", None) is None:

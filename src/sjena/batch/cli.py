@@ -36,8 +36,8 @@ def parse_devices(value: str | None) -> tuple[int, ...] | None:
 
 def batch_command(job_path: str, workers: int | None, devices: str | None, ray: str | None,
                   batch_size: int, ray_files: str, verify: bool, progress: str | None,
-                  report_path: str | None) -> int:
-    job = load_job(job_path)
+                  report_path: str | None, allow_outside_paths: bool = False) -> int:
+    job = load_job(job_path, allow_outside_paths)
     if report_path:  # before the job, not after hours of rendering
         from ..render.output import check_writable
 

@@ -2,7 +2,8 @@
 
 Every mistake is an :class:`~sjena.errors.InputError` of one line naming the file, the key path
 and what was expected: ``job.toml: views[1].count: expected an integer >= 1, got 0``. Paths in a
-job (the scene file, the output folder) are relative to the job file's folder.
+job (the scene file, the output folder) are relative to the job file's folder; the scene file
+must lie inside it unless ``allow_outside_paths = true`` (:mod:`sjena.assets.access`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..assets import MODEL_SUFFIXES
+from ..assets.access import FileAccess, check_name
 from ..errors import InputError
+from ..limits import MAX_DOCUMENT_BYTES
 from ..scene.model import MAX_COORD_M
 
 if sys.version_info >= (3, 11):
@@ -27,6 +30,8 @@ FORMATS = ("png", "npy", "exr")
 #: Files per job are numbered; more views than this is almost certainly a typo in ``count``.
 MAX_VIEWS = 10_000_000
 MAX_IMAGE_SIDE = 16384
+#: What a refusal of a scene outside the job's folder says allows it.
+OUTSIDE_HINT = "allow_outside_paths = true in the job file (or --allow-outside-paths)"
 
 _MISSING = object()
 
@@ -288,6 +293,11 @@ class Job:
         normal_mapping, shadows, aov_light: as :meth:`sjena.Renderer.render`.
         output: :class:`OutputSettings`.
         views: the view sets, in order; view ids run on across them from 0.
+        allow_outside_paths: the scene may lie outside the job's folder, and the scene and its
+            models may read files outside theirs (:mod:`sjena.assets.access`).
+        inputs: (path, what, sha256) of every file the scene reads, the scene file first:
+            filled in by the driver once it loaded the scene (:func:`with_inputs`); part of each
+            view's key, so that a changed texture or model renders its views again.
     """
 
     path: Path
@@ -300,37 +310,40 @@ class Job:
     aov_light: int
     output: OutputSettings
     views: tuple[ViewSet, ...]
+    allow_outside_paths: bool = False
+    inputs: tuple[tuple[str, str, str | None], ...] = ()
 
     @property
     def view_count(self) -> int:
         return sum(v.count for v in self.views)
 
+    def file_access(self, hash_contents: bool = False) -> FileAccess:
+        """The file access policy the job's scene is loaded with."""
+        return FileAccess(self.allow_outside_paths, hint=OUTSIDE_HINT,
+                          hash_contents=hash_contents)
 
-def load_job(path: str | Path) -> Job:
-    """Read and validate a job file."""
+
+def load_job(path: str | Path, allow_outside_paths: bool = False) -> Job:
+    """Read and validate a job file. ``allow_outside_paths``: as the job's key of that name
+    (either one allows)."""
     p = Path(path)
     where = str(path)
+    text = FileAccess().read_text(p, "job file", where, limit=MAX_DOCUMENT_BYTES)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{where}: job file not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{where}: is a folder; give a job .toml file") from None
-    except OSError as e:
-        raise InputError(f"{where}: cannot read job file ({e.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{where}: not UTF-8 text; a job file is TOML") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"{where}: not valid TOML: {e}") from None
-    return parse_job(data, p.resolve(), where)
+    return parse_job(data, p.resolve(), where, allow_outside_paths)
 
 
-def parse_job(data: dict, path: Path, where: str | None = None) -> Job:
+def parse_job(data: dict, path: Path, where: str | None = None,
+              allow_outside_paths: bool = False) -> Job:
     """Validate parsed TOML ``data`` of the job file at ``path``."""
     where = where or str(path)
     top = _Table(data, where, "")
     base = path.parent
-    scene, scene_sha = _scene(top, base)
+    allow = top.boolean("allow_outside_paths", False) or allow_outside_paths
+    scene, scene_sha = _scene(top, path, FileAccess(allow, hint=OUTSIDE_HINT))
     size = _size(top)
     aovs = _aovs(top)
     normal_mapping = top.boolean("normal_mapping", True)
@@ -345,30 +358,33 @@ def parse_job(data: dict, path: Path, where: str | None = None) -> Job:
     views = tuple(_view_set(_Table(v, where, f"views[{i}]")) for i, v in enumerate(views_raw))
     top.finish()
     job = Job(path, scene, scene_sha, size, aovs, normal_mapping, shadows, aov_light, output,
-              views)
+              views, allow)
     if job.view_count > MAX_VIEWS:
         raise top.error("views", f"expected at most {MAX_VIEWS} views in all, got "
                         f"{job.view_count}")
     return job
 
 
-def _scene(top: _Table, base: Path) -> tuple[str, str | None]:
+def _scene(top: _Table, job_path: Path, access: FileAccess) -> tuple[str, str | None]:
     """The scene as a resolved file path and its sha256, or a built-in scene's name and None.
     A name that looks like a file is a file relative to the job's folder, never a fallback to
-    the working directory (the job would render another file, and never see it change)."""
+    the working directory (the job would render another file, and never see it change), and
+    inside that folder as the access policy says."""
     name = top.string("scene")
-    candidate = base / name
+    where = f"{top.where}: scene"
+    check_name(name, where)
     looks_like_file = Path(name).suffix.lower() in (".toml", *MODEL_SUFFIXES) or "/" in name
-    if looks_like_file and not candidate.is_file():
-        raise top.error("scene", f"{candidate} not found (a scene file's path is relative to "
-                        "the job file's folder)")
-    if candidate.is_file():
-        try:
-            digest = hashlib.sha256(candidate.read_bytes()).hexdigest()
-        except OSError as e:
-            raise top.error("scene", f"cannot read {candidate} ({e.strerror})") from None
-        return str(candidate.resolve()), digest
-    return name, None
+    if not looks_like_file and access.kind(job_path.parent / name) is not None:
+        return name, None  # a built-in's name (no such file next to the job)
+    resolved = access.resolve(name, job_path, where)
+    if access.kind(resolved) == "missing":
+        raise top.error("scene", f"{job_path.parent / name} not found (a scene file's path is "
+                        "relative to the job file's folder)")
+    h = hashlib.sha256()
+    with access.open(resolved, "scene file", where, name) as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return str(resolved), h.hexdigest()
 
 
 def _size(top: _Table) -> tuple[int, int]:

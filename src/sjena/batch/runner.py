@@ -77,7 +77,7 @@ def _load_scene(job: Job):
     from .. import load_scene
 
     try:
-        return load_scene(job.scene)
+        return load_scene(job.scene, access=job.file_access())
     except InputError as e:
         raise InputError(f"{job.path}: scene: {e}") from None
 

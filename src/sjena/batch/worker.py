@@ -52,7 +52,7 @@ class ViewRenderer:
 
         self.job = job
         self.renderer = Renderer(device_index=device_index)
-        self.scene = load_scene(job.scene)
+        self.scene = load_scene(job.scene, access=job.file_access())
         self.base_camera = self.scene.camera
         self.base_lights = list(self.scene.lights)
         info = self.renderer.info

@@ -82,7 +82,7 @@ def height(normal_file, output, convention):
 
 
 def scene_with_defaults(scene_arg: str, size: str, aov: str, no_normal_map: bool,
-                        no_shadows: bool):
+                        no_shadows: bool, access=None):
     """Load SCENE (built-in name, scene file or model) for `sjena render`, and apply a scene
     file's ``[render]`` table to the options the command line left at their defaults.
 
@@ -92,7 +92,7 @@ def scene_with_defaults(scene_arg: str, size: str, aov: str, no_normal_map: bool
 
     from ..scenes.scenefile import load_any
 
-    scene, defaults = load_any(scene_arg)
+    scene, defaults = load_any(scene_arg, access)
     ctx = click.get_current_context()
     if ctx.get_parameter_source("size") is ParameterSource.DEFAULT:
         size = "{}x{}".format(*defaults.size)

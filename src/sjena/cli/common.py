@@ -17,6 +17,27 @@ FILTER_CHOICES = [enum_label(f) for f in ShadowFilter]
 PIPELINE_CHOICES = [enum_label(p) for p in Pipeline]
 
 
+#: The option of every command that loads a scene (render, compare, reference, quality, view,
+#: batch).
+OUTSIDE_PATHS_HELP = ("Let scene files and models read files outside their own folder "
+                      "(absolute paths, '..', symbolic links out of it). Off by default, so that "
+                      "a model or scene from elsewhere cannot make sjena read your other files.")
+
+
+def outside_paths_option(f):
+    import click
+
+    return click.option("--allow-outside-paths", "allow_outside_paths", is_flag=True,
+                        help=OUTSIDE_PATHS_HELP)(f)
+
+
+def file_access(allow_outside_paths: bool):
+    """The file access policy of a command (its refusals name the command-line flag)."""
+    from ..assets.access import CLI_HINT, FileAccess
+
+    return FileAccess(allow_outside_paths, hint=CLI_HINT)
+
+
 def parse_size(value: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in value.lower().split("x"))

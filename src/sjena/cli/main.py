@@ -13,7 +13,9 @@ from .common import (
     EXIT_USAGE,
     FILTER_CHOICES,
     PIPELINE_CHOICES,
+    file_access,
     make_folder,
+    outside_paths_option,
     parse_size,
     renderer_for,
 )
@@ -37,10 +39,10 @@ def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None,
     return scene
 
 
-def _load(name: str):
+def _load(name: str, allow_outside_paths: bool = False):
     from .. import load_scene
 
-    return load_scene(name)
+    return load_scene(name, access=file_access(allow_outside_paths))
 
 
 size_option = click.option("--size", default="1280x720", show_default=True,
@@ -89,6 +91,7 @@ def cli():
                    "(shadow-depth), or its shadow map(s) themselves, side by side (shadow-map).")
 @click.option("--light", "light_index", type=int, default=0, show_default=True,
               help="Light whose visibility, cascades or shadow map the AOV shows.")
+@outside_paths_option
 @click.option("--pipeline", type=click.Choice(PIPELINE_CHOICES), default="auto",
               show_default=True,
               help="Camera pass: draw calls (raster), or a visibility buffer rasterised and "
@@ -97,7 +100,7 @@ def cli():
                    "GPU for scenes of 1000 or more instances, else raster.")
 @device_option
 def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shadow_filter,
-           pcf_radius, edge_sharpness, aov, light_index, pipeline, device):
+           pcf_radius, edge_sharpness, aov, light_index, allow_outside_paths, pipeline, device):
     """Render SCENE (a built-in name or a scene file, see `sjena scenes`) to OUTPUT."""
     import numpy as np
 
@@ -105,7 +108,7 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
 
     out = check_output_path(output)
     loaded, size, aov, no_normal_map, no_shadows = scene_with_defaults(
-        scene, size, aov, no_normal_map, no_shadows)
+        scene, size, aov, no_normal_map, no_shadows, file_access(allow_outside_paths))
     w, h = parse_size(size)
     sc = _configure(loaded, shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
     if not 0 <= light_index < max(len(sc.lights), 1):
@@ -131,9 +134,10 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
               help="Output .png.")
 @size_option
 @_with(shadow_options)
+@outside_paths_option
 @device_option
 def compare(scene, toggle, output, size, shadow_map_size, shadow_filter, pcf_radius,
-            edge_sharpness, device):
+            edge_sharpness, allow_outside_paths, device):
     """Render SCENE with a technique off and on, side by side, labelled."""
     from ..render.output import check_output_path, save
 
@@ -141,7 +145,8 @@ def compare(scene, toggle, output, size, shadow_map_size, shadow_filter, pcf_rad
     out = check_output_path(output)
     if out.suffix.lower() != ".png":
         raise InputError(f"{out}: compare writes a picture; give a .png name")
-    sc = _configure(_load(scene), shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
+    sc = _configure(_load(scene, allow_outside_paths), shadow_map_size, shadow_filter,
+                    pcf_radius, edge_sharpness)
     figure = _compare(renderer_for(device), sc, toggle, (w, h))
     save(out, figure, "color")
     click.echo(f"wrote {out}")
@@ -239,13 +244,17 @@ def demo(out_dir, size, device):
               help="Progress on stderr (default: a bar on a terminal, else a line every 10 s).")
 @click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False),
               help="Also write the run's throughput report as JSON to this file.")
+@click.option("--allow-outside-paths", "allow_outside_paths", is_flag=True,
+              help="Let the job name a scene outside its folder, and the scene and its models "
+                   "read files outside theirs (as the job file's allow_outside_paths = true). "
+                   "Off by default, so that files from elsewhere cannot make sjena read yours.")
 def batch(job, workers, devices, ray_address, batch_size, ray_files, verify, progress,
-          report_path):
+          report_path, allow_outside_paths):
     """Render every view of JOB (a .toml job file, see docs/batch.md); resumes where it stopped."""
     from ..batch.cli import batch_command
 
     return batch_command(job, workers, devices, ray_address, batch_size, ray_files, verify,
-                         progress, report_path)
+                         progress, report_path, allow_outside_paths)
 
 
 from .view import view  # noqa: E402 (the command lives in its own module)

@@ -8,6 +8,7 @@ import math
 import click
 
 from ..errors import InputError
+from .common import outside_paths_option
 
 REFERENCE_AOVS = ["visibility"]
 
@@ -18,10 +19,11 @@ def parse_size(value: str) -> tuple[int, int]:
     return parse(value)
 
 
-def _scene(name: str):
+def _scene(name: str, allow_outside_paths: bool = False):
     from .. import load_scene
+    from .common import file_access
 
-    return load_scene(name)
+    return load_scene(name, access=file_access(allow_outside_paths))
 
 
 def _light(scene, index: int) -> int:
@@ -62,7 +64,9 @@ def _light_size_help() -> str:
               help="With --soft: the light's size, " + _light_size_help() + ".")
 @click.option("--samples", type=int, default=None,
               help="With --soft: samples per pixel, a perfect square (default 64).")
-def reference(scene, aov, output, size, light_index, soft, radius, samples):
+@outside_paths_option
+def reference(scene, aov, output, size, light_index, soft, radius, samples,
+              allow_outside_paths):
     """Ray-trace SCENE's true light visibility (embree) to OUTPUT.
 
     Same camera, pixel convention (row 0 at the top, pixel centres) and formats as
@@ -82,7 +86,7 @@ def reference(scene, aov, output, size, light_index, soft, radius, samples):
     if samples is not None:
         _samples(samples)
     out = check_output_path(output)
-    sc = _scene(scene)
+    sc = _scene(scene, allow_outside_paths)
     index = _light(sc, light_index)
     if soft:
         try:
@@ -130,9 +134,11 @@ crops of one shadow edge per filter at the 2048 map, with the references).
 @click.option("--cascades", default=None, metavar="N,N,...",
               help="Comma-separated cascade counts (1..4) for directional lights (default: the "
                    "scene's own).")
+@outside_paths_option
 @click.option("--device", type=int, default=None,
               help="EGL device index (default: $SJENA_EGL_DEVICE or 0).")
-def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades, device):
+def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades,
+            allow_outside_paths, device):
     from .. import quality as q
     from .common import make_folder, renderer_for
 
@@ -144,7 +150,7 @@ def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades
         cc = q.parse_cascades(cascades)
     except InputError as e:
         raise InputError(f"--{e}") from None
-    sc = _scene(scene)
+    sc = _scene(scene, allow_outside_paths)
     index = _light(sc, light_index)
     if cc is not None and not any(type(li).__name__ == "DirectionalLight" for li in sc.lights):
         raise InputError(f"--cascades: scene {sc.name!r} has no directional light")

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from ..errors import InputError, OutputError
+from .common import outside_paths_option
 
 
 def _keys_help() -> str:
@@ -42,16 +43,17 @@ def _check_dir(path: str) -> Path:
               type=click.Path(file_okay=False), help="Folder screenshots are written to.")
 @click.option("--frames", type=int, default=None,
               help="Quit after this many frames (scripts, measurements).")
-def view(scene, size, screenshot_dir, frames):
+@outside_paths_option
+def view(scene, size, screenshot_dir, frames, allow_outside_paths):
     from ..viewer.app import ViewerOptions, run
-    from .common import parse_size
+    from .common import file_access, parse_size
 
     w, h = parse_size(size)
     if frames is not None and frames < 1:
         raise InputError(f"--frames: expected a positive number, got {frames}")
     options = ViewerOptions(size=(w, h), screenshot_dir=_check_dir(screenshot_dir),
                             frames=frames)
-    times = run(scene, options)
+    times = run(scene, options, file_access(allow_outside_paths))
     if times:
         # The median: the first frames compile shader variants and would dominate a mean.
         cpu_ms, gpu_ms = (statistics.median(t[i] for t in times) for i in (0, 1))

@@ -4,7 +4,8 @@ settings (the format is documented in docs/assets.md, "Scene files").
 Every key is checked; any problem is one :class:`~sjena.errors.InputError` that names the file,
 the key path and what was expected, e.g.
 ``scene.toml: lights[1].outer_cone_deg: expected a number, got 'wide'``. Paths inside the file
-(model and texture files) are relative to the scene file's folder.
+(model and texture files) are relative to the scene file's folder, and must lie inside it unless
+allowed (:mod:`sjena.assets.access`).
 """
 
 from __future__ import annotations
@@ -19,9 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..assets.access import FileAccess, access_for, check_name
 from ..enums import enum_label
 from ..errors import InputError
 from ..geometry import primitives
+from ..limits import MAX_DOCUMENT_BYTES
 from ..scene import transforms as tf
 from ..scene.model import (
     Camera,
@@ -87,17 +90,19 @@ class SceneFile:
 class _Ctx:
     """Error formatting and relative paths for one file."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, access: FileAccess):
         self.path = path
         self.name = path.name
+        self.access = access
 
     def error(self, key: str, message: str) -> InputError:
         return InputError(f"{self.name}: {key}: {message}")
 
     def file(self, key: str, value) -> Path:
+        """The file a path value names, resolved, as the access policy allows."""
         if not isinstance(value, str) or not value:
             raise self.error(key, f"expected a file name (a string), got {_show(value)}")
-        return self.path.parent / value
+        return self.access.resolve(value, self.path, f"{self.name}: {key}")
 
 
 def _show(value) -> str:
@@ -321,18 +326,13 @@ def _texture(c: _Ctx, key: str, value, name: str) -> Texture:
         raise c.error(f"{key}.type", f"missing; expected one of file, {', '.join(_BUILDERS)}")
     sampling = {k: t.pop(k) for k in SAMPLING_KEYS if k in t}
     if kind == "file":
-        path = c.file(f"{key}.path", t.pop("path", None))
+        value = t.pop("path", None)
+        path = c.file(f"{key}.path", value)
         space = _enum_value(c, f"{key}.color_space", ColorSpace, t.pop("color_space", "srgb"))
         if t:
             raise c.error(f"{key}.{next(iter(t))}", "unknown key; expected one of type, path, "
                           f"color_space, {', '.join(SAMPLING_KEYS)}")
-        if not path.is_file():
-            raise c.error(f"{key}.path", f"texture file {path.name!r} not found (looked for "
-                          f"{path})")
-        try:
-            data = read_image(path, "texture")
-        except InputError as e:
-            raise c.error(f"{key}.path", str(e)) from None
+        data = read_image(path, "texture", c.access, f"{c.name}: {key}.path", value)
         if data.dtype != np.uint8:
             data = np.clip(np.rint(data.astype(np.float64) / 257.0), 0, 255).astype(np.uint8)
         base = Texture(data, color_space=space)
@@ -475,7 +475,7 @@ def _object(c: _Ctx, key: str, value, materials: dict) -> Node:
         raise c.error(f"{key}.instances", "only objects with a mesh can be instanced")
     path = c.file(f"{key}.model", t.pop("model"))
     try:
-        model = load_model(path)
+        model = load_model(path, c.access)
     except InputError as e:
         raise c.error(f"{key}.model", str(e)) from None
     node = _named(c, key, Node, {"transform": transform, "casts_shadows": casts}, name)
@@ -566,10 +566,13 @@ def _named_tables(c: _Ctx, key: str, value) -> dict:
 # entry points
 
 
-def parse(text: str, path: str | Path = "scene.toml") -> SceneFile:
-    """Parse scene-file ``text``; ``path`` names it in errors and anchors relative paths."""
+def parse(text: str, path: str | Path = "scene.toml", access: FileAccess | None = None, *,
+          allow_outside_paths: bool = False) -> SceneFile:
+    """Parse scene-file ``text``; ``path`` names it in errors and anchors relative paths.
+    ``access`` opens the files it names (a new :class:`~sjena.assets.access.FileAccess` with
+    ``allow_outside_paths`` if None)."""
     p = Path(path)
-    c = _Ctx(p)
+    c = _Ctx(p, access_for(access, allow_outside_paths))
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -611,18 +614,13 @@ def parse(text: str, path: str | Path = "scene.toml") -> SceneFile:
     return SceneFile(scene, render, p)
 
 
-def load(path: str | Path) -> SceneFile:
-    """Read and parse a scene file."""
+def load(path: str | Path, access: FileAccess | None = None, *,
+         allow_outside_paths: bool = False) -> SceneFile:
+    """Read and parse a scene file (through ``access``, as :func:`parse`)."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: scene file not found" if not p.exists() else f"{p}: not a file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{p}: not UTF-8 text (a TOML scene file?)") from None
-    except OSError as e:
-        raise InputError(f"{p}: cannot read ({e.strerror})") from None
-    return parse(text, p)
+    access = access_for(access, allow_outside_paths)
+    text = access.read_text(p, "scene file", str(p), limit=MAX_DOCUMENT_BYTES)
+    return parse(text, p, access)
 
 
 #: Vertical field of view of the framing camera, degrees.
@@ -656,23 +654,33 @@ def headlight(scene: Scene) -> SpotLight:
                            outer_cone_deg=outer, name="headlight")
 
 
-def load_any(name_or_path) -> tuple[Scene, RenderDefaults]:
+def load_any(name_or_path, access: FileAccess | None = None, *,
+             allow_outside_paths: bool = False) -> tuple[Scene, RenderDefaults]:
     """A built-in scene by name, or a scene file (.toml) or model file (.gltf, .glb, .obj) by
-    path; models get :func:`framing_camera` and :func:`headlight`."""
+    path; models get :func:`framing_camera` and :func:`headlight`. Files are read through
+    ``access`` (a new :class:`~sjena.assets.access.FileAccess` with ``allow_outside_paths`` if
+    None)."""
     from ..assets import MODEL_SUFFIXES, load_model
     from .builtin import BUILTIN
     from .builtin import load as load_builtin
 
-    text = str(name_or_path)
+    text = check_name(str(name_or_path), ascii(str(name_or_path)))
+    access = access_for(access, allow_outside_paths)
     suffix = Path(text).suffix.lower()
     if suffix == ".toml":
-        sf = load(text)
+        sf = load(text, access)
         return sf.scene, sf.render
     if suffix in MODEL_SUFFIXES:
-        scene = load_model(text)
+        scene = load_model(text, access)
         scene.camera = framing_camera(scene)
         scene.lights = [headlight(scene)]
         return scene, RenderDefaults()
+    if text not in BUILTIN:
+        kind = access.kind(text)
+        if kind not in ("missing", None):
+            raise InputError(f"{text}: is {kind}; expected a scene file (.toml), a model "
+                             f"({', '.join(MODEL_SUFFIXES)}) or a built-in scene's name (see "
+                             "`sjena scenes`)")
     if text in BUILTIN or not Path(text).suffix:
         return load_builtin(text), RenderDefaults()
     raise InputError(f"{text}: unsupported scene file {Path(text).suffix!r}; expected a .toml "

@@ -69,26 +69,45 @@ def open_image(source) -> Image.Image:
     return im
 
 
-def read_image(path: str | Path, what: str) -> np.ndarray:
-    """An image file as an (H, W, C) array: uint8, or uint16 for 16-bit greyscale PNGs."""
+def read_image(path: str | Path, what: str, access=None, where: str | None = None,
+               name: str | None = None) -> np.ndarray:
+    """An image file as an (H, W, C) array: uint8, or uint16 for 16-bit greyscale PNGs.
+
+    The file is opened through ``access`` (a :class:`~sjena.assets.access.FileAccess`; a new
+    one if None): a regular file within its size cap. ``where`` and ``name``: for a file named
+    by another one, the file and key naming it and the name as written there (the errors then
+    start with ``where``); else the errors start with the path.
+    """
+    from ..assets.access import FileAccess
+
+    access = access if access is not None else FileAccess()
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: {what} not found" if not p.exists() else f"{p}: not a file")
+    label = f"{where}: {p}" if where is not None else str(p)
+    with access.open(p, what if name is None else f"{what} file", where or str(p), name) as f:
+        return decode_image(f, label, what)
+
+
+def decode_image(source, label: str, what: str) -> np.ndarray:
+    """:func:`read_image`'s pixels of an open image file (or bytes in a BytesIO); errors start
+    with ``label`` and never quote the data."""
     try:
-        with open_image(p) as im:
+        with open_image(source) as im:
             im.load()
             if im.mode in ("I;16", "I;16B", "I;16L", "I"):
                 a = np.asarray(im, dtype=np.int64)
                 if a.min() < 0 or a.max() > 65535:
-                    raise InputError(f"{p}: 32-bit integer images are not supported")
+                    raise InputError(f"{label}: 32-bit integer images are not supported")
                 return a.astype(np.uint16)[..., None]
             if im.mode not in ("L", "LA", "RGB", "RGBA"):
                 im = im.convert("RGBA" if "A" in im.getbands() else "RGB")
             a = np.asarray(im, dtype=np.uint8)
     except ImageTooLarge as e:
-        raise InputError(f"{p}: {what} {e}") from None
-    except (UnidentifiedImageError, OSError, SyntaxError) as e:
-        raise InputError(f"{p}: cannot read {what} as an image ({e})") from None
+        raise InputError(f"{label}: {what} {e}") from None
+    except UnidentifiedImageError:
+        raise InputError(f"{label}: cannot read {what} as an image: not a format sjena reads "
+                         "(PNG, JPEG, ...)") from None
+    except (OSError, SyntaxError, ValueError) as e:
+        raise InputError(f"{label}: cannot read {what} as an image ({e})") from None
     return a[..., None] if a.ndim == 2 else a
 
 

@@ -282,9 +282,10 @@ class Viewer:
         glfw.terminate()
 
 
-def run(scene, options: ViewerOptions | None = None) -> list[tuple[float, float]]:
+def run(scene, options: ViewerOptions | None = None, access=None) -> list[tuple[float, float]]:
     """Open the viewer on ``scene`` (a :class:`~sjena.Scene`, a built-in name or a scene file's
-    path, as :func:`sjena.load_scene` takes) until its window closes; returns every frame's
+    path, as :func:`sjena.load_scene` takes, read through ``access``, a
+    :class:`~sjena.assets.access.FileAccess`) until its window closes; returns every frame's
     (CPU ms, GPU ms)."""
     from .. import Scene, load_scene
 
@@ -292,7 +293,7 @@ def run(scene, options: ViewerOptions | None = None) -> list[tuple[float, float]
     _check_display()
     _import_ui()  # before loading the scene: a missing package is the first thing to say
     source = None if isinstance(scene, Scene) else str(scene)
-    viewer = Viewer(load_scene(scene), options, source)
+    viewer = Viewer(load_scene(scene, access=access), options, source)
     try:
         return viewer.run()
     finally:
