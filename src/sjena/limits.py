@@ -14,3 +14,7 @@ MAX_FILE_BYTES = 2**31
 #: Largest text document parsed into a tree (glTF JSON, TOML scene and job files, MTL): their
 #: parsed form takes several times their size in memory.
 MAX_DOCUMENT_BYTES = 2**28
+#: Deepest nesting of arrays and tables / objects in a JSON or TOML document. The parsers (and
+#: anything walking their result) recurse once a level; real glTF, scene and job files nest
+#: fewer than 10 levels.
+MAX_NESTING_DEPTH = 64

@@ -50,6 +50,7 @@ from ..scene.model import (
 )
 from ..textures.heightmap import ImageTooLarge, open_image
 from .access import FileAccess, access_for, read_up_to
+from .documents import check_json
 
 GLB_MAGIC = b"glTF"
 GLB_CHUNK_JSON = 0x4E4F534A
@@ -122,6 +123,7 @@ class _File:
                 except UnicodeDecodeError:
                     raise self.error("", "not a glTF file: neither a .glb container nor UTF-8 "
                                      "JSON") from None
+        check_json(text, self.name)
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as e:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..assets import MODEL_SUFFIXES
 from ..assets.access import FileAccess, check_name
+from ..assets.documents import check_toml
 from ..errors import InputError
 from ..limits import MAX_DOCUMENT_BYTES
 from ..scene.model import MAX_COORD_M
@@ -329,6 +330,7 @@ def load_job(path: str | Path, allow_outside_paths: bool = False) -> Job:
     p = Path(path)
     where = str(path)
     text = FileAccess().read_text(p, "job file", where, limit=MAX_DOCUMENT_BYTES)
+    check_toml(text, where)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

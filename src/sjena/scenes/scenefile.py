@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..assets.access import FileAccess, access_for, check_name
+from ..assets.documents import check_toml
 from ..enums import enum_label
 from ..errors import InputError
 from ..geometry import primitives
@@ -573,6 +574,7 @@ def parse(text: str, path: str | Path = "scene.toml", access: FileAccess | None 
     ``allow_outside_paths`` if None)."""
     p = Path(path)
     c = _Ctx(p, access_for(access, allow_outside_paths))
+    check_toml(text, c.name)
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
