@@ -3,6 +3,7 @@
 import dataclasses
 
 import numpy as np
+import pytest
 
 from sjena import DirectionalLight, ShadowSettings
 from sjena.geometry.primitives import cube
@@ -26,12 +27,10 @@ def test_shadow_maps_are_rendered_only_when_their_inputs_change(renderer):
     scene.lights[0].position = (-6.0, 6.5, 4.0)
     renderer.render(scene, (64, 48))
     assert renderer.last_stats.shadow_maps_rendered == 1  # the light moved
-    scene.nodes[1].transform[0, 3] = 1.0  # in place: invisible until touched
+    with pytest.raises(ValueError):  # read-only: an edit in place would go unseen
+        scene.nodes[1].transform[0, 3] = 1.0
     renderer.render(scene, (64, 48))
     assert renderer.last_stats.shadow_maps_rendered == 0
-    scene.touch()
-    renderer.render(scene, (64, 48))
-    assert renderer.last_stats.shadow_maps_rendered == 1
 
 
 def test_cascades_follow_the_camera(renderer):

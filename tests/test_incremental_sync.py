@@ -125,8 +125,9 @@ def test_same_shape_instances_update_in_place_and_other_changes_resync(renderer,
     assert state.full_resyncs == full + 2
     inside, edge = _quad_mask(scene, w, h, [(-0.6, 0.0), (0.0, 0.0), (0.6, 0.0)])
     assert np.array_equal((depth > 0)[~edge], inside[~edge])
-    # Scene.touch() (after an in-place edit) always rebuilds in full.
-    node.transform[0, 3] = 0.1
+    # Arrays are read-only (an in-place edit would go unseen); Scene.touch() rebuilds in full.
+    with pytest.raises(ValueError):
+        node.transform[0, 3] = 0.1
     scene.touch()
     renderer.render(scene, (w, h), aov="depth")
     assert state.full_resyncs == full + 3

@@ -1,9 +1,11 @@
 """Normal mapping and Blinn-Phong against numpy: exact small renders."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from sjena.scene.model import Material, SpotLight
+from sjena.scene.model import Material, Mesh, SpotLight
 from sjena.textures.procedural import (
     constant_normal_map,
     decode_normals,
@@ -45,12 +47,15 @@ def test_normal_aov_decodes_the_map_through_the_tangent_frame(renderer, conventi
                                                               mirrored):
     tex = constant_normal_map(TILT_TS)
     if convention == "dx":  # the same physical tilt, stored the DirectX way
-        tex.data[:] = encode_normals(np.broadcast_to(TILT_TS / np.linalg.norm(TILT_TS),
-                                                     tex.data.shape), "dx")
+        tex = dataclasses.replace(tex, data=encode_normals(np.broadcast_to(
+            TILT_TS / np.linalg.norm(TILT_TS), tex.data.shape), "dx"))
     mat = Material(normal_map=tex, normal_map_strength=strength, normal_map_convention=convention)
     scene = top_down_scene(mat, _light(), half=2.0)
     if mirrored:  # handedness w = -1: the bitangent flips from -Z to +Z
-        scene.nodes[0].mesh.tangents[:, 3] = -1.0
+        m = scene.nodes[0].mesh
+        tangents = m.tangents.copy()
+        tangents[:, 3] = -1.0
+        scene.nodes[0].mesh = Mesh(m.positions, m.normals, m.uvs, m.indices, tangents)
     n_ws = renderer.render(scene, SIZE, aov="normal")
     n_ts = _expected_ts(TILT_TS, convention, strength)
     b_ws = np.array([0.0, 0.0, 1.0 if mirrored else -1.0])

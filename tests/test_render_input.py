@@ -145,8 +145,9 @@ def test_the_largest_allowed_coordinates_still_render(renderer):
     # A model at the geometry bound is framed from farther than it: the camera's bound is looser.
     from sjena.scenes.scenefile import framing_camera
 
-    corner = Node(quad_mesh(1.0), transform=np.diag([9e8, 1, 9e8, 1]) @ np.eye(4), name="c")
-    corner.transform[:3, 3] = (-9e8, 9e8, 9e8)
+    m = np.diag([9e8, 1, 9e8, 1]) @ np.eye(4)
+    m[:3, 3] = (-9e8, 9e8, 9e8)
+    corner = Node(quad_mesh(1.0), transform=m, name="c")
     cam = framing_camera(Scene([corner]))
     assert np.abs(cam.eye).max() > 1e9
 

@@ -27,8 +27,9 @@ from .shadow_settings import CascadeSettings, ShadowSettings
 # Renderers keep GPU copies of the scene graph (instance buffers, shadow maps). Rather than
 # compare the whole graph every frame (Python work growing with the object count), every change
 # made through the API bumps one counter: assigning a Node field, or adding/removing nodes. A
-# renderer resyncs only when the counter moved. Numpy arrays edited in place are not seen: assign
-# a new array, or call Scene.touch(). Meshes and textures cannot be changed once built.
+# renderer resyncs only when the counter moved. The arrays a mesh, texture, node or material
+# holds are its own read-only copies (_owned), so an array cannot change behind the counter's
+# back: assign a new one. Meshes and textures cannot be changed once built.
 #
 # The commonest change, a node moved (its ``transform`` or ``instances`` assigned), is also
 # written to a move log: (the version it made, a weak reference to the node). A renderer that
@@ -185,6 +186,17 @@ MAX_COLOR = 1e6
 MAX_TEXTURE_SIDE = 16384
 
 
+def _owned(a: np.ndarray, given) -> np.ndarray:
+    """``a`` as an array of the object's own, read-only: copied if it may share memory with the
+    caller's ``given`` (which may still be written through), then locked. Renderers upload these
+    arrays and trust the checks made on them (an index edited in place past the vertex count
+    would be an unchecked GPU read)."""
+    if isinstance(given, np.ndarray) and np.may_share_memory(a, given):
+        a = a.copy()
+    a.flags.writeable = False
+    return a
+
+
 def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=False,
            bound: float | None = None):
     if value is None:
@@ -203,7 +215,7 @@ def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=Fals
     if bound is not None and a.size and np.abs(a).max() > bound:
         raise InputError(f"{name}: values must lie within +-{bound:g}, got "
                          f"{np.abs(a).max():g} (metres: check the units)")
-    return a
+    return _owned(a, value)
 
 
 @dataclass(eq=False)
@@ -245,7 +257,7 @@ class Mesh(_Checked):
         if idx.size and (idx.min() < 0 or idx.max() >= count):
             raise InputError(f"{n}.indices: values must lie in [0, {count}), "
                              f"got [{idx.min()}, {idx.max()}]")
-        self.indices = idx.astype(np.uint32)
+        self.indices = _owned(idx.astype(np.uint32), None)  # astype made a copy
         if self.tangents is None:
             from ..geometry.tangents import generate_tangents
 
@@ -327,7 +339,7 @@ class Texture(_Checked):
                              f"got shape {np.asarray(self.data).shape}")
         if d.dtype != np.uint8:
             raise InputError(f"{self.name}: expected uint8 pixels, got {d.dtype}")
-        self.data = np.ascontiguousarray(d)
+        self.data = _owned(np.ascontiguousarray(d), self.data)
         n = self.name
         self.color_space = parse_enum(ColorSpace, self.color_space, f"{n}.color_space")
         self.wrap = parse_enum(Wrap, self.wrap, f"{n}.wrap")
@@ -373,6 +385,7 @@ def _uv_transform(name: str, value) -> np.ndarray | None:
         raise InputError(f"{name}: expected a 2x3 or 3x3 matrix of numbers") from None
     if m.shape == (2, 3):
         m = np.vstack([m, [0.0, 0.0, 1.0]])
+    m = _owned(m, value)
     if m.shape != (3, 3) or not np.isfinite(m).all():
         raise InputError(f"{name}: expected a finite 2x3 or 3x3 matrix, got shape {m.shape}")
     if not np.array_equal(m[2], [0.0, 0.0, 1.0]):
@@ -837,7 +850,7 @@ def _transforms(name: str, value, stack: bool) -> np.ndarray:
         det = (r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6])
                + r[2] * (r[3] * r[7] - r[4] * r[6]))
         if np.abs(a).max() <= MAX_COORD_M and abs(det) >= 1e-12:  # False for NaN too
-            return a
+            return _owned(a, value)
     if a.shape[-2:] != (4, 4) or a.ndim != (3 if stack else 2):
         raise InputError(f"{name}: expected {'a (K, 4, 4) array' if stack else 'a 4x4 matrix'}"
                          f", got shape {a.shape}")
@@ -852,7 +865,7 @@ def _transforms(name: str, value, stack: bool) -> np.ndarray:
         if bad.any():
             k = np.flatnonzero(bad)
             raise InputError(f"{name}: {what}{which.format(k[0], len(k))}")
-    return a
+    return _owned(a, value)
 
 
 _IDENTITY = np.eye(4)
@@ -868,8 +881,9 @@ class Scene(_Tracked):
     """Nodes, lights and a camera. ``background`` is linear RGB.
 
     Renderers see changes made by assignment (``node.transform = m``, ``scene.camera = c``) and
-    list operations (``scene.nodes.append(n)``); after editing an array in place, call
-    :meth:`touch`. Lights and the camera are compared by value each frame.
+    list operations (``scene.nodes.append(n)``); arrays are read-only copies, so an array is
+    changed by assigning a new one. :meth:`touch` forces a full resync. Lights and the camera
+    are compared by value each frame.
     """
 
     nodes: list[Node] = field(default_factory=list)
@@ -889,7 +903,7 @@ class Scene(_Tracked):
 
     @staticmethod
     def touch() -> None:
-        """Tell renderers that something changed in place (a transform array edited, say)."""
+        """Tell renderers to resync the whole scene graph on their next frame."""
         _touch()
 
     def preorder(self) -> tuple[list[Node], list[int], list[int], list[np.ndarray]]:
