@@ -1,4 +1,4 @@
-"""glTF 2.0 import (.gltf with .bin or data URIs, .glb) through pygltflib.
+"""glTF 2.0 import (.gltf with .bin or data URIs, .glb).
 
 What is read (docs/assets.md has the full support matrix): the default scene's node hierarchy
 (matrix or TRS), meshes and their triangle primitives (triangles, strips and fans), indices,
@@ -16,6 +16,11 @@ which is MikkTSpace in the image-up convention that Blender and the glTF sample 
 Every problem with the file is an :class:`~sjena.errors.InputError` whose message starts with the
 file name and the JSON key path, e.g. ``model.glb: accessors[3].type: expected VEC3 for
 meshes[0].primitives[0].attributes.POSITION, got 'VEC2'``.
+
+The JSON is read as it is (:class:`_Obj` gives its objects attribute access, a missing member
+being None), not through pygltflib's dataclasses: building those dominated the load of large
+files (docs/assets.md, "Limits"), and they raised their own internals (``'str' object has no
+attribute 'items'``) for a mistyped member instead of naming it.
 """
 
 from __future__ import annotations
@@ -87,6 +92,63 @@ MAX_UNSTORED_COUNT = 2**24
 MAX_NODE_DEPTH = 256
 
 
+#: glTF 2.0's top-level arrays (glTF.schema.json): each must be an array of objects (strings,
+#: for the extension lists).
+TOP_LEVEL_ARRAYS = ("accessors", "animations", "buffers", "bufferViews", "cameras", "images",
+                    "materials", "meshes", "nodes", "samplers", "scenes", "skins", "textures")
+TOP_LEVEL_NAME_ARRAYS = ("extensionsUsed", "extensionsRequired")
+#: Members whose value is an object (glTF 2.0 schema); "indices" is one in a sparse accessor
+#: only (a primitive's is an accessor index). extensions and extras stay plain dicts.
+_OBJECT_MEMBERS = frozenset({
+    "attributes", "pbrMetallicRoughness", "baseColorTexture", "metallicRoughnessTexture",
+    "normalTexture", "occlusionTexture", "emissiveTexture", "sparse", "values", "extensions",
+    "extras", "asset"})
+_PLAIN_OBJECTS = frozenset({"extensions", "extras"})
+#: Members that are arrays of objects, and arrays of indices.
+_OBJECT_ARRAYS = frozenset({"primitives", "targets"})
+_INDEX_ARRAYS = frozenset({"children", "nodes"})
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+class _Obj:
+    """One JSON object of the document with its members as attributes: a missing member is
+    None (as glTF's defaults are the importer's to apply), and a member that must be an object
+    or an array of them is checked to be one, naming its key path."""
+
+    __slots__ = ("_d", "_f", "_key")
+
+    def __init__(self, d: dict, f: _File, key: str):
+        self._d = d
+        self._f = f
+        self._key = key
+
+    def __getattr__(self, name: str):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        value = self._d.get(name)
+        if value is None:
+            return None
+        key = f"{self._key}.{name}" if self._key else name
+        if name in _OBJECT_MEMBERS or (name == "indices" and self._key.endswith(".sparse")):
+            if not isinstance(value, dict):
+                raise self._f.error(key, f"expected an object, got {_short(value)}")
+            return value if name in _PLAIN_OBJECTS else _Obj(value, self._f, key)
+        if name in _OBJECT_ARRAYS:
+            if not isinstance(value, list):
+                raise self._f.error(key, f"expected an array of objects, got {_short(value)}")
+            for i, v in enumerate(value):
+                if not isinstance(v, dict):
+                    raise self._f.error(f"{key}[{i}]", f"expected an object, got {_short(v)}")
+            return [_Obj(v, self._f, f"{key}[{i}]") for i, v in enumerate(value)]
+        if name in _INDEX_ARRAYS and not isinstance(value, list):
+            raise self._f.error(key, f"expected an array of indices, got {_short(value)}")
+        return value
+
+
 @dataclass(frozen=True)
 class _Accessor:
     index: int
@@ -97,8 +159,6 @@ class _File:
     """One parsed glTF document with its buffers, and the error helper that names the file."""
 
     def __init__(self, path: Path, access: FileAccess):
-        import pygltflib
-
         self.path = path
         self.name = path.name
         self.access = access
@@ -131,6 +191,11 @@ class _File:
                              f"{e.msg}") from None
         if not isinstance(doc, dict):
             raise self.error("", f"expected a JSON object, got {type(doc).__name__}")
+        for key in TOP_LEVEL_ARRAYS + TOP_LEVEL_NAME_ARRAYS:
+            value = doc.get(key)
+            if value is not None and not isinstance(value, list):
+                what = "names" if key in TOP_LEVEL_NAME_ARRAYS else "objects"
+                raise self.error(key, f"expected an array of {what}, got {_short(value)}")
         asset = doc.get("asset")
         version = asset.get("version") if isinstance(asset, dict) else None
         if not isinstance(version, str) or not version.startswith("2."):
@@ -144,13 +209,7 @@ class _File:
                                  f"the file but not supported (supported: "
                                  f"{', '.join(sorted(SUPPORTED_EXTENSIONS))})")
         self.json = doc
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                self.gltf = pygltflib.GLTF2.from_json(text, infer_missing=True)
-        except Exception as e:  # dataclasses_json raises whatever the field type's parser does
-            raise self.error("", f"not a valid glTF 2.0 document ({type(e).__name__}: {e})"
-                             ) from None
+        self.gltf = _Obj(doc, self, "")
         self._buffers: dict[int, bytes] = {}
 
     def error(self, key: str, message: str) -> InputError:
@@ -199,18 +258,23 @@ class _File:
         return text, blob
 
     # ---------------------------------------------------------------------------------------
-    def items(self, key: str) -> list:
-        value = getattr(self.gltf, key) or []
-        return value
+    def count(self, key: str) -> int:
+        """How many elements the top-level array ``key`` has (checked to be an array)."""
+        return len(self.json.get(key) or [])
 
-    def item(self, key: str, index, where: str):
-        items = self.items(key)
+    def items(self, key: str) -> list:
+        """Every element of the top-level array ``key``, each checked to be an object."""
+        return [self.item(key, i, key) for i in range(self.count(key))]
+
+    def item(self, key: str, index, where: str) -> _Obj:
+        items = self.json.get(key) or []
         if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(items):
             raise self.error(where, f"expected an index into {key} (0..{len(items) - 1}), got "
-                             f"{index!r}")
-        if items[index] is None:  # pygltflib keeps a JSON null in an array of objects
-            raise self.error(f"{key}[{index}]", "expected an object, got null")
-        return items[index]
+                             f"{_short(index)}")
+        value = items[index]
+        if not isinstance(value, dict):
+            raise self.error(f"{key}[{index}]", f"expected an object, got {_short(value)}")
+        return _Obj(value, self, f"{key}[{index}]")
 
     def buffer(self, index: int, where: str) -> bytes:
         if index in self._buffers:
@@ -414,7 +478,10 @@ def _numbers(f: _File, key: str, value, n: int, default, lo: float = -MAX_COORD_
         isinstance(v, (int, float)) and not isinstance(v, bool) and lo <= v <= hi
         for v in value)
     if not ok:
-        raise f.error(key, f"expected {n} numbers in [{lo:g}, {hi:g}], got {value!r}")
+        if isinstance(value, list):  # numbers shown as the floats they are read as
+            value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                     for v in value]
+        raise f.error(key, f"expected {n} numbers in [{lo:g}, {hi:g}], got {_short(value)}")
     return np.asarray(value, dtype=np.float64)
 
 
@@ -788,16 +855,16 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
         # glTF 2.0 section 3.7.2.1: "client implementations SHOULD calculate tangents using
         # default MikkTSpace algorithms"; splitting mirrored vertices first is MikkTSpace's
         # per-corner result on an indexed mesh.
-        pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
-        tangents = generate_tangents(pos, normals, uv, tris)
+        try:  # its checks name only the array ("uvs: values must lie within ...")
+            pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
+            tangents = generate_tangents(pos, normals, uv, tris)
+        except InputError as e:
+            raise f.error(key, str(e)) from None
     return _construct(f, key, Mesh, pos, normals, uv, tris, tangents, name=name)
 
 
 def _attribute(attrs, name: str):
-    value = getattr(attrs, name, None)
-    if value is None and isinstance(getattr(attrs, "__dict__", None), dict):
-        value = attrs.__dict__.get(name)
-    return value
+    return getattr(attrs, name, None)
 
 
 def load(path: str | Path, access: FileAccess | None = None, *,
@@ -824,7 +891,6 @@ def load(path: str | Path, access: FileAccess | None = None, *,
     materials: dict = {}
     meshes: dict[tuple[int, int], tuple[Mesh, Material] | None] = {}
     gltf = f.gltf
-    nodes = f.items("nodes")
 
     def mesh_nodes(mesh_index: int, where: str, world: np.ndarray) -> list[Node]:
         """One node per primitive of meshes[mesh_index], listed at ``where`` by a node whose
@@ -903,15 +969,16 @@ def load(path: str | Path, access: FileAccess | None = None, *,
                         for c, child in reversed(children))  # popped in order
         return top
 
-    scenes = f.items("scenes")
-    if scenes:
+    if f.count("scenes"):
         which = gltf.scene if gltf.scene is not None else 0
         sc = f.item("scenes", which, "scene")
         roots = list(sc.nodes or [])
         root_key = f"scenes[{which}].nodes"
     else:
-        children = {c for n in nodes for c in (n.children or [])}
-        roots = [i for i in range(len(nodes)) if i not in children]
+        n_nodes = f.count("nodes")
+        children = {c for i in range(n_nodes) for c in (f.item("nodes", i, "nodes").children
+                                                        or [])}
+        roots = [i for i in range(n_nodes) if i not in children]
         root_key = "nodes"
     top = [build(r, f"{root_key}[{i}]") for i, r in enumerate(roots)]
     scene = Scene(top, name=p.stem)

@@ -746,8 +746,11 @@ def _mesh_from_chunk(chunk: dict, has_normal_map: bool, name: str, file_name: st
             return None
     tangents = None
     if has_normal_map:
-        pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
-        tangents = generate_tangents(pos, normals, uv, tris)
+        try:  # the tangent checks name only the array ("uvs: ...")
+            pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
+            tangents = generate_tangents(pos, normals, uv, tris)
+        except InputError as e:
+            raise InputError(f"{file_name}: {name}: {e}") from None
     try:
         return Mesh(pos, normals, uv, tris, tangents, name=name)
     except InputError as e:  # Mesh names the group and field; say which file it is
