@@ -94,9 +94,12 @@ def _verify(job) -> int:
     if len(rep.problems) > SHOWN_PROBLEMS:
         click.echo(f"  ... and {len(rep.problems) - SHOWN_PROBLEMS} more")
     if rep.problems:
+        kinds = {k: sum(f": {k}" in p for p in rep.problems)
+                 for k in ("stale", "corrupt", "missing", "not rendered")}
+        counts = ", ".join(f"{n} {k}" for k, n in kinds.items() if n)
         click.echo(f"verify: {len(rep.problems)} problem(s) in {job.output.folder} "
-                   f"({rep.views} views); run the job again to render what is missing or "
-                   "damaged", err=True)
+                   f"({rep.views} views{': ' + counts if counts else ''}); run the job again "
+                   "to render what is missing, damaged or stale", err=True)
         return EXIT_PROBLEMS
     click.echo(f"verify: all {rep.views} views, {rep.files} files match their sha256 in "
                f"{job.output.folder}")

@@ -8,6 +8,7 @@ must lie inside it unless ``allow_outside_paths = true`` (:mod:`sjena.assets.acc
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import sys
@@ -322,6 +323,12 @@ class Job:
         """The file access policy the job's scene is loaded with."""
         return FileAccess(self.allow_outside_paths, hint=OUTSIDE_HINT,
                           hash_contents=hash_contents)
+
+
+def with_inputs(job: Job, access: FileAccess) -> Job:
+    """``job`` with the files its scene was loaded from (``access``, which hashed them) as its
+    :attr:`Job.inputs`."""
+    return dataclasses.replace(job, inputs=tuple(access.sha256s()))
 
 
 def load_job(path: str | Path, allow_outside_paths: bool = False) -> Job:

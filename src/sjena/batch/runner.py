@@ -23,7 +23,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..errors import InputError, OutputError
-from .job import Job
+from .job import Job, with_inputs
 from .local import LocalOptions, LocalPool
 from .manifest import ManifestWriter, read_manifest
 from .pool import BatchError, Stop, WorkerStats
@@ -74,12 +74,16 @@ class BatchReport:
 
 
 def _load_scene(job: Job):
+    """The job's scene, and the job with the files it read (and their sha256) as its inputs,
+    which the views' keys include."""
     from .. import load_scene
 
+    access = job.file_access(hash_contents=True)
     try:
-        return load_scene(job.scene, access=job.file_access())
+        scene = load_scene(job.scene, access=access)
     except InputError as e:
         raise InputError(f"{job.path}: scene: {e}") from None
+    return scene, with_inputs(job, access)
 
 
 def prepare_output(job: Job) -> None:
@@ -133,11 +137,11 @@ def _file_problem(folder: Path, entry: dict) -> str | None:
     except OSError:
         return f"{entry['path']}: missing"
     if size != entry.get("bytes"):
-        return f"{entry['path']}: {size} bytes, the manifest says {entry.get('bytes')}"
+        return f"{entry['path']}: corrupt: {size} bytes, the manifest says {entry.get('bytes')}"
     digest = _sha256(path)
     if digest != entry.get("sha256"):
-        return f"{entry['path']}: sha256 {digest or '(unreadable)'}, the manifest says " \
-               f"{entry.get('sha256')}"
+        return f"{entry['path']}: corrupt: sha256 {digest or '(unreadable)'}, the manifest " \
+               f"says {entry.get('sha256')}"
     return None
 
 
@@ -146,7 +150,8 @@ def _record_problems(job: Job, view: View, rec: dict | None) -> list[str]:
     if rec is None:
         return [f"view {view.id}: not rendered"]
     if rec.get("key") != view.key:
-        return [f"view {view.id}: rendered for another version of the job (its key differs)"]
+        return [f"view {view.id}: stale: rendered from other inputs (the job's settings, the "
+                "scene, a file it reads or the sjena version changed since)"]
     files = rec.get("files") or {}
     if set(files) != set(job.aovs):
         return [f"view {view.id}: the manifest lists AOVs {sorted(files)}, the job wants "
@@ -210,7 +215,7 @@ def run_job(job: Job, backend=None, progress: str | None = None) -> BatchReport:
     go on raises :class:`~sjena.batch.pool.BatchError` after recording what finished.
     """
     backend = backend if backend is not None else LocalOptions()
-    scene = _load_scene(job)
+    scene, job = _load_scene(job)
     base_camera, base_lights = scene.camera, list(scene.lights)
     views = generate_views(job, scene)
     prepare_output(job)
@@ -314,7 +319,7 @@ class VerifyReport:
 
 def verify_job(job: Job) -> VerifyReport:
     """Check every view of ``job`` against the manifest and every file against its sha256."""
-    scene = _load_scene(job)
+    scene, job = _load_scene(job)
     views = generate_views(job, scene)
     folder = job.output.folder
     if not folder.is_dir():

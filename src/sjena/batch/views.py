@@ -51,8 +51,8 @@ class View:
         camera: the full camera pose.
         lights: the lights this view moves (the others are the scene's).
         key: sha256 of everything that decides this view's files (poses, size, AOVs, render
-            switches, format, scene): a manifest record counts for this view only if its key
-            is the same.
+            switches, format, the scene, the content of every file the scene reads, the sjena
+            version): a manifest record counts for this view only if its key is the same.
     """
 
     id: int
@@ -172,8 +172,14 @@ def _sweep(vs: LightSweep, scene: Scene, where: str):
 
 
 def view_key(job: Job, camera: CameraPose, lights: tuple[LightPose, ...]) -> str:
-    """sha256 of what decides a view's files (floats by repr, exact)."""
-    spec = {"scene": job.scene, "scene_sha256": job.scene_sha256, "size": job.size,
+    """sha256 of what decides a view's files (floats by repr, exact): the job's settings, the
+    pose, the sha256 of every file the scene reads (``job.inputs``: the scene file, models,
+    buffers, textures; a changed texture renders its views again) and the sjena version (a
+    new renderer may write other pixels)."""
+    from .. import __version__
+
+    spec = {"sjena": __version__, "inputs": [[path, sha] for path, _, sha in job.inputs],
+            "scene": job.scene, "scene_sha256": job.scene_sha256, "size": job.size,
             "aovs": job.aovs, "normal_mapping": job.normal_mapping, "shadows": job.shadows,
             "aov_light": job.aov_light, "format": job.output.format,
             "bit_depth": job.output.bit_depth, "camera": dataclasses.asdict(camera),
