@@ -145,14 +145,23 @@ def check_json(text: str | bytes, where: str) -> None:
         raise _deep(where, data, offset, "JSON")
 
 
-def check_toml(text: str | bytes, where: str) -> None:
+def check_toml(text: str | bytes, where: str, max_tables: int | None = None) -> None:
     """Refuse a TOML document past the size or nesting limits (brackets, or dots of one key),
-    before it is parsed."""
+    or with more than ``max_tables`` tables and arrays (each ``[`` or ``{`` outside strings:
+    tomllib builds each as a Python object, slowly), before it is parsed."""
     data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
     _check_size(data, where, "TOML")
-    if data.count(b"[") + data.count(b"{") + data.count(b".") <= MAX_NESTING_DEPTH:
+    brackets = data.count(b"[") + data.count(b"{")
+    many = max_tables is not None and brackets > max_tables
+    if brackets + data.count(b".") <= MAX_NESTING_DEPTH and not many:
         return
     blanked = _blank(data)
+    if many:  # strings may hold some of those brackets: count again without them
+        tables = blanked.count(b"[") + blanked.count(b"{")
+        if tables > max_tables:
+            raise InputError(f"{where}: {tables} tables and arrays are more than the "
+                             f"{max_tables} sjena reads from one file (MAX_TABLES); draw many "
+                             "copies of a mesh as the instances of one object, or use a glTF")
     offset = _too_deep(blanked)
     if offset is not None:
         raise _deep(where, blanked, offset, "TOML")

@@ -90,6 +90,10 @@ MAX_UNSTORED_COUNT = 2**24
 #: scene file's material override), one frame a level under Python's default limit of 1000;
 #: `sjena render` of a 900-deep chain worked, and 256 leaves its callers room.
 MAX_NODE_DEPTH = 256
+#: Most nodes a file may have: each becomes a sjena Node (a Python object, checked), so the
+#: load takes time and memory in proportion (docs/assets.md, "Limits"); counted before any is
+#: read.
+MAX_NODES = 2**15
 
 
 #: glTF 2.0's top-level arrays (glTF.schema.json): each must be an array of objects (strings,
@@ -501,6 +505,10 @@ def _node_matrix(f: _File, node, key: str) -> np.ndarray:
                           f"{m[3].tolist()}; projective node transforms are not glTF")
         return m
     t = _numbers(f, f"{key}.translation", node.translation, 3, (0, 0, 0))
+    if node.rotation is None and node.scale is None:  # the common case: a translation only
+        m = np.eye(4)
+        m[:3, 3] = t
+        return m
     q = _numbers(f, f"{key}.rotation", node.rotation, 4, (0, 0, 0, 1))
     s = _numbers(f, f"{key}.scale", node.scale, 3, (1, 1, 1))
     norm = np.linalg.norm(q)
@@ -755,6 +763,13 @@ def _warn_unsupported(f: _File, m, key: str, emissive: np.ndarray) -> None:
 def _triangles(f: _File, prim, key: str, count: int) -> np.ndarray:
     mode = _TRIANGLES if prim.mode is None else prim.mode
     if prim.indices is not None:
+        acc = f.item("accessors", prim.indices, f"{key}.indices")
+        if acc.bufferView is None and acc.sparse is None:
+            # glTF 2.0 "Accessors": without a bufferView the elements are zeros, so every
+            # triangle would be (0, 0, 0): refused before 2^24 zeros are made and dropped.
+            raise f.error(f"accessors[{prim.indices}]", f"has neither a bufferView nor sparse "
+                          f"values, so every index is 0 and no triangle can be drawn "
+                          f"({key}.indices)")
         idx = f.accessor(prim.indices, f"{key}.indices", ("SCALAR",), (5121, 5123, 5125)
                          ).data[:, 0].astype(np.int64)
         if idx.size and idx.max() >= count:
@@ -887,6 +902,10 @@ def load(path: str | Path, access: FileAccess | None = None, *,
     """
     p = Path(path)
     f = _File(p, access_for(access, allow_outside_paths))
+    if f.count("nodes") > MAX_NODES:
+        raise f.error("nodes", f"{f.count('nodes')} nodes are more than the {MAX_NODES} sjena "
+                      "reads from one file (MAX_NODES); merge nodes, or draw copies of a mesh "
+                      "as the instances of one scene-file object")
     textures = _Textures(f)
     materials: dict = {}
     meshes: dict[tuple[int, int], tuple[Mesh, Material] | None] = {}
@@ -908,15 +927,26 @@ def load(path: str | Path, access: FileAccess | None = None, *,
                 meshes[k] = None if m is None else (m, info.material)
             if meshes[k] is not None:
                 m, mat = meshes[k]
-                lo, hi = world_boxes(m, world[None])
-                reach = max(np.abs(lo).max(), np.abs(hi).max())
-                if reach > MAX_COORD_M:
-                    raise f.error(where, f"meshes[{mesh_index}].primitives[{j}] reaches world "
-                                  f"coordinate {reach:g} (its positions through the node "
-                                  f"transforms), beyond the +-{MAX_COORD_M:g} sjena draws; "
-                                  "rescale the model")
+                placements.setdefault(k, []).append((world, where))
                 out.append(_construct(f, where, Node, m, mat, name=m.name))
         return out
+
+    # (mesh, primitive) -> every (world_from_local, where listed) it is drawn at: the world
+    # extents are checked once per primitive over all its placements (one numpy call, not one
+    # a node).
+    placements: dict[tuple[int, int], list] = {}
+
+    def check_reach() -> None:
+        for (mesh_index, j), placed_at in placements.items():
+            m = meshes[(mesh_index, j)][0]
+            lo, hi = world_boxes(m, np.stack([w for w, _ in placed_at]))
+            reach = np.maximum(np.abs(lo).max(axis=1), np.abs(hi).max(axis=1))
+            if (reach > MAX_COORD_M).any():
+                i = int(np.argmax(reach > MAX_COORD_M))
+                raise f.error(placed_at[i][1], f"meshes[{mesh_index}].primitives[{j}] reaches "
+                              f"world coordinate {reach[i]:g} (its positions through the node "
+                              f"transforms), beyond the +-{MAX_COORD_M:g} sjena draws; "
+                              "rescale the model")
 
     # glTF 2.0 "Nodes and Hierarchy": the hierarchy is a set of disjoint strict trees, so each
     # node is placed once in the scene; a second visit is a cycle or a second parent (which
@@ -981,7 +1011,7 @@ def load(path: str | Path, access: FileAccess | None = None, *,
         roots = [i for i in range(n_nodes) if i not in children]
         root_key = "nodes"
     top = [build(r, f"{root_key}[{i}]") for i, r in enumerate(roots)]
-    scene = Scene(top, name=p.stem)
-    if not scene.draw_items():
+    if not placements:
         raise f.error("", "has no triangles to draw in its scene")
-    return scene
+    check_reach()
+    return Scene(top, name=p.stem)

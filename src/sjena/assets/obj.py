@@ -297,16 +297,35 @@ class _ObjScan:
     library_lines: list = field(default_factory=list)
 
 
+#: Most vertices one face may have. A polygon is fanned into triangles, so a face of millions
+#: of vertex references (a corrupt or hostile file) would become millions of triangles in
+#: trimesh before anything could say which line it was; refused as it is read instead.
+MAX_FACE_VERTICES = 2**16
+#: Lines of a face run longer than this go to the line-by-line checks, which count exactly (a
+#: vertex reference and its space take at least two characters).
+_QUICK_MAX_FACE_CHARS = 2 * MAX_FACE_VERTICES
+
+
+class _LongStatement(Exception):
+    def __init__(self, lineno: int, word: str):
+        super().__init__(lineno, word)
+        self.lineno, self.word = lineno, word
+
+
 def _statements(text: str):
     """(first line number, tokens) of each statement, without comments; a backslash at the end
-    of a line continues the statement on the next."""
+    of a line continues the statement on the next. A statement of more than a face's
+    MAX_FACE_VERTICES references raises _LongStatement, and is split no further than that."""
     first, tokens = 0, []
+    most = MAX_FACE_VERTICES + 1  # the keyword and the references
     for lineno, raw in enumerate(text.splitlines(), start=1):
         if not tokens:
             first = lineno
         line = raw.partition("#")[0].rstrip()
         continued = line.endswith("\\")
-        tokens += (line[:-1] if continued else line).split()
+        tokens += (line[:-1] if continued else line).split(None, most - len(tokens))
+        if len(tokens) > most:
+            raise _LongStatement(first, tokens[0])
         if tokens and not continued:
             yield first, tokens
             tokens = []
@@ -522,6 +541,8 @@ def _quick_scan(p: Path, text: str) -> _ObjScan | None:
                 out += run
                 continue
         elif head == "f ":
+            if max(map(len, run)) > _QUICK_MAX_FACE_CHARS:
+                return None  # perhaps more than MAX_FACE_VERTICES: the checks count them
             if not _single_spaced(joined := "\n".join(run)):
                 run = [" ".join(line.split()) for line in run]
                 joined = "\n".join(run)
@@ -662,7 +683,12 @@ def _scan_obj(p: Path, text: str, access: FileAccess) -> _ObjScan:
 
 def _checked_scan(p: Path, text: str, access: FileAccess) -> _ObjScan:
     """_scan_obj's checks, statement by statement: the first bad one raises."""
-    statements = list(_statements(text))
+    try:
+        statements = list(_statements(text))
+    except _LongStatement as e:
+        raise InputError(f"{p.name}: line {e.lineno}: {e.word}: more than "
+                         f"{MAX_FACE_VERTICES} parts; a face has at most {MAX_FACE_VERTICES} "
+                         "vertices (MAX_FACE_VERTICES)") from None
     totals = {kind: 0 for kind in _WIDTHS}
     for _, tokens in statements:
         if tokens[0].lower() in totals:

@@ -25,7 +25,7 @@ from ..assets.documents import check_toml
 from ..enums import enum_label
 from ..errors import InputError
 from ..geometry import primitives
-from ..limits import MAX_DOCUMENT_BYTES
+from ..limits import MAX_DOCUMENT_BYTES, MAX_LIGHTS
 from ..scene import transforms as tf
 from ..scene.model import (
     Camera,
@@ -63,6 +63,11 @@ TOP_LEVEL_KEYS = ("format", "scene", "camera", "render", "textures", "materials"
 MATERIAL_TEXTURES = ("color_map", "normal_map")
 #: Default image size of a scene file without ``render.size``.
 DEFAULT_SIZE = (1280, 720)
+#: Most tables and arrays (``[`` and ``{`` outside strings) a scene file may have, counted
+#: before it is parsed: tomllib builds each as a Python object and sjena checks each, so the
+#: load takes time and memory in proportion (docs/assets.md, "Limits"). An object with a mesh
+#: and a translation is four, an instance two.
+MAX_TABLES = 2**18
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,7 @@ class _Ctx:
         self.path = path
         self.name = path.name
         self.access = access
+        self.meshes: dict = {}  # primitive meshes built so far, by type and parameters
 
     def error(self, key: str, message: str) -> InputError:
         return InputError(f"{self.name}: {key}: {message}")
@@ -468,7 +474,12 @@ def _object(c: _Ctx, key: str, value, materials: dict) -> Node:
         if kind not in PRIMITIVES:
             raise c.error(f"{key}.mesh.type", f"expected one of {', '.join(PRIMITIVES)}, got "
                           f"{_show(kind)}")
-        mesh = _call(c, f"{key}.mesh", PRIMITIVES[kind], mt)
+        # Objects of the same primitive share one Mesh (meshes cannot change once built), which
+        # the renderer then draws instanced; and it is built once, not once an object.
+        spec = (kind, repr(sorted(mt.items())))
+        mesh = c.meshes.get(spec)
+        if mesh is None:
+            mesh = c.meshes[spec] = _call(c, f"{key}.mesh", PRIMITIVES[kind], mt)
         return _named(c, key, Node, {"mesh": mesh, "material": material,
                                      "transform": transform, "casts_shadows": casts,
                                      "instances": instances}, name)
@@ -574,7 +585,7 @@ def parse(text: str, path: str | Path = "scene.toml", access: FileAccess | None 
     ``allow_outside_paths`` if None)."""
     p = Path(path)
     c = _Ctx(p, access_for(access, allow_outside_paths))
-    check_toml(text, c.name)
+    check_toml(text, c.name, MAX_TABLES)
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -591,11 +602,14 @@ def parse(text: str, path: str | Path = "scene.toml", access: FileAccess | None 
     if not isinstance(objects, list):
         raise c.error("objects", f"expected an array of tables ([[objects]]), got "
                       f"{_show(objects)}")
-    nodes = [_object(c, f"objects[{i}]", o, materials) for i, o in enumerate(objects)]
     lights_doc = doc.get("lights", [])
     if not isinstance(lights_doc, list):
         raise c.error("lights", f"expected an array of tables ([[lights]]), got "
                       f"{_show(lights_doc)}")
+    if len(lights_doc) > MAX_LIGHTS:  # before any is built: the renderer shades MAX_LIGHTS
+        raise c.error("lights", f"{len(lights_doc)} lights are more than the {MAX_LIGHTS} a "
+                      "frame shades (MAX_LIGHTS)")
+    nodes = [_object(c, f"objects[{i}]", o, materials) for i, o in enumerate(objects)]
     lights = [_light(c, f"lights[{i}]", v) for i, v in enumerate(lights_doc)]
     name = _str(c, "scene.name", meta["name"]) if "name" in meta else p.stem
     background = (_vector(c, "scene.background", meta["background"], 3, allow_scalar=True)
