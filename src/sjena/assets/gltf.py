@@ -208,6 +208,9 @@ class _File:
         if not isinstance(required, list):
             raise self.error("extensionsRequired", "expected an array of names")
         for i, ext in enumerate(required):
+            if not isinstance(ext, str):
+                raise self.error(f"extensionsRequired[{i}]", f"expected an extension name, got "
+                                 f"{_short(ext)}")
             if ext not in SUPPORTED_EXTENSIONS:
                 raise self.error(f"extensionsRequired[{i}]", f"extension {ext!r} is required by "
                                  f"the file but not supported (supported: "
@@ -281,6 +284,7 @@ class _File:
         return _Obj(value, self, f"{key}[{index}]")
 
     def buffer(self, index: int, where: str) -> bytes:
+        self.item("buffers", index, where)  # an index, before it is a cache key
         if index in self._buffers:
             return self._buffers[index]
         buf = self.item("buffers", index, where)
@@ -358,9 +362,10 @@ class _File:
         if acc.type not in types:
             raise self.error(f"{key}.type", f"expected {' or '.join(types)} for {where}, got "
                              f"{acc.type!r}")
-        if acc.componentType not in components:
+        if not _code(acc.componentType) or acc.componentType not in components:
             names = " or ".join(_COMPONENT_NAMES[c] for c in components)
-            got = _COMPONENT_NAMES.get(acc.componentType, acc.componentType)
+            got = (_COMPONENT_NAMES.get(acc.componentType, acc.componentType)
+                   if _code(acc.componentType) else _short(acc.componentType))
             raise self.error(f"{key}.componentType", f"expected {names} for {where}, got {got}")
         component = _COMPONENT_NAMES[acc.componentType]
         integer = acc.componentType != 5126
@@ -436,7 +441,7 @@ class _File:
             if getattr(sp, part) is None:
                 raise self.error(f"{k}.{part}", "missing (required in a sparse accessor)")
         ind = sp.indices
-        idt = _COMPONENTS.get(ind.componentType)
+        idt = _COMPONENTS.get(ind.componentType) if _code(ind.componentType) else None
         if idt not in (np.uint8, np.uint16, np.uint32):
             raise self.error(f"{k}.indices.componentType", "expected UNSIGNED_BYTE, "
                              "UNSIGNED_SHORT or UNSIGNED_INT")
@@ -462,6 +467,12 @@ class _File:
             raise self.error(key, f"{size} bytes from byte {offset} overrun bufferViews[{view}]")
         return np.frombuffer(buf, dtype=dtype, count=count * width, offset=start + offset
                              ).reshape(count, width)
+
+
+def _code(value) -> bool:
+    """Whether ``value`` may be looked up in a table of glTF enum codes: an int (not a bool,
+    not a float that equals one) or a string; a list or dict would raise a TypeError there."""
+    return (type(value) is int) or isinstance(value, str)
 
 
 def _nonneg_int(f: _File, key: str, value) -> int:
@@ -564,6 +575,7 @@ class _Textures:
         self._textures: dict[tuple, Texture] = {}
 
     def image(self, index: int, where: str) -> np.ndarray:
+        self.f.item("images", index, where)  # an index, before it is a cache key
         if index in self._images:
             return self._images[index]
         f = self.f
@@ -604,6 +616,7 @@ class _Textures:
 
     def texture(self, index, color_space: ColorSpace, where: str) -> Texture:
         f = self.f
+        f.item("textures", index, where)  # an index, before it is a cache key
         key = (index, color_space)
         if key in self._textures:
             return self._textures[key]
@@ -644,7 +657,7 @@ def _construct(f: _File, key: str, cls, *args, **kwargs):
 def _lookup(f: _File, key: str, table: dict, value, default):
     if value is None:
         return default
-    if value not in table:
+    if not _code(value) or value not in table:
         raise f.error(key, f"expected one of {', '.join(map(str, table))}, got {value!r}")
     return table[value]
 
@@ -668,6 +681,8 @@ class _MaterialInfo:
 
 
 def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> _MaterialInfo:
+    if index is not None:
+        f.item("materials", index, "material")  # an index, before it is a cache key
     if index in cache:
         return cache[index]
     if index is None:
@@ -696,8 +711,8 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
             color_map = textures.texture(pbr.baseColorTexture.index, ColorSpace.SRGB,
                                          f"{k}.index")
             color_xf, override = _khr_uv_transform(f, pbr.baseColorTexture, k)
-            coords[k] = override if override is not None else (
-                pbr.baseColorTexture.texCoord or 0)
+            coords[k] = override if override is not None else _nonneg_int(
+                f, f"{k}.texCoord", pbr.baseColorTexture.texCoord or 0)
     normal_map = normal_xf = None
     strength = 1.0
     if m.normalTexture is not None:
@@ -709,7 +724,8 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
             raise f.error(f"{k}.scale", f"expected a number in [0, 4] (sjena's normal-map "
                           f"strength range), got {strength!r}")
         normal_xf, override = _khr_uv_transform(f, m.normalTexture, k)
-        coords[k] = override if override is not None else (m.normalTexture.texCoord or 0)
+        coords[k] = override if override is not None else _nonneg_int(
+            f, f"{k}.texCoord", m.normalTexture.texCoord or 0)
     if len(set(coords.values())) > 1:
         raise f.error(key, "baseColorTexture and normalTexture read different texCoord sets "
                       f"({coords}); sjena meshes have one uv set")
