@@ -86,5 +86,6 @@ def test_changed_texture_rerenders_and_verify_says_stale(tmp_path):
     (tmp_path / "out" / "color" / "000000.png").write_bytes(b"x" * 10)
     bad = sjena_batch(job, "--verify")
     assert bad.returncode == 1
-    assert "color/000000.png: corrupt:" in bad.stdout and "1 corrupt" in bad.stderr
+    assert "color/000000.png: 10 bytes, the manifest says" in bad.stdout
+    assert bad.stdout.rstrip().endswith(": corrupt") and "1 corrupt" in bad.stderr
     assert "stale" not in bad.stdout

@@ -137,11 +137,11 @@ def _file_problem(folder: Path, entry: dict) -> str | None:
     except OSError:
         return f"{entry['path']}: missing"
     if size != entry.get("bytes"):
-        return f"{entry['path']}: corrupt: {size} bytes, the manifest says {entry.get('bytes')}"
+        return f"{entry['path']}: {size} bytes, the manifest says {entry.get('bytes')}: corrupt"
     digest = _sha256(path)
     if digest != entry.get("sha256"):
-        return f"{entry['path']}: corrupt: sha256 {digest or '(unreadable)'}, the manifest " \
-               f"says {entry.get('sha256')}"
+        return f"{entry['path']}: sha256 {digest or '(unreadable)'}, the manifest says " \
+               f"{entry.get('sha256')}: corrupt"
     return None
 
 
