@@ -1,4 +1,4 @@
-"""glTF 2.0 import (.gltf with .bin or data URIs, .glb) through pygltflib.
+"""glTF 2.0 import (.gltf with .bin or data URIs, .glb).
 
 What is read (docs/assets.md has the full support matrix): the default scene's node hierarchy
 (matrix or TRS), meshes and their triangle primitives (triangles, strips and fans), indices,
@@ -16,6 +16,11 @@ which is MikkTSpace in the image-up convention that Blender and the glTF sample 
 Every problem with the file is an :class:`~sjena.errors.InputError` whose message starts with the
 file name and the JSON key path, e.g. ``model.glb: accessors[3].type: expected VEC3 for
 meshes[0].primitives[0].attributes.POSITION, got 'VEC2'``.
+
+The JSON is read as it is (:class:`_Obj` gives its objects attribute access, a missing member
+being None), not through pygltflib's dataclasses: building those dominated the load of large
+files (docs/assets.md, "Limits"), and they raised their own internals (``'str' object has no
+attribute 'items'``) for a mistyped member instead of naming it.
 """
 
 from __future__ import annotations
@@ -26,7 +31,6 @@ import io
 import json
 import math
 import struct
-import urllib.parse
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +40,7 @@ from PIL import Image, UnidentifiedImageError
 
 from ..errors import InputError
 from ..geometry.tangents import generate_tangents, split_mirrored_vertices
+from ..limits import MAX_DOCUMENT_BYTES
 from ..scene.model import (
     MAX_COORD_M,
     ColorSpace,
@@ -49,6 +54,8 @@ from ..scene.model import (
     world_boxes,
 )
 from ..textures.heightmap import ImageTooLarge, open_image
+from .access import FileAccess, access_for, read_up_to
+from .documents import check_json
 
 GLB_MAGIC = b"glTF"
 GLB_CHUNK_JSON = 0x4E4F534A
@@ -83,6 +90,67 @@ MAX_UNSTORED_COUNT = 2**24
 #: scene file's material override), one frame a level under Python's default limit of 1000;
 #: `sjena render` of a 900-deep chain worked, and 256 leaves its callers room.
 MAX_NODE_DEPTH = 256
+#: Most nodes a file may have: each becomes a sjena Node (a Python object, checked), so the
+#: load takes time and memory in proportion (docs/assets.md, "Limits"); counted before any is
+#: read.
+MAX_NODES = 2**15
+
+
+#: glTF 2.0's top-level arrays (glTF.schema.json): each must be an array of objects (strings,
+#: for the extension lists).
+TOP_LEVEL_ARRAYS = ("accessors", "animations", "buffers", "bufferViews", "cameras", "images",
+                    "materials", "meshes", "nodes", "samplers", "scenes", "skins", "textures")
+TOP_LEVEL_NAME_ARRAYS = ("extensionsUsed", "extensionsRequired")
+#: Members whose value is an object (glTF 2.0 schema); "indices" is one in a sparse accessor
+#: only (a primitive's is an accessor index). extensions and extras stay plain dicts.
+_OBJECT_MEMBERS = frozenset({
+    "attributes", "pbrMetallicRoughness", "baseColorTexture", "metallicRoughnessTexture",
+    "normalTexture", "occlusionTexture", "emissiveTexture", "sparse", "values", "extensions",
+    "extras", "asset"})
+_PLAIN_OBJECTS = frozenset({"extensions", "extras"})
+#: Members that are arrays of objects, and arrays of indices.
+_OBJECT_ARRAYS = frozenset({"primitives", "targets"})
+_INDEX_ARRAYS = frozenset({"children", "nodes"})
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+class _Obj:
+    """One JSON object of the document with its members as attributes: a missing member is
+    None (as glTF's defaults are the importer's to apply), and a member that must be an object
+    or an array of them is checked to be one, naming its key path."""
+
+    __slots__ = ("_d", "_f", "_key")
+
+    def __init__(self, d: dict, f: _File, key: str):
+        self._d = d
+        self._f = f
+        self._key = key
+
+    def __getattr__(self, name: str):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        value = self._d.get(name)
+        if value is None:
+            return None
+        key = f"{self._key}.{name}" if self._key else name
+        if name in _OBJECT_MEMBERS or (name == "indices" and self._key.endswith(".sparse")):
+            if not isinstance(value, dict):
+                raise self._f.error(key, f"expected an object, got {_short(value)}")
+            return value if name in _PLAIN_OBJECTS else _Obj(value, self._f, key)
+        if name in _OBJECT_ARRAYS:
+            if not isinstance(value, list):
+                raise self._f.error(key, f"expected an array of objects, got {_short(value)}")
+            for i, v in enumerate(value):
+                if not isinstance(v, dict):
+                    raise self._f.error(f"{key}[{i}]", f"expected an object, got {_short(v)}")
+            return [_Obj(v, self._f, f"{key}[{i}]") for i, v in enumerate(value)]
+        if name in _INDEX_ARRAYS and not isinstance(value, list):
+            raise self._f.error(key, f"expected an array of indices, got {_short(value)}")
+        return value
 
 
 @dataclass(frozen=True)
@@ -94,24 +162,32 @@ class _Accessor:
 class _File:
     """One parsed glTF document with its buffers, and the error helper that names the file."""
 
-    def __init__(self, path: Path):
-        import pygltflib
-
+    def __init__(self, path: Path, access: FileAccess):
         self.path = path
         self.name = path.name
-        try:
-            raw = path.read_bytes()
-        except OSError as e:
-            raise InputError(f"{path}: cannot read ({e.strerror})") from None
+        self.access = access
         self.blob: bytes | None = None
-        if raw[:4] == GLB_MAGIC:
-            text, self.blob = self._glb_chunks(raw)
-        else:
-            try:
-                text = raw.decode("utf-8-sig")
-            except UnicodeDecodeError:
-                raise self.error("", "not a glTF file: neither a .glb container nor UTF-8 "
-                                 "JSON") from None
+        with access.open(path, "glTF file", str(path)) as fh:
+            head = fh.read(12)
+            if head[:4] == GLB_MAGIC:
+                text, self.blob = self._glb_chunks(head, fh)
+            else:
+                if not head:
+                    raise self.error("", "is empty: not a glTF file")
+                if path.suffix.lower() == ".glb":
+                    raise self.error("", "not a binary glTF file: a .glb starts with the bytes "
+                                     "'glTF'")
+                raw = read_up_to(fh, MAX_DOCUMENT_BYTES - len(head))
+                if raw is None:
+                    raise self.error("", f"the glTF JSON is larger than the "
+                                     f"{MAX_DOCUMENT_BYTES} bytes sjena parses "
+                                     "(MAX_DOCUMENT_BYTES)")
+                try:
+                    text = (head + raw).decode("utf-8-sig")
+                except UnicodeDecodeError:
+                    raise self.error("", "not a glTF file: neither a .glb container nor UTF-8 "
+                                     "JSON") from None
+        check_json(text, self.name)
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as e:
@@ -119,6 +195,11 @@ class _File:
                              f"{e.msg}") from None
         if not isinstance(doc, dict):
             raise self.error("", f"expected a JSON object, got {type(doc).__name__}")
+        for key in TOP_LEVEL_ARRAYS + TOP_LEVEL_NAME_ARRAYS:
+            value = doc.get(key)
+            if value is not None and not isinstance(value, list):
+                what = "names" if key in TOP_LEVEL_NAME_ARRAYS else "objects"
+                raise self.error(key, f"expected an array of {what}, got {_short(value)}")
         asset = doc.get("asset")
         version = asset.get("version") if isinstance(asset, dict) else None
         if not isinstance(version, str) or not version.startswith("2."):
@@ -127,34 +208,39 @@ class _File:
         if not isinstance(required, list):
             raise self.error("extensionsRequired", "expected an array of names")
         for i, ext in enumerate(required):
+            if not isinstance(ext, str):
+                raise self.error(f"extensionsRequired[{i}]", f"expected an extension name, got "
+                                 f"{_short(ext)}")
             if ext not in SUPPORTED_EXTENSIONS:
                 raise self.error(f"extensionsRequired[{i}]", f"extension {ext!r} is required by "
                                  f"the file but not supported (supported: "
                                  f"{', '.join(sorted(SUPPORTED_EXTENSIONS))})")
         self.json = doc
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                self.gltf = pygltflib.GLTF2.from_json(text, infer_missing=True)
-        except Exception as e:  # dataclasses_json raises whatever the field type's parser does
-            raise self.error("", f"not a valid glTF 2.0 document ({type(e).__name__}: {e})"
-                             ) from None
+        self.gltf = _Obj(doc, self, "")
         self._buffers: dict[int, bytes] = {}
 
     def error(self, key: str, message: str) -> InputError:
         return InputError(f"{self.name}: {key}: {message}" if key else f"{self.name}: {message}")
 
-    def _glb_chunks(self, raw: bytes) -> tuple[str, bytes | None]:
-        """The JSON text and BIN chunk of a GLB container, checked against the file's length
+    def _glb_chunks(self, head: bytes, fh) -> tuple[str, bytes | None]:
+        """The JSON text and BIN chunk of a GLB container whose first 12 bytes are ``head``,
+        read from ``fh`` as far as the header's length says, and checked against the file
         (glTF 2.0 specification, section 4.4 "Binary glTF layout")."""
-        if len(raw) < 12:
-            raise self.error("", f"truncated GLB: {len(raw)} bytes, the header alone is 12")
-        _, version, length = struct.unpack_from("<4sII", raw, 0)
+        if len(head) < 12:
+            raise self.error("", "truncated GLB: the file ends inside its 12-byte header")
+        _, version, length = struct.unpack_from("<4sII", head, 0)
         if version != 2:
             raise self.error("", f"GLB container version {version}; expected 2")
-        if length != len(raw):
-            raise self.error("", f"truncated or padded GLB: the header says {length} bytes, "
-                             f"the file has {len(raw)}")
+        if length > self.access.max_file_bytes:
+            raise self.error("", f"the GLB header says {length} bytes, more than the "
+                             f"{self.access.max_file_bytes} sjena reads from one file")
+        raw = head + fh.read(max(length - 12, 0))
+        if len(raw) < length:
+            raise self.error("", f"truncated GLB: the header says {length} bytes, the file "
+                             "is shorter")
+        if fh.read(1) or length < 12:
+            raise self.error("", f"padded GLB: the file is longer than the {length} bytes "
+                             "its header says")
         offset, text, blob = 12, None, None
         while offset < length:
             if offset + 8 > length:
@@ -179,58 +265,71 @@ class _File:
         return text, blob
 
     # ---------------------------------------------------------------------------------------
-    def items(self, key: str) -> list:
-        value = getattr(self.gltf, key) or []
-        return value
+    def count(self, key: str) -> int:
+        """How many elements the top-level array ``key`` has (checked to be an array)."""
+        return len(self.json.get(key) or [])
 
-    def item(self, key: str, index, where: str):
-        items = self.items(key)
+    def items(self, key: str) -> list:
+        """Every element of the top-level array ``key``, each checked to be an object."""
+        return [self.item(key, i, key) for i in range(self.count(key))]
+
+    def item(self, key: str, index, where: str) -> _Obj:
+        items = self.json.get(key) or []
         if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(items):
             raise self.error(where, f"expected an index into {key} (0..{len(items) - 1}), got "
-                             f"{index!r}")
-        if items[index] is None:  # pygltflib keeps a JSON null in an array of objects
-            raise self.error(f"{key}[{index}]", "expected an object, got null")
-        return items[index]
+                             f"{_short(index)}")
+        value = items[index]
+        if not isinstance(value, dict):
+            raise self.error(f"{key}[{index}]", f"expected an object, got {_short(value)}")
+        return _Obj(value, self, f"{key}[{index}]")
 
     def buffer(self, index: int, where: str) -> bytes:
+        self.item("buffers", index, where)  # an index, before it is a cache key
         if index in self._buffers:
             return self._buffers[index]
         buf = self.item("buffers", index, where)
         key = f"buffers[{index}]"
+        length = buf.byteLength
+        if isinstance(length, bool) or not isinstance(length, int) or length < 1:
+            raise self.error(f"{key}.byteLength", f"expected an integer >= 1, got {length!r}")
         if buf.uri is None:
             if self.blob is None:
                 raise self.error(f"{key}.uri", "missing, and there is no GLB binary chunk")
             data = self.blob
-        else:
+            if len(data) < length:
+                raise self.error(f"{key}.byteLength", f"is {length} but the GLB binary chunk "
+                                 f"holds {len(data)} bytes (truncated file?)")
+        elif isinstance(buf.uri, str) and buf.uri.startswith("data:"):
             data = self.uri_bytes(buf.uri, f"{key}.uri", "buffer")
-        length = buf.byteLength
-        if isinstance(length, bool) or not isinstance(length, int) or length < 1:
-            raise self.error(f"{key}.byteLength", f"expected an integer >= 1, got {length!r}")
-        if len(data) < length:
-            raise self.error(f"{key}.byteLength", f"is {length} but only {len(data)} bytes are "
-                             "there (truncated file?)")
+            if len(data) < length:
+                raise self.error(f"{key}.byteLength", f"is {length} but the data URI holds "
+                                 f"{len(data)} bytes")
+        else:
+            # Only the byteLength bytes the buffer has are read (glTF 2.0 "Buffers": a file
+            # may be longer, padded), and the file must be a regular one within the policy.
+            target = self.uri_path(buf.uri, f"{key}.uri")
+            data = self.access.read(target, "buffer file", f"{self.name}: {key}.uri",
+                                    buf.uri, size=length)
         self._buffers[index] = data
         return data
 
-    def uri_bytes(self, uri, key: str, what: str) -> bytes:
+    def uri_path(self, uri, key: str) -> Path:
+        """The file a (non-data) URI names, as the access policy allows."""
         if not isinstance(uri, str):
             raise self.error(key, f"expected a string, got {uri!r}")
-        if uri.startswith("data:"):
-            head, sep, payload = uri.partition(",")
-            if not sep or not head.endswith(";base64"):
-                raise self.error(key, "expected a base64 data URI (data:...;base64,...)")
-            try:
-                return base64.b64decode(payload, validate=True)
-            except (binascii.Error, ValueError):
-                raise self.error(key, "data URI holds invalid base64") from None
-        target = self.path.parent / urllib.parse.unquote(uri)
+        return self.access.uri(uri, self.path, f"{self.name}: {key}")
+
+    def uri_bytes(self, uri, key: str, what: str) -> bytes:
+        """The bytes of a base64 data URI."""
+        if not isinstance(uri, str):
+            raise self.error(key, f"expected a string, got {uri!r}")
+        head, sep, payload = uri.partition(",")
+        if not sep or not head.endswith(";base64"):
+            raise self.error(key, "expected a base64 data URI (data:...;base64,...)")
         try:
-            return target.read_bytes()
-        except FileNotFoundError:
-            raise self.error(key, f"{what} file {uri!r} not found (looked for {target})"
-                             ) from None
-        except OSError as e:
-            raise self.error(key, f"cannot read {what} file {uri!r} ({e.strerror})") from None
+            return base64.b64decode(payload, validate=True)
+        except (binascii.Error, ValueError):
+            raise self.error(key, "data URI holds invalid base64") from None
 
     def view_bytes(self, index: int, where: str) -> tuple[bytes, int, int, int | None]:
         """(buffer, start, length, byteStride) of bufferViews[index], bounds-checked."""
@@ -263,9 +362,10 @@ class _File:
         if acc.type not in types:
             raise self.error(f"{key}.type", f"expected {' or '.join(types)} for {where}, got "
                              f"{acc.type!r}")
-        if acc.componentType not in components:
+        if not _code(acc.componentType) or acc.componentType not in components:
             names = " or ".join(_COMPONENT_NAMES[c] for c in components)
-            got = _COMPONENT_NAMES.get(acc.componentType, acc.componentType)
+            got = (_COMPONENT_NAMES.get(acc.componentType, acc.componentType)
+                   if _code(acc.componentType) else _short(acc.componentType))
             raise self.error(f"{key}.componentType", f"expected {names} for {where}, got {got}")
         component = _COMPONENT_NAMES[acc.componentType]
         integer = acc.componentType != 5126
@@ -341,7 +441,7 @@ class _File:
             if getattr(sp, part) is None:
                 raise self.error(f"{k}.{part}", "missing (required in a sparse accessor)")
         ind = sp.indices
-        idt = _COMPONENTS.get(ind.componentType)
+        idt = _COMPONENTS.get(ind.componentType) if _code(ind.componentType) else None
         if idt not in (np.uint8, np.uint16, np.uint32):
             raise self.error(f"{k}.indices.componentType", "expected UNSIGNED_BYTE, "
                              "UNSIGNED_SHORT or UNSIGNED_INT")
@@ -369,6 +469,12 @@ class _File:
                              ).reshape(count, width)
 
 
+def _code(value) -> bool:
+    """Whether ``value`` may be looked up in a table of glTF enum codes: an int (not a bool,
+    not a float that equals one) or a string; a list or dict would raise a TypeError there."""
+    return (type(value) is int) or isinstance(value, str)
+
+
 def _nonneg_int(f: _File, key: str, value) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 0:
         raise f.error(key, f"expected an integer >= 0, got {value!r}")
@@ -387,7 +493,10 @@ def _numbers(f: _File, key: str, value, n: int, default, lo: float = -MAX_COORD_
         isinstance(v, (int, float)) and not isinstance(v, bool) and lo <= v <= hi
         for v in value)
     if not ok:
-        raise f.error(key, f"expected {n} numbers in [{lo:g}, {hi:g}], got {value!r}")
+        if isinstance(value, list):  # numbers shown as the floats they are read as
+            value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                     for v in value]
+        raise f.error(key, f"expected {n} numbers in [{lo:g}, {hi:g}], got {_short(value)}")
     return np.asarray(value, dtype=np.float64)
 
 
@@ -407,6 +516,10 @@ def _node_matrix(f: _File, node, key: str) -> np.ndarray:
                           f"{m[3].tolist()}; projective node transforms are not glTF")
         return m
     t = _numbers(f, f"{key}.translation", node.translation, 3, (0, 0, 0))
+    if node.rotation is None and node.scale is None:  # the common case: a translation only
+        m = np.eye(4)
+        m[:3, 3] = t
+        return m
     q = _numbers(f, f"{key}.rotation", node.rotation, 4, (0, 0, 0, 1))
     s = _numbers(f, f"{key}.scale", node.scale, 3, (1, 1, 1))
     norm = np.linalg.norm(q)
@@ -462,33 +575,48 @@ class _Textures:
         self._textures: dict[tuple, Texture] = {}
 
     def image(self, index: int, where: str) -> np.ndarray:
+        self.f.item("images", index, where)  # an index, before it is a cache key
         if index in self._images:
             return self._images[index]
         f = self.f
         img = f.item("images", index, where)
         key = f"images[{index}]"
         if img.uri is not None:
-            data = f.uri_bytes(img.uri, f"{key}.uri", "image")
             label = f"{key}.uri"
+            if isinstance(img.uri, str) and img.uri.startswith("data:"):
+                array = self._decode(io.BytesIO(f.uri_bytes(img.uri, label, "image")), key,
+                                     label)
+            else:
+                target = f.uri_path(img.uri, label)
+                with f.access.open(target, "image file", f"{f.name}: {label}", img.uri) as fh:
+                    array = self._decode(fh, key, label)
         elif img.bufferView is not None:
             buf, start, length, _ = f.view_bytes(img.bufferView, f"{key}.bufferView")
-            data = buf[start:start + length]
-            label = f"{key}.bufferView"
+            array = self._decode(io.BytesIO(buf[start:start + length]), key,
+                                 f"{key}.bufferView")
         else:
             raise f.error(key, "has neither uri nor bufferView")
-        try:
-            with open_image(io.BytesIO(data)) as im:
-                im.load()
-                array = _to_uint8(im)
-        except ImageTooLarge as e:
-            raise f.error(key, str(e)) from None
-        except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as e:
-            raise f.error(label, f"cannot decode the image ({e})") from None
         self._images[index] = array
         return array
 
+    def _decode(self, source, key: str, label: str) -> np.ndarray:
+        """The pixels of an image file object; Pillow reads what the header says it needs."""
+        f = self.f
+        try:
+            with open_image(source) as im:
+                im.load()
+                return _to_uint8(im)
+        except ImageTooLarge as e:
+            raise f.error(key, str(e)) from None
+        except UnidentifiedImageError:
+            raise f.error(label, "cannot decode the image: not a format sjena reads (PNG, "
+                          "JPEG, ...)") from None
+        except (OSError, SyntaxError, ValueError) as e:
+            raise f.error(label, f"cannot decode the image ({e})") from None
+
     def texture(self, index, color_space: ColorSpace, where: str) -> Texture:
         f = self.f
+        f.item("textures", index, where)  # an index, before it is a cache key
         key = (index, color_space)
         if key in self._textures:
             return self._textures[key]
@@ -529,7 +657,7 @@ def _construct(f: _File, key: str, cls, *args, **kwargs):
 def _lookup(f: _File, key: str, table: dict, value, default):
     if value is None:
         return default
-    if value not in table:
+    if not _code(value) or value not in table:
         raise f.error(key, f"expected one of {', '.join(map(str, table))}, got {value!r}")
     return table[value]
 
@@ -553,6 +681,8 @@ class _MaterialInfo:
 
 
 def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> _MaterialInfo:
+    if index is not None:
+        f.item("materials", index, "material")  # an index, before it is a cache key
     if index in cache:
         return cache[index]
     if index is None:
@@ -581,8 +711,8 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
             color_map = textures.texture(pbr.baseColorTexture.index, ColorSpace.SRGB,
                                          f"{k}.index")
             color_xf, override = _khr_uv_transform(f, pbr.baseColorTexture, k)
-            coords[k] = override if override is not None else (
-                pbr.baseColorTexture.texCoord or 0)
+            coords[k] = override if override is not None else _nonneg_int(
+                f, f"{k}.texCoord", pbr.baseColorTexture.texCoord or 0)
     normal_map = normal_xf = None
     strength = 1.0
     if m.normalTexture is not None:
@@ -594,7 +724,8 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
             raise f.error(f"{k}.scale", f"expected a number in [0, 4] (sjena's normal-map "
                           f"strength range), got {strength!r}")
         normal_xf, override = _khr_uv_transform(f, m.normalTexture, k)
-        coords[k] = override if override is not None else (m.normalTexture.texCoord or 0)
+        coords[k] = override if override is not None else _nonneg_int(
+            f, f"{k}.texCoord", m.normalTexture.texCoord or 0)
     if len(set(coords.values())) > 1:
         raise f.error(key, "baseColorTexture and normalTexture read different texCoord sets "
                       f"({coords}); sjena meshes have one uv set")
@@ -648,6 +779,13 @@ def _warn_unsupported(f: _File, m, key: str, emissive: np.ndarray) -> None:
 def _triangles(f: _File, prim, key: str, count: int) -> np.ndarray:
     mode = _TRIANGLES if prim.mode is None else prim.mode
     if prim.indices is not None:
+        acc = f.item("accessors", prim.indices, f"{key}.indices")
+        if acc.bufferView is None and acc.sparse is None:
+            # glTF 2.0 "Accessors": without a bufferView the elements are zeros, so every
+            # triangle would be (0, 0, 0): refused before 2^24 zeros are made and dropped.
+            raise f.error(f"accessors[{prim.indices}]", f"has neither a bufferView nor sparse "
+                          f"values, so every index is 0 and no triangle can be drawn "
+                          f"({key}.indices)")
         idx = f.accessor(prim.indices, f"{key}.indices", ("SCALAR",), (5121, 5123, 5125)
                          ).data[:, 0].astype(np.int64)
         if idx.size and idx.max() >= count:
@@ -748,19 +886,20 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
         # glTF 2.0 section 3.7.2.1: "client implementations SHOULD calculate tangents using
         # default MikkTSpace algorithms"; splitting mirrored vertices first is MikkTSpace's
         # per-corner result on an indexed mesh.
-        pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
-        tangents = generate_tangents(pos, normals, uv, tris)
+        try:  # its checks name only the array ("uvs: values must lie within ...")
+            pos, normals, uv, tris = split_mirrored_vertices(pos, normals, uv, tris)
+            tangents = generate_tangents(pos, normals, uv, tris)
+        except InputError as e:
+            raise f.error(key, str(e)) from None
     return _construct(f, key, Mesh, pos, normals, uv, tris, tangents, name=name)
 
 
 def _attribute(attrs, name: str):
-    value = getattr(attrs, name, None)
-    if value is None and isinstance(getattr(attrs, "__dict__", None), dict):
-        value = attrs.__dict__.get(name)
-    return value
+    return getattr(attrs, name, None)
 
 
-def load(path: str | Path) -> Scene:
+def load(path: str | Path, access: FileAccess | None = None, *,
+         allow_outside_paths: bool = False) -> Scene:
     """A :class:`~sjena.scene.Scene` with the file's default scene: one node per glTF node (its
     local transform), one child node per triangle primitive. No lights or camera are read; the
     scene gets sjena's defaults (callers such as scene files add their own).
@@ -770,17 +909,23 @@ def load(path: str | Path) -> Scene:
             accessor, a required extension that is not supported, or a count, coordinate,
             image size or hierarchy depth past sjena's limits (MAX_ACCESSOR_COUNT,
             MAX_UNSTORED_COUNT, MAX_COORD_M, MAX_TEXTURE_SIDE, MAX_NODE_DEPTH); the message
-            names the file and the key path.
+            names the file and the key path. A buffer or image outside the file's folder, a
+            FIFO, device or other non-regular file, a file past MAX_FILE_BYTES or a URI of
+            another scheme than data: is refused (:mod:`sjena.assets.access`).
+
+    ``access``: the :class:`~sjena.assets.access.FileAccess` that opens the files (and records
+    them); without one, a new one with ``allow_outside_paths``.
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: glTF file not found" if not p.exists() else f"{p}: not a file")
-    f = _File(p)
+    f = _File(p, access_for(access, allow_outside_paths))
+    if f.count("nodes") > MAX_NODES:
+        raise f.error("nodes", f"{f.count('nodes')} nodes are more than the {MAX_NODES} sjena "
+                      "reads from one file (MAX_NODES); merge nodes, or draw copies of a mesh "
+                      "as the instances of one scene-file object")
     textures = _Textures(f)
     materials: dict = {}
     meshes: dict[tuple[int, int], tuple[Mesh, Material] | None] = {}
     gltf = f.gltf
-    nodes = f.items("nodes")
 
     def mesh_nodes(mesh_index: int, where: str, world: np.ndarray) -> list[Node]:
         """One node per primitive of meshes[mesh_index], listed at ``where`` by a node whose
@@ -798,15 +943,26 @@ def load(path: str | Path) -> Scene:
                 meshes[k] = None if m is None else (m, info.material)
             if meshes[k] is not None:
                 m, mat = meshes[k]
-                lo, hi = world_boxes(m, world[None])
-                reach = max(np.abs(lo).max(), np.abs(hi).max())
-                if reach > MAX_COORD_M:
-                    raise f.error(where, f"meshes[{mesh_index}].primitives[{j}] reaches world "
-                                  f"coordinate {reach:g} (its positions through the node "
-                                  f"transforms), beyond the +-{MAX_COORD_M:g} sjena draws; "
-                                  "rescale the model")
+                placements.setdefault(k, []).append((world, where))
                 out.append(_construct(f, where, Node, m, mat, name=m.name))
         return out
+
+    # (mesh, primitive) -> every (world_from_local, where listed) it is drawn at: the world
+    # extents are checked once per primitive over all its placements (one numpy call, not one
+    # a node).
+    placements: dict[tuple[int, int], list] = {}
+
+    def check_reach() -> None:
+        for (mesh_index, j), placed_at in placements.items():
+            m = meshes[(mesh_index, j)][0]
+            lo, hi = world_boxes(m, np.stack([w for w, _ in placed_at]))
+            reach = np.maximum(np.abs(lo).max(axis=1), np.abs(hi).max(axis=1))
+            if (reach > MAX_COORD_M).any():
+                i = int(np.argmax(reach > MAX_COORD_M))
+                raise f.error(placed_at[i][1], f"meshes[{mesh_index}].primitives[{j}] reaches "
+                              f"world coordinate {reach[i]:g} (its positions through the node "
+                              f"transforms), beyond the +-{MAX_COORD_M:g} sjena draws; "
+                              "rescale the model")
 
     # glTF 2.0 "Nodes and Hierarchy": the hierarchy is a set of disjoint strict trees, so each
     # node is placed once in the scene; a second visit is a cycle or a second parent (which
@@ -859,18 +1015,19 @@ def load(path: str | Path) -> Scene:
                         for c, child in reversed(children))  # popped in order
         return top
 
-    scenes = f.items("scenes")
-    if scenes:
+    if f.count("scenes"):
         which = gltf.scene if gltf.scene is not None else 0
         sc = f.item("scenes", which, "scene")
         roots = list(sc.nodes or [])
         root_key = f"scenes[{which}].nodes"
     else:
-        children = {c for n in nodes for c in (n.children or [])}
-        roots = [i for i in range(len(nodes)) if i not in children]
+        n_nodes = f.count("nodes")
+        children = {c for i in range(n_nodes) for c in (f.item("nodes", i, "nodes").children
+                                                        or [])}
+        roots = [i for i in range(n_nodes) if i not in children]
         root_key = "nodes"
     top = [build(r, f"{root_key}[{i}]") for i, r in enumerate(roots)]
-    scene = Scene(top, name=p.stem)
-    if not scene.draw_items():
+    if not placements:
         raise f.error("", "has no triangles to draw in its scene")
-    return scene
+    check_reach()
+    return Scene(top, name=p.stem)

@@ -38,9 +38,10 @@ def parse_devices(value: str | None) -> tuple[int, ...] | None:
 
 def batch_command(job_path: str, workers: int | None, devices: str | None, ray: str | None,
                   batch_size: int, ray_files: str, verify: bool, progress: str | None,
-                  report_path: str | None, view_timeout: float | None = None) -> int:
+                  report_path: str | None, view_timeout: float | None = None,
+                  allow_outside_paths: bool = False) -> int:
     check_view_timeout(view_timeout)
-    job = load_job(job_path)
+    job = load_job(job_path, allow_outside_paths)
     if report_path:  # before the job, not after hours of rendering
         from ..render.output import check_writable
 
@@ -105,9 +106,12 @@ def _verify(job) -> int:
     if len(rep.problems) > SHOWN_PROBLEMS:
         click.echo(f"  ... and {len(rep.problems) - SHOWN_PROBLEMS} more")
     if rep.problems:
+        kinds = {k: sum(f": {k}" in p for p in rep.problems)
+                 for k in ("stale", "corrupt", "missing", "not rendered")}
+        counts = ", ".join(f"{n} {k}" for k, n in kinds.items() if n)
         click.echo(f"verify: {len(rep.problems)} problem(s) in {job.output.folder} "
-                   f"({rep.views} views); run the job again to render what is missing or "
-                   "damaged", err=True)
+                   f"({rep.views} views{': ' + counts if counts else ''}); run the job again "
+                   "to render what is missing, damaged or stale", err=True)
         return EXIT_PROBLEMS
     click.echo(f"verify: all {rep.views} views, {rep.files} files match their sha256 in "
                f"{job.output.folder}")
