@@ -93,6 +93,9 @@ float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3
     // which a reference depth clamped to 1 gets right.
     if (uvz.w <= 0.0 || uvz.z < 0.0) return 1.0;
     if (any(greaterThan(abs(uvz.xy - 0.5), vec2(0.5)))) return 1.0;
+    // The receiver's own distance along the view, before the clamp: PCSS scales its penumbra
+    // by it, and a receiver beyond the casters (the far plane) is no nearer for being clamped.
+    float receiver_m = is_ortho ? view.depth.x + uvz.z * (view.depth.y - view.depth.x) : uvz.w;
     uvz.z = min(uvz.z, 1.0);
 
     float n = view.depth.x, f = view.depth.y;
@@ -108,7 +111,7 @@ float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3
     float dz_dm = is_ortho ? 1.0 / (f - n) : f * n / ((f - n) * uvz.w * uvz.w);
     sc.depth = uvz.z - light.shadow_bias.x * dz_dm;
     sc.uv = uvz.xy;
-    sc.receiver_m = linear_depth(sc, uvz.z);
+    sc.receiver_m = receiver_m;
     vec3 duvz_dx = view_uvz(view.clip_from_world, p_ws + dpdx_ws).xyz - uvz.xyz;
     vec3 duvz_dy = view_uvz(view.clip_from_world, p_ws + dpdy_ws).xyz - uvz.xyz;
     sc.duv_dx = duvz_dx.xy;
