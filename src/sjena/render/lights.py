@@ -130,5 +130,5 @@ def pack_views(views: list[ShadowView], atlas_side: int) -> bytes:
         x, y, size = v.tile
         data[k, 4] = (x / atlas_side, y / atlas_side, size / atlas_side, size / atlas_side)
         data[k, 5] = (v.near, v.far, 1.0 / size, 1.0 if v.ortho else 0.0)
-        data[k, 6] = (v.texel_ws, v.split_near, v.split_far, 0.0)
+        data[k, 6] = (v.texel_ws, v.split_near, v.split_far, v.texel_aspect)
     return data.tobytes()

@@ -48,9 +48,10 @@ CUBE_FACE_MARGIN_TEXELS = 8
 class ShadowView:
     """One shadow map of a frame: a projection from a light into one atlas tile.
 
-    ``texel_ws`` is the world size of one texel: per metre of distance from the light for a
-    perspective view, in metres for an orthographic one. ``split_far`` is the camera view depth
-    where a cascade ends (directional lights), else 0.
+    ``texel_ws`` is the world size of one texel, along its longer side: per metre of distance
+    from the light for a perspective view, in metres for an orthographic one; ``texel_aspect``
+    its height over its width (a view fitted to its casters need not be square). ``split_far``
+    is the camera view depth where a cascade ends (directional lights), else 0.
     """
 
     view_from_world: np.ndarray
@@ -62,6 +63,7 @@ class ShadowView:
     tile: tuple[int, int, int]  #: x, y, size in atlas texels
     split_near: float = 0.0
     split_far: float = 0.0
+    texel_aspect: float = 1.0
 
     @property
     def clip_from_world(self) -> np.ndarray:
@@ -132,7 +134,7 @@ def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,
     far = max(float(depth.max()) * 1.01, near * 1.01)
     texel = max(right - left, top - bottom) / size
     return ShadowView(view, frustum(left, right, bottom, top, near, far), near, far, False, texel,
-                      tile)
+                      tile, texel_aspect=(top - bottom) / (right - left))
 
 
 def spot_views(light, caster_points: np.ndarray, tiles: list) -> list[ShadowView]:

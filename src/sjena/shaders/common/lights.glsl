@@ -21,8 +21,9 @@ struct ShadowView {
     mat4 clip_from_world;
     vec4 tile;           // atlas uv = tile.xy + tile.zw * view uv
     vec4 depth;          // x near, y far (m), z one texel in view uv, w 1 = orthographic
-    vec4 extent;         // x texel world size (per metre of distance if perspective),
-                         // y camera view depth where this cascade starts, z where it ends
+    vec4 extent;         // x texel world size, its longer side (per metre of distance if
+                         // perspective), y camera view depth where this cascade starts, z where
+                         // it ends, w texel height / width
 };
 
 layout(std140) uniform LightBlock {

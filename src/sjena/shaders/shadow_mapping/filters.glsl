@@ -42,35 +42,63 @@ float shadow_disc(ShadowCoord sc, int taps, float radius_uv) {
     return sum / float(taps);
 }
 
+// View uv of a point of the unit disc scaled to `radius` (x-axis uv units) around a cone of
+// rays about the receiver's ray: on a perspective map the cone lands as an ellipse, stretched
+// by ShadowCoord.obliquity along the radial direction; then to uv, whose axes may differ.
+vec2 cone_tap_uv(ShadowCoord sc, vec2 disc, float radius) {
+    vec2 iso = disc + (sc.obliquity - 1.0) * dot(disc, sc.radial) * sc.radial;
+    return sc.uv + iso * radius * sc.iso_to_uv;
+}
+
+// `taps` bilinear compares over the cone of rays of radius `radius` (x-axis uv units) about
+// the receiver's ray (cone_tap_uv), on a Vogel disc rotated per pixel.
+float shadow_cone(ShadowCoord sc, int taps, float radius) {
+    float angle = TWO_PI * interleaved_gradient_noise(SHADE_PIXEL);
+    float sum = 0.0;
+    for (int k = 0; k < taps; ++k)
+        sum += shadow_compare(sc, cone_tap_uv(sc, vogel_disc(k, taps, angle), radius));
+    return sum / float(taps);
+}
+
 float shadow_poisson(ShadowCoord sc, Light light) {
     return shadow_disc(sc, int(light.filter_params.y), light.filter_params.x * sc.texel);
 }
 
 // Width of the view (metres) at the receiver's distance: uv -> metres there.
 float view_width_ws(ShadowCoord sc, float distance_m) {
-    float width_per_texel = sc.ortho ? sc.texel_ws : sc.texel_ws * distance_m;
+    float width_per_texel = sc.ortho ? sc.texel_ws_x : sc.texel_ws_x * distance_m;
     return width_per_texel / sc.texel;
+}
+
+// Radius (x-axis uv units, across the receiver's ray: cone_tap_uv stretches it along) of the
+// cone from the receiver to the light's disc where it crosses linear depth z_m. By similar
+// triangles: R (d_r - z) / d_r metres at depth z for a disc of radius R at the light,
+// (d_r - z) tan a for a sun of angular radius a.
+float pcss_cone_uv(ShadowCoord sc, float size, float z_m) {
+    float d_r = sc.receiver_m;
+    float radius_ws = sc.ortho ? (d_r - z_m) * size : size * (d_r - z_m) / d_r;
+    return radius_ws / view_width_ws(sc, sc.ortho ? d_r : z_m);
 }
 
 // Percentage-closer soft shadows (Fernando, "Percentage-closer soft shadows", SIGGRAPH 2005
 // sketch): 1. average the depth of the blockers between the receiver and the light's disc;
-// 2. similar triangles give the penumbra's radius at the receiver, R (d_r - d_b) / d_b for a disc
-// of radius R at the light (for a sun of angular radius a: (d_r - d_b) tan a); 3. filter with a
-// disc of that radius, whose circular-segment profile is the disc light's own.
+// 2. similar triangles give the penumbra's radius: the cone from the receiver to the light's
+// disc where it crosses the blockers' depth (pcss_cone_uv); 3. filter over that cone's
+// footprint, whose circular-segment profile is the disc light's own. On a perspective map the
+// footprint is an ellipse, 1 / cos t longer along the radial direction for a receiver t off the
+// axis (cone_tap_uv): a cube face's corners are 55 degrees off, where a disc would be 1.7 times
+// too narrow.
 float shadow_pcss(ShadowCoord sc, Light light) {
     float size = light.shadow_bias.w;
-    float d_r = sc.receiver_m;
     float max_uv = light.filter_params.w * sc.texel;
     // Blockers lie in the cone from the receiver to the light's disc; it is widest at the near
     // plane (a sun's: at the top of the depth range).
-    float search_ws = sc.ortho ? (d_r - sc.near) * size : size * (d_r - sc.near) / d_r;
-    float search_uv = clamp(search_ws / view_width_ws(sc, sc.ortho ? d_r : sc.near),
-                            sc.texel, max_uv);
+    float search_uv = clamp(pcss_cone_uv(sc, size, sc.near), sc.texel, max_uv);
     float angle = TWO_PI * interleaved_gradient_noise(SHADE_PIXEL);
     int blocker_taps = int(light.filter_params.z);
     float blocker_sum = 0.0, blockers = 0.0;
     for (int k = 0; k < blocker_taps; ++k) {
-        vec2 uv = sc.uv + vogel_disc(k, blocker_taps, angle) * search_uv;
+        vec2 uv = cone_tap_uv(sc, vogel_disc(k, blocker_taps, angle), search_uv);
         float z = texture(u_shadow_depth, atlas_uv(sc, uv)).r;
         if (z < sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias) {
             blocker_sum += linear_depth(sc, z);
@@ -79,9 +107,8 @@ float shadow_pcss(ShadowCoord sc, Light light) {
     }
     if (blockers == 0.0) return 1.0;
     float d_b = blocker_sum / blockers;
-    float penumbra_ws = sc.ortho ? (d_r - d_b) * size : size * (d_r - d_b) / d_b;
-    float radius_uv = clamp(penumbra_ws / view_width_ws(sc, d_r), 0.5 * sc.texel, max_uv);
-    return shadow_disc(sc, int(light.filter_params.y), radius_uv);
+    float radius_uv = clamp(pcss_cone_uv(sc, size, d_b), 0.5 * sc.texel, max_uv);
+    return shadow_cone(sc, int(light.filter_params.y), radius_uv);
 }
 
 // One-tailed Chebyshev bound P(x >= t) <= var / (var + (t - mean)^2) of variance shadow maps

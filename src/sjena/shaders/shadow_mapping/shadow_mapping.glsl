@@ -19,8 +19,13 @@ struct ShadowCoord {
     float texel;           // one texel in view uv
     float near, far;       // view depth range, metres
     bool ortho;
-    float texel_ws;        // texel world size (per metre of distance if perspective)
+    float texel_ws;        // texel world size, the larger axis (per metre of distance if
+                           // perspective)
+    float texel_ws_x;      // the same along the view's x axis
+    vec2 iso_to_uv;        // an offset in x-axis uv units to view uv (texels need not be square)
     float receiver_m;      // receiver's distance along the view, metres
+    vec2 radial;           // unit direction (x-axis uv units) from the view's axis to the receiver
+    float obliquity;       // 1 / cos of the receiver's angle off the view axis (1: orthographic)
 };
 
 vec2 atlas_uv(ShadowCoord sc, vec2 uv) {
@@ -106,12 +111,29 @@ float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3
     sc.texel = view.depth.z;
     sc.tile = view.tile;
     sc.texel_ws = view.extent.x;
+    // extent.w: a texel's height over its width (fitted windows need not be square)
+    float texel_aspect = view.extent.w > 0.0 ? view.extent.w : 1.0;
+    sc.texel_ws_x = texel_aspect > 1.0 ? view.extent.x / texel_aspect : view.extent.x;
+    sc.iso_to_uv = vec2(1.0, 1.0 / texel_aspect);
     // Constant bias, given in metres along the light ray, in window depth at this distance.
     // Perspective: z_w(d) = f/(f-n) (1 - n/d), so dz_w/dd = f n / ((f-n) d^2), d = clip w.
     float dz_dm = is_ortho ? 1.0 / (f - n) : f * n / ((f - n) * uvz.w * uvz.w);
     sc.depth = uvz.z - light.shadow_bias.x * dz_dm;
     sc.uv = uvz.xy;
     sc.receiver_m = receiver_m;
+    // How a small cone of rays around the receiver's ray lands on the map: a circle of angular
+    // radius b off the axis by t maps to an ellipse, b / cos t across and b / cos^2 t along the
+    // radial direction (the tangent plane stretches as 1 / cos^2 t radially).
+    sc.radial = vec2(1.0, 0.0);
+    sc.obliquity = 1.0;
+    if (!is_ortho) {
+        vec3 axis_ws = vec3(view.clip_from_world[0][3], view.clip_from_world[1][3],
+                            view.clip_from_world[2][3]);
+        vec2 axis_uv = view_uvz(view.clip_from_world, light.position_ws.xyz + axis_ws).xy;
+        vec2 off = (uvz.xy - axis_uv) / sc.iso_to_uv;
+        if (dot(off, off) > 1e-12) sc.radial = normalize(off);
+        sc.obliquity = length(p_ws - light.position_ws.xyz) / uvz.w;
+    }
     vec3 duvz_dx = view_uvz(view.clip_from_world, p_ws + dpdx_ws).xyz - uvz.xyz;
     vec3 duvz_dy = view_uvz(view.clip_from_world, p_ws + dpdy_ws).xyz - uvz.xyz;
     sc.duv_dx = duvz_dx.xy;
