@@ -92,21 +92,30 @@ float shadow_pcss(ShadowCoord sc, Light light) {
     float size = light.shadow_bias.w;
     float max_uv = light.filter_params.w * sc.texel;
     // Blockers lie in the cone from the receiver to the light's disc; it is widest at the near
-    // plane (a sun's: at the top of the depth range).
+    // plane (a sun's: at the top of the depth range), so the search reaches far past the cone
+    // at the depth of the blockers actually found. A blocker outside the cone at its own depth
+    // hides none of the light, yet pulled the average towards the light (penumbrae too wide):
+    // only those inside are averaged, or all of them when none is (sparse taps in an umbra).
     float search_uv = clamp(pcss_cone_uv(sc, size, sc.near), sc.texel, max_uv);
     float angle = TWO_PI * interleaved_gradient_noise(SHADE_PIXEL);
     int blocker_taps = int(light.filter_params.z);
-    float blocker_sum = 0.0, blockers = 0.0;
+    float blocker_sum = 0.0, blockers = 0.0, cone_sum = 0.0, in_cone = 0.0;
     for (int k = 0; k < blocker_taps; ++k) {
-        vec2 uv = cone_tap_uv(sc, vogel_disc(k, blocker_taps, angle), search_uv);
+        vec2 disc = vogel_disc(k, blocker_taps, angle);
+        vec2 uv = cone_tap_uv(sc, disc, search_uv);
         float z = texture(u_shadow_depth, atlas_uv(sc, uv)).r;
         if (z < sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias) {
-            blocker_sum += linear_depth(sc, z);
+            float z_m = linear_depth(sc, z);
+            blocker_sum += z_m;
             blockers += 1.0;
+            if (length(disc) * search_uv <= max(pcss_cone_uv(sc, size, z_m), sc.texel)) {
+                cone_sum += z_m;
+                in_cone += 1.0;
+            }
         }
     }
     if (blockers == 0.0) return 1.0;
-    float d_b = blocker_sum / blockers;
+    float d_b = in_cone > 0.0 ? cone_sum / in_cone : blocker_sum / blockers;
     float radius_uv = clamp(pcss_cone_uv(sc, size, d_b), 0.5 * sc.texel, max_uv);
     return shadow_cone(sc, int(light.filter_params.y), radius_uv);
 }
