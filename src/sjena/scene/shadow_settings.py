@@ -52,7 +52,11 @@ class ShadowSettings:
             PCSS is left alone: its penumbra is the light's.
         taps: taps of the Poisson disc and of the PCSS filter, 1 .. 64. Default 16.
         blocker_taps: taps of the PCSS blocker search, 1 .. 64. Default 16.
-        max_penumbra_texels: largest PCSS filter radius, texels, in (0, 64]. Default 24.
+        max_penumbra_texels: largest PCSS search and filter radius, texels, in (0, 64]. Default
+            64: a penumbra's radius in texels grows as the receiver nears the light (a 2048
+            cube face's texel is 1 mm at 1 m; a 5 cm bulb's penumbra on lamp's ceiling, 0.55 m
+            above the torus casting it, spans 57 texels), and a lower cap cut such penumbrae
+            short (docs/shadow_mapping.md).
         evsm_exponents: EVSM warp exponents (positive, negative), each in (0, 42] (fp32 range).
             Default (40, 40): both warps as steep as 32-bit moments allow (Lauritzen & McCool
             2008). The negative warp bounds the light that the positive one's bound lets bleed
@@ -84,7 +88,7 @@ class ShadowSettings:
     edge_sharpness: float = 3.0
     taps: int = 16
     blocker_taps: int = 16
-    max_penumbra_texels: float = 24.0
+    max_penumbra_texels: float = 64.0
     evsm_exponents: tuple = (40.0, 40.0)
     evsm_blur_texels: int = 1
     light_bleeding: float = 0.1
