@@ -7,6 +7,8 @@ bounding sphere, whose radius depends only on the camera's fov, aspect and the s
 not on where it looks — and whose centre is snapped to whole texels of the light's view. So the
 shadow map's content does not change when the camera turns, nor when it moves by less than a
 texel: no crawling edges (Valient, "Stable rendering of cascaded shadow maps", ShaderX6 2008).
+The light view is turned about the light's direction by :data:`LIGHT_VIEW_ROLL_DEG`, so that
+world-vertical edges do not fall along a texel axis (see there).
 """
 
 from __future__ import annotations
@@ -15,7 +17,17 @@ import math
 
 import numpy as np
 
+from ..scene import transforms as tf
 from .shadow_mapping import ShadowView, ortho
+
+#: Turn of every cascade's light view about the light's direction, degrees. With the light
+#: view's up along world up, every world-vertical edge (a box's, a pillar's, a wall's: most of an
+#: outdoor scene's shadow outline under a low sun) projects onto one texel axis, where the map
+#: knows an edge's position only to its texel, the same error all along the edge: on ``sun``
+#: whole pixel columns of leak on box faces. Turned, such an edge crosses the texel rows, and the
+#: hard filter's half level of the texels' votes follows it between texel centres; at 45
+#: degrees the staircase is regular again (simulated errors in docs/shadow_mapping.md).
+LIGHT_VIEW_ROLL_DEG = 30.0
 
 
 def split_distances(near: float, far: float, count: int, split_lambda: float) -> list[float]:
@@ -41,19 +53,29 @@ def slice_sphere(a: float, b: float, tan_x: float, tan_y: float) -> tuple[float,
     return z, r
 
 
+def light_view_from_world(direction) -> np.ndarray:
+    """The cascades' light view: looking along ``direction`` from the origin, its up world up
+    (world x for a light within 8 degrees of vertical) turned by :data:`LIGHT_VIEW_ROLL_DEG`
+    about the direction. Fixed for a light: stable under camera motion."""
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    up = np.array((0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0))
+    up = up - d * (up @ d)
+    up /= np.linalg.norm(up)
+    roll = math.radians(LIGHT_VIEW_ROLL_DEG)
+    up = math.cos(roll) * up + math.sin(roll) * np.cross(d, up)
+    return tf.look_at(np.zeros(3), d, tuple(up))
+
+
 def cascade_views(light, camera, aspect: float, tiles: list) -> list[ShadowView]:
     """One orthographic view per cascade, its depth range just the slice's bounding sphere.
     Casters between the light and that range are not lost: the depth pass runs with depth
     clamping, so they are flattened onto the near plane ("pancaking") and still occlude. A
     tight range keeps depth precision, and EVSM's exponential warp, where the receivers are."""
-    from ..scene import transforms as tf
-
     cs = light.cascades
     far = camera.far if cs.max_distance_m is None else min(cs.max_distance_m, camera.far)
     splits = split_distances(camera.near, far, cs.count, cs.split_lambda)
-    d = np.asarray(light.direction)
-    up = (0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0)
-    light_view = tf.look_at(np.zeros(3), d, up)  # fixed orientation: stable under camera motion
+    light_view = light_view_from_world(light.direction)
     cam_view = camera.view_from_world()
     eye = np.asarray(camera.eye)
     forward = -cam_view[2, :3]
