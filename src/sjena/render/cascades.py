@@ -2,22 +2,41 @@
 
 The camera's view range is split by the practical split scheme (Zhang et al., "Parallel-split
 shadow maps for large-scale virtual environments", 2006): ``d_i = lambda * n (f/n)^(i/N) +
-(1 - lambda) * (n + (f - n) i/N)``. Each slice gets an orthographic shadow view around the slice's
-bounding sphere, whose radius depends only on the camera's fov, aspect and the split distances —
-not on where it looks — and whose centre is snapped to whole texels of the light's view. So the
-shadow map's content does not change when the camera turns, nor when it moves by less than a
-texel: no crawling edges (Valient, "Stable rendering of cascaded shadow maps", ShaderX6 2008).
+(1 - lambda) * (n + (f - n) i/N)``. Each slice gets an orthographic shadow view, in a light view
+of fixed orientation, fitted one of two ways (:attr:`CascadeSettings.fit`):
+
+* ``"scene"`` (:func:`fitted_window`, the default when the renderer passes the scene's bounds):
+  the part of the slice where a receiver can be shadowed: the slice cut by the receivers' boxes
+  and by the light-facing faces of the casters' box (beyond those nothing lies between a point
+  and the light), within the casters' footprint on the map; the depth range from the nearest
+  caster over that window to the farthest receiver. A slice of a wide view over flat ground is
+  mostly sky and underground; its bounding sphere spent two thirds of the map's texels there.
+  The window's sides are quantised to steps of 1/32 of the sphere's diameter, its corner
+  snapped to whole texels and the last split to an eighth of an octave, so sub-texel camera
+  motion changes nothing and turning the camera changes a texel's size only when a side
+  crosses a step.
+* ``"sphere"``: a square around the slice's bounding sphere, whose radius depends only on the
+  camera's fov, aspect and the split distances, not on where it looks, and whose centre is
+  snapped to whole texels: no crawling edges when the camera turns or moves by less than a
+  texel (Valient, "Stable rendering of cascaded shadow maps", ShaderX6 2008), at a cost in
+  resolution.
+
 The light view is turned about the light's direction by :data:`LIGHT_VIEW_ROLL_DEG`, so that
 world-vertical edges do not fall along a texel axis (see there).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from ..scene import transforms as tf
+from ..scene.model import box_corners
+from ..scene.shadow_settings import ShadowFilter
+from .culling import frustum_planes
 from .shadow_mapping import ShadowView, ortho
 
 #: Turn of every cascade's light view about the light's direction, degrees. With the light
@@ -28,6 +47,13 @@ from .shadow_mapping import ShadowView, ortho
 #: hard filter's half level of the texels' votes follows it between texel centres; at 45
 #: degrees the staircase is regular again (simulated errors in docs/shadow_mapping.md).
 LIGHT_VIEW_ROLL_DEG = 30.0
+
+#: ``"scene"`` fits quantise a window's sides to this fraction of the slice's bounding sphere's
+#: diameter (and its depth range to the same step).
+FIT_QUANTUM = 1.0 / 32.0
+
+#: Boxes a fit considers one by one; beyond this many their union stands for them.
+MAX_FIT_BOXES = 64
 
 
 def split_distances(near: float, far: float, count: int, split_lambda: float) -> list[float]:
@@ -67,31 +93,221 @@ def light_view_from_world(direction) -> np.ndarray:
     return tf.look_at(np.zeros(3), d, tuple(up))
 
 
-def cascade_views(light, camera, aspect: float, tiles: list) -> list[ShadowView]:
-    """One orthographic view per cascade, its depth range just the slice's bounding sphere.
-    Casters between the light and that range are not lost: the depth pass runs with depth
-    clamping, so they are flattened onto the near plane ("pancaking") and still occlude. A
-    tight range keeps depth precision, and EVSM's exponential warp, where the receivers are."""
+# ------------------------------------------------------------------------- convex polytopes
+
+_TRIPLES: dict[int, np.ndarray] = {}
+
+
+def polytope_vertices(planes: np.ndarray) -> np.ndarray:
+    """Vertices (V, 3) of the convex polytope ``{x : n . x + d >= 0}`` for every row
+    ``(n, d)`` of ``planes`` (P, 4), by solving every triple of planes and keeping the points
+    inside all of them (P is at most a few dozen here); empty (0, 3) if it is empty, unbounded
+    directions give no vertices."""
+    planes = np.asarray(planes, dtype=np.float64).reshape(-1, 4)
+    p = len(planes)
+    if p < 3:
+        return np.zeros((0, 3))
+    triples = _TRIPLES.get(p)
+    if triples is None:
+        triples = _TRIPLES[p] = np.array(list(itertools.combinations(range(p), 3)), np.int64)
+    normals = planes[:, :3] / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+    offsets = planes[:, 3] / np.linalg.norm(planes[:, :3], axis=1)
+    a = normals[triples]
+    ok = np.abs(np.linalg.det(a)) > 1e-9
+    if not ok.any():
+        return np.zeros((0, 3))
+    x = np.linalg.solve(a[ok], -offsets[triples[ok]][..., None])[..., 0]
+    scale = max(1.0, float(np.abs(x).max(initial=0.0)))
+    inside = (x @ normals.T + offsets >= -1e-9 * scale).all(axis=1)
+    return x[inside]
+
+
+def box_planes(lo, hi) -> np.ndarray:
+    """The six planes (6, 4) of the box ``lo``..``hi``, inside positive."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    eye = np.eye(3)
+    return np.concatenate([np.column_stack([eye, -lo]), np.column_stack([-eye, hi])])
+
+
+def _boxes(bounds) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(lo, hi) world boxes from a renderer's per-group bounds ((G, 3) lo and hi arrays), empty
+    ones left out; their union when there are more than MAX_FIT_BOXES."""
+    lo, hi = (np.asarray(a, np.float64).reshape(-1, 3) for a in bounds)
+    keep = np.all(hi >= lo, axis=1) & np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
+    lo, hi = lo[keep], hi[keep]
+    if len(lo) > MAX_FIT_BOXES:
+        return [(lo.min(axis=0), hi.max(axis=0))]
+    return list(zip(lo, hi, strict=True))
+
+
+def _union_box(boxes) -> tuple[np.ndarray, np.ndarray]:
+    return (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0))
+
+
+def _light_points(light_view: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return points @ light_view[:3, :3].T + light_view[:3, 3]
+
+
+# ------------------------------------------------------------------------------ the fits
+
+
+def receiver_limit(camera, aspect: float, receivers) -> tuple[float, float] | None:
+    """The view depths (nearest, farthest) of the receivers' boxes within the camera's frustum,
+    or None when none is in view."""
+    planes = frustum_planes(camera.clip_from_world(aspect))
+    depths = []
+    view = camera.view_from_world()
+    for lo, hi in _boxes(receivers):
+        pts = polytope_vertices(np.concatenate([planes, box_planes(lo, hi)]))
+        if len(pts):
+            depths.append(-(pts @ view[2, :3] + view[2, 3]))
+    if not depths:
+        return None
+    d = np.concatenate(depths)
+    return float(d.min()), float(d.max())
+
+
+def fitted_window(light_view: np.ndarray, slice_planes: np.ndarray, receivers, casters,
+                  direction) -> tuple[float, float, float, float, float, float] | None:
+    """The light-view box ``(x0, x1, y0, y1, near, far)`` (near and far as distances along the
+    light) that a cascade of the camera slice ``slice_planes`` (frustum planes, inside positive)
+    must cover, or None when no receiver there can be shadowed.
+
+    The receivers that matter are the slice's part inside a receiver box (``receivers``: per
+    group (lo, hi) arrays) and on the inner side of every light-facing face of the casters'
+    union box (a point beyond such a face sees the light past every caster). Their window on
+    the map is cut to the casters' footprint there (a point beside every caster is lit without
+    a lookup). The depth range runs from the nearest caster over that window, so that PCSS sees
+    every blocker's true depth, to the farthest receiver."""
+    recv = _boxes(receivers)
+    cast = _boxes(casters)
+    if not recv or not cast:
+        return None
+    d = np.asarray(direction, np.float64)
+    d = d / np.linalg.norm(d)
+    clo, chi = _union_box(cast)
+    cplanes = box_planes(clo, chi)
+    facing = cplanes[cplanes[:, :3] @ d > 1e-12]  # inward normal along the light's travel
+    pts = [polytope_vertices(np.concatenate([slice_planes, box_planes(lo, hi), facing]))
+           for lo, hi in recv]
+    pts = [p for p in pts if len(p)]
+    if not pts:
+        return None
+    q = _light_points(light_view, np.concatenate(pts))
+    cq = _light_points(light_view, box_corners(np.array([b[0] for b in cast]),
+                                               np.array([b[1] for b in cast])))
+    x0, x1 = max(q[:, 0].min(), cq[:, 0].min()), min(q[:, 0].max(), cq[:, 0].max())
+    y0, y1 = max(q[:, 1].min(), cq[:, 1].min()), min(q[:, 1].max(), cq[:, 1].max())
+    if x1 < x0 or y1 < y0:
+        return None
+    # light-view planes of the window's prism, in world space: n_light . (L p + t) + c
+    lv = light_view
+    prism = []
+    for axis, lo_, hi_ in ((0, x0, x1), (1, y0, y1)):
+        row, t = lv[axis, :3], lv[axis, 3]
+        prism += [np.append(row, t - lo_), np.append(-row, hi_ - t)]
+    prism = np.array(prism)
+    zs = [-_light_points(lv, c)[:, 2] for c in
+          (polytope_vertices(np.concatenate([box_planes(lo, hi), prism])) for lo, hi in cast)
+          if len(c)]
+    zr = -q[:, 2]
+    near = float(min(zr.min(), min((z.min() for z in zs), default=np.inf)))
+    return float(x0), float(x1), float(y0), float(y1), near, float(zr.max())
+
+
+def kernel_margin_texels(settings) -> float:
+    """How far, in texels, a filter reads beyond the point it shades: a fitted window keeps this
+    much of the map beyond its receivers, so that no tap is clamped onto the window's edge."""
+    f = settings.filter
+    if f is ShadowFilter.PCSS:
+        reach = settings.max_penumbra_texels
+    elif f is ShadowFilter.POISSON:
+        reach = settings.disc_radius_texels
+    elif f is ShadowFilter.EVSM:
+        reach = settings.evsm_blur_texels + 1.0
+    else:
+        reach = settings.pcf_radius + 1.0
+    return reach + 2.0
+
+
+def _sphere_view(light_view, eye, forward, a, b, tan_x, tan_y, tile) -> ShadowView:
+    z, r = slice_sphere(a, b, tan_x, tan_y)
+    r = math.ceil(r * 64.0) / 64.0  # identical radius frame to frame despite rounding
+    texel = 2.0 * r / tile[2]
+    centre = light_view[:3, :3] @ (eye + forward * z) + light_view[:3, 3]
+    # Snapped to whole texels, depth too, so that sub-texel motion changes nothing.
+    cx, cy, cz = (math.floor(c / texel) * texel for c in centre)
+    near, far = -cz - r, -cz + r
+    proj = ortho(cx - r, cx + r, cy - r, cy + r, near, far)
+    return ShadowView(light_view, proj, near, far, True, texel, tile, a, b)
+
+
+def _fitted_view(light_view, window, diameter: float, margin: float, tile, a, b) -> ShadowView:
+    x0, x1, y0, y1, near, far = window
+    size = tile[2]
+    step = diameter * FIT_QUANTUM
+    sides = []
+    for lo, hi in ((x0, x1), (y0, y1)):
+        # the kernels' margin on both sides and a texel for the snap, then up to a whole step
+        side = (hi - lo) * size / max(size - 2.0 * margin - 1.0, 0.5 * size)
+        sides.append(min(max(math.ceil(side / step), 1) * step, diameter))
+    wx, wy = sides
+    tx, ty = wx / size, wy / size
+    left = math.floor((0.5 * (x0 + x1) - 0.5 * wx) / tx) * tx
+    bottom = math.floor((0.5 * (y0 + y1) - 0.5 * wy) / ty) * ty
+    near = math.floor(near / step - 1.0) * step
+    far = math.ceil(far / step + 1.0) * step
+    proj = ortho(left, left + wx, bottom, bottom + wy, near, far)
+    return ShadowView(light_view, proj, near, far, True, max(tx, ty), tile, a, b,
+                      texel_aspect=ty / tx)
+
+
+def cascade_views(light, camera, aspect: float, tiles: Sequence, receivers=None,
+                  casters=None) -> list[ShadowView]:
+    """One orthographic view per cascade (see the module docstring).
+
+    ``receivers`` and ``casters``: the scene's world boxes, each a pair of (G, 3) arrays (lo,
+    hi), as the renderer keeps them per draw group (every drawn group, and the shadow casters).
+    With both, and ``light.cascades.fit == "scene"``, each cascade is fitted to where its
+    receivers can be shadowed, and the split distances run to the farthest receiver in view
+    (not past the scene); without them, or with ``fit == "sphere"``, to the slices' bounding
+    spheres. A slice with no receiver to shadow keeps its sphere.
+
+    Casters between the light and a view's depth range are not lost: the depth pass runs with
+    depth clamping, so they are flattened onto the near plane ("pancaking") and still occlude.
+    A tight range keeps depth precision, and EVSM's exponential warp, where the receivers
+    are."""
     cs = light.cascades
+    fit = receivers is not None and casters is not None and cs.fit == "scene"
     far = camera.far if cs.max_distance_m is None else min(cs.max_distance_m, camera.far)
+    if fit:
+        seen = receiver_limit(camera, aspect, receivers)
+        if seen is not None:
+            # The slices end at the last receiver in view, rounded up to an eighth of an octave:
+            # every split, and so every window's quantum, then stays put as the camera moves.
+            last = 2.0 ** (math.ceil(math.log2(max(seen[1], 1e-6)) * 8.0) / 8.0)
+            far = min(far, max(last, camera.near * 2.0))
     splits = split_distances(camera.near, far, cs.count, cs.split_lambda)
     light_view = light_view_from_world(light.direction)
     cam_view = camera.view_from_world()
-    eye = np.asarray(camera.eye)
+    eye = np.asarray(camera.eye, np.float64)
     forward = -cam_view[2, :3]
     tan_y = math.tan(math.radians(camera.fov_y_deg) / 2.0)
     tan_x = tan_y * aspect
+    margin = kernel_margin_texels(light.shadow)
     views = []
     for k, tile in enumerate(tiles):
         a, b = splits[k], splits[k + 1]
-        z, r = slice_sphere(a, b, tan_x, tan_y)
-        r = math.ceil(r * 64.0) / 64.0  # identical radius frame to frame despite rounding
-        size = tile[2]
-        texel = 2.0 * r / size
-        centre = light_view[:3, :3] @ (eye + forward * z) + light_view[:3, 3]
-        # Snapped to whole texels, depth too, so that sub-texel motion changes nothing.
-        cx, cy, cz = (math.floor(c / texel) * texel for c in centre)
-        near, far = -cz - r, -cz + r
-        proj = ortho(cx - r, cx + r, cy - r, cy + r, near, far)
-        views.append(ShadowView(light_view, proj, near, far, True, texel, tile, a, b))
+        window = None
+        if fit:
+            # from where the previous cascade starts blending into this one (shadow_mapping.glsl)
+            start = a - cs.blend_fraction * (a - splits[k - 1]) if k else a
+            slice_clip = tf.perspective(camera.fov_y_deg, aspect, start, b) @ cam_view
+            window = fitted_window(light_view, frustum_planes(slice_clip), receivers, casters,
+                                   light.direction)
+        if window is None:
+            views.append(_sphere_view(light_view, eye, forward, a, b, tan_x, tan_y, tile))
+        else:
+            diameter = 2.0 * math.ceil(slice_sphere(a, b, tan_x, tan_y)[1] * 64.0) / 64.0
+            views.append(_fitted_view(light_view, window, diameter, margin, tile, a, b))
     return views

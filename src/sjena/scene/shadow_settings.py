@@ -126,6 +126,10 @@ class ShadowSettings:
             for k, x in enumerate(e)))
 
 
+#: What a cascade's map may cover: see CascadeSettings.fit.
+CASCADE_FITS = ("scene", "sphere")
+
+
 @dataclass(frozen=True)
 class CascadeSettings:
     """Cascaded shadow maps of a directional light (Engel, "Cascaded shadow maps", ShaderX5 2006;
@@ -141,12 +145,21 @@ class CascadeSettings:
             next, as a fraction of the cascade's depth range, in [0, 0.5]. Default 0.1.
         max_distance_m: view distance the cascades cover, metres, > 0; None: the camera's far
             plane. Beyond it points are lit.
+        fit: what each cascade's map covers. ``"scene"`` (default): the part of its slice of
+            the view where a receiver can be shadowed (inside the scene's boxes, below the
+            casters' top towards the light, within their footprint), its sides quantised to
+            1/32 of the slice's bounding sphere, and the slices end at the farthest receiver in
+            view; turning the camera changes a texel's size in those steps.
+            ``"sphere"``: the slice's bounding sphere, whose size does not depend on where the
+            camera looks (no edge crawls as it turns), at a cost in resolution (on ``sun``
+            twice as many misclassified pixels: docs/shadow_mapping.md).
     """
 
     count: int = 4
     split_lambda: float = 0.9
     blend_fraction: float = 0.1
     max_distance_m: float | None = None
+    fit: str = "scene"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "count", integer("cascades count", self.count, 1, 4))
@@ -155,3 +168,6 @@ class CascadeSettings:
         if self.max_distance_m is not None:
             object.__setattr__(self, "max_distance_m", number(
                 "cascades max_distance_m", self.max_distance_m, 0, lo_open=True))
+        if not isinstance(self.fit, str) or self.fit not in CASCADE_FITS:
+            raise InputError(f"cascades fit: expected one of {', '.join(CASCADE_FITS)}, got "
+                             f"{self.fit!r}")
