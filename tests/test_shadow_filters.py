@@ -113,19 +113,20 @@ def test_directional_cascades_against_the_reference(renderer):
     for count in (1, 4):
         scene.lights[0] = DirectionalLight(
             direction=(0.8, -1.0, -0.5), shadow=ShadowSettings(filter="hard", map_size=1024),
-            cascades=CascadeSettings(count=count, max_distance_m=40.0))
+            cascades=CascadeSettings(count=count, max_distance_m=40.0, fit="sphere"))
         vis = renderer.render(scene, (W, H), aov="visibility")
         metrics[count] = rc.shadow_metrics(vis, ref["visibility"], mask)
     m = metrics[4]
     assert m["leak"] < 0.02 and m["acne"] < 0.003 and m["outline_error"] < 0.25, m
-    # One map over 40 m is coarse where the camera is close; cascades put texels there.
+    # One map over 40 m is coarse where the camera is close; cascades put texels there. (With
+    # fit="scene" one map fits this small scene well enough: tests/render/test_cascades.py.)
     assert metrics[1]["outline_error"] > 2 * m["outline_error"], metrics
 
 
 def test_cascade_selection_follows_the_split_distances(renderer):
     light = DirectionalLight(direction=(0.3, -1.0, -0.2), shadow=ShadowSettings(map_size=256),
                              cascades=CascadeSettings(count=4, split_lambda=0.5,
-                                                      max_distance_m=30.0))
+                                                      max_distance_m=30.0, fit="sphere"))
     scene = _scene(light, eye=(0.0, 1.5, 6.0))
     idx = renderer.render(scene, (W, H), aov="cascade")
     depth = renderer.render(scene, (W, H), aov="depth")
