@@ -912,16 +912,18 @@ class Renderer:
             keys[i] = key
             cached = state.shadow_keys.get(i)
             # Spot and point views are fitted to the casters' bounds: stored ones do only while
-            # no caster moved. Cascades are fitted to the camera alone.
+            # no caster moved. Cascades are fitted to the camera and the scene's boxes: refitted
+            # (stale_views redraws only those that changed).
             if cached is not None and cached[0] == key and (
-                    cached[2] == state.caster_epoch or kind is LightType.DIRECTIONAL):
+                    cached[2] == state.caster_epoch and kind is not LightType.DIRECTIONAL):
                 views[i] = cached[1]
             elif kind is LightType.SPOT:
                 views[i] = spot_views(light, casters, own)
             elif kind is LightType.POINT:
                 views[i] = point_views(light, casters, own)
             else:
-                views[i] = cascade_views(light, scene.camera, aspect, own)
+                views[i] = cascade_views(light, scene.camera, aspect, own,
+                                         state._forward_bounds, state._caster_bounds)
         return side, views, keys
 
     def _shadow_pass(self, scene: Scene, state: _SceneState, settings: RenderSettings,
@@ -929,11 +931,12 @@ class Renderer:
         """Render the shadow maps that changed; returns the lights' static_info (which also
         says which filters the frame uses)."""
         # Nothing the maps and the light/shadow blocks are made of changed since this scene's
-        # last frame (lights by value, the casters' transforms, for cascades the camera): reuse
-        # all of it, with no Python work per light or view. Moving a non-caster keeps it.
+        # last frame (lights by value, the casters' transforms, for cascades the camera and the
+        # scene's boxes): reuse all of it, with no Python work per light or view. Moving a
+        # non-caster keeps it where no cascades are fitted to the scene.
         plan_key = (tuple(_value_key(light) for light in scene.lights), settings.shadows,
                     state.caster_epoch, round(aspect, 9),
-                    camera_key if any(
+                    (camera_key, state.bounds_epoch) if any(
                         light_type(light) is LightType.DIRECTIONAL for light in scene.lights)
                     else None)
         plan = self._plan
