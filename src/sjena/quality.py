@@ -19,8 +19,11 @@ Scoring convention:
   strictly between 0 and 1), dilated by 2 pixels, within the scored mask.
 * ``gpu_ms``: median GPU time of 3 frames (``renderer.last_stats.gpu_ms``).
 
-:func:`write_csv`, :func:`plot` and :func:`mosaic` turn a :class:`QualityReport` into the files
-``sjena quality`` writes.
+Each render is also scored per shadow view (the spot's map, each cube face, each cascade:
+:mod:`sjena.quality_views`), so that a regression points at its place.
+
+:func:`write_csv`, :func:`plot`, :func:`mosaic` and :func:`write_errors` turn a
+:class:`QualityReport` into the files ``sjena quality`` writes.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import quality_views as qv
 from .checks import boolean, integer
 from .errors import InputError
 from .limits import MAX_IMAGE_SIDE
@@ -111,6 +115,8 @@ class QualityReport:
     images: dict = field(default_factory=dict)
     reference_s: float = 0.0  #: seconds spent on the two references
     render_s: float = 0.0  #: seconds spent rendering and scoring
+    #: every row's metrics per shadow view (:class:`~sjena.quality_views.ViewRow`), in row order
+    views: list = field(default_factory=list)
 
 
 # ------------------------------------------------------------------------------- arguments
@@ -296,6 +302,7 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
         mask = rc.scored_mask(hard)
         saved = {li: (li.shadow, getattr(li, "cascades", None)) for li in scene.lights}
         report = QualityReport([], hard, soft, mask, keep, reference_s=t1 - t0)
+        index: dict = {}  # cascade count -> each pixel's shadow view
         try:
             for f in fl:
                 for m in ms:
@@ -307,7 +314,17 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
                             img = renderer.render(scene, (w, h), aov="visibility",
                                                   aov_light=light_index)
                             times.append(renderer.last_stats.gpu_ms)
-                        s = score(img, hard, soft, mask, models_area_light(f))
+                        area = models_area_light(f)
+                        s = score(img, hard, soft, mask, area)
+                        if c not in index:  # the cascades' splits depend on their count only
+                            cascade = renderer.render(scene, (w, h), aov="cascade",
+                                                      aov_light=light_index) if isinstance(
+                                light, DirectionalLight) else None
+                            index[c] = qv.view_index(light, hard, cascade)
+                        report.views += qv.view_rows(
+                            img, hard, soft, mask, index[c], qv.view_names(light, c), area,
+                            scene=scene.name, light=light_index, filter=f.name.lower(),
+                            map_size=m, cascades=c)
                         report.rows.append(QualityRow(
                             scene=scene.name, light=light_index,
                             light_type=type(light).__name__, filter=f.name.lower(), map_size=m,
@@ -378,23 +395,84 @@ def table(rows: Sequence[QualityRow]) -> str:
     return "\n".join(lines)
 
 
-def write_csv(path, rows: Sequence[QualityRow]) -> Path:
-    """``quality.csv``: one line per row, columns :data:`CSV_COLUMNS` (floats in full)."""
+def _write_table_csv(path, rows: list, columns: Sequence[str]) -> Path:
     import io
 
     from .render.output import check_writable, write_atomic
 
     p = check_writable(path, "a .csv file name")
-    rows = _rows_arg(rows)
     buf = io.StringIO()
     wr = csv.writer(buf, lineterminator="\n")
-    wr.writerow(CSV_COLUMNS)
+    wr.writerow(columns)
     for r in rows:
         d = r.as_dict()
         wr.writerow(["" if d[c] is None else (repr(d[c]) if isinstance(d[c], float) else d[c])
-                     for c in CSV_COLUMNS])
+                     for c in columns])
     write_atomic(p, buf.getvalue().encode())
     return p
+
+
+def write_csv(path, rows: Sequence[QualityRow]) -> Path:
+    """``quality.csv``: one line per row, columns :data:`CSV_COLUMNS` (floats in full)."""
+    return _write_table_csv(path, _rows_arg(rows), CSV_COLUMNS)
+
+
+def _view_rows_arg(views) -> list:
+    if isinstance(views, (str, bytes)) or not isinstance(views, Iterable):
+        raise InputError(f"views: expected a list of ViewRow (a report's views), got "
+                         f"{type(views).__name__}")
+    out = list(views)
+    for k, v in enumerate(out):
+        if not isinstance(v, qv.ViewRow):
+            raise InputError(f"views[{k}]: expected a ViewRow, got {type(v).__name__}")
+    return out
+
+
+def write_view_csv(path, views) -> Path:
+    """``views.csv``: one line per render and shadow view, columns
+    :data:`~sjena.quality_views.VIEW_CSV_COLUMNS` (floats in full)."""
+    return _write_table_csv(path, _view_rows_arg(views), qv.VIEW_CSV_COLUMNS)
+
+
+def view_table(views) -> str:
+    """A fixed-width text table of per-view rows (percentages for acne and leak)."""
+    views = _view_rows_arg(views)
+    head = ["filter", "map", "casc", "view", "acne %", "leak %", "outline px", "penumbra",
+            "boundary", "wrong"]
+    body = [[v.filter, str(v.map_size), _fmt(v.cascades) or "-", v.view,
+             _fmt(v.acne * 100, 3), _fmt(v.leak * 100, 3), _fmt(v.outline_error, 3),
+             _fmt(v.penumbra_error, 3), str(v.boundary_pixels), str(v.misclassified)]
+            for v in views]
+    widths = [max(len(x) for x in col) for col in zip(head, *body, strict=True)]
+    return "\n".join("  ".join(x.rjust(wd) if i > 3 else x.ljust(wd) for i, (x, wd) in
+                               enumerate(zip(line, widths, strict=True)))
+                     for line in [head, *body])
+
+
+def error_image_name(filter_name: str, map_size: int, cascades: int | None) -> str:
+    """File name of a render's error picture in ``errors/``."""
+    return f"{filter_name}_{map_size}" + (f"_c{cascades}" if cascades else "") + ".png"
+
+
+def write_errors(out_dir, report: QualityReport) -> list[Path]:
+    """``errors/<filter>_<map>[_c<count>].png`` in ``out_dir``: each kept render's per-pixel
+    error picture (:func:`~sjena.quality_views.error_image`: green right, red leak, blue acne,
+    yellow penumbra off by more than 0.25 for area-light filters, over the dimmed render)."""
+    from .errors import OutputError
+    from .render.output import check_output_path, save
+
+    report = _report_arg(report)
+    folder = Path(out_dir) / "errors"
+    try:
+        folder.mkdir(exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"{folder}: cannot create the folder ({e.strerror or e})") from None
+    paths = [check_output_path(folder / error_image_name(name, report.image_map_size, casc))
+             for name, casc in report.images]
+    for p, ((name, _casc), img) in zip(paths, report.images.items(), strict=True):
+        pic = qv.error_image(img, report.hard, report.soft, report.mask, models_area_light(name))
+        save(p, pic, "color")
+    return paths
 
 
 def _series(rows: Sequence[QualityRow]) -> dict:
@@ -516,8 +594,9 @@ def mosaic(path, report: QualityReport, crop: int = CROP, zoom: int = ZOOM) -> P
     return save(path, side_by_side(panels, labels), "color")
 
 
-def write_outputs(out_dir, report: QualityReport) -> dict[str, Path]:
-    """quality.csv, quality.png and mosaic.png in ``out_dir`` (which must exist)."""
+def write_outputs(out_dir, report: QualityReport) -> dict:
+    """quality.csv, views.csv, quality.png, mosaic.png and errors/*.png in ``out_dir`` (which
+    must exist); returns their paths by kind ("errors": a list)."""
     if not isinstance(out_dir, (str, os.PathLike)):
         raise InputError(f"out_dir: expected a folder name (a str or os.PathLike), got "
                          f"{out_dir!r}")
@@ -527,6 +606,8 @@ def write_outputs(out_dir, report: QualityReport) -> dict[str, Path]:
     w, h = report.mask.shape[1], report.mask.shape[0]
     return {
         "csv": write_csv(d / "quality.csv", report.rows),
+        "views": write_view_csv(d / "views.csv", report.views),
         "plot": plot(d / "quality.png", report.rows, f"{name} {w}x{h}: shadow error vs map size"),
         "mosaic": mosaic(d / "mosaic.png", report),
+        "errors": write_errors(d, report),
     }

@@ -110,13 +110,16 @@ shadowed = fully hidden); every other filter against the point-light truth."""
 
 
 @click.command(help=f"""Score every shadow filter at every map size on SCENE against the ray-cast
-reference; write OUTDIR/quality.csv, quality.png (error against map size) and mosaic.png (zoomed
-crops of one shadow edge per filter at the 2048 map, with the references).
+reference; write OUTDIR/quality.csv, views.csv (the same per shadow view: spot map, cube face or
+cascade), quality.png (error against map size), mosaic.png (zoomed crops of one shadow edge per
+filter at the 2048 map, with the references) and errors/FILTER_MAP[_cN].png (per-pixel error
+pictures at that map: green right, red leak, blue acne, yellow a PCSS penumbra off by more than
+0.25, over the dimmed render).
 
 {_SCORING}""")
 @click.argument("scene")
 @click.option("-o", "--output", "out_dir", required=True, type=click.Path(file_okay=False),
-              help="Folder for quality.csv, quality.png and mosaic.png (created if missing).")
+              help="Folder for the tables and pictures (created if missing).")
 @click.option("--size", default="1920x1080", show_default=True,
               help="Image size WIDTHxHEIGHT in pixels.")
 @click.option("--filters", default=None, metavar="hard,pcf,...",
@@ -157,9 +160,16 @@ def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades
                         progress=True)
     paths = q.write_outputs(folder, report)
     click.echo(q.table(report.rows))
+    click.echo("")
+    click.echo("per shadow view:")
+    click.echo(q.view_table(report.views))
     r, c, side = q.crop_box(report)
     click.echo(f"references {report.reference_s:.1f} s, renders and scores "
                f"{report.render_s:.1f} s; mosaic crop {side}x{side} at row {r}, column {c} "
                f"({report.image_map_size} map)")
-    for p in paths.values():
-        click.echo(f"wrote {p}")
+    for kind, p in paths.items():
+        if kind == "errors":
+            click.echo(f"wrote {len(p)} error pictures in {p[0].parent}" if p else
+                       "wrote no error pictures")
+        else:
+            click.echo(f"wrote {p}")
