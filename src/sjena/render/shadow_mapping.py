@@ -32,7 +32,7 @@ from ..errors import GPUError
 from ..limits import MIN_SHADOW_MAP_SIZE
 from ..scene import transforms as tf
 from ..scene.model import DirectionalLight, PointLight
-from ..scene.shadow_settings import ShadowSettings
+from ..scene.shadow_settings import ShadowFilter, ShadowSettings
 
 #: Receiver-plane depth slopes are clamped to this tangent (depth change along the light per unit
 #: of distance across it; 5.7 = 80 degrees from facing the light): a receiver nearly edge-on to
@@ -95,7 +95,8 @@ def ortho(left: float, right: float, bottom: float, top: float, near: float, far
 
 
 def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,
-                    caster_points: np.ndarray, tile: tuple[int, int, int]) -> ShadowView:
+                    caster_points: np.ndarray, tile: tuple[int, int, int],
+                    light_radius_m: float = 0.0) -> ShadowView:
     """A perspective shadow view looking down -Z of ``view``, inside a square of half-angle
     tangent ``half_tan``, cut down to the angular bounds of ``caster_points`` (world points that
     bound every caster, e.g. their boxes' corners) with a margin of a few texels for filter
@@ -104,7 +105,9 @@ def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,
     A receiver outside such a frustum needs no lookup: beside it or in front of its near plane no
     caster is in the way (lit); beyond its far plane every texel holding a caster is in front of
     it, which the shader gets right by clamping the reference depth to 1. Fewer wasted texels
-    mean sharper shadows.
+    mean sharper shadows. With PCSS, a light of radius ``light_radius_m`` casts penumbrae past
+    the casters' bounds: a receiver t (a tangent) beside a caster at depth d still sees it
+    cover part of the light while t < R / d, so the bounds widen by R / near.
     """
     size = tile[2]
     pts = np.asarray(caster_points, dtype=np.float64).reshape(-1, 3)
@@ -123,14 +126,15 @@ def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,
     bottom, top = max(np.nanmin(sy), -half_tan), min(np.nanmax(sy), half_tan)
     if right <= left or top <= bottom:  # casters entirely outside the cone
         left, right, bottom, top = -half_tan, half_tan, -half_tan, half_tan
-    margin = (max(settings.pcf_radius, settings.disc_radius_texels,
-                  settings.evsm_blur_texels) + 2) / size
-    wx, wy = (right - left) * margin, (top - bottom) * margin
-    left, right = max(left - wx, -half_tan), min(right + wx, half_tan)
-    bottom, top = max(bottom - wy, -half_tan), min(top + wy, half_tan)
     # Depth is linear over a box, so its nearest point is a corner; a box reaching behind the
     # light (a corner at depth < near_m) makes the near plane as close as allowed.
     near = max(float(depth.min()) * 0.99, settings.near_m)
+    margin = (max(settings.pcf_radius, settings.disc_radius_texels,
+                  settings.evsm_blur_texels) + 2) / size
+    penumbra = light_radius_m / near if settings.filter is ShadowFilter.PCSS else 0.0
+    wx, wy = (right - left) * margin + penumbra, (top - bottom) * margin + penumbra
+    left, right = max(left - wx, -half_tan), min(right + wx, half_tan)
+    bottom, top = max(bottom - wy, -half_tan), min(top + wy, half_tan)
     far = max(float(depth.max()) * 1.01, near * 1.01)
     texel = max(right - left, top - bottom) / size
     return ShadowView(view, frustum(left, right, bottom, top, near, far), near, far, False, texel,
@@ -139,7 +143,7 @@ def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,
 
 def spot_views(light, caster_points: np.ndarray, tiles: list) -> list[ShadowView]:
     return [fit_perspective(light.view_from_world(), math.tan(math.radians(light.outer_cone_deg)),
-                            light.shadow, caster_points, tiles[0])]
+                            light.shadow, caster_points, tiles[0], light.radius_m)]
 
 
 #: Cube faces (+X, -X, +Y, -Y, +Z, -Z) as (forward, up), the OpenGL cube-map convention.
@@ -153,7 +157,7 @@ def point_views(light, caster_points: np.ndarray, tiles: list) -> list[ShadowVie
     p = np.asarray(light.position)
     half = 1.0 + 2.0 * CUBE_FACE_MARGIN_TEXELS / light.shadow.map_size
     return [fit_perspective(tf.look_at(p, p + np.asarray(fwd, float), up), half, light.shadow,
-                            caster_points, tile)
+                            caster_points, tile, light.radius_m)
             for (fwd, up), tile in zip(CUBE_FACES, tiles, strict=True)]
 
 
