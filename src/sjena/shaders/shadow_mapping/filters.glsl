@@ -104,7 +104,7 @@ float shadow_pcss(ShadowCoord sc, Light light) {
         vec2 disc = vogel_disc(k, blocker_taps, angle);
         vec2 uv = cone_tap_uv(sc, disc, search_uv);
         float z = texture(u_shadow_depth, atlas_uv(sc, uv)).r;
-        if (z < sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias) {
+        if (z < receiver_ref(sc, uv)) {
             float z_m = linear_depth(sc, z);
             blocker_sum += z_m;
             blockers += 1.0;
@@ -136,7 +136,8 @@ float chebyshev_upper_bound(vec2 moments, float t, float min_variance, float ble
 // anisotropy) after a separable blur. Takes the tighter of the two bounds.
 float shadow_evsm(ShadowCoord sc, Light light) {
     vec2 c = light.evsm.xy;
-    float d = sc.ortho ? sc.depth : (linear_depth(sc, sc.depth) - sc.near) / (sc.far - sc.near);
+    float z = sc.depth_clamped;
+    float d = sc.ortho ? z : (linear_depth(sc, z) - sc.near) / (sc.far - sc.near);
     d = 2.0 * clamp(d, 0.0, 1.0) - 1.0;
     vec2 warped = vec2(exp(c.x * d), -exp(-c.y * d));
     // Mip level from the footprint's shorter axis, as anisotropic filtering chooses it: the

@@ -10,7 +10,9 @@ uniform sampler2D u_moment_atlas;
 
 struct ShadowCoord {
     vec2 uv;               // view uv in [0, 1] (before the atlas tile transform)
-    float depth;           // biased reference depth at uv, window space [0, 1]
+    float depth;           // biased reference depth at uv, window space (beyond 1: past the
+                           // far plane)
+    float depth_clamped;   // the same of the receiver clamped to the far plane first (EVSM)
     vec2 dz_duv;           // receiver plane d(depth)/d(uv): the receiver-plane depth bias
     float footprint_bias;  // the plane's depth spread over one bilinear footprint
     vec2 duv_dx;           // screen derivatives of uv, for filtered (EVSM) lookups
@@ -33,13 +35,19 @@ vec2 atlas_uv(ShadowCoord sc, vec2 uv) {
     return sc.tile.xy + sc.tile.zw * clamp(uv, vec2(0.5 * sc.texel), vec2(1.0 - 0.5 * sc.texel));
 }
 
+// The reference depth at view uv `uv`: the receiver plane's depth extrapolated there
+// (receiver-plane depth bias, Isidoro 2006), so that taps away from the pixel do not compare the
+// receiver with itself at the wrong depth; at most 1. Beyond the far plane every caster is in
+// front; a plane extrapolated from a receiver there must not dip in front of casters it lies
+// behind (as one extrapolated from the clamped depth did, on a steep receiver).
+float receiver_ref(ShadowCoord sc, vec2 uv) {
+    return min(sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias, 1.0);
+}
+
 // The one comparison every depth-map filter shares: a bilinear hardware compare at view uv
-// `uv`, against the receiver plane's depth extrapolated to `uv` (receiver-plane depth bias,
-// Isidoro 2006), so that taps away from the pixel do not compare the receiver with itself at the
-// wrong depth.
+// `uv` against receiver_ref.
 float shadow_compare(ShadowCoord sc, vec2 uv) {
-    float ref = sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias;
-    return texture(u_shadow_atlas, vec3(atlas_uv(sc, uv), ref));
+    return texture(u_shadow_atlas, vec3(atlas_uv(sc, uv), receiver_ref(sc, uv)));
 }
 
 // Window depth <-> metres along the view.
@@ -95,13 +103,12 @@ float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3
     vec4 uvz = view_uvz(view.clip_from_world, p_ws);
     // The view bounds the casters (fit_perspective, cascade_views): beside it or in front of its
     // near plane nothing is in the way; beyond its far plane every caster texel is in front,
-    // which a reference depth clamped to 1 gets right.
+    // which a reference depth clamped to 1 gets right (receiver_ref).
     if (uvz.w <= 0.0 || uvz.z < 0.0) return 1.0;
     if (any(greaterThan(abs(uvz.xy - 0.5), vec2(0.5)))) return 1.0;
-    // The receiver's own distance along the view, before the clamp: PCSS scales its penumbra
-    // by it, and a receiver beyond the casters (the far plane) is no nearer for being clamped.
+    // The receiver's own distance along the view: PCSS scales its penumbra by it, and a
+    // receiver beyond the casters (the far plane) is no nearer for its reference's clamp.
     float receiver_m = is_ortho ? view.depth.x + uvz.z * (view.depth.y - view.depth.x) : uvz.w;
-    uvz.z = min(uvz.z, 1.0);
 
     float n = view.depth.x, f = view.depth.y;
     ShadowCoord sc;
@@ -119,6 +126,7 @@ float view_visibility(Light light, int v, vec3 position_ws, vec3 normal_ws, vec3
     // Perspective: z_w(d) = f/(f-n) (1 - n/d), so dz_w/dd = f n / ((f-n) d^2), d = clip w.
     float dz_dm = is_ortho ? 1.0 / (f - n) : f * n / ((f - n) * uvz.w * uvz.w);
     sc.depth = uvz.z - light.shadow_bias.x * dz_dm;
+    sc.depth_clamped = min(uvz.z, 1.0) - light.shadow_bias.x * dz_dm;
     sc.uv = uvz.xy;
     sc.receiver_m = receiver_m;
     // How a small cone of rays around the receiver's ray lands on the map: a circle of angular
