@@ -355,7 +355,8 @@ def test_table_csv_and_plot_check_rows_and_paths(tmp_path):
     assert list(tmp_path.iterdir()) == []
     assert "pcf" in q.table(tuple(report.rows))
     paths = q.write_outputs(tmp_path, report)
-    assert sorted(p.name for p in paths.values()) == ["mosaic.png", "quality.csv", "quality.png"]
+    assert sorted(p.name for p in paths.values()) == ["errors", "mosaic.png", "quality.csv",
+                                                      "quality.png", "views.csv"]
 
 
 @pytest.mark.parametrize("shape", [(0, 5), (5, 0), (0, 0)])

@@ -594,9 +594,9 @@ def mosaic(path, report: QualityReport, crop: int = CROP, zoom: int = ZOOM) -> P
     return save(path, side_by_side(panels, labels), "color")
 
 
-def write_outputs(out_dir, report: QualityReport) -> dict:
+def write_outputs(out_dir, report: QualityReport) -> dict[str, Path]:
     """quality.csv, views.csv, quality.png, mosaic.png and errors/*.png in ``out_dir`` (which
-    must exist); returns their paths by kind ("errors": a list)."""
+    must exist); returns their paths by kind ("errors": the folder)."""
     if not isinstance(out_dir, (str, os.PathLike)):
         raise InputError(f"out_dir: expected a folder name (a str or os.PathLike), got "
                          f"{out_dir!r}")
@@ -604,10 +604,12 @@ def write_outputs(out_dir, report: QualityReport) -> dict:
     d = Path(out_dir)
     name = report.rows[0].scene if report.rows else ""
     w, h = report.mask.shape[1], report.mask.shape[0]
-    return {
+    paths = {
         "csv": write_csv(d / "quality.csv", report.rows),
         "views": write_view_csv(d / "views.csv", report.views),
         "plot": plot(d / "quality.png", report.rows, f"{name} {w}x{h}: shadow error vs map size"),
         "mosaic": mosaic(d / "mosaic.png", report),
-        "errors": write_errors(d, report),
     }
+    write_errors(d, report)
+    paths["errors"] = d / "errors"
+    return paths

@@ -168,8 +168,4 @@ def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades
                f"{report.render_s:.1f} s; mosaic crop {side}x{side} at row {r}, column {c} "
                f"({report.image_map_size} map)")
     for kind, p in paths.items():
-        if kind == "errors":
-            click.echo(f"wrote {len(p)} error pictures in {p[0].parent}" if p else
-                       "wrote no error pictures")
-        else:
-            click.echo(f"wrote {p}")
+        click.echo(f"wrote {p}" + ("/ (error pictures)" if kind == "errors" else ""))
