@@ -12,7 +12,8 @@ struct ShadowCoord {
     vec2 uv;               // view uv in [0, 1] (before the atlas tile transform)
     float depth;           // biased reference depth at uv, window space (beyond 1: past the
                            // far plane)
-    float depth_clamped;   // the same of the receiver clamped to the far plane first (EVSM)
+    float depth_clamped;   // the receiver's depth clamped to the far plane, then biased: what
+                           // EVSM compares
     vec2 dz_duv;           // receiver plane d(depth)/d(uv): the receiver-plane depth bias
     float footprint_bias;  // the plane's depth spread over one bilinear footprint
     vec2 duv_dx;           // screen derivatives of uv, for filtered (EVSM) lookups
