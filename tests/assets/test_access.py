@@ -19,9 +19,9 @@ from sjena.assets.access import FileAccess
 from sjena.errors import InputError
 from sjena.limits import MAX_FILE_BYTES
 
-from ..gltf_files import png_bytes, triangle_doc, write_doc
-from ..test_cli import _fails_cleanly
-from ..test_cli import sjena as run_cli
+from ..helpers import fails_cleanly as _fails_cleanly
+from ..helpers import sjena as run_cli
+from .gltf_files import png_bytes, triangle_doc, write_doc
 
 TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\n"
 FACE = "f 1/1/1 2/2/1 3/3/1\n"

@@ -15,8 +15,9 @@ from sjena.errors import InputError
 from sjena.limits import MAX_NESTING_DEPTH
 from sjena.scenes import scenefile
 
-from ..gltf_files import triangle_doc
-from ..test_cli import _fails_cleanly, sjena
+from ..helpers import fails_cleanly as _fails_cleanly
+from ..helpers import sjena
+from .gltf_files import triangle_doc
 
 DEEP = 100_000
 CUBE = '[[objects]]\nmesh = { type = "cube" }\n'

@@ -24,7 +24,7 @@ from sjena.errors import SjenaError
 from sjena.scenes import scenefile
 from sjena.scenes.builtin import load as load_builtin
 
-from ..gltf_files import png_bytes, triangle_doc
+from .gltf_files import png_bytes, triangle_doc
 
 EXAMPLES = int(os.environ.get("SJENA_FUZZ_EXAMPLES", "60"))
 #: Seconds one case may take before it counts as a hang.
@@ -125,7 +125,7 @@ def _textured_doc() -> dict:
                            "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}])
     doc["meshes"][0]["primitives"][0]["material"] = 0
     doc["meshes"][0]["primitives"][0]["indices"] = len(doc["accessors"])
-    from ..gltf_files import add_view
+    from .gltf_files import add_view
 
     view = add_view(doc, np.array([0, 1, 2], np.uint16).tobytes())
     doc["accessors"].append({"bufferView": view, "componentType": 5123, "count": 3,

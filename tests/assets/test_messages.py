@@ -15,7 +15,7 @@ from sjena.assets import gltf, obj
 from sjena.errors import InputError
 from sjena.scenes import scenefile
 
-from ..gltf_files import add_view, triangle_doc, write_doc
+from .gltf_files import add_view, triangle_doc, write_doc
 
 #: glTF 2.0's top-level arrays (glTF 2.0 schema, glTF.schema.json).
 TOP_LEVEL_ARRAYS = ("accessors", "animations", "buffers", "bufferViews", "cameras", "images",
@@ -144,7 +144,7 @@ def test_a_folder_or_fifo_given_as_a_scene(tmp_path):
 
 def test_uvs_past_the_bound_name_the_file(tmp_path):
     """Tangents are generated for a normal-mapped mesh; its uvs' bound names the file."""
-    from ..gltf_files import png_bytes
+    from .gltf_files import png_bytes
 
     png = png_bytes(np.full((2, 2, 3), 128, np.uint8))
     uv = np.array([[0, 0], [2e9, 0], [0, 1]], np.float32)

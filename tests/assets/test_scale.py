@@ -12,7 +12,7 @@ from sjena.assets import gltf, obj
 from sjena.errors import InputError
 from sjena.scenes import scenefile
 
-from ..gltf_files import triangle_doc, write_doc
+from .gltf_files import triangle_doc, write_doc
 
 CUBE = '[[objects]]\nmesh = { type = "cube" }\n'
 

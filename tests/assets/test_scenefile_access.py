@@ -13,7 +13,7 @@ from sjena.assets.access import FileAccess
 from sjena.errors import InputError
 from sjena.scenes import scenefile
 
-from ..gltf_files import triangle_doc, write_doc
+from .gltf_files import triangle_doc, write_doc
 
 OBJECT = '\n[[objects]]\nmesh = { type = "cube" }\n'
 

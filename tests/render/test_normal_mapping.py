@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sjena.scene.model import Material, Mesh, SpotLight
+from sjena.scene.model import Material, Mesh
 from sjena.textures.procedural import (
     constant_normal_map,
     decode_normals,

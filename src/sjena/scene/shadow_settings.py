@@ -51,7 +51,11 @@ class ShadowSettings:
             PCSS is left alone: its penumbra is the light's.
         taps: taps of the Poisson disc and of the PCSS filter, 1 .. 64. Default 16.
         blocker_taps: taps of the PCSS blocker search, 1 .. 64. Default 16.
-        max_penumbra_texels: largest PCSS filter radius, texels, in (0, 64]. Default 24.
+        max_penumbra_texels: largest PCSS search and filter radius, texels, in (0, 64]. Default
+            64: a penumbra's radius in texels grows as the receiver nears the light (a 2048
+            cube face's texel is 1 mm at 1 m; a 5 cm bulb's penumbra on lamp's ceiling, 0.55 m
+            above the torus casting it, spans 57 texels), and a lower cap cut such penumbrae
+            short (docs/shadow_mapping.md).
         evsm_exponents: EVSM warp exponents (positive, negative), each in (0, 42] (fp32 range).
             Default (40, 40): both warps as steep as 32-bit moments allow (Lauritzen & McCool
             2008). The negative warp bounds the light that the positive one's bound lets bleed
@@ -84,7 +88,7 @@ class ShadowSettings:
     edge_sharpness: float = 3.0
     taps: int = 16
     blocker_taps: int = 16
-    max_penumbra_texels: float = 24.0
+    max_penumbra_texels: float = 64.0
     evsm_exponents: tuple = (40.0, 40.0)
     evsm_blur_texels: int = 1
     light_bleeding: float = 0.1
@@ -122,6 +126,10 @@ class ShadowSettings:
             for k, x in enumerate(e)))
 
 
+#: What a cascade's map may cover: see CascadeSettings.fit.
+CASCADE_FITS = ("scene", "sphere")
+
+
 @dataclass(frozen=True)
 class CascadeSettings:
     """Cascaded shadow maps of a directional light (Engel, "Cascaded shadow maps", ShaderX5 2006;
@@ -137,12 +145,21 @@ class CascadeSettings:
             next, as a fraction of the cascade's depth range, in [0, 0.5]. Default 0.1.
         max_distance_m: view distance the cascades cover, metres, > 0; None: the camera's far
             plane. Beyond it points are lit.
+        fit: what each cascade's map covers. ``"scene"`` (default): the part of its slice of
+            the view where a receiver can be shadowed (inside the scene's boxes, below the
+            casters' top towards the light, within their footprint), its sides quantised to
+            1/32 of the slice's bounding sphere, and the slices end at the farthest receiver in
+            view; turning the camera changes a texel's size in those steps.
+            ``"sphere"``: the slice's bounding sphere, whose size does not depend on where the
+            camera looks (no edge crawls as it turns), at a cost in resolution (on ``sun``
+            twice as many misclassified pixels: docs/shadow_mapping.md).
     """
 
     count: int = 4
     split_lambda: float = 0.9
     blend_fraction: float = 0.1
     max_distance_m: float | None = None
+    fit: str = "scene"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "count", integer("cascades count", self.count, 1, 4))
@@ -151,3 +168,6 @@ class CascadeSettings:
         if self.max_distance_m is not None:
             object.__setattr__(self, "max_distance_m", number(
                 "cascades max_distance_m", self.max_distance_m, 0, lo_open=True))
+        if not isinstance(self.fit, str) or self.fit not in CASCADE_FITS:
+            raise InputError(f"cascades fit: expected one of {', '.join(CASCADE_FITS)}, got "
+                             f"{self.fit!r}")

@@ -17,7 +17,10 @@ uniform sampler2D u_moment_atlas;
 
 struct ShadowCoord {
     vec2 uv;               // view uv in [0, 1] (before the atlas tile transform)
-    float depth;           // biased reference depth at uv, window space [0, 1]
+    float depth;           // biased reference depth at uv, window space (beyond 1: past the
+                           // far plane)
+    float depth_clamped;   // the receiver's depth clamped to the far plane, then biased: what
+                           // EVSM compares
     vec2 dz_duv;           // receiver plane d(depth)/d(uv): the receiver-plane depth bias
     float footprint_bias;  // the plane's depth spread over one bilinear footprint
     vec2 duv_dx;           // screen derivatives of uv, for filtered (EVSM) lookups
@@ -26,8 +29,13 @@ struct ShadowCoord {
     float texel;           // one texel in view uv
     float near, far;       // view depth range, metres
     bool ortho;
-    float texel_ws;        // texel world size (per metre of distance if perspective)
+    float texel_ws;        // texel world size, the larger axis (per metre of distance if
+                           // perspective)
+    float texel_ws_x;      // the same along the view's x axis
+    vec2 iso_to_uv;        // an offset in x-axis uv units to view uv (texels need not be square)
     float receiver_m;      // receiver's distance along the view, metres
+    vec2 radial;           // unit direction (x-axis uv units) from the view's axis to the receiver
+    float obliquity;       // 1 / cos of the receiver's angle off the view axis (1: orthographic)
 };
 
 vec2 atlas_uv(ShadowCoord sc, vec2 uv) {
@@ -35,13 +43,19 @@ vec2 atlas_uv(ShadowCoord sc, vec2 uv) {
     return sc.tile.xy + sc.tile.zw * clamp(uv, vec2(0.5 * sc.texel), vec2(1.0 - 0.5 * sc.texel));
 }
 
+// The reference depth at view uv `uv`: the receiver plane's depth extrapolated there
+// (receiver-plane depth bias, Isidoro 2006), so that taps away from the pixel do not compare the
+// receiver with itself at the wrong depth; at most 1. Beyond the far plane every caster is in
+// front; a plane extrapolated from a receiver there must not dip in front of casters it lies
+// behind (as one extrapolated from the clamped depth did, on a steep receiver).
+float receiver_ref(ShadowCoord sc, vec2 uv) {
+    return min(sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias, 1.0);
+}
+
 // The one comparison every depth-map filter shares: a bilinear hardware compare at view uv
-// `uv`, against the receiver plane's depth extrapolated to `uv` (receiver-plane depth bias,
-// Isidoro 2006), so that taps away from the pixel do not compare the receiver with itself at the
-// wrong depth.
+// `uv` against receiver_ref.
 float shadow_compare(ShadowCoord sc, vec2 uv) {
-    float ref = sc.depth + dot(uv - sc.uv, sc.dz_duv) - sc.footprint_bias;
-    return texture(u_shadow_atlas, vec3(atlas_uv(sc, uv), ref));
+    return texture(u_shadow_atlas, vec3(atlas_uv(sc, uv), receiver_ref(sc, uv)));
 }
 
 // Window depth <-> metres along the view.
