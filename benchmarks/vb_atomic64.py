@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402
 import sjena  # noqa: E402
 from sjena.render import visibility_buffer as vb  # noqa: E402
-from sjena.render.renderer import _INSTANCE_FORMAT, _MATERIAL_FORMAT  # noqa: E402
+from sjena.render.scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT  # noqa: E402
 
 SIZE = (1920, 1080)
 
@@ -29,7 +29,7 @@ def frames(atomic64: bool, scenes: dict, count: int) -> dict:
     """Per scene: (last image, median GPU ms over ``count`` frames after 5 to warm up)."""
     r = sjena.Renderer()
     with r._current():  # the renderer makes its visibility buffer on first use: make it here
-        r._vis = vb.VisibilityBuffer(r.ctx, r.programs, _INSTANCE_FORMAT + _MATERIAL_FORMAT,
+        r._vis = vb.VisibilityBuffer(r.ctx, r.programs, INSTANCE_FORMAT + MATERIAL_FORMAT,
                                      atomic64=atomic64)
     out = {}
     for name, scene in scenes.items():

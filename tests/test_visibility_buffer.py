@@ -12,7 +12,7 @@ from sjena import Camera, Material, Node, Pipeline, Renderer, RenderSettings
 from sjena.errors import GPUError, InputError
 from sjena.reference import raycast as rc
 from sjena.render import visibility_buffer as vb
-from sjena.render.renderer import _INSTANCE_FORMAT, _MATERIAL_FORMAT
+from sjena.render.scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT
 from sjena.scene import transforms as tf
 from sjena.scenes.builtin import cubes, shadows
 from tests.test_reference import box, box_scene
@@ -229,7 +229,7 @@ def test_one_pass_with_64_bit_atomics_or_a_clear_error(renderer):
         r = Renderer()
         with r._current():
             r._vis = vb.VisibilityBuffer(r.ctx, r.programs,
-                                         _INSTANCE_FORMAT + _MATERIAL_FORMAT, atomic64)
+                                         INSTANCE_FORMAT + MATERIAL_FORMAT, atomic64)
         frames[atomic64] = [r.render(s, (320, 240), aov=aov, pipeline="compute")
                             for s in (shadows(), cubes()) for aov in ("color", "normal")]
         r.release()

@@ -24,30 +24,10 @@ import numpy as np
 from .. import checks
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
-from ..gpu.resources import (
-    VERTEX_ATTRIBUTES,
-    VERTEX_FORMAT,
-    ReleaseQueue,
-    ResourceCache,
-    check_max_anisotropy,
-    is_software,
-)
+from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy, is_software
 from ..gpu.shaders import ProgramCache, enum_defines
 from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
-from ..scene.model import (
-    Camera,
-    Light,
-    Material,
-    Mesh,
-    Node,
-    Scene,
-    box_corners,
-    geometry_version,
-    instance_matrices,
-    item_corners,
-    moves_since,
-    world_boxes,
-)
+from ..scene.model import Camera, Light, Scene, box_corners
 from ..scene.settings import AOV, Pipeline, RenderSettings
 from ..scene.shadow_settings import ShadowFilter
 from . import normal_mapping, visibility_buffer
@@ -63,6 +43,8 @@ from .lights import (
     static_defines,
     static_info,
 )
+from .passes import set_uniform, value_key
+from .scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT, SceneState, SceneStates
 from .shadow_mapping import (
     MAX_RECEIVER_SLOPE,
     ShadowView,
@@ -149,402 +131,30 @@ class FrameStats:
         _ = self.gpu_ms
 
 
-#: Per-instance attributes: transforms, and for the forward pass the material's values (so that
-#: objects differing only in colour share one draw). Formats and names, in buffer order.
-_INSTANCE_FORMAT = (("16f", "a_world_from_object"),)
-_MATERIAL_FORMAT = (("4f", "a_ambient_shininess"), ("3f", "a_diffuse"), ("3f", "a_specular"),
-                    ("2f", "a_uv_scale"))
-
-
-def material_row(material: Material) -> np.ndarray:
-    """A material's per-instance values in _MATERIAL_FORMAT order (12 floats)."""
-    return np.array([*material.ambient, material.shininess, *material.diffuse,
-                     *material.specular, *material.uv_scale], dtype=np.float32)
-
-
-def batch_key(material: Material) -> tuple:
-    """What of a material one instanced draw must share: its maps and their settings. The rest
-    (colours, shininess, uv scale) travels per instance."""
-    m = material
-    return (m.color_map, m.normal_map, m.normal_map_strength, m.normal_map_convention,
-            m.normal_map_space, m.normal_map_encoding, m.specular_aa, m.parallax,
-            _hashable(m.color_map_transform), _hashable(m.normal_map_transform))
-
-
-class _Group:
-    """One instanced draw: a mesh, a kind of material (``material``: the first of the group's
-    materials, whose maps and map settings every one shares) and the instances' transforms and
-    material values on the GPU. Caster groups (``material`` None) hold transforms only."""
-
-    def __init__(self, ctx: moderngl.Context, mesh: Mesh, material: Material | None,
-                 mirrored: bool = False):
-        self.ctx = ctx
-        self.mesh = mesh
-        self.material = material
-        self.mirrored = mirrored
-        self.matrices = np.zeros((0, 4, 4))
-        self.materials = np.zeros((0, 12), dtype=np.float32)
-        # World boxes of each instance and their union: frustum culling is per group (one draw).
-        self.lo_ws = self.hi_ws = np.zeros((0, 3))
-        self.bounds_lo_ws = self.bounds_hi_ws = np.zeros(3)
-        self.slot = 0  # the group's row in its _SceneState's bounds arrays
-        self.buffer: moderngl.Buffer | None = None
-        self.vaos: dict[int, moderngl.VertexArray] = {}
-        self._defines: dict[bool, tuple] = {}
-        #: (frame variant) -> (program, the renderer's program-cache key): the per-frame lookup
-        #: without rebuilding or hashing the whole variant key per draw.
-        self.programs: dict[tuple, tuple] = {}
-        self.kind: tuple | None = None  # batch_key of the materials drawn (forward groups)
-
-    def defines(self, maps_on: bool) -> tuple:
-        """The group's MATERIAL_* defines (its program variant), computed once per setting of
-        RenderSettings.normal_mapping."""
-        d = self._defines.get(maps_on)
-        if d is None:
-            d = self._defines[maps_on] = normal_mapping.material_defines(self.material, maps_on)
-        return d
-
-    def _rows(self, matrices: np.ndarray, materials: np.ndarray) -> bytes:
-        """The buffer bytes of instances: a column-major mat4 each, then (forward groups) the
-        material's values. The vertex stage derives the normal matrix from the mat4."""
-        columns = [matrices.astype(np.float32).transpose(0, 2, 1).reshape(-1, 16)]
-        if self.material is not None:
-            columns.append(materials)
-        return np.hstack(columns).astype(np.float32).tobytes()
-
-    @property
-    def row_bytes(self) -> int:
-        return 4 * (16 + (12 if self.material is not None else 0))
-
-    def set_instances(self, matrices: np.ndarray, materials: np.ndarray | None = None) -> None:
-        materials = self.materials if materials is None else materials
-        if self.buffer is not None and matrices.shape == self.matrices.shape and np.array_equal(
-                matrices, self.matrices) and np.array_equal(materials, self.materials):
-            return
-        data = self._rows(matrices, materials)
-        if self.buffer is not None and self.buffer.size == len(data):
-            self.buffer.write(data)
-        else:
-            self.release_buffers()
-            self.buffer = self.ctx.buffer(data)
-        self.matrices = matrices.copy()
-        self.materials = materials.copy()
-        self.lo_ws, self.hi_ws = world_boxes(self.mesh, self.matrices)
-        self.update_bounds()
-
-    def write_rows(self, start: int, matrices: np.ndarray) -> None:
-        """New transforms for instances ``start ..`` (their material values unchanged): only
-        their bytes are sent, by a partial buffer write. Call :meth:`update_bounds` after."""
-        end = start + len(matrices)
-        self.matrices[start:end] = matrices
-        self.buffer.write(self._rows(matrices, self.materials[start:end]),
-                          offset=start * self.row_bytes)
-        self.lo_ws[start:end], self.hi_ws[start:end] = world_boxes(self.mesh, matrices)
-
-    def update_bounds(self) -> None:
-        self.bounds_lo_ws = self.lo_ws.min(axis=0)
-        self.bounds_hi_ws = self.hi_ws.max(axis=0)
-
-    def vao(self, prog: moderngl.Program, mesh_gpu) -> moderngl.VertexArray:
-        vao = self.vaos.get(prog.glo)
-        if vao is None:
-            layout = _INSTANCE_FORMAT + (_MATERIAL_FORMAT if self.material is not None else ())
-            content = [_content(prog, mesh_gpu.vbo, VERTEX_FORMAT.split(), VERTEX_ATTRIBUTES, ""),
-                       _content(prog, self.buffer, [f for f, _ in layout],
-                                tuple(n for _, n in layout), "/i")]
-            vao = self.vaos[prog.glo] = self.ctx.vertex_array(
-                prog, content, index_buffer=mesh_gpu.ibo, index_element_size=4)
-        return vao
-
-    def release_buffers(self) -> None:
-        for vao in self.vaos.values():
-            vao.release()
-        self.vaos.clear()
-        if self.buffer is not None:
-            self.buffer.release()
-            self.buffer = None
-
-    @property
-    def count(self) -> int:
-        return len(self.matrices)
-
-
-def _content(prog, buffer, formats, names, suffix):
-    """A vertex_array content tuple that skips (pads over) attributes the program optimised out."""
-    fmt, used = [], []
-    for f, name in zip(formats, names, strict=True):
-        if name in prog:
-            fmt.append(f)
-            used.append(name)
-        else:
-            fmt.append(f"{int(f[:-1]) * 4}x")
-    return (buffer, " ".join(fmt) + suffix, *used)
-
-
-class _ItemSlots:
-    """Where one draw item's instances live after a full resync: its rows in forward groups
-    (one part per winding, with the instance indices that went there), its rows in its caster
-    group, and its points in the state's caster corners."""
-
-    __slots__ = ("caster", "corners", "count", "forward", "mesh", "mirrored")
-
-    def __init__(self, mesh: Mesh, count: int, mirrored: np.ndarray):
-        self.mesh = mesh
-        self.count = count
-        self.mirrored = mirrored
-        self.forward: list[tuple[_Group, int, np.ndarray]] = []  # (group, first row, indices)
-        self.caster: tuple[_Group, int] | None = None  # (group, first row)
-        self.corners: tuple[int, int] | None = None  # rows of caster_corners
-
-
-#: Incremental caster moves a state remembers for its shadow maps; a light whose maps are older
-#: than the oldest re-renders them all.
-CASTER_MOVES_KEPT = 64
-
-
-class _SceneState:
-    """GPU-side state of one scene: instanced groups for the forward and shadow passes, kept in
-    step with the scene graph (:func:`sjena.scene.model.geometry_version`). When every change
-    since the last sync was a node moved (:func:`sjena.scene.model.moves_since`), only the moved
-    subtrees' rows are rewritten; anything else rebuilds all of it."""
-
-    def __init__(self, ctx: moderngl.Context):
-        self.ctx = ctx
-        self.forward: dict[tuple, _Group] = {}
-        self.casters: dict[tuple, _Group] = {}
-        self.version = -1
-        self.caster_corners = np.zeros((0, 3))
-        #: light index -> (what its maps were made from, its views, caster_epoch when drawn)
-        self.shadow_keys: dict[int, tuple] = {}
-        self.caster_epoch = 0  # moves on every change of a caster's transforms
-        #: (epoch, lo, hi): world boxes, before and after, of the casters moved at that epoch
-        self.caster_moves: collections.deque = collections.deque()
-        self.moves_from = 0  # every caster change after this epoch is in caster_moves
-        self.bounds_epoch = 0  # moves whenever a group's world box may have changed
-        self.full_resyncs = 0  # how often update() rebuilt everything (the tests count them)
-        self.rows_rewritten = 0  # instance rows rewritten by incremental updates, in all
-        # The pre-order node tree of the last full resync, each position's world_from_local,
-        # where each node appears, and the item slots by position.
-        self._nodes: list[Node] = []
-        self._parents: list[int] = []
-        self._ends: list[int] = []
-        self._worlds: list[np.ndarray] = []
-        self._positions: dict[Node, list[int]] = {}
-        self._items: dict[int, _ItemSlots] = {}
-        self._forward_bounds = self._caster_bounds = (np.zeros((0, 3)), np.zeros((0, 3)))
-        self._visible: tuple | None = None  # (camera key, bounds epoch, groups drawn)
-
-    def update(self, scene: Scene) -> bool:
-        """Bring the state up to date with the scene graph; True if anything changed."""
-        version = geometry_version()
-        if version == self.version:
-            return False
-        moved = moves_since(self.version) if self.version >= 0 else None
-        if moved is None or not self._move(moved):
-            self._resync(scene)
-        self.version = version
-        return True
-
-    def _move(self, moved: list[Node]) -> bool:
-        """Rewrite the rows of the moved nodes' subtrees. False, with nothing changed, when that
-        cannot do: an item's instance count or a winding (mirrored or not) changed."""
-        positions = sorted({p for node in moved for p in self._positions.get(node, ())})
-        # Phase 1: every new world matrix and item transform, checked before anything changes.
-        worlds: dict[int, np.ndarray] = {}
-        changes: list[tuple[_ItemSlots, np.ndarray]] = []
-        done_to = -1
-        for p in positions:
-            if p < done_to:
-                continue  # inside a subtree already redone
-            done_to = self._ends[p]
-            for q in range(p, done_to):
-                parent = self._parents[q]
-                # A subtree's root keeps its parent's old world; the rest take the new ones.
-                parent_world = (worlds[parent] if parent >= p else
-                                self._worlds[parent] if parent >= 0 else np.eye(4))
-                node = self._nodes[q]
-                worlds[q] = parent_world @ node.transform
-                slots = self._items.get(q)
-                if slots is None:
-                    continue
-                m = instance_matrices(node, worlds[q])
-                if len(m) != slots.count or not np.array_equal(
-                        np.linalg.det(m[:, :3, :3]) < 0, slots.mirrored):
-                    return False  # other group sizes or another winding: regroup
-                changes.append((slots, m))
-        # Phase 2: write them.
-        for q, w in worlds.items():
-            self._worlds[q] = w
-        touched: dict[_Group, None] = {}
-        moved_lo, moved_hi = [], []
-        for slots, m in changes:
-            for group, start, sel in slots.forward:
-                group.write_rows(start, m[sel])
-                touched[group] = None
-            if slots.caster is not None:
-                group, start = slots.caster
-                end = start + slots.count
-                moved_lo.append(group.lo_ws[start:end].min(axis=0))  # where it was
-                moved_hi.append(group.hi_ws[start:end].max(axis=0))
-                group.write_rows(start, m)
-                moved_lo.append(group.lo_ws[start:end].min(axis=0))  # where it is
-                moved_hi.append(group.hi_ws[start:end].max(axis=0))
-                touched[group] = None
-                c0, c1 = slots.corners
-                self.caster_corners[c0:c1] = item_corners(slots.mesh, m)
-            self.rows_rewritten += slots.count * (1 + (slots.caster is not None))
-        for group in touched:
-            group.update_bounds()
-            lo, hi = self._caster_bounds if group.material is None else self._forward_bounds
-            lo[group.slot], hi[group.slot] = group.bounds_lo_ws, group.bounds_hi_ws
-        if touched:
-            self.bounds_epoch += 1
-        if moved_lo:
-            self.caster_epoch += 1
-            self.caster_moves.append((self.caster_epoch, np.array(moved_lo), np.array(moved_hi)))
-            if len(self.caster_moves) > CASTER_MOVES_KEPT:
-                self.moves_from = self.caster_moves.popleft()[0]
-        return True
-
-    def _resync(self, scene: Scene) -> None:
-        """Rebuild everything from the scene graph: items, groups, slots, caster bounds."""
-        self.full_resyncs += 1
-        nodes, parents, ends, worlds = scene.preorder()
-        fwd: dict[tuple, list] = {}
-        cast: dict[tuple, list] = {}
-        first_material: dict[tuple, Material] = {}
-        kinds: dict[tuple, tuple] = {}
-        mesh_rank: dict[int, int] = {}  # meshes in order of first appearance
-        items: dict[int, _ItemSlots] = {}
-        corners = [np.zeros((0, 3))]
-        n_corners = 0
-        for q, node in enumerate(nodes):
-            if node.mesh is None:
-                continue
-            m = instance_matrices(node, worlds[q])
-            # Mirroring transforms reverse the winding: they are drawn as their own group with
-            # clockwise front faces, so that culling keeps their outside.
-            mirrored = np.linalg.det(m[:, :3, :3]) < 0
-            slots = items[q] = _ItemSlots(node.mesh, len(m), mirrored)
-            mesh_rank.setdefault(id(node.mesh), len(mesh_rank))
-            kind = batch_key(node.material)
-            kind = kinds.setdefault(kind, kind)  # one object per kind: groups compare by `is`
-            first_material.setdefault(kind, node.material)
-            row = material_row(node.material)
-            for flag in (False, True):
-                sel = np.flatnonzero(mirrored == flag)
-                if len(sel):
-                    fwd.setdefault((node.mesh, kind, flag), []).append(
-                        (m[sel], np.broadcast_to(row, (len(sel), len(row))), slots, sel))
-            if node.casts_shadows:
-                cast.setdefault((node.mesh, None, False), []).append((m, None, slots, None))
-                c = item_corners(node.mesh, m)
-                slots.corners = (n_corners, n_corners + len(c))
-                corners.append(c)
-                n_corners += len(c)
-        # Draws sorted by program variant, then kind of material (consecutive draws share
-        # textures), then mesh; ties in the order of first appearance in the scene, never by
-        # object address: coplanar surfaces (a box standing on the ground) resolve their equal
-        # depths by draw order, so an order that changed from process to process changed
-        # pixels (batch jobs split over workers must render byte-identical files).
-        order = {kind: (normal_mapping.material_defines(mat, True), k)
-                 for k, (kind, mat) in enumerate(first_material.items())}
-        self._sync(self.forward, dict(sorted(fwd.items(), key=lambda kv: (
-            order[kv[0][1]], kv[0][2], mesh_rank[id(kv[0][0])]))), first_material)
-        self._sync(self.casters, cast, {})
-        self.caster_corners = np.concatenate(corners)
-        self._nodes, self._parents, self._ends, self._worlds = nodes, parents, ends, worlds
-        self._positions = {}
-        for q, node in enumerate(nodes):
-            self._positions.setdefault(node, []).append(q)
-        self._items = items
-        self._forward_bounds = _stacked_bounds(self.forward)
-        self._caster_bounds = _stacked_bounds(self.casters)
-        self.bounds_epoch += 1
-        self.shadow_keys.clear()
-        self.caster_epoch += 1
-        self.caster_moves.clear()
-        self.moves_from = self.caster_epoch
-
-    def _sync(self, groups: dict, wanted: dict, materials: dict) -> None:
-        for key in [k for k in groups if k not in wanted]:
-            groups.pop(key).release_buffers()
-        for slot, (key, parts) in enumerate(wanted.items()):
-            g = groups.get(key)
-            if g is None:
-                g = groups[key] = _Group(self.ctx, key[0], materials.get(key[1]), key[2])
-                g.kind = key[1]
-            g.slot = slot
-            matrices = np.concatenate([p[0] for p in parts], axis=0)
-            rows = None if g.material is None else np.concatenate([p[1] for p in parts], axis=0)
-            g.set_instances(matrices, rows)
-            start = 0
-            for part_matrices, _, slots, sel in parts:
-                if sel is None:
-                    slots.caster = (g, start)
-                else:
-                    slots.forward.append((g, start, sel))
-                start += len(part_matrices)
-        ordered = {k: groups[k] for k in wanted}
-        groups.clear()
-        groups.update(ordered)
-
-    def visible_forward(self, camera_key: tuple, clip_from_world) -> list[_Group]:
-        """The forward groups whose world box meets the camera's frustum (``clip_from_world``:
-        a function giving its matrix, called only when the answer is not cached)."""
-        cached = self._visible
-        if cached is not None and cached[0] == camera_key and cached[1] == self.bounds_epoch:
-            return cached[2]
-        outside = boxes_outside(frustum_planes(clip_from_world()), *self._forward_bounds)
-        drawn = [g for g, out in zip(self.forward.values(), outside, strict=True) if not out]
-        self._visible = (camera_key, self.bounds_epoch, drawn)
-        return drawn
-
-    def visible_casters(self, view: ShadowView) -> list[_Group]:
-        """The caster groups whose world box meets a shadow view's frustum; for orthographic
-        (cascade) views, which draw with depth clamping, the near plane is not a bound."""
-        planes = frustum_planes(view.clip_from_world, near=not view.ortho)
-        outside = boxes_outside(planes, *self._caster_bounds)
-        return [g for g, out in zip(self.casters.values(), outside, strict=True) if not out]
-
-    def stale_views(self, light: int, key: tuple, views: list[ShadowView]
-                    ) -> list[tuple[int, tuple[int, int, int, int] | None]]:
-        """Which of a light's views must be redrawn, and where: all of them, whole, unless its
-        stored maps were made from the same key; then those whose view changed (spot and point
-        views are fitted to the casters' bounds), whole, and those whose frustum holds the box
-        of a caster that moved since (before or after the move), within the texels those boxes
-        cover (:func:`_moved_texels`; None: the whole tile)."""
-        cached = self.shadow_keys.get(light)
-        if cached is None or cached[0] != key or cached[2] < self.moves_from:
-            return [(k, None) for k in range(len(views))]
-        _, old_views, epoch = cached
-        moves = [mv for mv in self.caster_moves if mv[0] > epoch]
-        if not moves:
-            return []
-        lo = np.concatenate([mv[1] for mv in moves])
-        hi = np.concatenate([mv[2] for mv in moves])
-        redraw = []
-        for k, (v, old) in enumerate(zip(views, old_views, strict=True)):
-            if not _same_view(v, old):
-                redraw.append((k, None))
-                continue
-            inside = ~boxes_outside(frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi)
-            if inside.any():
-                redraw.append((k, _moved_texels(v, lo[inside], hi[inside])))
-        return redraw
-
-    def release(self) -> None:
-        for g in [*self.forward.values(), *self.casters.values()]:
-            g.release_buffers()
-        self.forward.clear()
-        self.casters.clear()
-
-
-def _stacked_bounds(groups: dict) -> tuple[np.ndarray, np.ndarray]:
-    """The groups' world boxes as two (G, 3) arrays in draw order (one culling test per frame)."""
-    gs = list(groups.values())
-    return (np.array([g.bounds_lo_ws for g in gs]).reshape(-1, 3),
-            np.array([g.bounds_hi_ws for g in gs]).reshape(-1, 3))
+def _stale_views(state: SceneState, light: int, key: tuple, views: list[ShadowView]
+                 ) -> list[tuple[int, tuple[int, int, int, int] | None]]:
+    """Which of a light's views must be redrawn, and where: all of them, whole, unless its
+    stored maps were made from the same key; then those whose view changed (spot and point
+    views are fitted to the casters' bounds), whole, and those whose frustum holds the box
+    of a caster that moved since (before or after the move), within the texels those boxes
+    cover (:func:`_moved_texels`; None: the whole tile)."""
+    cached = state.shadow_keys.get(light)
+    moved = None if cached is None or cached[0] != key else state.caster_moves_since(cached[2])
+    if moved is None:
+        return [(k, None) for k in range(len(views))]
+    old_views = cached[1]
+    lo, hi = moved
+    if not len(lo):
+        return []
+    redraw = []
+    for k, (v, old) in enumerate(zip(views, old_views, strict=True)):
+        if not _same_view(v, old):
+            redraw.append((k, None))
+            continue
+        inside = ~boxes_outside(frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi)
+        if inside.any():
+            redraw.append((k, _moved_texels(v, lo[inside], hi[inside])))
+    return redraw
 
 
 def _moved_texels(view: ShadowView, lo: np.ndarray, hi: np.ndarray
@@ -627,7 +237,7 @@ class Renderer:
         self.frame_ubo = self.ctx.buffer(reserve=4 * 16 * 2 + 16)
         self.light_ubo = self.ctx.buffer(reserve=LIGHT_BLOCK_BYTES)
         self.shadow_ubo = self.ctx.buffer(reserve=SHADOW_BLOCK_BYTES)
-        self._scenes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._scenes = SceneStates(self.ctx, self._graveyard)
         self._atlas: moderngl.Texture | None = None
         self._atlas_fbo: moderngl.Framebuffer | None = None
         self._depth_sampler: moderngl.Sampler | None = None
@@ -662,7 +272,7 @@ class Renderer:
         self.last_stats = FrameStats()
         self.last_views: list[ShadowView] = []
         self._light_views: dict[int, list[ShadowView]] = {}
-        self._atlas_owner: _SceneState | None = None
+        self._atlas_owner: SceneState | None = None
 
     # ----------------------------------------------------------------------------------------
     # public API
@@ -754,9 +364,6 @@ class Renderer:
             raise InputError(f"{scene.name}.camera: expected a sjena Camera, got "
                              f"{type(scene.camera).__name__}")
         state = self._scenes.get(scene)
-        if state is None:
-            state = self._scenes[scene] = _SceneState(self.ctx)
-            weakref.finalize(scene, self._graveyard.put, state)
         state.update(scene)
         if settings.pipeline is Pipeline.AUTO:
             settings = self._auto(settings, fbo, state)
@@ -769,7 +376,7 @@ class Renderer:
         w, h = fbo.size
         # The camera's field values, once per frame: the cascades' plan, the frame block and the
         # culling result are each reused while they stay the same.
-        camera_key = _value_key(scene.camera)
+        camera_key = value_key(scene.camera)
         with self._queries[slot]:
             static = self._shadow_pass(scene, state, settings, w / h, camera_key, stats)
             if settings.aov is AOV.SHADOW_MAP:
@@ -857,9 +464,7 @@ class Renderer:
         self._released = True
 
     def _release(self) -> None:
-        for state in list(self._scenes.values()):
-            state.release()
-        self._scenes.clear()
+        self._scenes.release()
         for prog in self._forward_programs.values():
             prog.release()
         self._forward_programs.clear()
@@ -876,7 +481,7 @@ class Renderer:
 
     # ----------------------------------------------------------------------------------------
     # passes
-    def _plan_views(self, scene: Scene, state: _SceneState, settings: RenderSettings,
+    def _plan_views(self, scene: Scene, state: SceneState, settings: RenderSettings,
                     aspect: float, camera_key: tuple):
         """Shadow views of every shadowed light, packed into one atlas."""
         shadowed = [i for i, light in enumerate(scene.lights)
@@ -906,7 +511,7 @@ class Renderer:
             kind = light_type(light)
             # What this light's maps depend on besides the casters (state.stale_views checks
             # those): the light itself, its tiles, and for cascades the camera.
-            key = (kind, _value_key(light), tuple(own), side)
+            key = (kind, value_key(light), tuple(own), side)
             if kind is LightType.DIRECTIONAL:
                 key += (camera_key, round(aspect, 9))
             keys[i] = key
@@ -924,14 +529,14 @@ class Renderer:
                 views[i] = cascade_views(light, scene.camera, aspect, own)
         return side, views, keys
 
-    def _shadow_pass(self, scene: Scene, state: _SceneState, settings: RenderSettings,
+    def _shadow_pass(self, scene: Scene, state: SceneState, settings: RenderSettings,
                      aspect: float, camera_key: tuple, stats: FrameStats) -> tuple:
         """Render the shadow maps that changed; returns the lights' static_info (which also
         says which filters the frame uses)."""
         # Nothing the maps and the light/shadow blocks are made of changed since this scene's
         # last frame (lights by value, the casters' transforms, for cascades the camera): reuse
         # all of it, with no Python work per light or view. Moving a non-caster keeps it.
-        plan_key = (tuple(_value_key(light) for light in scene.lights), settings.shadows,
+        plan_key = (tuple(value_key(light) for light in scene.lights), settings.shadows,
                     state.caster_epoch, round(aspect, 9),
                     camera_key if any(
                         light_type(light) is LightType.DIRECTIONAL for light in scene.lights)
@@ -973,7 +578,7 @@ class Renderer:
         # light -> its views to redraw: (index, the atlas rectangle to redraw or None: all)
         stale: dict[int, list[tuple[int, tuple | None]]] = {}
         for i in sorted(views):
-            redraw = state.stale_views(i, keys[i], views[i])
+            redraw = _stale_views(state, i, keys[i], views[i])
             if redraw:
                 stale[i] = redraw
             else:  # its maps are as they were, up to the casters' latest moves
@@ -1013,9 +618,9 @@ class Renderer:
                 prog["u_clip_from_world"].write(
                     view.clip_from_world.T.astype(np.float32).tobytes())
                 if moments:
-                    _set(prog, "u_depth_range", (view.near, view.far))
-                    _set(prog, "u_ortho", view.ortho)
-                    _set(prog, "u_exponents", light.shadow.evsm_exponents)
+                    set_uniform(prog, "u_depth_range", (view.near, view.far))
+                    set_uniform(prog, "u_ortho", view.ortho)
+                    set_uniform(prog, "u_exponents", light.shadow.evsm_exponents)
                 drawn = state.visible_casters(view)
                 for group in drawn:
                     vao = group.vao(prog, self.resources.mesh(group.mesh))
@@ -1034,7 +639,7 @@ class Renderer:
                                        for i, redraw in stale.items()})
         return static, len(flat)
 
-    def _auto(self, settings: RenderSettings, fbo: moderngl.Framebuffer, state: _SceneState
+    def _auto(self, settings: RenderSettings, fbo: moderngl.Framebuffer, state: SceneState
               ) -> RenderSettings:
         """``settings`` with Pipeline.AUTO resolved (see :data:`AUTO_COMPUTE_INSTANCES`). Only
         the renderer's own targets (render, render_many) may get the compute pipeline: it
@@ -1057,7 +662,7 @@ class Renderer:
         """Separable Gaussian over each EVSM tile (atlas -> scratch -> atlas), then mipmaps."""
         atlas, scratch, fbo, scratch_fbo, _ = self._moments
         prog = self.programs.get("common/fullscreen.vert", "shadow_mapping/moment_blur.frag")
-        _set(prog, "u_source", 0)
+        set_uniform(prog, "u_source", 0)
         self.ctx.disable(moderngl.DEPTH_TEST)
         for i, vs in views.items():
             radius = scene.lights[i].shadow.evsm_blur_texels
@@ -1119,7 +724,7 @@ class Renderer:
         if compute:
             if self._vis is None:
                 self._vis = visibility_buffer.VisibilityBuffer(
-                    ctx, self.programs, _INSTANCE_FORMAT + _MATERIAL_FORMAT)
+                    ctx, self.programs, INSTANCE_FORMAT + MATERIAL_FORMAT)
             image = self._vis.output(fbo, settings.aov is not AOV.COLOR)
             self._vis.rasterize(drawn, [self.resources.mesh(g.mesh) for g in drawn], (w, h),
                                 image, background)
@@ -1171,8 +776,8 @@ class Renderer:
         self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
         self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
         self._depth_sampler.use(UNIT_SHADOW_DEPTH)
-        _set(prog, "u_shadow_depth", UNIT_SHADOW_DEPTH)
-        _set(prog, "u_light", light)
+        set_uniform(prog, "u_shadow_depth", UNIT_SHADOW_DEPTH)
+        set_uniform(prog, "u_light", light)
         self._fullscreen_vao(prog).render(moderngl.TRIANGLES, vertices=3)
 
     def _fullscreen_vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
@@ -1227,7 +832,7 @@ class Renderer:
         for name, unit in (("u_shadow_atlas", UNIT_SHADOW_ATLAS), ("u_color_map", UNIT_COLOR_MAP),
                            ("u_normal_map", UNIT_NORMAL_MAP), ("u_shadow_depth", UNIT_SHADOW_DEPTH),
                            ("u_moment_atlas", UNIT_MOMENT_ATLAS)):
-            _set(prog, name, unit)
+            set_uniform(prog, name, unit)
         self._forward_programs[key] = prog
         while len(self._forward_programs) > self._program_cache_size:
             self._evict(self._forward_programs.popitem(last=False)[1])
@@ -1237,11 +842,7 @@ class Renderer:
         """Release a forward program and the vertex arrays and lookups made for it."""
         for state in self._scenes.values():
             for group in state.forward.values():
-                vao = group.vaos.pop(prog.glo, None)
-                if vao is not None:
-                    vao.release()
-                for variant in [v for v, c in group.programs.items() if c[0] is prog]:
-                    del group.programs[variant]
+                group.forget_program(prog)
         self._bound_kind.pop(prog.glo, None)
         prog.release()
 
@@ -1296,9 +897,6 @@ class Renderer:
         return fbo
 
 
-_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
-
-
 def _check_settings(settings) -> None:
     if not isinstance(settings, RenderSettings):
         raise InputError(f"settings: expected a sjena.RenderSettings, got "
@@ -1329,32 +927,8 @@ def _check_scene(scene, settings: RenderSettings | None = None) -> None:
                          f"got index {settings.aov_light}")
 
 
-def _value_key(obj) -> tuple:
-    """A hashable snapshot of a light's or camera's fields, to tell whether it changed (arrays
-    assigned to a field are compared by value)."""
-    names = _FIELD_NAMES.get(type(obj))
-    if names is None:
-        names = _FIELD_NAMES[type(obj)] = tuple(f.name for f in dataclasses.fields(obj))
-    return (type(obj), *(_hashable(getattr(obj, n)) for n in names))
-
-
 @functools.lru_cache(maxsize=16)
 def _srgb_background(bg: tuple) -> tuple:
     """A linear background colour as the sRGB clear colour of a colour target."""
     c = np.clip(np.asarray(bg, dtype=np.float64), 0.0, 1.0)
     return tuple(np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055))
-
-
-def _hashable(v):
-    if isinstance(v, np.ndarray):
-        return (v.shape, v.tobytes())
-    return v
-
-
-def _set(prog: moderngl.Program, name: str, value) -> None:
-    """Set a uniform if the program kept it (the compiler drops unused ones per variant).
-    ``Program.get``, not ``name in prog``: moderngl's Program has no ``__contains__``, so ``in``
-    walks every member name through ``__iter__`` (measured: most of a frame's CPU time)."""
-    member = prog.get(name, None)
-    if member is not None:
-        member.value = value
