@@ -1,11 +1,135 @@
-"""What the renderer's passes share: value keys for change detection and uniform helpers."""
+"""The frame's passes and what they share: the :class:`Frame`, :class:`FrameStats`, the
+:class:`Pass` interface, uniform-block bindings and texture units, and value keys.
+
+A frame is a list of passes run in order by :class:`~sjena.render.renderer.Renderer`
+(``Renderer._passes``, the one place that lists them):
+
+1. :class:`~sjena.render.shadows.ShadowPass`: the shadow views, the light and shadow uniform
+   blocks and the depth (and EVSM moment) atlas, redrawing only what changed;
+2. the camera pass, one of :class:`~sjena.render.forward.RasterForward`,
+   :class:`~sjena.render.forward.ComputeForward` (by ``RenderSettings.pipeline``) or
+   :class:`~sjena.render.shadows.ShadowMapView` (the ``shadow_map`` AOV).
+
+Before them the frame's :class:`~sjena.render.scene_sync.SceneState` is brought up to date;
+after them the caller reads the target back (render/readback.py).
+
+Adding a pass (an MSAA resolve, alpha-blended surfaces drawn after the opaque ones, a
+post-process): write a class with ``run(frame)`` and ``release()`` in its own module of
+render/, reading what earlier passes left on the :class:`Frame` (add a field there for what it
+leaves for later ones), make it in ``Renderer._setup`` and put it in the list that
+``Renderer._passes`` returns. Anything it keeps between frames gets a key of exactly what it
+depends on, as the shadow maps have (render/shadows.py). A technique that is not a pass needs
+no change to the renderer: a new shadow filter lives in render/shadows.py, the shaders and
+render/lights.py; a new kind of material in normal_mapping.py-like binding code and the forward
+program's defines (render/programs.py).
+"""
 
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass, field
+from typing import Protocol
 
 import moderngl
 import numpy as np
+
+from ..scene.model import Light, Scene
+from ..scene.settings import Pipeline, RenderSettings
+
+#: Uniform-block bindings (shaders/common/frame.glsl, lights.glsl).
+FRAME_BINDING = 0
+LIGHT_BINDING = 1
+SHADOW_BINDING = 2
+#: Texture units. Every sampler has its own: two sampler types on one unit (a sampler2DShadow
+#: and a sampler2D) make draws fail in GL 3.3 core. normal_mapping.py adds its own above these.
+UNIT_SHADOW_ATLAS = 0
+UNIT_COLOR_MAP = 1
+UNIT_NORMAL_MAP = 2
+UNIT_SHADOW_DEPTH = 3
+UNIT_MOMENT_ATLAS = 4
+
+
+@dataclass
+class FrameStats:
+    """One frame's figures. ``cpu_ms``: time spent in Python and GL calls; ``gpu_ms``: GPU time
+    by timer query, read when first asked for (asking waits for that frame's GPU work, so
+    pipelined rendering reads it a few frames late); ``shadow_maps``: maps in use, of which
+    ``shadow_maps_rendered`` were re-rendered this frame (the rest were unchanged), over
+    ``shadow_texels_rendered`` texels (a map that only a moved caster changed is redrawn within
+    the caster's footprint, before and after the move);
+    ``culled``: instanced draws skipped because the group's world box lies outside the camera's
+    frustum (forward pass) or a shadow view's (depth pass); ``pipeline``: the camera pass's
+    pipeline (what Pipeline.AUTO chose)."""
+
+    cpu_ms: float = 0.0
+    draw_calls: int = 0
+    culled: int = 0
+    shadow_maps: int = 0
+    shadow_maps_rendered: int = 0
+    shadow_texels_rendered: int = 0
+    pipeline: Pipeline = Pipeline.RASTER
+    extra: dict = field(default_factory=dict)
+    _query: object = field(default=None, repr=False)
+    _gpu_ms: float | None = field(default=None, repr=False)
+
+    @property
+    def gpu_ms(self) -> float:
+        if self._gpu_ms is None:
+            self._gpu_ms = self._query.elapsed / 1e6 if self._query is not None else float("nan")
+            self._query = None
+        return self._gpu_ms
+
+    def resolve(self) -> None:
+        """Read the GPU time now (before its query object is reused)."""
+        _ = self.gpu_ms
+
+
+@dataclass
+class Frame:
+    """What one frame's passes read, and what they leave for the passes after them.
+
+    Attributes:
+        fbo: the target.
+        scene: the scene drawn.
+        state: its GPU-side groups, synced for this frame (render/scene_sync.py).
+        settings: the frame's settings, ``pipeline`` resolved (never AUTO here).
+        stats: the frame's :class:`FrameStats`, counted into by every pass.
+        camera_key: the camera's field values (:func:`value_key`): what cached per-camera
+            results (the frame block, culling, cascades) are keyed by.
+        lights: the lights as this frame renders them; set by the shadow pass.
+        light_info: the lights' :func:`~sjena.render.lights.static_info` (types, filters,
+            views, tap counts), which the forward programs are compiled with; set by the
+            shadow pass.
+    """
+
+    fbo: moderngl.Framebuffer
+    scene: Scene
+    state: object  # SceneState (render/scene_sync.py imports this module)
+    settings: RenderSettings
+    stats: FrameStats
+    camera_key: tuple
+    lights: list[Light] = field(default_factory=list)
+    light_info: tuple = ()
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.fbo.size
+
+    @property
+    def aspect(self) -> float:
+        w, h = self.fbo.size
+        return w / h
+
+
+class Pass(Protocol):
+    """One step of a frame (see the module's docstring)."""
+
+    def run(self, frame: Frame) -> None:
+        """Do the pass's work for ``frame``, counting into ``frame.stats``."""
+
+    def release(self) -> None:
+        """Free what the pass made on the GPU."""
+
 
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}
 
@@ -34,3 +158,18 @@ def set_uniform(prog: moderngl.Program, name: str, value) -> None:
     member = prog.get(name, None)
     if member is not None:
         member.value = value
+
+
+class FullscreenTriangle:
+    """Attribute-less vertex arrays for full-screen passes (shaders/common/fullscreen.vert
+    makes one triangle covering the viewport from gl_VertexID), one per program."""
+
+    def __init__(self, ctx: moderngl.Context):
+        self.ctx = ctx
+        self._vaos: dict[int, moderngl.VertexArray] = {}
+
+    def draw(self, prog: moderngl.Program) -> None:
+        vao = self._vaos.get(prog.glo)
+        if vao is None:
+            vao = self._vaos[prog.glo] = self.ctx.vertex_array(prog, [])
+        vao.render(moderngl.TRIANGLES, vertices=3)

@@ -16,7 +16,6 @@ import dataclasses
 import functools
 import time
 import weakref
-from dataclasses import dataclass, field
 
 import moderngl
 import numpy as np
@@ -27,42 +26,31 @@ from ..gpu.context import create_context, gpu_info
 from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy, is_software
 from ..gpu.shaders import ProgramCache, enum_defines
 from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
-from ..scene.model import Camera, Light, Scene, box_corners
+from ..scene.model import Camera, Light, Scene
 from ..scene.settings import AOV, Pipeline, RenderSettings
 from ..scene.shadow_settings import ShadowFilter
 from . import normal_mapping, visibility_buffer
-from .cascades import cascade_views
-from .culling import boxes_outside, frustum_planes
-from .lights import (
-    LIGHT_BLOCK_BYTES,
-    SHADOW_BLOCK_BYTES,
-    LightType,
-    light_type,
-    pack_lights,
-    pack_views,
-    static_defines,
-    static_info,
+from .lights import LightType, static_defines
+from .passes import (
+    FRAME_BINDING,
+    LIGHT_BINDING,
+    SHADOW_BINDING,
+    UNIT_COLOR_MAP,
+    UNIT_MOMENT_ATLAS,
+    UNIT_NORMAL_MAP,
+    UNIT_SHADOW_ATLAS,
+    UNIT_SHADOW_DEPTH,
+    Frame,
+    FrameStats,
+    FullscreenTriangle,
+    set_uniform,
+    value_key,
 )
-from .passes import set_uniform, value_key
 from .scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT, SceneState, SceneStates
-from .shadow_mapping import (
-    MAX_RECEIVER_SLOPE,
-    ShadowView,
-    pack_atlas,
-    point_views,
-    spot_views,
-    tiles_needed,
-)
+from .shadow_mapping import ShadowView
+from .shadows import ShadowPass
 
 _DEFAULT_SETTINGS = RenderSettings()
-FRAME_BINDING = 0
-LIGHT_BINDING = 1
-SHADOW_BINDING = 2
-UNIT_SHADOW_ATLAS = 0
-UNIT_COLOR_MAP = 1
-UNIT_NORMAL_MAP = 2
-UNIT_SHADOW_DEPTH = 3
-UNIT_MOMENT_ATLAS = 4
 QUERIES_IN_FLIGHT = 4
 #: Forward-program variants kept compiled (least recently used beyond this are released).
 #: A frame needs one per kind of material (few: kinds differ by map flags, not by textures), so
@@ -71,7 +59,6 @@ QUERIES_IN_FLIGHT = 4
 #: frame 10,000, the cache not yet full): llvmpipe keeps each program's machine code in host
 #: memory.
 DEFAULT_PROGRAM_CACHE_SIZE = 32
-GL_DEPTH_CLAMP = 0x864F
 
 #: Constants of the shadow shaders, kept here so that no number hides in GLSL.
 SHADER_CONSTANTS = {
@@ -94,95 +81,6 @@ SHADER_CONSTANTS = {
 #: compute camera pass took less GPU time (0.24 against 0.99 ms at 1920x1080). On llvmpipe the
 #: raster pipeline is faster everywhere (7.5x on `shadows` at 640x480).
 AUTO_COMPUTE_INSTANCES = 1000
-
-
-@dataclass
-class FrameStats:
-    """One frame's figures. ``cpu_ms``: time spent in Python and GL calls; ``gpu_ms``: GPU time
-    by timer query, read when first asked for (asking waits for that frame's GPU work, so
-    pipelined rendering reads it a few frames late); ``shadow_maps``: maps in use, of which
-    ``shadow_maps_rendered`` were re-rendered this frame (the rest were unchanged), over
-    ``shadow_texels_rendered`` texels (a map that only a moved caster changed is redrawn within
-    the caster's footprint, before and after the move);
-    ``culled``: instanced draws skipped because the group's world box lies outside the camera's
-    frustum (forward pass) or a shadow view's (depth pass); ``pipeline``: the camera pass's
-    pipeline (what Pipeline.AUTO chose)."""
-
-    cpu_ms: float = 0.0
-    draw_calls: int = 0
-    culled: int = 0
-    shadow_maps: int = 0
-    shadow_maps_rendered: int = 0
-    shadow_texels_rendered: int = 0
-    pipeline: Pipeline = Pipeline.RASTER
-    extra: dict = field(default_factory=dict)
-    _query: object = field(default=None, repr=False)
-    _gpu_ms: float | None = field(default=None, repr=False)
-
-    @property
-    def gpu_ms(self) -> float:
-        if self._gpu_ms is None:
-            self._gpu_ms = self._query.elapsed / 1e6 if self._query is not None else float("nan")
-            self._query = None
-        return self._gpu_ms
-
-    def resolve(self) -> None:
-        """Read the GPU time now (before its query object is reused)."""
-        _ = self.gpu_ms
-
-
-def _stale_views(state: SceneState, light: int, key: tuple, views: list[ShadowView]
-                 ) -> list[tuple[int, tuple[int, int, int, int] | None]]:
-    """Which of a light's views must be redrawn, and where: all of them, whole, unless its
-    stored maps were made from the same key; then those whose view changed (spot and point
-    views are fitted to the casters' bounds), whole, and those whose frustum holds the box
-    of a caster that moved since (before or after the move), within the texels those boxes
-    cover (:func:`_moved_texels`; None: the whole tile)."""
-    cached = state.shadow_keys.get(light)
-    moved = None if cached is None or cached[0] != key else state.caster_moves_since(cached[2])
-    if moved is None:
-        return [(k, None) for k in range(len(views))]
-    old_views = cached[1]
-    lo, hi = moved
-    if not len(lo):
-        return []
-    redraw = []
-    for k, (v, old) in enumerate(zip(views, old_views, strict=True)):
-        if not _same_view(v, old):
-            redraw.append((k, None))
-            continue
-        inside = ~boxes_outside(frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi)
-        if inside.any():
-            redraw.append((k, _moved_texels(v, lo[inside], hi[inside])))
-    return redraw
-
-
-def _moved_texels(view: ShadowView, lo: np.ndarray, hi: np.ndarray
-                  ) -> tuple[int, int, int, int] | None:
-    """The atlas rectangle (x, y, width, height) of ``view``'s tile that world boxes ``lo``/``hi``
-    can cover, or None for the whole tile. A texel's stored depth changes only where a moved
-    caster covers it, before or after the move, and a box projects inside the hull of its
-    projected corners while every corner lies in front of the light (w > 0: perspective keeps
-    segments straight there); one texel of margin on each side covers the rasteriser's
-    texel-centre rule. Orthographic (cascade) views clamp depth, not xy: the same holds."""
-    corners = box_corners(lo, hi)
-    clip = corners @ view.clip_from_world[:, :3].T + view.clip_from_world[:, 3]
-    w = clip[:, 3]
-    if (w <= 1e-9).any():
-        return None  # a box reaches behind the light: its projection is unbounded
-    x, y, size = view.tile
-    uv = (clip[:, :2] / w[:, None] * 0.5 + 0.5) * size
-    u0, v0 = np.clip(np.floor(uv.min(axis=0)) - 1, 0, size).astype(int)
-    u1, v1 = np.clip(np.ceil(uv.max(axis=0)) + 1, 0, size).astype(int)
-    if u0 == 0 and v0 == 0 and u1 == size and v1 == size:
-        return None
-    return int(x + u0), int(y + v0), int(u1 - u0), int(v1 - v0)
-
-
-def _same_view(a: ShadowView, b: ShadowView) -> bool:
-    return (a.tile == b.tile and a.ortho == b.ortho and a.near == b.near and a.far == b.far
-            and np.array_equal(a.view_from_world, b.view_from_world)
-            and np.array_equal(a.clip_from_view, b.clip_from_view))
 
 
 class Renderer:
@@ -235,13 +133,10 @@ class Renderer:
         self.programs = ProgramCache(self.ctx)
         self.resources = ResourceCache(self.ctx, self._graveyard, self._max_anisotropy)
         self.frame_ubo = self.ctx.buffer(reserve=4 * 16 * 2 + 16)
-        self.light_ubo = self.ctx.buffer(reserve=LIGHT_BLOCK_BYTES)
-        self.shadow_ubo = self.ctx.buffer(reserve=SHADOW_BLOCK_BYTES)
         self._scenes = SceneStates(self.ctx, self._graveyard)
-        self._atlas: moderngl.Texture | None = None
-        self._atlas_fbo: moderngl.Framebuffer | None = None
-        self._depth_sampler: moderngl.Sampler | None = None
-        self._moments: tuple | None = None  # (atlas, scratch, fbo, scratch fbo, sampler)
+        self._fullscreen = FullscreenTriangle(self.ctx)
+        self._shadows = ShadowPass(self.ctx, self.programs, self.resources, self.info,
+                                   self._fullscreen)
         self._targets: dict[tuple, moderngl.Framebuffer] = {}
         self._compute_capable = (self.ctx.version_code >= visibility_buffer.MIN_GL_VERSION
                                  and not is_software(self.ctx))
@@ -266,13 +161,13 @@ class Renderer:
         self._bound_kind: dict[int, tuple] = {}  # program glo -> kind of material last bound
         self._frame_key: tuple | None = None  # what the frame block holds
         self._frame_clip: np.ndarray | None = None  # its clip_from_world (culling reuses it)
-        self._plan: tuple | None = None  # (state, key, result) of the last shadow-view plan
-        self._fullscreen_vaos: dict[int, moderngl.VertexArray] = {}
         self._vis: visibility_buffer.VisibilityBuffer | None = None  # made on first use
         self.last_stats = FrameStats()
-        self.last_views: list[ShadowView] = []
-        self._light_views: dict[int, list[ShadowView]] = {}
-        self._atlas_owner: SceneState | None = None
+
+    @property
+    def last_views(self) -> list[ShadowView]:
+        """The last frame's shadow views, light by light (atlas order)."""
+        return self._shadows.last_views
 
     # ----------------------------------------------------------------------------------------
     # public API
@@ -319,21 +214,12 @@ class Renderer:
                              f"got index {light}")
         light = int(light)
         self.render(scene, (1, 1), aov="depth", aov_light=light)
-        views = self._light_views.get(light, [])
-        if not views:
+        with self._current():
+            maps = self._shadows.read_maps(light)
+        if maps is None:
             raise InputError(f"light {light} of scene {scene.name!r} has no shadow map (it casts "
                              "no shadows, or shadows are off)")
-        with self._current():
-            depth = np.frombuffer(self._atlas.read(), dtype=np.float32).reshape(
-                self._atlas.height, self._atlas.width)
-        out = []
-        for v in views:
-            x, y, s = v.tile
-            z = depth[y:y + s, x:x + s].astype(np.float64)
-            lin = z if v.ortho else (v.near * v.far / (v.far - z * (v.far - v.near)) - v.near) / (
-                v.far - v.near)
-            out.append(np.ascontiguousarray(np.clip(lin, 0, 1)[::-1], dtype=np.float32))
-        return out
+        return maps
 
     def render_to(self, fbo: moderngl.Framebuffer, scene: Scene,
                   settings: RenderSettings = _DEFAULT_SETTINGS) -> FrameStats:
@@ -373,16 +259,15 @@ class Renderer:
             self._query_owner[slot].resolve()  # read before the query is reused
         stats = FrameStats(pipeline=settings.pipeline, _query=self._queries[slot])
         self._query_owner[slot] = stats
-        w, h = fbo.size
         # The camera's field values, once per frame: the cascades' plan, the frame block and the
         # culling result are each reused while they stay the same.
-        camera_key = value_key(scene.camera)
+        frame = Frame(fbo, scene, state, settings, stats, value_key(scene.camera))
         with self._queries[slot]:
-            static = self._shadow_pass(scene, state, settings, w / h, camera_key, stats)
+            self._shadows.run(frame)
             if settings.aov is AOV.SHADOW_MAP:
-                self._show_maps(fbo, settings.aov_light)
+                self._shadows.show_maps(fbo, settings.aov_light)
             else:
-                self._forward_pass(fbo, scene, state, settings, static, camera_key, stats)
+                self._forward_pass(frame)
         stats.cpu_ms = (time.perf_counter() - t0) * 1e3
         self.last_stats = stats
         return stats
@@ -481,164 +366,6 @@ class Renderer:
 
     # ----------------------------------------------------------------------------------------
     # passes
-    def _plan_views(self, scene: Scene, state: SceneState, settings: RenderSettings,
-                    aspect: float, camera_key: tuple):
-        """Shadow views of every shadowed light, packed into one atlas."""
-        shadowed = [i for i, light in enumerate(scene.lights)
-                    if settings.shadows and light.casts_shadows]
-        limit = self.info.max_shadow_map_size
-        sizes, owners = [], []
-        for i in shadowed:
-            light = scene.lights[i]
-            size = light.shadow.map_size
-            if size > limit:
-                raise GPUError(f"lights[{i}].shadow.map_size {size} exceeds this GPU's limit "
-                               f"{limit} ({self.info.renderer}): use {limit} or less")
-            n = tiles_needed(light)
-            sizes += [size] * n
-            owners += [i] * n
-        if sizes:
-            side, tiles = pack_atlas(sizes, limit)
-        else:  # nothing to shadow: keep the atlas as it is, for the next scene that needs it
-            side, tiles = (self._atlas.width if self._atlas is not None else
-                           pack_atlas([], limit)[0]), []
-        casters = state.caster_corners
-        views: dict[int, list[ShadowView]] = {}
-        keys: dict[int, tuple] = {}
-        for i in shadowed:
-            light = scene.lights[i]
-            own = [t for t, o in zip(tiles, owners, strict=True) if o == i]
-            kind = light_type(light)
-            # What this light's maps depend on besides the casters (state.stale_views checks
-            # those): the light itself, its tiles, and for cascades the camera.
-            key = (kind, value_key(light), tuple(own), side)
-            if kind is LightType.DIRECTIONAL:
-                key += (camera_key, round(aspect, 9))
-            keys[i] = key
-            cached = state.shadow_keys.get(i)
-            # Spot and point views are fitted to the casters' bounds: stored ones do only while
-            # no caster moved. Cascades are fitted to the camera alone.
-            if cached is not None and cached[0] == key and (
-                    cached[2] == state.caster_epoch or kind is LightType.DIRECTIONAL):
-                views[i] = cached[1]
-            elif kind is LightType.SPOT:
-                views[i] = spot_views(light, casters, own)
-            elif kind is LightType.POINT:
-                views[i] = point_views(light, casters, own)
-            else:
-                views[i] = cascade_views(light, scene.camera, aspect, own)
-        return side, views, keys
-
-    def _shadow_pass(self, scene: Scene, state: SceneState, settings: RenderSettings,
-                     aspect: float, camera_key: tuple, stats: FrameStats) -> tuple:
-        """Render the shadow maps that changed; returns the lights' static_info (which also
-        says which filters the frame uses)."""
-        # Nothing the maps and the light/shadow blocks are made of changed since this scene's
-        # last frame (lights by value, the casters' transforms, for cascades the camera): reuse
-        # all of it, with no Python work per light or view. Moving a non-caster keeps it.
-        plan_key = (tuple(value_key(light) for light in scene.lights), settings.shadows,
-                    state.caster_epoch, round(aspect, 9),
-                    camera_key if any(
-                        light_type(light) is LightType.DIRECTIONAL for light in scene.lights)
-                    else None)
-        plan = self._plan
-        if plan is not None and plan[0] is state and self._atlas_owner is state and \
-                plan[1] == plan_key:
-            stats.shadow_maps = plan[3]
-            return plan[2]
-        static, stats.shadow_maps = self._update_shadows(scene, state, settings, aspect,
-                                                         camera_key, stats)
-        self._plan = (state, plan_key, static, stats.shadow_maps)
-        return static
-
-    def _update_shadows(self, scene, state, settings, aspect, camera_key, stats
-                        ) -> tuple[tuple, int]:
-        side, views, keys = self._plan_views(scene, state, settings, aspect, camera_key)
-        flat = [v for i in sorted(views) for v in views[i]]
-        assigned, k = {}, 0
-        for i in sorted(views):
-            assigned[i] = (k, len(views[i]))
-            k += len(views[i])
-        static = static_info(scene.lights, assigned)
-        # Both blocks are packed (which checks their limits) before anything of the frame is
-        # kept: a frame needing too many shadow views fails whole.
-        view_block = pack_views(flat, side)
-        light_block = pack_lights(scene.lights, static, MAX_RECEIVER_SLOPE)
-        self._light_views, self.last_views = views, flat
-        self.shadow_ubo.write(view_block)
-        self.light_ubo.write(light_block)
-        filters = {scene.lights[i].shadow.filter for i in views}
-        moments = ShadowFilter.EVSM in filters
-        reallocated = self._atlas is None or self._atlas.size != (side, side) or (
-            moments and self._moments is None)
-        atlas_fbo = self._ensure_atlas(side, moments)
-        stats.shadow_maps = len(flat)
-        if reallocated or self._atlas_owner is not state:
-            state.shadow_keys.clear()  # the atlas holds nothing of this scene's
-        # light -> its views to redraw: (index, the atlas rectangle to redraw or None: all)
-        stale: dict[int, list[tuple[int, tuple | None]]] = {}
-        for i in sorted(views):
-            redraw = _stale_views(state, i, keys[i], views[i])
-            if redraw:
-                stale[i] = redraw
-            else:  # its maps are as they were, up to the casters' latest moves
-                state.shadow_keys[i] = (keys[i], views[i], state.caster_epoch)
-        if not stale:
-            self._atlas_owner = state
-            return static, len(flat)  # every map is as the last frame left it
-        ctx = self.ctx
-        atlas_fbo.use()
-        prog = self.programs.get("shadow_mapping/shadow_depth.vert",
-                                 "shadow_mapping/shadow_depth.frag", {"SHADOW_MOMENTS": moments})
-        ctx.enable_only(moderngl.DEPTH_TEST)
-        for i, redraw in stale.items():
-            light = scene.lights[i]
-            ctx.polygon_offset = (light.shadow.slope_scale, light.shadow.offset_units)
-            # EVSM tiles are blurred and mipmapped as a whole after drawing: redrawn whole.
-            evsm = light.shadow.filter is ShadowFilter.EVSM
-            for k, rect in redraw:
-                view = views[i][k]
-                x, y, s = view.tile
-                rect = (x, y, s, s) if rect is None or evsm else rect
-                # Orthographic (cascade) views pancake casters in front of their near plane.
-                if view.ortho:
-                    ctx.enable_direct(GL_DEPTH_CLAMP)
-                else:
-                    ctx.disable_direct(GL_DEPTH_CLAMP)
-                # Unrendered texels are "far": lit; likewise the moments of the far plane, d = 1.
-                if moments:
-                    pos, neg = (float(np.exp(c)) for c in light.shadow.evsm_exponents)
-                    atlas_fbo.clear(pos, pos * pos, -1.0 / neg, 1.0 / (neg * neg), depth=1.0,
-                                    viewport=rect)
-                else:
-                    atlas_fbo.clear(depth=1.0, viewport=rect)
-                ctx.viewport = (x, y, s, s)
-                # Only the texels the moved casters cover change; the rest stay as drawn.
-                atlas_fbo.scissor = rect
-                prog["u_clip_from_world"].write(
-                    view.clip_from_world.T.astype(np.float32).tobytes())
-                if moments:
-                    set_uniform(prog, "u_depth_range", (view.near, view.far))
-                    set_uniform(prog, "u_ortho", view.ortho)
-                    set_uniform(prog, "u_exponents", light.shadow.evsm_exponents)
-                drawn = state.visible_casters(view)
-                for group in drawn:
-                    vao = group.vao(prog, self.resources.mesh(group.mesh))
-                    vao.render(moderngl.TRIANGLES, instances=group.count)
-                    stats.draw_calls += 1
-                stats.culled += len(state.casters) - len(drawn)
-                stats.shadow_maps_rendered += 1
-                stats.shadow_texels_rendered += rect[2] * rect[3]
-            atlas_fbo.scissor = None
-            state.shadow_keys[i] = (keys[i], views[i], state.caster_epoch)
-        ctx.polygon_offset = (0.0, 0.0)
-        ctx.disable_direct(GL_DEPTH_CLAMP)
-        self._atlas_owner = state
-        if moments:
-            self._blur_moments(scene, {i: [views[i][k] for k, _ in redraw]
-                                       for i, redraw in stale.items()})
-        return static, len(flat)
-
     def _auto(self, settings: RenderSettings, fbo: moderngl.Framebuffer, state: SceneState
               ) -> RenderSettings:
         """``settings`` with Pipeline.AUTO resolved (see :data:`AUTO_COMPUTE_INSTANCES`). Only
@@ -658,28 +385,9 @@ class Renderer:
                 settings, pipeline=Pipeline.COMPUTE if compute else Pipeline.RASTER)
         return resolved
 
-    def _blur_moments(self, scene: Scene, views: dict[int, list[ShadowView]]) -> None:
-        """Separable Gaussian over each EVSM tile (atlas -> scratch -> atlas), then mipmaps."""
-        atlas, scratch, fbo, scratch_fbo, _ = self._moments
-        prog = self.programs.get("common/fullscreen.vert", "shadow_mapping/moment_blur.frag")
-        set_uniform(prog, "u_source", 0)
-        self.ctx.disable(moderngl.DEPTH_TEST)
-        for i, vs in views.items():
-            radius = scene.lights[i].shadow.evsm_blur_texels
-            if scene.lights[i].shadow.filter is not ShadowFilter.EVSM or radius == 0:
-                continue
-            for v in vs:
-                x, y, s = v.tile
-                for src, dst, direction in ((atlas, scratch_fbo, (1, 0)), (scratch, fbo, (0, 1))):
-                    dst.use()
-                    self.ctx.viewport = (x, y, s, s)
-                    src.use(0)
-                    prog["u_tile"].value = (x, y, s, radius)
-                    prog["u_direction"].value = direction
-                    self._fullscreen_vao(prog).render(moderngl.TRIANGLES, vertices=3)
-        atlas.build_mipmaps()
-
-    def _forward_pass(self, fbo, scene, state, settings, static, camera_key, stats) -> None:
+    def _forward_pass(self, frame: Frame) -> None:
+        fbo, scene, state, settings = frame.fbo, frame.scene, frame.state, frame.settings
+        static, camera_key, stats = frame.light_info, frame.camera_key, frame.stats
         ctx = self.ctx
         w, h = fbo.size
         compute = settings.pipeline is Pipeline.COMPUTE
@@ -704,16 +412,7 @@ class Renderer:
                     np.float32).tobytes())
             self._frame_key, self._frame_clip = frame_key, clip
         self.frame_ubo.bind_to_uniform_block(FRAME_BINDING)
-        self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
-        self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
-        self._atlas.use(UNIT_SHADOW_ATLAS)
-        self._depth_sampler.use(UNIT_SHADOW_DEPTH)
-        if self._moments is not None:
-            sampler = self._moments[4]
-            sampler.anisotropy = min(self.resources.max_anisotropy, max(
-                [light.shadow.evsm_anisotropy for light in scene.lights
-                 if light.shadow.filter is ShadowFilter.EVSM] or [1.0]))
-            sampler.use(UNIT_MOMENT_ATLAS)
+        self._shadows.bind(frame.lights)
 
         variant = (settings.aov, settings.aov_light, static, settings.normal_mapping,
                    settings.pipeline)
@@ -761,31 +460,6 @@ class Renderer:
         if compute:
             self._vis.finish()
             self._vis.present(fbo, image)
-
-    def _show_maps(self, fbo: moderngl.Framebuffer, light: int) -> None:
-        """The shadow-map debug view (shaders/shadow_mapping/show_map.frag) into ``fbo``."""
-        prog = self.programs.get("common/fullscreen.vert", "shadow_mapping/show_map.frag",
-                                 {"MAX_LIGHTS": MAX_LIGHTS, "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS})
-        fbo.use()
-        self.ctx.viewport = (0, 0, *fbo.size)
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        self.ctx.enable_only(moderngl.NOTHING)
-        for name, binding in (("LightBlock", LIGHT_BINDING), ("ShadowBlock", SHADOW_BINDING)):
-            if prog.get(name, None) is not None:
-                prog[name].binding = binding
-        self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
-        self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
-        self._depth_sampler.use(UNIT_SHADOW_DEPTH)
-        set_uniform(prog, "u_shadow_depth", UNIT_SHADOW_DEPTH)
-        set_uniform(prog, "u_light", light)
-        self._fullscreen_vao(prog).render(moderngl.TRIANGLES, vertices=3)
-
-    def _fullscreen_vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
-        """An attribute-less vertex array for a full-screen pass with ``prog``."""
-        vao = self._fullscreen_vaos.get(prog.glo)
-        if vao is None:
-            vao = self._fullscreen_vaos[prog.glo] = self.ctx.vertex_array(prog, [])
-        return vao
 
     def _forward_program(self, settings: RenderSettings, static: tuple, material: tuple
                          ) -> tuple[moderngl.Program, tuple]:
@@ -848,40 +522,6 @@ class Renderer:
 
     # ----------------------------------------------------------------------------------------
     # targets
-    def _ensure_atlas(self, side: int, moments: bool) -> moderngl.Framebuffer:
-        ctx = self.ctx
-        if self._atlas is None or self._atlas.size != (side, side):
-            if self._atlas is not None:
-                self._atlas_fbo.release()
-                self._depth_sampler.release()
-                self._atlas.release()
-                self._release_moments()
-            self._atlas = ctx.depth_texture((side, side))
-            self._atlas.repeat_x = self._atlas.repeat_y = False
-            self._atlas.filter = (moderngl.LINEAR, moderngl.LINEAR)
-            self._atlas.compare_func = "<="
-            # The same texels read raw (no comparison) for the PCSS blocker search.
-            self._depth_sampler = ctx.sampler(repeat_x=False, repeat_y=False,
-                                              filter=(moderngl.NEAREST, moderngl.NEAREST),
-                                              compare_func="", texture=self._atlas)
-            self._atlas_fbo = ctx.framebuffer(depth_attachment=self._atlas)
-        if moments and self._moments is None:
-            atlas = ctx.texture((side, side), 4, dtype="f4")
-            scratch = ctx.texture((side, side), 4, dtype="f4")
-            fbo = ctx.framebuffer([atlas], self._atlas)
-            scratch_fbo = ctx.framebuffer([scratch])
-            sampler = ctx.sampler(repeat_x=False, repeat_y=False,
-                                  filter=(moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR),
-                                  texture=atlas)
-            self._moments = (atlas, scratch, fbo, scratch_fbo, sampler)
-        return self._moments[2] if moments else self._atlas_fbo
-
-    def _release_moments(self) -> None:
-        if self._moments is not None:
-            for obj in self._moments[::-1]:
-                obj.release()
-            self._moments = None
-
     def _target(self, w: int, h: int, color: bool) -> moderngl.Framebuffer:
         key = (w, h, color)
         fbo = self._targets.get(key)

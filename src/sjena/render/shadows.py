@@ -1,0 +1,547 @@
+"""The shadow pass: a frame's shadow views, their depth atlas, and the light and shadow blocks.
+
+One job: make the shadow maps the forward pass samples, redrawing only what changed. Like
+Filament's ShadowMapManager (its renderer asks it for shadow maps; the manager plans views,
+allocates the atlas and draws the casters), the :class:`ShadowPass` is the only code that
+knows about shadow maps' life cycle:
+
+1. **Plan** (:meth:`ShadowPass.run`): each shadowed light gets ``tiles_needed`` tiles of its
+   ``map_size`` in one square atlas (:func:`~sjena.render.shadow_mapping.pack_atlas`) and its
+   views (spot: one perspective view fitted to the casters, point: six cube faces, directional:
+   one orthographic view per cascade, render/cascades.py). The light block (every light with
+   its first view, filter and taps) and the shadow block (every view) are packed from the same
+   :func:`~sjena.render.lights.static_info`, which is also what the forward programs are
+   compiled with (it is left on ``frame.light_info``). When nothing the plan is made of changed
+   since the scene's last frame (:class:`ShadowPlan`), all of it is reused with no work per
+   light or view.
+2. **Redraw what is stale**: every light's maps carry a :class:`MapRecord` (what they were
+   drawn from, their views, the caster epoch); :func:`stale_views` compares it with this
+   frame's, and after incremental caster moves redraws only the views whose frustum holds a
+   moved caster's box, scissored to the texels the boxes cover (:func:`moved_texels`).
+3. **Draw**: per stale view its tile is cleared, the caster groups inside its frustum drawn
+   instanced with the light's polygon offset and, for cascades, depth clamping.
+4. **EVSM** (Lauritzen & McCool, "Layered variance shadow maps", 2008): every special case of
+   the moment-based filter is in :class:`EvsmMoments`: the moment textures, the depth
+   program's moment output and its uniforms, the far-plane clear value, whole-tile redraws,
+   the separable blur and mipmaps, and the anisotropy of the sampler the forward pass reads.
+
+The pass also binds what the forward pass samples (:meth:`ShadowPass.bind`), draws the
+shadow-map debug view (:class:`ShadowMapView`, the ``shadow_map`` AOV) and reads the maps back
+(:meth:`ShadowPass.read_maps`, ``Renderer.shadow_maps``). A new shadow filter needs no change
+here unless, like EVSM, it stores something other than depth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from ..errors import GPUError
+from ..gpu.context import GPUInfo
+from ..gpu.resources import ResourceCache
+from ..gpu.shaders import ProgramCache
+from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
+from ..scene.model import Light, box_corners
+from ..scene.shadow_settings import ShadowFilter
+from .cascades import cascade_views
+from .culling import boxes_outside, frustum_planes
+from .lights import (
+    LIGHT_BLOCK_BYTES,
+    SHADOW_BLOCK_BYTES,
+    LightType,
+    light_type,
+    pack_lights,
+    pack_views,
+    static_info,
+)
+from .passes import (
+    LIGHT_BINDING,
+    SHADOW_BINDING,
+    UNIT_MOMENT_ATLAS,
+    UNIT_SHADOW_ATLAS,
+    UNIT_SHADOW_DEPTH,
+    Frame,
+    FullscreenTriangle,
+    set_uniform,
+    value_key,
+)
+from .scene_sync import SceneState
+from .shadow_mapping import (
+    MAX_RECEIVER_SLOPE,
+    ShadowView,
+    pack_atlas,
+    point_views,
+    spot_views,
+    tiles_needed,
+)
+
+GL_DEPTH_CLAMP = 0x864F
+
+#: An atlas rectangle: x, y, width, height in texels.
+Rect = tuple[int, int, int, int]
+
+
+@dataclass(frozen=True, slots=True)
+class MapRecord:
+    """What a light's maps in the atlas were drawn from: ``key`` (the light's depth key, see
+    :meth:`ShadowPass._plan_views`), its ``views``, and the scene state's caster epoch then."""
+
+    key: tuple
+    views: list[ShadowView]
+    epoch: int
+
+
+@dataclass(frozen=True, slots=True)
+class ShadowPlan:
+    """The last frame's plan: reused whole while ``key`` (every light's values, the shadows
+    switch, the caster epoch, the aspect ratio and, with a directional light, the camera) and
+    the atlas's owner stay the same."""
+
+    state: SceneState
+    key: tuple
+    light_info: tuple
+    map_count: int
+    lights: list[Light]
+
+
+@dataclass(frozen=True, slots=True)
+class Redraw:
+    """One view to redraw: its index among its light's views and the atlas rectangle to redraw
+    (None: its whole tile)."""
+
+    index: int
+    rect: Rect | None
+
+
+def same_view(a: ShadowView, b: ShadowView) -> bool:
+    return (a.tile == b.tile and a.ortho == b.ortho and a.near == b.near and a.far == b.far
+            and np.array_equal(a.view_from_world, b.view_from_world)
+            and np.array_equal(a.clip_from_view, b.clip_from_view))
+
+
+def moved_texels(view: ShadowView, lo: np.ndarray, hi: np.ndarray) -> Rect | None:
+    """The atlas rectangle (x, y, width, height) of ``view``'s tile that world boxes ``lo``/``hi``
+    can cover, or None for the whole tile. A texel's stored depth changes only where a moved
+    caster covers it, before or after the move, and a box projects inside the hull of its
+    projected corners while every corner lies in front of the light (w > 0: perspective keeps
+    segments straight there); one texel of margin on each side covers the rasteriser's
+    texel-centre rule. Orthographic (cascade) views clamp depth, not xy: the same holds."""
+    corners = box_corners(lo, hi)
+    clip = corners @ view.clip_from_world[:, :3].T + view.clip_from_world[:, 3]
+    w = clip[:, 3]
+    if (w <= 1e-9).any():
+        return None  # a box reaches behind the light: its projection is unbounded
+    x, y, size = view.tile
+    uv = (clip[:, :2] / w[:, None] * 0.5 + 0.5) * size
+    u0, v0 = np.clip(np.floor(uv.min(axis=0)) - 1, 0, size).astype(int)
+    u1, v1 = np.clip(np.ceil(uv.max(axis=0)) + 1, 0, size).astype(int)
+    if u0 == 0 and v0 == 0 and u1 == size and v1 == size:
+        return None
+    return int(x + u0), int(y + v0), int(u1 - u0), int(v1 - v0)
+
+
+def stale_views(state: SceneState, record: MapRecord | None, key: tuple,
+                views: list[ShadowView]) -> list[Redraw]:
+    """Which of a light's views must be redrawn, and where: all of them, whole, unless its
+    stored maps (``record``) were made from the same key; then those whose view changed (spot
+    and point views are fitted to the casters' bounds), whole, and those whose frustum holds
+    the box of a caster that moved since (before or after the move), within the texels those
+    boxes cover (:func:`moved_texels`)."""
+    moved = None if record is None or record.key != key else state.caster_moves_since(
+        record.epoch)
+    if moved is None:
+        return [Redraw(k, None) for k in range(len(views))]
+    lo, hi = moved
+    if not len(lo):
+        return []
+    redraw = []
+    for k, (v, old) in enumerate(zip(views, record.views, strict=True)):
+        if not same_view(v, old):
+            redraw.append(Redraw(k, None))
+            continue
+        inside = ~boxes_outside(frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi)
+        if inside.any():
+            redraw.append(Redraw(k, moved_texels(v, lo[inside], hi[inside])))
+    return redraw
+
+
+class DepthAtlas:
+    """The depth atlas: one depth texture holding every view's tile, read with a comparison
+    sampler (bilinear, ``<=``: ``sampler2DShadow``) and, for the PCSS blocker search, raw
+    through a second, nearest sampler on the same texels."""
+
+    def __init__(self, ctx: moderngl.Context, side: int):
+        self.texture = ctx.depth_texture((side, side))
+        self.texture.repeat_x = self.texture.repeat_y = False
+        self.texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.texture.compare_func = "<="
+        self.raw = ctx.sampler(repeat_x=False, repeat_y=False,
+                               filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func="",
+                               texture=self.texture)
+        self.fbo = ctx.framebuffer(depth_attachment=self.texture)
+
+    @property
+    def side(self) -> int:
+        return self.texture.width
+
+    def read(self) -> np.ndarray:
+        """The atlas's depth texels, (side, side) float32, GL's row order (bottom first)."""
+        return np.frombuffer(self.texture.read(), dtype=np.float32).reshape(self.side, self.side)
+
+    def release(self) -> None:
+        self.fbo.release()
+        self.raw.release()
+        self.texture.release()
+
+
+@dataclass
+class _MomentTextures:
+    atlas: moderngl.Texture  # RGBA32F moments, mipmapped
+    scratch: moderngl.Texture  # the blur's intermediate
+    fbo: moderngl.Framebuffer  # moments + the depth atlas: what the depth pass draws into
+    scratch_fbo: moderngl.Framebuffer
+    sampler: moderngl.Sampler  # trilinear, what the forward pass reads
+
+    def release(self) -> None:
+        for obj in (self.sampler, self.scratch_fbo, self.fbo, self.scratch, self.atlas):
+            obj.release()
+
+
+class EvsmMoments:
+    """Everything EVSM adds to the shadow pass. The depth pass also writes the moments of each
+    fragment's linear depth warped by two exponentials (shaders/shadow_mapping/
+    shadow_depth.frag); the moments are blurred per tile by a separable Gaussian
+    (moment_blur.frag) and mipmapped, and the forward pass samples them trilinearly."""
+
+    def __init__(self, ctx: moderngl.Context, programs: ProgramCache,
+                 fullscreen: FullscreenTriangle):
+        self.ctx = ctx
+        self.programs = programs
+        self.fullscreen = fullscreen
+        self.textures: _MomentTextures | None = None
+
+    @staticmethod
+    def uses(light: Light) -> bool:
+        return light.shadow.filter is ShadowFilter.EVSM
+
+    def ensure(self, depth: DepthAtlas) -> bool:
+        """Allocate the moment textures beside ``depth`` if missing; True if they were."""
+        if self.textures is not None:
+            return False
+        side = depth.side
+        atlas = self.ctx.texture((side, side), 4, dtype="f4")
+        scratch = self.ctx.texture((side, side), 4, dtype="f4")
+        self.textures = _MomentTextures(
+            atlas, scratch, self.ctx.framebuffer([atlas], depth.texture),
+            self.ctx.framebuffer([scratch]),
+            self.ctx.sampler(repeat_x=False, repeat_y=False,
+                             filter=(moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR),
+                             texture=atlas))
+        return True
+
+    def redraws_whole_tiles(self, light: Light) -> bool:
+        """EVSM tiles are blurred and mipmapped as a whole after drawing: a moved caster
+        redraws its tile whole, not only its footprint."""
+        return self.uses(light)
+
+    @staticmethod
+    def clear(fbo: moderngl.Framebuffer, light: Light, rect: Rect) -> None:
+        """Clear a tile to "far": depth 1 and the moments of the far plane, d = 1 (lit)."""
+        pos, neg = (float(np.exp(c)) for c in light.shadow.evsm_exponents)
+        fbo.clear(pos, pos * pos, -1.0 / neg, 1.0 / (neg * neg), depth=1.0, viewport=rect)
+
+    @staticmethod
+    def set_view(prog: moderngl.Program, view: ShadowView, light: Light) -> None:
+        """The depth program's uniforms for writing ``light``'s moments in ``view``."""
+        set_uniform(prog, "u_depth_range", (view.near, view.far))
+        set_uniform(prog, "u_ortho", view.ortho)
+        set_uniform(prog, "u_exponents", light.shadow.evsm_exponents)
+
+    def blur(self, lights: list[Light], views: dict[int, list[ShadowView]]) -> None:
+        """Separable Gaussian over each redrawn EVSM tile (atlas -> scratch -> atlas), then
+        mipmaps."""
+        t = self.textures
+        prog = self.programs.get("common/fullscreen.vert", "shadow_mapping/moment_blur.frag")
+        set_uniform(prog, "u_source", 0)
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        for i, vs in views.items():
+            radius = lights[i].shadow.evsm_blur_texels
+            if not self.uses(lights[i]) or radius == 0:
+                continue
+            for v in vs:
+                x, y, s = v.tile
+                for src, dst, direction in ((t.atlas, t.scratch_fbo, (1, 0)),
+                                            (t.scratch, t.fbo, (0, 1))):
+                    dst.use()
+                    self.ctx.viewport = (x, y, s, s)
+                    src.use(0)
+                    prog["u_tile"].value = (x, y, s, radius)
+                    prog["u_direction"].value = direction
+                    self.fullscreen.draw(prog)
+        t.atlas.build_mipmaps()
+
+    def bind(self, lights: list[Light], max_anisotropy: float) -> None:
+        """Bind the moments for the forward pass, filtered with the largest anisotropy an EVSM
+        light asks for (within the renderer's cap)."""
+        if self.textures is None:
+            return
+        sampler = self.textures.sampler
+        sampler.anisotropy = min(max_anisotropy, max(
+            [light.shadow.evsm_anisotropy for light in lights if self.uses(light)] or [1.0]))
+        sampler.use(UNIT_MOMENT_ATLAS)
+
+    def release(self) -> None:
+        if self.textures is not None:
+            self.textures.release()
+            self.textures = None
+
+
+class ShadowPass:
+    """The shadow maps of every frame (see the module's docstring). One per renderer; the
+    atlas is shared by the scenes it renders and holds one scene's maps at a time (its
+    *owner*'s)."""
+
+    def __init__(self, ctx: moderngl.Context, programs: ProgramCache, resources: ResourceCache,
+                 info: GPUInfo, fullscreen: FullscreenTriangle):
+        self.ctx = ctx
+        self.programs = programs
+        self.resources = resources
+        self.info = info
+        self.fullscreen = fullscreen
+        self.light_ubo = ctx.buffer(reserve=LIGHT_BLOCK_BYTES)
+        self.shadow_ubo = ctx.buffer(reserve=SHADOW_BLOCK_BYTES)
+        self.depth: DepthAtlas | None = None
+        self.moments = EvsmMoments(ctx, programs, fullscreen)
+        self._plan: ShadowPlan | None = None
+        self._owner: SceneState | None = None  # whose maps the atlas holds
+        self._records: dict[int, MapRecord] = {}  # the owner's, by light index
+        #: the last frame's views, by light and in atlas order
+        self.light_views: dict[int, list[ShadowView]] = {}
+        self.last_views: list[ShadowView] = []
+        self._lights: list[Light] = []  # the last frame's lights (bind reads them)
+
+    # ---- the pass ---------------------------------------------------------------------------
+    def run(self, frame: Frame) -> None:
+        """Plan the frame's views and redraw the maps that changed; leaves ``frame.lights``
+        and ``frame.light_info`` for the forward pass."""
+        state, settings = frame.state, frame.settings
+        lights = frame.scene.lights
+        aspect = frame.aspect
+        # Nothing the maps and the light/shadow blocks are made of changed since this scene's
+        # last frame (lights by value, the casters' transforms, for cascades the camera): reuse
+        # all of it, with no Python work per light or view. Moving a non-caster keeps it.
+        plan_key = (tuple(value_key(light) for light in lights), settings.shadows,
+                    state.caster_epoch, round(aspect, 9),
+                    frame.camera_key if any(
+                        light_type(light) is LightType.DIRECTIONAL for light in lights)
+                    else None)
+        plan = self._plan
+        if plan is not None and plan.state is state and self._owner is state and \
+                plan.key == plan_key:
+            frame.stats.shadow_maps = plan.map_count
+            frame.lights, frame.light_info = plan.lights, plan.light_info
+            return
+        info, count = self._update(frame, lights, aspect)
+        self._plan = ShadowPlan(state, plan_key, info, count, lights)
+        frame.lights, frame.light_info = lights, info
+        frame.stats.shadow_maps = count
+
+    def _plan_views(self, frame: Frame, lights: list[Light], aspect: float
+                    ) -> tuple[int, dict[int, list[ShadowView]], dict[int, tuple]]:
+        """Shadow views of every shadowed light, packed into one atlas: (atlas side, views by
+        light, each light's depth key)."""
+        state = frame.state
+        shadowed = [i for i, light in enumerate(lights)
+                    if frame.settings.shadows and light.casts_shadows]
+        limit = self.info.max_shadow_map_size
+        sizes, owners = [], []
+        for i in shadowed:
+            size = lights[i].shadow.map_size
+            if size > limit:
+                raise GPUError(f"lights[{i}].shadow.map_size {size} exceeds this GPU's limit "
+                               f"{limit} ({self.info.renderer}): use {limit} or less")
+            n = tiles_needed(lights[i])
+            sizes += [size] * n
+            owners += [i] * n
+        if sizes:
+            side, tiles = pack_atlas(sizes, limit)
+        else:  # nothing to shadow: keep the atlas as it is, for the next scene that needs it
+            side, tiles = (self.depth.side if self.depth is not None else
+                           pack_atlas([], limit)[0]), []
+        records = self._records if self._owner is state else {}
+        casters = state.caster_corners
+        views: dict[int, list[ShadowView]] = {}
+        keys: dict[int, tuple] = {}
+        for i in shadowed:
+            light = lights[i]
+            own = [t for t, o in zip(tiles, owners, strict=True) if o == i]
+            kind = light_type(light)
+            # What this light's maps depend on besides the casters (stale_views checks those):
+            # the light itself, its tiles, and for cascades the camera.
+            key = (kind, value_key(light), tuple(own), side)
+            if kind is LightType.DIRECTIONAL:
+                key += (frame.camera_key, round(aspect, 9))
+            keys[i] = key
+            record = records.get(i)
+            # Spot and point views are fitted to the casters' bounds: stored ones do only while
+            # no caster moved. Cascades are fitted to the camera alone.
+            if record is not None and record.key == key and record.epoch >= state.moves_from \
+                    and (record.epoch == state.caster_epoch or kind is LightType.DIRECTIONAL):
+                views[i] = record.views
+            elif kind is LightType.SPOT:
+                views[i] = spot_views(light, casters, own)
+            elif kind is LightType.POINT:
+                views[i] = point_views(light, casters, own)
+            else:
+                views[i] = cascade_views(light, frame.scene.camera, aspect, own)
+        return side, views, keys
+
+    def _update(self, frame: Frame, lights: list[Light], aspect: float) -> tuple[tuple, int]:
+        state, stats = frame.state, frame.stats
+        side, views, keys = self._plan_views(frame, lights, aspect)
+        flat = [v for i in sorted(views) for v in views[i]]
+        assigned, k = {}, 0
+        for i in sorted(views):
+            assigned[i] = (k, len(views[i]))
+            k += len(views[i])
+        info = static_info(lights, assigned)
+        # Both blocks are packed (which checks their limits) before anything of the frame is
+        # kept: a frame needing too many shadow views fails whole.
+        view_block = pack_views(flat, side)
+        light_block = pack_lights(lights, info, MAX_RECEIVER_SLOPE)
+        self.light_views, self.last_views = views, flat
+        self.shadow_ubo.write(view_block)
+        self.light_ubo.write(light_block)
+        moments = any(self.moments.uses(lights[i]) for i in views)
+        reallocated = self.depth is None or self.depth.side != side
+        if reallocated:
+            if self.depth is not None:
+                self.depth.release()
+                self.moments.release()
+            self.depth = DepthAtlas(self.ctx, side)
+        if moments:
+            reallocated |= self.moments.ensure(self.depth)
+        target = self.moments.textures.fbo if moments else self.depth.fbo
+        stats.shadow_maps = len(flat)
+        if reallocated or self._owner is not state:
+            self._records = {}  # the atlas holds nothing of this scene's
+        self._owner = state
+        stale: dict[int, list[Redraw]] = {}
+        for i in sorted(views):
+            redraw = stale_views(state, self._records.get(i), keys[i], views[i])
+            if redraw:
+                stale[i] = redraw
+            else:  # its maps are as they were, up to the casters' latest moves
+                self._records[i] = MapRecord(keys[i], views[i], state.caster_epoch)
+        if not stale:
+            return info, len(flat)  # every map is as the last frame left it
+        ctx = self.ctx
+        target.use()
+        prog = self.programs.get("shadow_mapping/shadow_depth.vert",
+                                 "shadow_mapping/shadow_depth.frag", {"SHADOW_MOMENTS": moments})
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        for i, redraw in stale.items():
+            light = lights[i]
+            ctx.polygon_offset = (light.shadow.slope_scale, light.shadow.offset_units)
+            whole = self.moments.redraws_whole_tiles(light)
+            for r in redraw:
+                view = views[i][r.index]
+                x, y, s = view.tile
+                rect = (x, y, s, s) if r.rect is None or whole else r.rect
+                # Orthographic (cascade) views pancake casters in front of their near plane.
+                if view.ortho:
+                    ctx.enable_direct(GL_DEPTH_CLAMP)
+                else:
+                    ctx.disable_direct(GL_DEPTH_CLAMP)
+                # Unrendered texels are "far": lit.
+                if moments:
+                    self.moments.clear(target, light, rect)
+                else:
+                    target.clear(depth=1.0, viewport=rect)
+                ctx.viewport = (x, y, s, s)
+                # Only the texels the moved casters cover change; the rest stay as drawn.
+                target.scissor = rect
+                prog["u_clip_from_world"].write(
+                    view.clip_from_world.T.astype(np.float32).tobytes())
+                if moments:
+                    self.moments.set_view(prog, view, light)
+                drawn = state.visible_casters(view)
+                for group in drawn:
+                    vao = group.vao(prog, self.resources.mesh(group.mesh))
+                    vao.render(moderngl.TRIANGLES, instances=group.count)
+                    stats.draw_calls += 1
+                stats.culled += len(state.casters) - len(drawn)
+                stats.shadow_maps_rendered += 1
+                stats.shadow_texels_rendered += rect[2] * rect[3]
+            target.scissor = None
+            self._records[i] = MapRecord(keys[i], views[i], state.caster_epoch)
+        ctx.polygon_offset = (0.0, 0.0)
+        ctx.disable_direct(GL_DEPTH_CLAMP)
+        if moments:
+            self.moments.blur(lights, {i: [views[i][r.index] for r in redraw]
+                                       for i, redraw in stale.items()})
+        return info, len(flat)
+
+    # ---- what the other passes use -----------------------------------------------------------
+    def bind(self, lights: list[Light]) -> None:
+        """Bind the light and shadow blocks and the maps for the forward pass."""
+        self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
+        self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
+        self.depth.texture.use(UNIT_SHADOW_ATLAS)
+        self.depth.raw.use(UNIT_SHADOW_DEPTH)
+        self.moments.bind(lights, self.resources.max_anisotropy)
+
+    def show_maps(self, fbo: moderngl.Framebuffer, light: int) -> None:
+        """The shadow-map debug view (shaders/shadow_mapping/show_map.frag) into ``fbo``."""
+        prog = self.programs.get("common/fullscreen.vert", "shadow_mapping/show_map.frag",
+                                 {"MAX_LIGHTS": MAX_LIGHTS, "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS})
+        fbo.use()
+        self.ctx.viewport = (0, 0, *fbo.size)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self.ctx.enable_only(moderngl.NOTHING)
+        for name, binding in (("LightBlock", LIGHT_BINDING), ("ShadowBlock", SHADOW_BINDING)):
+            if prog.get(name, None) is not None:
+                prog[name].binding = binding
+        self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)
+        self.shadow_ubo.bind_to_uniform_block(SHADOW_BINDING)
+        self.depth.raw.use(UNIT_SHADOW_DEPTH)
+        set_uniform(prog, "u_shadow_depth", UNIT_SHADOW_DEPTH)
+        set_uniform(prog, "u_light", light)
+        self.fullscreen.draw(prog)
+
+    def read_maps(self, light: int) -> list[np.ndarray] | None:
+        """Light ``light``'s maps of the last frame as float32 linear depth normalised to [0, 1]
+        over each view's depth range (1 = nothing), row 0 at the top; None if it had none."""
+        views = self.light_views.get(light, [])
+        if not views:
+            return None
+        depth = self.depth.read()
+        out = []
+        for v in views:
+            x, y, s = v.tile
+            z = depth[y:y + s, x:x + s].astype(np.float64)
+            lin = z if v.ortho else (v.near * v.far / (v.far - z * (v.far - v.near)) - v.near) / (
+                v.far - v.near)
+            out.append(np.ascontiguousarray(np.clip(lin, 0, 1)[::-1], dtype=np.float32))
+        return out
+
+    def release(self) -> None:
+        self.moments.release()
+        if self.depth is not None:
+            self.depth.release()
+            self.depth = None
+
+
+class ShadowMapView:
+    """The camera pass of the ``shadow_map`` AOV: the light's maps themselves, side by side."""
+
+    def __init__(self, shadows: ShadowPass):
+        self.shadows = shadows
+
+    def run(self, frame: Frame) -> None:
+        self.shadows.show_maps(frame.fbo, frame.settings.aov_light)
+
+    def release(self) -> None:
+        pass
