@@ -10,7 +10,6 @@ buffer of render/visibility_buffer.py.
 
 from __future__ import annotations
 
-import collections
 import contextlib
 import dataclasses
 import functools
@@ -24,52 +23,25 @@ from .. import checks
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
 from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy, is_software
-from ..gpu.shaders import ProgramCache, enum_defines
-from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
+from ..gpu.shaders import ProgramCache
+from ..limits import MAX_LIGHTS
 from ..scene.model import Camera, Light, Scene
 from ..scene.settings import AOV, Pipeline, RenderSettings
-from ..scene.shadow_settings import ShadowFilter
-from . import normal_mapping, visibility_buffer
-from .lights import LightType, static_defines
+from . import visibility_buffer
 from .passes import (
     FRAME_BINDING,
-    LIGHT_BINDING,
-    SHADOW_BINDING,
-    UNIT_COLOR_MAP,
-    UNIT_MOMENT_ATLAS,
-    UNIT_NORMAL_MAP,
-    UNIT_SHADOW_ATLAS,
-    UNIT_SHADOW_DEPTH,
     Frame,
     FrameStats,
     FullscreenTriangle,
-    set_uniform,
     value_key,
 )
+from .programs import DEFAULT_PROGRAM_CACHE_SIZE, ForwardPrograms, frame_variant
 from .scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT, SceneState, SceneStates
 from .shadow_mapping import ShadowView
 from .shadows import ShadowPass
 
 _DEFAULT_SETTINGS = RenderSettings()
 QUERIES_IN_FLIGHT = 4
-#: Forward-program variants kept compiled (least recently used beyond this are released).
-#: A frame needs one per kind of material (few: kinds differ by map flags, not by textures), so
-#: 32 leaves room for several settings; the soak benchmark (hundreds of variants) measured RSS
-#: flat after its first 1,000 frames with 32 (-0.7 %) and still growing with 64 (+10.6 % by
-#: frame 10,000, the cache not yet full): llvmpipe keeps each program's machine code in host
-#: memory.
-DEFAULT_PROGRAM_CACHE_SIZE = 32
-
-#: Constants of the shadow shaders, kept here so that no number hides in GLSL.
-SHADER_CONSTANTS = {
-    # Interleaved gradient noise (Jimenez 2014): the two dot weights and the outer scale.
-    "IGN_MAGIC": "vec3(0.06711056, 0.00583715, 52.9829189)",
-    "GOLDEN_ANGLE": 2.399963229728653,  # pi (3 - sqrt 5): Vogel's spiral step, radians
-    "TWO_PI": 6.283185307179586,
-    # EVSM variance floor in linear-depth units (squared): keeps the Chebyshev bound from
-    # flickering on flat receivers where the filtered variance rounds to 0.
-    "EVSM_MIN_VARIANCE": 1e-7,
-}
 #: ``Pipeline.AUTO`` picks the compute pipeline on a hardware GPU with OpenGL 4.5, for the
 #: renderer's own targets (render, render_many), when the scene draws at least this many
 #: instances; else the raster one.
@@ -156,9 +128,9 @@ class Renderer:
                 prime.clear()
             _ = q.elapsed
         prime.release()
-        self._forward_programs: collections.OrderedDict[tuple, moderngl.Program] = \
-            collections.OrderedDict()
-        self._bound_kind: dict[int, tuple] = {}  # program glo -> kind of material last bound
+        scenes = self._scenes
+        self._forward_programs = ForwardPrograms(self._program_cache_size, lambda: [
+            g for state in scenes.values() for g in state.forward.values()])
         self._frame_key: tuple | None = None  # what the frame block holds
         self._frame_clip: np.ndarray | None = None  # its clip_from_world (culling reuses it)
         self._vis: visibility_buffer.VisibilityBuffer | None = None  # made on first use
@@ -350,9 +322,7 @@ class Renderer:
 
     def _release(self) -> None:
         self._scenes.release()
-        for prog in self._forward_programs.values():
-            prog.release()
-        self._forward_programs.clear()
+        self._forward_programs.release()
         if self._vis is not None:
             self._vis.release()
         for fbo in self._targets.values():
@@ -414,9 +384,7 @@ class Renderer:
         self.frame_ubo.bind_to_uniform_block(FRAME_BINDING)
         self._shadows.bind(frame.lights)
 
-        variant = (settings.aov, settings.aov_light, static, settings.normal_mapping,
-                   settings.pipeline)
-        programs = self._forward_programs
+        variant = frame_variant(settings, static)
         # Frustum culling per group (one instanced draw), not per instance: see culling.py.
         drawn = state.visible_forward(frame_key, lambda: self._frame_clip)
         stats.culled += len(state.forward) - len(drawn)
@@ -427,26 +395,10 @@ class Renderer:
             image = self._vis.output(fbo, settings.aov is not AOV.COLOR)
             self._vis.rasterize(drawn, [self.resources.mesh(g.mesh) for g in drawn], (w, h),
                                 image, background)
+        programs = self._forward_programs
         for k, group in enumerate(drawn):
-            cached = group.programs.get(variant)
-            if cached is None:
-                cached = group.programs[variant] = self._forward_program(
-                    settings, static, group.defines(settings.normal_mapping))
-            else:
-                programs.move_to_end(cached[1])  # keep the LRU order true
-            prog = cached[0]
-            mat = group.material
-            if mat.color_map is not None:
-                self.resources.texture(mat.color_map).use(UNIT_COLOR_MAP)
-            # A program keeps its uniforms: set them only when another kind of material (other
-            # maps, map settings) was drawn with it last.
-            if self._bound_kind.get(prog.glo) is not group.kind:
-                normal_mapping.bind(prog, mat, self.resources, UNIT_NORMAL_MAP,
-                                    settings.normal_mapping)
-                self._bound_kind[prog.glo] = group.kind
-            else:
-                normal_mapping.bind_textures(prog, mat, self.resources, UNIT_NORMAL_MAP,
-                                             settings.normal_mapping)
+            prog = programs.program(group, variant, settings, static, self._build_forward)
+            programs.bind_material(prog, group, self.resources, settings.normal_mapping)
             if compute:
                 self._vis.shade(prog, k, image)
             else:
@@ -461,64 +413,12 @@ class Renderer:
             self._vis.finish()
             self._vis.present(fbo, image)
 
-    def _forward_program(self, settings: RenderSettings, static: tuple, material: tuple
-                         ) -> tuple[moderngl.Program, tuple]:
-        """The forward program of a frame's variant and its key in the program cache, compiled
-        once (groups keep both, so the per-frame cost does not include building define dicts).
-        ``static``: the lights' :func:`~sjena.render.lights.static_info`; ``material``: the
-        kind of material's :func:`~sjena.render.normal_mapping.material_defines`."""
-        key = (settings.aov, settings.aov_light, static, material, settings.pipeline)
-        prog = self._forward_programs.get(key)
-        if prog is not None:
-            self._forward_programs.move_to_end(key)
-            return prog, key
-        # Filters of the lights that have maps (a view count > 0).
-        mask = 0
-        for (_, filter_id, _, count), _ in static:
-            if count:
-                mask |= 1 << filter_id
-        light_count = len(static)
-        defines = {
-            "MAX_LIGHTS": MAX_LIGHTS,
-            "MAX_SHADOW_VIEWS": MAX_SHADOW_VIEWS,
-            "LIGHT_COUNT": light_count,
-            "SHADOWS": mask != 0,
-            "SHADOW_FILTERS": mask,
-            "AOV_LIGHT": settings.aov_light,
-            **SHADER_CONSTANTS,
-            **{f"SHADOW_FILTER_{f.name}": int(f) for f in ShadowFilter},
-            **{f"LIGHT_{t.name}": int(t) for t in LightType},
-            **enum_defines(AOV, "OUTPUT", settings.aov),
-            **normal_mapping.SHADER_DEFINES,
-            **static_defines(static),
-            **dict(material),
-        }
+    def _build_forward(self, defines: dict, settings: RenderSettings) -> moderngl.Program:
         if settings.pipeline is Pipeline.COMPUTE:  # self._vis exists: the pass made it first
-            prog = self.programs.build_compute("visibility_buffer/shade.comp", {
+            return self.programs.build_compute("visibility_buffer/shade.comp", {
                 **defines, **self._vis.defines,
                 "VB_OUT_FORMAT": visibility_buffer.out_format(settings.aov is not AOV.COLOR)})
-        else:
-            prog = self.programs.build("forward/forward.vert", "forward/forward.frag", defines)
-        for name, binding in (("FrameBlock", FRAME_BINDING), ("LightBlock", LIGHT_BINDING),
-                              ("ShadowBlock", SHADOW_BINDING)):
-            if prog.get(name, None) is not None:
-                prog[name].binding = binding
-        for name, unit in (("u_shadow_atlas", UNIT_SHADOW_ATLAS), ("u_color_map", UNIT_COLOR_MAP),
-                           ("u_normal_map", UNIT_NORMAL_MAP), ("u_shadow_depth", UNIT_SHADOW_DEPTH),
-                           ("u_moment_atlas", UNIT_MOMENT_ATLAS)):
-            set_uniform(prog, name, unit)
-        self._forward_programs[key] = prog
-        while len(self._forward_programs) > self._program_cache_size:
-            self._evict(self._forward_programs.popitem(last=False)[1])
-        return prog, key
-
-    def _evict(self, prog: moderngl.Program) -> None:
-        """Release a forward program and the vertex arrays and lookups made for it."""
-        for state in self._scenes.values():
-            for group in state.forward.values():
-                group.forget_program(prog)
-        self._bound_kind.pop(prog.glo, None)
-        prog.release()
+        return self.programs.build("forward/forward.vert", "forward/forward.frag", defines)
 
     # ----------------------------------------------------------------------------------------
     # targets

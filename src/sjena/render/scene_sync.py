@@ -94,10 +94,10 @@ class DrawGroup:
         self.buffer: moderngl.Buffer | None = None
         self.vaos: dict[int, moderngl.VertexArray] = {}
         self._defines: dict[bool, tuple] = {}
-        #: frame variant -> the forward program drawing it and that program's cache key: the
-        #: per-frame lookup without rebuilding or hashing the whole variant key per draw
-        #: (filled and pruned by render/programs.py).
-        self.programs: dict[tuple, tuple[moderngl.Program, tuple]] = {}
+        #: frame variant -> a programs.CachedProgram (the forward program drawing it and its
+        #: cache key): the per-frame lookup without rebuilding or hashing the whole variant key
+        #: per draw (filled and pruned by render/programs.py).
+        self.programs: dict[tuple, object] = {}
         self.kind: tuple | None = None  # batch_key of the materials drawn (forward groups)
 
     def defines(self, maps_on: bool) -> tuple:
@@ -165,7 +165,7 @@ class DrawGroup:
         vao = self.vaos.pop(prog.glo, None)
         if vao is not None:
             vao.release()
-        for variant in [v for v, c in self.programs.items() if c[0] is prog]:
+        for variant in [v for v, c in self.programs.items() if c.program is prog]:
             del self.programs[variant]
 
     def release_buffers(self) -> None:

@@ -1,0 +1,206 @@
+"""The forward pass: the camera's view of the scene, shaded, in one of two strategies.
+
+:class:`ForwardPass` is the pass's one interface; its :meth:`~ForwardPass.run` does what both
+strategies share, in order: the background, the frame block (:class:`CameraBlock`), the light
+and shadow bindings (:meth:`~sjena.render.shadows.ShadowPass.bind`), frustum culling per group
+(one instanced draw each, render/culling.py), and per drawn group its program
+(render/programs.py) and its material's bindings. The strategies fill in what differs, through
+five hooks: ``_begin`` (before anything is bound), ``_prepare`` (the drawn groups known),
+``_draw`` (one group), ``_finish`` and ``_build`` (a program from the forward defines).
+
+* :class:`RasterForward`: the graphics pipeline: the target cleared and depth-tested, one
+  instanced draw call per group (``forward/forward.vert`` and ``.frag``).
+* :class:`ComputeForward`: the visibility buffer of render/visibility_buffer.py: every group
+  rasterised into per-pixel triangle ids by compute shaders, then shaded per group on the
+  screen tiles it covers (``visibility_buffer/shade.comp``). Both shade with
+  ``forward/shade.glsl``, so every AOV, material and filter works in both.
+
+A third strategy (a deferred G-buffer, say) is a subclass with those hooks, and one entry in
+the renderer's table of camera passes (``Renderer._setup``).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import moderngl
+import numpy as np
+
+from ..gpu.resources import ResourceCache, is_software
+from ..gpu.shaders import ProgramCache
+from ..scene.settings import AOV, RenderSettings
+from . import visibility_buffer
+from .passes import FRAME_BINDING, Frame
+from .programs import ForwardPrograms, frame_variant
+from .scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT, DrawGroup
+from .shadows import ShadowPass
+
+
+def compute_suits(ctx: moderngl.Context) -> bool:
+    """Whether ``Pipeline.AUTO`` may pick the compute pipeline on ``ctx``: OpenGL 4.5 on a
+    hardware GPU. On a software rasteriser (llvmpipe) both pipelines run on the same CPU
+    cores, and the raster one is the faster there (docs/performance.md)."""
+    return ctx.version_code >= visibility_buffer.MIN_GL_VERSION and not is_software(ctx)
+
+
+@functools.lru_cache(maxsize=16)
+def _srgb_background(bg: tuple) -> tuple:
+    """A linear background colour as the sRGB clear colour of a colour target."""
+    c = np.clip(np.asarray(bg, dtype=np.float64), 0.0, 1.0)
+    return tuple(np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055))
+
+
+def background(frame: Frame) -> tuple:
+    """The value of pixels no surface covers: the scene's background, sRGB-encoded, for the
+    colour AOV; -1 for the cascade index; 0 for the other AOVs."""
+    aov = frame.settings.aov
+    if aov is AOV.COLOR:
+        return (*_srgb_background(tuple(frame.scene.background)), 1.0)
+    value = -1.0 if aov is AOV.CASCADE else 0.0
+    return (value, value, value, 0.0)
+
+
+class CameraBlock:
+    """The ``FrameBlock`` uniform buffer (shaders/common/frame.glsl): clip_from_world,
+    view_from_world and the eye, rewritten only when the camera or the target size changed."""
+
+    def __init__(self, ctx: moderngl.Context):
+        self.ubo = ctx.buffer(reserve=4 * 16 * 2 + 16)
+        self.key: tuple | None = None  # what the block holds
+        self.clip_from_world: np.ndarray | None = None  # its matrix (culling reuses it)
+
+    def update(self, frame: Frame) -> tuple:
+        """Write the block for ``frame`` if it holds another camera or size; returns the key
+        it holds (what culling results are cached by)."""
+        w, h = frame.size
+        key = (frame.camera_key, w, h)
+        if key != self.key:
+            camera = frame.scene.camera
+            view = camera.view_from_world()
+            clip = camera.clip_from_view(w / h) @ view
+            self.ubo.write(np.concatenate([
+                clip.T.reshape(-1), view.T.reshape(-1), [*camera.eye, 1.0]]).astype(
+                    np.float32).tobytes())
+            self.key, self.clip_from_world = key, clip
+        return key
+
+    def bind(self) -> None:
+        self.ubo.bind_to_uniform_block(FRAME_BINDING)
+
+    def release(self) -> None:
+        self.ubo.release()
+
+
+class ForwardPass:
+    """The camera pass's shared steps; a strategy subclasses the hooks (see the module)."""
+
+    def __init__(self, ctx: moderngl.Context, programs: ProgramCache, resources: ResourceCache,
+                 forward_programs: ForwardPrograms, camera: CameraBlock, shadows: ShadowPass):
+        self.ctx = ctx
+        self.programs = programs
+        self.resources = resources
+        self.forward_programs = forward_programs
+        self.camera = camera
+        self.shadows = shadows
+
+    def run(self, frame: Frame) -> None:
+        settings, state, stats = frame.settings, frame.state, frame.stats
+        bg = background(frame)
+        self._begin(frame, bg)
+        frame_key = self.camera.update(frame)
+        self.camera.bind()
+        self.shadows.bind(frame.lights)
+        variant = frame_variant(settings, frame.light_info)
+        # Frustum culling per group (one instanced draw), not per instance: see culling.py.
+        drawn = state.visible_forward(frame_key, lambda: self.camera.clip_from_world)
+        stats.culled += len(state.forward) - len(drawn)
+        self._prepare(frame, drawn, bg)
+        programs, resources = self.forward_programs, self.resources
+        for k, group in enumerate(drawn):
+            prog = programs.program(group, variant, settings, frame.light_info, self._build)
+            programs.bind_material(prog, group, resources, settings.normal_mapping)
+            self._draw(k, group, prog)
+            stats.draw_calls += 1
+        self._finish(frame)
+
+    # ---- the strategy's hooks ------------------------------------------------------------------
+    def _begin(self, frame: Frame, background: tuple) -> None:
+        """Before the frame's bindings: set the target up."""
+
+    def _prepare(self, frame: Frame, drawn: list[DrawGroup], background: tuple) -> None:
+        """The groups to draw are known, their programs not yet bound."""
+
+    def _draw(self, k: int, group: DrawGroup, prog: moderngl.Program) -> None:
+        """Draw the ``k``-th group of ``drawn`` with its program, material bound."""
+        raise NotImplementedError
+
+    def _finish(self, frame: Frame) -> None:
+        """After the last group."""
+
+    def _build(self, defines: dict, settings: RenderSettings) -> moderngl.Program:
+        """The strategy's program of a variant, from :func:`~sjena.render.programs.
+        forward_defines`."""
+        raise NotImplementedError
+
+    def release(self) -> None:
+        pass
+
+
+class RasterForward(ForwardPass):
+    """Instanced draw calls through the graphics pipeline, depth-tested, back faces culled
+    (mirrored groups, whose winding is reversed, with clockwise front faces)."""
+
+    def _begin(self, frame: Frame, background: tuple) -> None:
+        fbo = frame.fbo
+        fbo.use()
+        self.ctx.viewport = (0, 0, *fbo.size)
+        fbo.clear(*background, depth=1.0)
+        self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+
+    def _draw(self, k: int, group: DrawGroup, prog: moderngl.Program) -> None:
+        if group.mirrored:
+            self.ctx.front_face = "cw"
+        vao = group.vao(prog, self.resources.mesh(group.mesh))
+        vao.render(moderngl.TRIANGLES, instances=group.count)
+        if group.mirrored:
+            self.ctx.front_face = "ccw"
+
+    def _build(self, defines: dict, settings: RenderSettings) -> moderngl.Program:
+        return self.programs.build("forward/forward.vert", "forward/forward.frag", defines)
+
+
+class ComputeForward(ForwardPass):
+    """The visibility buffer (render/visibility_buffer.py), made on first use: rasterised for
+    the drawn groups in :meth:`_prepare`, shaded group by group, presented at the end. The
+    target's depth buffer is not written."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.vis: visibility_buffer.VisibilityBuffer | None = None
+        self._image: moderngl.Texture | None = None  # the frame's output image
+
+    def _prepare(self, frame: Frame, drawn: list[DrawGroup], background: tuple) -> None:
+        if self.vis is None:
+            self.vis = visibility_buffer.VisibilityBuffer(
+                self.ctx, self.programs, INSTANCE_FORMAT + MATERIAL_FORMAT)
+        self._image = self.vis.output(frame.fbo, frame.settings.aov is not AOV.COLOR)
+        self.vis.rasterize(drawn, [self.resources.mesh(g.mesh) for g in drawn], frame.size,
+                           self._image, background)
+
+    def _draw(self, k: int, group: DrawGroup, prog: moderngl.Program) -> None:
+        self.vis.shade(prog, k, self._image)
+
+    def _finish(self, frame: Frame) -> None:
+        self.vis.finish()
+        self.vis.present(frame.fbo, self._image)
+        self._image = None
+
+    def _build(self, defines: dict, settings: RenderSettings) -> moderngl.Program:
+        # self.vis exists: _prepare made it before the first program is asked for.
+        return self.programs.build_compute("visibility_buffer/shade.comp", {
+            **defines, **self.vis.defines,
+            "VB_OUT_FORMAT": visibility_buffer.out_format(settings.aov is not AOV.COLOR)})
+
+    def release(self) -> None:
+        if self.vis is not None:
+            self.vis.release()
