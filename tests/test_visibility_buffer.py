@@ -41,6 +41,15 @@ def _check_depth(renderer, scene, w, h, coverage=0.999):
     return ref, depth
 
 
+def _compute_pass(r):
+    return r._camera_passes[Pipeline.COMPUTE]
+
+
+def _vis(r):
+    """The renderer's visibility buffer (made by its first compute frame)."""
+    return _compute_pass(r).vis
+
+
 def test_depth_matches_ray_casting_on_shadows(renderer):
     _check_depth(renderer, shadows(), 640, 360)
 
@@ -150,7 +159,7 @@ def test_large_and_small_triangles_both_drawn(renderer):
 
 def _table(renderer):
     """The group table of the last frame, one row per group (columns: vb.GROUP_FIELDS)."""
-    vis = renderer._vis
+    vis = _vis(renderer)
     with renderer._current():
         rows = np.frombuffer(vis._groups.read(), np.uint32).reshape(-1, len(vb.GROUP_FIELDS))
     return rows[:len(vis.ranges)]
@@ -160,7 +169,7 @@ def _lists(renderer):
     """Per group mesh name: (chunks listed, overflowed, capacity)."""
     rows = _table(renderer)
     return {g.mesh.name: tuple(int(v) for v in rows[k, :3]) for k, (g, _) in
-            enumerate(renderer._vis.ranges)}
+            enumerate(_vis(renderer).ranges)}
 
 
 def test_a_full_chunk_list_still_draws_every_triangle(renderer, monkeypatch):
@@ -186,7 +195,7 @@ def test_each_group_is_shaded_on_the_tiles_it_shows(renderer):
     w, h = 203, 157
     a = renderer.render(scene, (w, h)).astype(int)
     b = renderer.render(scene, (w, h), pipeline="compute").astype(int)
-    vis = renderer._vis
+    vis = _vis(renderer)
     assert len(vis.ranges) == 82
     with renderer._current():
         ids = np.frombuffer(vis._id.read(), np.uint32).reshape(h, w)
@@ -221,15 +230,16 @@ def test_one_pass_with_64_bit_atomics_or_a_clear_error(renderer):
             vb.VisibilityBuffer(ctx, renderer.programs, [], atomic64=True)
         r = Renderer()
         r.render(cubes(), (32, 24), pipeline="compute")
-        assert r._vis.atomic64 is False and r._vis._words is None
+        assert _vis(r).atomic64 is False and _vis(r)._words is None
         r.release()
         return
     frames = {}
     for atomic64 in (False, True):
         r = Renderer()
         with r._current():
-            r._vis = vb.VisibilityBuffer(r.ctx, r.programs,
-                                         INSTANCE_FORMAT + MATERIAL_FORMAT, atomic64)
+            _compute_pass(r).vis = vb.VisibilityBuffer(r.ctx, r.programs,
+                                                       INSTANCE_FORMAT + MATERIAL_FORMAT,
+                                                       atomic64)
         frames[atomic64] = [r.render(s, (320, 240), aov=aov, pipeline="compute")
                             for s in (shadows(), cubes()) for aov in ("color", "normal")]
         r.release()
@@ -254,10 +264,10 @@ def test_release_frees_the_visibility_images():
     r = Renderer()
     scene = cubes()
     r.render(scene, (64, 48), pipeline="compute")
-    images = (r._vis._depth, r._vis._id)
+    images = (_vis(r)._depth, _vis(r)._id)
     r.release()
     assert all(isinstance(t, moderngl.Texture) for t in images)
-    assert r._vis._depth is None and r._vis._id is None
+    assert _vis(r)._depth is None and _vis(r)._id is None
 
 
 def test_material_values_reach_the_shading():

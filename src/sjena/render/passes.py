@@ -173,3 +173,37 @@ class FullscreenTriangle:
         if vao is None:
             vao = self._vaos[prog.glo] = self.ctx.vertex_array(prog, [])
         vao.render(moderngl.TRIANGLES, vertices=3)
+
+
+#: Timer queries in flight: a frame's GPU time is read this many frames later at the latest.
+QUERIES_IN_FLIGHT = 4
+
+
+class FrameTimers:
+    """A ring of timer queries: each frame takes the next, and a frame's GPU time is read when
+    first asked for, or before its query is reused, so that timing does not stall the
+    pipeline."""
+
+    def __init__(self, ctx: moderngl.Context, count: int = QUERIES_IN_FLIGHT):
+        self._queries = [ctx.query(time=True) for _ in range(count)]
+        self._owners: list[FrameStats | None] = [None] * count
+        self._frame = 0
+        # The first non-empty measurement of a time query reads 2^32 - 1 ns (seen with moderngl
+        # 5.13 on Mesa 22.3 llvmpipe); one throw-away round on a 1x1 target primes each.
+        prime = ctx.simple_framebuffer((1, 1))
+        for q in self._queries:
+            with q:
+                prime.use()
+                prime.clear()
+            _ = q.elapsed
+        prime.release()
+
+    def start(self, pipeline: Pipeline) -> tuple[FrameStats, moderngl.Query]:
+        """A new frame's stats and the query to time it with (a ``with`` block)."""
+        slot = self._frame % len(self._queries)
+        self._frame += 1
+        if self._owners[slot] is not None:
+            self._owners[slot].resolve()  # read before the query is reused
+        query = self._queries[slot]
+        stats = self._owners[slot] = FrameStats(pipeline=pipeline, _query=query)
+        return stats, query

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import functools
 import time
 import weakref
 
@@ -22,26 +21,20 @@ import numpy as np
 from .. import checks
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
-from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy, is_software
+from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy
 from ..gpu.shaders import ProgramCache
 from ..limits import MAX_LIGHTS
 from ..scene.model import Camera, Light, Scene
 from ..scene.settings import AOV, Pipeline, RenderSettings
 from . import visibility_buffer
-from .passes import (
-    FRAME_BINDING,
-    Frame,
-    FrameStats,
-    FullscreenTriangle,
-    value_key,
-)
-from .programs import DEFAULT_PROGRAM_CACHE_SIZE, ForwardPrograms, frame_variant
-from .scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT, SceneState, SceneStates
+from .forward import CameraBlock, ComputeForward, RasterForward, compute_suits
+from .passes import Frame, FrameStats, FrameTimers, FullscreenTriangle, Pass, value_key
+from .programs import DEFAULT_PROGRAM_CACHE_SIZE, ForwardPrograms
+from .scene_sync import SceneState, SceneStates
 from .shadow_mapping import ShadowView
-from .shadows import ShadowPass
+from .shadows import ShadowMapView, ShadowPass
 
 _DEFAULT_SETTINGS = RenderSettings()
-QUERIES_IN_FLIGHT = 4
 #: ``Pipeline.AUTO`` picks the compute pipeline on a hardware GPU with OpenGL 4.5, for the
 #: renderer's own targets (render, render_many), when the scene draws at least this many
 #: instances; else the raster one.
@@ -104,36 +97,28 @@ class Renderer:
         self.info = gpu_info(self.ctx)
         self.programs = ProgramCache(self.ctx)
         self.resources = ResourceCache(self.ctx, self._graveyard, self._max_anisotropy)
-        self.frame_ubo = self.ctx.buffer(reserve=4 * 16 * 2 + 16)
-        self._scenes = SceneStates(self.ctx, self._graveyard)
-        self._fullscreen = FullscreenTriangle(self.ctx)
-        self._shadows = ShadowPass(self.ctx, self.programs, self.resources, self.info,
-                                   self._fullscreen)
+        ctx = self.ctx
+        self._scenes = SceneStates(ctx, self._graveyard)
         self._targets: dict[tuple, moderngl.Framebuffer] = {}
-        self._compute_capable = (self.ctx.version_code >= visibility_buffer.MIN_GL_VERSION
-                                 and not is_software(self.ctx))
-        self._auto_settings: dict[tuple, RenderSettings] = {}
         self._own_targets: weakref.WeakSet = weakref.WeakSet()  # what _target made
-        # A ring of timer queries: a frame's GPU time is read a few frames later, when it is
-        # ready, so that timing does not stall the pipeline.
-        self._queries = [self.ctx.query(time=True) for _ in range(QUERIES_IN_FLIGHT)]
-        self._query_owner: list[FrameStats | None] = [None] * QUERIES_IN_FLIGHT
-        self._frame = 0
-        # The first non-empty measurement of a time query reads 2^32 - 1 ns (seen with moderngl
-        # 5.13 on Mesa 22.3 llvmpipe); one throw-away round on a 1x1 target primes each.
-        prime = self.ctx.simple_framebuffer((1, 1))
-        for q in self._queries:
-            with q:
-                prime.use()
-                prime.clear()
-            _ = q.elapsed
-        prime.release()
+        self._compute_capable = compute_suits(ctx)
+        self._auto_settings: dict[tuple, RenderSettings] = {}
+        self._timers = FrameTimers(ctx)
+        # The passes (render/passes.py says how they fit together).
         scenes = self._scenes
         self._forward_programs = ForwardPrograms(self._program_cache_size, lambda: [
             g for state in scenes.values() for g in state.forward.values()])
-        self._frame_key: tuple | None = None  # what the frame block holds
-        self._frame_clip: np.ndarray | None = None  # its clip_from_world (culling reuses it)
-        self._vis: visibility_buffer.VisibilityBuffer | None = None  # made on first use
+        self._shadows = ShadowPass(ctx, self.programs, self.resources, self.info,
+                                   FullscreenTriangle(ctx))
+        camera = CameraBlock(ctx)
+        shared = (ctx, self.programs, self.resources, self._forward_programs, camera,
+                  self._shadows)
+        #: the camera passes, by what selects them (Renderer._passes)
+        self._camera_passes: dict[object, Pass] = {
+            Pipeline.RASTER: RasterForward(*shared),
+            Pipeline.COMPUTE: ComputeForward(*shared),
+            AOV.SHADOW_MAP: ShadowMapView(self._shadows),
+        }
         self.last_stats = FrameStats()
 
     @property
@@ -225,21 +210,13 @@ class Renderer:
         state.update(scene)
         if settings.pipeline is Pipeline.AUTO:
             settings = self._auto(settings, fbo, state)
-        slot = self._frame % QUERIES_IN_FLIGHT
-        self._frame += 1
-        if self._query_owner[slot] is not None:
-            self._query_owner[slot].resolve()  # read before the query is reused
-        stats = FrameStats(pipeline=settings.pipeline, _query=self._queries[slot])
-        self._query_owner[slot] = stats
+        stats, query = self._timers.start(settings.pipeline)
         # The camera's field values, once per frame: the cascades' plan, the frame block and the
         # culling result are each reused while they stay the same.
         frame = Frame(fbo, scene, state, settings, stats, value_key(scene.camera))
-        with self._queries[slot]:
-            self._shadows.run(frame)
-            if settings.aov is AOV.SHADOW_MAP:
-                self._shadows.show_maps(fbo, settings.aov_light)
-            else:
-                self._forward_pass(frame)
+        with query:
+            for p in self._passes(settings):
+                p.run(frame)
         stats.cpu_ms = (time.perf_counter() - t0) * 1e3
         self.last_stats = stats
         return stats
@@ -323,8 +300,8 @@ class Renderer:
     def _release(self) -> None:
         self._scenes.release()
         self._forward_programs.release()
-        if self._vis is not None:
-            self._vis.release()
+        for p in self._camera_passes.values():
+            p.release()
         for fbo in self._targets.values():
             for a in [*fbo.color_attachments, fbo.depth_attachment]:
                 if a is not None:
@@ -336,6 +313,13 @@ class Renderer:
 
     # ----------------------------------------------------------------------------------------
     # passes
+    def _passes(self, settings: RenderSettings) -> list[Pass]:
+        """The frame's passes, in order: the one place that lists them (render/passes.py says
+        how to add one). ``settings.pipeline`` is resolved (not AUTO)."""
+        camera = self._camera_passes[
+            AOV.SHADOW_MAP if settings.aov is AOV.SHADOW_MAP else settings.pipeline]
+        return [self._shadows, camera]
+
     def _auto(self, settings: RenderSettings, fbo: moderngl.Framebuffer, state: SceneState
               ) -> RenderSettings:
         """``settings`` with Pipeline.AUTO resolved (see :data:`AUTO_COMPUTE_INSTANCES`). Only
@@ -354,71 +338,6 @@ class Renderer:
             resolved = self._auto_settings[key] = dataclasses.replace(
                 settings, pipeline=Pipeline.COMPUTE if compute else Pipeline.RASTER)
         return resolved
-
-    def _forward_pass(self, frame: Frame) -> None:
-        fbo, scene, state, settings = frame.fbo, frame.scene, frame.state, frame.settings
-        static, camera_key, stats = frame.light_info, frame.camera_key, frame.stats
-        ctx = self.ctx
-        w, h = fbo.size
-        compute = settings.pipeline is Pipeline.COMPUTE
-        if settings.aov is AOV.COLOR:
-            background = (*_srgb_background(tuple(scene.background)), 1.0)
-        else:
-            value = -1.0 if settings.aov is AOV.CASCADE else 0.0
-            background = (value, value, value, 0.0)
-        if not compute:
-            fbo.use()
-            ctx.viewport = (0, 0, w, h)
-            fbo.clear(*background, depth=1.0)
-            ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-
-        # The frame block changes only with the camera and the aspect ratio.
-        frame_key = (camera_key, w, h)
-        if frame_key != self._frame_key:
-            view = scene.camera.view_from_world()
-            clip = scene.camera.clip_from_view(w / h) @ view
-            self.frame_ubo.write(np.concatenate([
-                clip.T.reshape(-1), view.T.reshape(-1), [*scene.camera.eye, 1.0]]).astype(
-                    np.float32).tobytes())
-            self._frame_key, self._frame_clip = frame_key, clip
-        self.frame_ubo.bind_to_uniform_block(FRAME_BINDING)
-        self._shadows.bind(frame.lights)
-
-        variant = frame_variant(settings, static)
-        # Frustum culling per group (one instanced draw), not per instance: see culling.py.
-        drawn = state.visible_forward(frame_key, lambda: self._frame_clip)
-        stats.culled += len(state.forward) - len(drawn)
-        if compute:
-            if self._vis is None:
-                self._vis = visibility_buffer.VisibilityBuffer(
-                    ctx, self.programs, INSTANCE_FORMAT + MATERIAL_FORMAT)
-            image = self._vis.output(fbo, settings.aov is not AOV.COLOR)
-            self._vis.rasterize(drawn, [self.resources.mesh(g.mesh) for g in drawn], (w, h),
-                                image, background)
-        programs = self._forward_programs
-        for k, group in enumerate(drawn):
-            prog = programs.program(group, variant, settings, static, self._build_forward)
-            programs.bind_material(prog, group, self.resources, settings.normal_mapping)
-            if compute:
-                self._vis.shade(prog, k, image)
-            else:
-                if group.mirrored:
-                    ctx.front_face = "cw"
-                vao = group.vao(prog, self.resources.mesh(group.mesh))
-                vao.render(moderngl.TRIANGLES, instances=group.count)
-                if group.mirrored:
-                    ctx.front_face = "ccw"
-            stats.draw_calls += 1
-        if compute:
-            self._vis.finish()
-            self._vis.present(fbo, image)
-
-    def _build_forward(self, defines: dict, settings: RenderSettings) -> moderngl.Program:
-        if settings.pipeline is Pipeline.COMPUTE:  # self._vis exists: the pass made it first
-            return self.programs.build_compute("visibility_buffer/shade.comp", {
-                **defines, **self._vis.defines,
-                "VB_OUT_FORMAT": visibility_buffer.out_format(settings.aov is not AOV.COLOR)})
-        return self.programs.build("forward/forward.vert", "forward/forward.frag", defines)
 
     # ----------------------------------------------------------------------------------------
     # targets
@@ -465,10 +384,3 @@ def _check_scene(scene, settings: RenderSettings | None = None) -> None:
     if settings is not None and not 0 <= settings.aov_light < max(len(lights), 1):
         raise InputError(f"aov_light: scene has {len(lights)} light(s), "
                          f"got index {settings.aov_light}")
-
-
-@functools.lru_cache(maxsize=16)
-def _srgb_background(bg: tuple) -> tuple:
-    """A linear background colour as the sRGB clear colour of a colour target."""
-    c = np.clip(np.asarray(bg, dtype=np.float64), 0.0, 1.0)
-    return tuple(np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055))
