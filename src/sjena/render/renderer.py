@@ -13,7 +13,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import time
-import weakref
 
 import moderngl
 import numpy as np
@@ -30,6 +29,7 @@ from . import visibility_buffer
 from .forward import CameraBlock, ComputeForward, RasterForward, compute_suits
 from .passes import Frame, FrameStats, FrameTimers, FullscreenTriangle, Pass, value_key
 from .programs import DEFAULT_PROGRAM_CACHE_SIZE, ForwardPrograms
+from .readback import RenderTargets, pipelined, read_pixels
 from .scene_sync import SceneState, SceneStates
 from .shadow_mapping import ShadowView
 from .shadows import ShadowMapView, ShadowPass
@@ -99,8 +99,7 @@ class Renderer:
         self.resources = ResourceCache(self.ctx, self._graveyard, self._max_anisotropy)
         ctx = self.ctx
         self._scenes = SceneStates(ctx, self._graveyard)
-        self._targets: dict[tuple, moderngl.Framebuffer] = {}
-        self._own_targets: weakref.WeakSet = weakref.WeakSet()  # what _target made
+        self._targets = RenderTargets(ctx)
         self._compute_capable = compute_suits(ctx)
         self._auto_settings: dict[tuple, RenderSettings] = {}
         self._timers = FrameTimers(ctx)
@@ -141,22 +140,9 @@ class Renderer:
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline)
         w, h = checks.image_size(size)
         with self._current():
-            fbo = self._target(w, h, settings.aov is AOV.COLOR)
+            fbo = self._targets.get(w, h, settings.aov is AOV.COLOR)
             self.render_to(fbo, scene, settings)
-            return self._read(fbo, settings.aov)
-
-    def _read(self, fbo: moderngl.Framebuffer, aov: AOV) -> np.ndarray:
-        w, h = fbo.size
-        if aov is AOV.COLOR:
-            raw = fbo.read(components=3, dtype="f1", alignment=1)
-            img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
-        else:
-            comps = 3 if aov in (AOV.NORMAL, AOV.TANGENT) else 1
-            raw = fbo.read(components=comps, dtype="f4")
-            img = np.frombuffer(raw, dtype=np.float32).reshape(h, w, comps)
-            if comps == 1:
-                img = img[:, :, 0]
-        return np.ascontiguousarray(img[::-1])  # GL's first row is the bottom
+            return read_pixels(fbo, settings.aov)
 
     def shadow_maps(self, scene: Scene, light: int = 0) -> list[np.ndarray]:
         """The depth maps of light ``light`` as the last frame of ``scene`` rendered them, one per
@@ -241,51 +227,9 @@ class Renderer:
             raise InputError(f"cameras: expected an iterable of sjena Cameras, got "
                              f"{type(cameras).__name__}") from None
         with self._current():
-            fbo = self._target(w, h, settings.aov is AOV.COLOR)
-        return self._frames(scene, cameras, fbo, settings)
-
-    def _frames(self, scene: Scene, cameras, fbo: moderngl.Framebuffer,
-                settings: RenderSettings):
-        """render_many's frames, as a generator: nothing is made on the GPU before the first
-        one is asked for, so a generator never started leaves nothing behind."""
-        w, h = fbo.size
-        color = settings.aov is AOV.COLOR
-        comps = 3 if color or settings.aov in (AOV.NORMAL, AOV.TANGENT) else 1
-        dtype, itemsize = ("f1", 1) if color else ("f4", 4)
-        nbytes = w * h * comps * itemsize
-        with self._current():
-            # moderngl's DYNAMIC_DRAW usage: GL_STREAM_READ buffers (made through EGL) measured
-            # no faster on the H100 (benchmarks/gpu_probe.py, docs/performance.md).
-            pbos = [self.ctx.buffer(reserve=nbytes, dynamic=True) for _ in range(2)]
-        original = scene.camera
-        pending: list[int] = []
-
-        def take(k: int) -> np.ndarray:
-            img = np.empty((h, w, comps), dtype=np.uint8 if color else np.float32)
-            with self._current():
-                pbos[k].read_into(img)
-            img = img[::-1]
-            return np.ascontiguousarray(img if comps == 3 else img[:, :, 0])
-
-        try:
-            for n, cam in enumerate(cameras):
-                if not isinstance(cam, Camera):
-                    raise InputError(f"cameras[{n}]: expected a sjena Camera, got "
-                                     f"{type(cam).__name__}")
-                scene.camera = cam
-                with self._current():
-                    self._render_to(fbo, scene, settings)
-                    fbo.read_into(pbos[n % 2], components=comps, dtype=dtype, alignment=1)
-                pending.append(n % 2)
-                if len(pending) == 2:
-                    yield take(pending.pop(0))
-            while pending:
-                yield take(pending.pop(0))
-        finally:
-            scene.camera = original
-            with self._current():
-                for b in pbos:
-                    b.release()
+            fbo = self._targets.get(w, h, settings.aov is AOV.COLOR)
+        return pipelined(self.ctx, self._current, lambda: self._render_to(fbo, scene, settings),
+                         scene, cameras, fbo, settings.aov)
 
     def release(self) -> None:
         """Free every GPU object, and the context if this renderer created it."""
@@ -302,12 +246,7 @@ class Renderer:
         self._forward_programs.release()
         for p in self._camera_passes.values():
             p.release()
-        for fbo in self._targets.values():
-            for a in [*fbo.color_attachments, fbo.depth_attachment]:
-                if a is not None:
-                    a.release()
-            fbo.release()
-        self._targets.clear()
+        self._targets.release()
         if self._owns_ctx:
             self.ctx.release()
 
@@ -328,7 +267,7 @@ class Renderer:
         draws into afterwards) may need; and only for frames its 32-bit triangle ids can
         number."""
         groups = state.forward.values()
-        compute = self._compute_capable and fbo in self._own_targets and (
+        compute = self._compute_capable and self._targets.owns(fbo) and (
             sum(g.count for g in groups) >= AUTO_COMPUTE_INSTANCES) and (
             sum(g.mesh.triangle_count * g.count for g in groups)
             < visibility_buffer.MAX_FRAME_TRIANGLES)
@@ -338,22 +277,6 @@ class Renderer:
             resolved = self._auto_settings[key] = dataclasses.replace(
                 settings, pipeline=Pipeline.COMPUTE if compute else Pipeline.RASTER)
         return resolved
-
-    # ----------------------------------------------------------------------------------------
-    # targets
-    def _target(self, w: int, h: int, color: bool) -> moderngl.Framebuffer:
-        key = (w, h, color)
-        fbo = self._targets.get(key)
-        if fbo is None:
-            max_w, max_h = self.ctx.info["GL_MAX_VIEWPORT_DIMS"]
-            if w > max_w or h > max_h:
-                raise GPUError(f"size {w}x{h} exceeds this GPU's limit {max_w}x{max_h}")
-            # Textures, not renderbuffers: the compute pipeline writes them as images.
-            attachment = self.ctx.texture((w, h), 4, dtype="f1" if color else "f4")
-            fbo = self._targets[key] = self.ctx.framebuffer(
-                [attachment], self.ctx.depth_renderbuffer((w, h)))
-            self._own_targets.add(fbo)
-        return fbo
 
 
 def _check_settings(settings) -> None:
