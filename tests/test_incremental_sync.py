@@ -30,10 +30,6 @@ def fresh():
     r.release()
 
 
-def _state(renderer, scene):
-    return renderer._scenes[scene]
-
-
 def _top_down(nodes, shadows_light=None) -> Scene:
     cam = Camera(eye=(0.0, 3.0, 0.0001), target=(0, 0, 0), up=(0, 0, -1), fov_y_deg=40.0,
                  near=0.1, far=20.0)
@@ -63,12 +59,11 @@ def test_moving_a_node_rewrites_only_its_rows_and_shows_it_at_the_new_place(rend
     scene = _top_down(quads)
     w, h = 96, 96
     renderer.render(scene, (w, h), aov="depth")
-    state = _state(renderer, scene)
-    full, rows = state.full_resyncs, state.rows_rewritten
+    assert renderer.last_stats.full_resyncs == 1  # a new scene: synced in full
     quads[1].transform = tf.translation((0.2, 0.0, 0.6))
     depth = renderer.render(scene, (w, h), aov="depth")
-    assert state.full_resyncs == full  # no regrouping, no full walk
-    assert state.rows_rewritten == rows + 2  # its forward row and its caster row
+    assert renderer.last_stats.full_resyncs == 0  # no regrouping, no full walk
+    assert renderer.last_stats.rows_rewritten == 2  # its forward row and its caster row
     inside, edge = _quad_mask(scene, w, h, [(-0.7, -0.6), (0.2, 0.6), (0.7, -0.6)])
     assert np.array_equal((depth > 0)[~edge], inside[~edge])
     assert np.array_equal(depth, fresh.render(scene, (w, h), aov="depth"))
@@ -84,11 +79,10 @@ def test_moving_a_parent_moves_its_children(renderer, fresh):
     scene = _top_down([parent, still])
     w, h = 96, 96
     renderer.render(scene, (w, h), aov="depth")
-    state = _state(renderer, scene)
-    full = state.full_resyncs
     parent.transform = tf.translation((-0.9, 0, -0.2))
     depth = renderer.render(scene, (w, h), aov="depth")
-    assert state.full_resyncs == full
+    assert renderer.last_stats.full_resyncs == 0
+    assert renderer.last_stats.rows_rewritten == 2 * 2  # child and grandchild: forward, caster
     inside, edge = _quad_mask(scene, w, h, [(-0.5, -0.2), (-0.5, 0.6), (0.7, -0.7)])
     assert np.array_equal((depth > 0)[~edge], inside[~edge])
     assert np.array_equal(depth, fresh.render(scene, (w, h), aov="depth"))
@@ -96,7 +90,8 @@ def test_moving_a_parent_moves_its_children(renderer, fresh):
     parent.transform = tf.translation((-0.6, 0, -0.6))
     child.transform = tf.translation((0.5, 0, 0.1))
     depth = renderer.render(scene, (w, h), aov="depth")
-    assert state.full_resyncs == full
+    assert renderer.last_stats.full_resyncs == 0
+    assert renderer.last_stats.rows_rewritten == 2 * 2  # child and grandchild, once each
     inside, edge = _quad_mask(scene, w, h, [(-0.1, -0.5), (-0.1, 0.3), (0.7, -0.7)])
     assert np.array_equal((depth > 0)[~edge], inside[~edge])
 
@@ -107,34 +102,34 @@ def test_same_shape_instances_update_in_place_and_other_changes_resync(renderer,
     scene = _top_down([node])
     w, h = 80, 80
     renderer.render(scene, (w, h), aov="depth")
-    state = _state(renderer, scene)
-    full = state.full_resyncs
     node.instances = np.stack([tf.translation((x, 0, 0.5)) for x in (-0.6, 0.6)])
     depth = renderer.render(scene, (w, h), aov="depth")
-    assert state.full_resyncs == full
+    assert renderer.last_stats.full_resyncs == 0
+    assert renderer.last_stats.rows_rewritten == 2 * 2
     inside, edge = _quad_mask(scene, w, h, [(-0.6, 0.5), (0.6, 0.5)])
     assert np.array_equal((depth > 0)[~edge], inside[~edge])
     # Another count of instances: the groups change size, so everything is rebuilt.
     node.instances = np.stack([tf.translation((x, 0, 0)) for x in (-0.6, 0.0, 0.6)])
     depth = renderer.render(scene, (w, h), aov="depth")
-    assert state.full_resyncs == full + 1
+    assert renderer.last_stats.full_resyncs == 1
+    assert renderer.last_stats.rows_rewritten == 0
     assert np.array_equal(depth, fresh.render(scene, (w, h), aov="depth"))
     # A mirroring transform moves the item to the clockwise group: rebuilt, outside kept.
     node.transform = tf.scaling((-1, 1, 1))
     depth = renderer.render(scene, (w, h), aov="depth")
-    assert state.full_resyncs == full + 2
+    assert renderer.last_stats.full_resyncs == 1
     inside, edge = _quad_mask(scene, w, h, [(-0.6, 0.0), (0.0, 0.0), (0.6, 0.0)])
     assert np.array_equal((depth > 0)[~edge], inside[~edge])
     # Scene.touch() (after an in-place edit) always rebuilds in full.
     node.transform[0, 3] = 0.1
     scene.touch()
     renderer.render(scene, (w, h), aov="depth")
-    assert state.full_resyncs == full + 3
+    assert renderer.last_stats.full_resyncs == 1
     # More moves than the log keeps: the state cannot know what moved, and rebuilds.
     for _ in range(model.MOVE_LOG_LENGTH + 1):
         node.transform = tf.translation((0.0, 0, 0.2))
     depth = renderer.render(scene, (w, h), aov="depth")
-    assert state.full_resyncs == full + 4
+    assert renderer.last_stats.full_resyncs == 1
     assert np.array_equal(depth, fresh.render(scene, (w, h), aov="depth"))
 
 
@@ -157,21 +152,19 @@ def test_moving_a_non_caster_keeps_the_maps_and_moving_a_caster_moves_its_shadow
         light.shadow = dataclasses.replace(light.shadow, filter="hard")
     w, h = 480, 270
     renderer.render(scene, (w, h), aov="visibility")
-    state = _state(renderer, scene)
-    full = state.full_resyncs
     ground = scene.nodes[0]
     assert not ground.casts_shadows
     ground.transform = tf.translation((0.0, 0.0, 0.01))
     renderer.render(scene, (w, h), aov="visibility")
     assert renderer.last_stats.shadow_maps_rendered == 0
-    assert state.full_resyncs == full
+    assert renderer.last_stats.full_resyncs == 0
 
     before = rc.visibility(scene, w, h)
     pillar = next(n for n in scene.nodes if n.name == "pillar")
     pillar.transform = tf.translation((-1.0, 1.5, 2.0)) @ tf.scaling((0.5, 3, 0.5))
     vis = renderer.render(scene, (w, h), aov="visibility")
     assert renderer.last_stats.shadow_maps_rendered == 1
-    assert state.full_resyncs == full
+    assert renderer.last_stats.full_resyncs == 0
     after = rc.visibility(scene, w, h)
     mask = rc.scored_mask(after, n_dot_l_min=0.1) & rc.scored_mask(before, n_dot_l_min=0.1)
     m = rc.shadow_metrics(vis, after["visibility"], mask)
@@ -190,8 +183,6 @@ def test_cascades_redraw_only_for_casters_in_their_frusta(renderer, fresh):
     scene.add(far_box)
     w, h = 96, 64
     renderer.render(scene, (w, h), aov="visibility")
-    state = _state(renderer, scene)
-    full = state.full_resyncs
     views = renderer.last_views
     far_box.transform = tf.translation((0, 0.5, 410.0))  # outside every cascade, before and after
     for v in views:
@@ -199,13 +190,14 @@ def test_cascades_redraw_only_for_casters_in_their_frusta(renderer, fresh):
         assert boxes_outside(frustum_planes(v.clip_from_world, near=False), lo, hi).all()
     vis_before = renderer.render(scene, (w, h), aov="visibility")
     assert renderer.last_stats.shadow_maps_rendered == 0
+    assert renderer.last_stats.full_resyncs == 0
     # Moved far toward the sun but into the cascades' side planes: in front of their near
     # planes, still drawn (depth clamping flattens it onto the near plane), so redrawn.
     centre = np.array([0.0, 0.5, 0.0])
     far_box.transform = tf.translation(centre - 60.0 * np.asarray(sun.direction))
     vis = renderer.render(scene, (w, h), aov="visibility")
     assert renderer.last_stats.shadow_maps_rendered > 0
-    assert state.full_resyncs == full
+    assert renderer.last_stats.full_resyncs == 0
     assert np.array_equal(vis, fresh.render(scene, (w, h), aov="visibility"))
     assert (vis < vis_before - 0.5).sum() > 10  # its shadow falls where there was light
 
@@ -222,8 +214,6 @@ def test_two_scenes_and_two_renderers_follow_their_own_moves(renderer, fresh):
         for r in (renderer, other):
             for s in scenes:
                 r.render(s, (w, h), aov="depth")
-        counts = {(id(r), id(s)): _state(r, s).full_resyncs
-                  for r in (renderer, other) for s in scenes}
         for step in range(4):
             scene = scenes[step % 2]
             scene.nodes[0].transform = tf.translation((0.1 * step - 0.6, 0, -0.5))
@@ -232,12 +222,11 @@ def test_two_scenes_and_two_renderers_follow_their_own_moves(renderer, fresh):
             for r in (other, renderer) if step % 2 else (renderer, other):
                 for s in scenes:
                     depth = r.render(s, (w, h), aov="depth")
+                    assert r.last_stats.full_resyncs == 0  # moves only, in either scene
                     assert np.array_equal(depth, fresh.render(s, (w, h), aov="depth"))
                     centres = [tuple(n.transform[[0, 2], 3]) for n in s.nodes]
                     inside, edge = _quad_mask(s, w, h, centres)
                     assert np.array_equal((depth > 0)[~edge], inside[~edge])
-        assert counts == {(id(r), id(s)): _state(r, s).full_resyncs
-                          for r in (renderer, other) for s in scenes}
     finally:
         other.release()
 
@@ -293,15 +282,16 @@ def test_per_frame_work_with_one_node_moving_does_not_grow_with_the_object_count
                  for k in range(count)]
         scene = _top_down(nodes)
         renderer.render(scene, (32, 32))
-        state = _state(renderer, scene)
-        full, rows = state.full_resyncs, state.rows_rewritten
+        full = rows = 0
         walks = []
         original = scene.preorder
         scene.preorder = lambda original=original, walks=walks: walks.append(1) or original()
         for k in range(5):
             nodes[k].transform = tf.translation((0.0, 0.0, 0.1 * k))
             renderer.render(scene, (32, 32))
-        per_count.append((state.full_resyncs - full, state.rows_rewritten - rows, len(walks)))
+            full += renderer.last_stats.full_resyncs
+            rows += renderer.last_stats.rows_rewritten
+        per_count.append((full, rows, len(walks)))
     assert per_count == [(0, 10, 0), (0, 10, 0)]
 
 

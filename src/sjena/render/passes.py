@@ -59,7 +59,10 @@ class FrameStats:
     the caster's footprint, before and after the move);
     ``culled``: instanced draws skipped because the group's world box lies outside the camera's
     frustum (forward pass) or a shadow view's (depth pass); ``pipeline``: the camera pass's
-    pipeline (what Pipeline.AUTO chose)."""
+    pipeline (what Pipeline.AUTO chose); ``full_resyncs``: 1 if this frame rebuilt the scene's
+    GPU state from the scene graph (the first frame of a scene, or any change but node moves),
+    else 0; ``rows_rewritten``: instance rows this frame rewrote for moved nodes instead (one
+    per instance in a forward group, one more for a caster)."""
 
     cpu_ms: float = 0.0
     draw_calls: int = 0
@@ -68,6 +71,8 @@ class FrameStats:
     shadow_maps_rendered: int = 0
     shadow_texels_rendered: int = 0
     pipeline: Pipeline = Pipeline.RASTER
+    full_resyncs: int = 0
+    rows_rewritten: int = 0
     extra: dict = field(default_factory=dict)
     _query: object = field(default=None, repr=False)
     _gpu_ms: float | None = field(default=None, repr=False)

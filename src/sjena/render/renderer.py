@@ -193,10 +193,11 @@ class Renderer:
             raise InputError(f"{scene.name}.camera: expected a sjena Camera, got "
                              f"{type(scene.camera).__name__}")
         state = self._scenes.get(scene)
-        state.update(scene)
+        sync = state.update(scene)
         if settings.pipeline is Pipeline.AUTO:
             settings = self._auto(settings, fbo, state)
         stats, query = self._timers.start(settings.pipeline)
+        stats.full_resyncs, stats.rows_rewritten = int(sync.full_resync), sync.rows_rewritten
         # The camera's field values, once per frame: the cascades' plan, the frame block and the
         # culling result are each reused while they stay the same.
         frame = Frame(fbo, scene, state, settings, stats, value_key(scene.camera))

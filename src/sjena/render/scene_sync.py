@@ -299,7 +299,6 @@ class SceneState:
         self.caster_moves: collections.deque[CasterMove] = collections.deque()
         self.moves_from = 0  # every caster change after this epoch is in caster_moves
         self.bounds_epoch = 0  # moves whenever a group's world box may have changed
-        self.full_resyncs = 0  # how often update() rebuilt everything
         self.rows_rewritten = 0  # instance rows rewritten by incremental updates, in all
         # The pre-order node tree of the last full resync, each position's world_from_local,
         # where each node appears, and the item slots by position.
@@ -390,7 +389,6 @@ class SceneState:
 
     def _resync(self, scene: Scene) -> None:
         """Rebuild everything from the scene graph: items, groups, slots, caster bounds."""
-        self.full_resyncs += 1
         nodes, parents, ends, worlds = scene.preorder()
         fwd: dict[tuple, list[_Part]] = {}
         cast: dict[tuple, list[_Part]] = {}
