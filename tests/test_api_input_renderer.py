@@ -196,3 +196,43 @@ def test_too_many_shadow_views_keep_the_last_frame_views(renderer):
     with pytest.raises(InputError, match="need 36 shadow maps; at most 32"):
         renderer.render(scene, SIZE)
     assert renderer.last_views is views
+
+
+# ---- lifetime: release, the context manager, a renderer dropped unreleased -------------------
+
+def _rss_mb() -> float:
+    """Resident set size now (Linux: /proc/self/statm's second field, in pages)."""
+    import os
+
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def test_a_renderer_is_a_context_manager():
+    with Renderer() as r:
+        img = r.render(shadows(), SIZE)
+    assert img.shape == (SIZE[1], SIZE[0], 3)
+    with pytest.raises(sjena.GPUError, match="^this Renderer was released; create a new one"):
+        r.render(shadows(), SIZE)
+    r.release()  # a second release is harmless
+
+
+def test_dropped_renderers_free_their_contexts():
+    """Each renderer here holds a 2048^2 depth atlas and its programs (about 20 MB on
+    llvmpipe, host memory): 50 of them dropped unreleased would keep about 1 GB if their
+    contexts stayed alive."""
+    import gc
+
+    scene = shadows()
+
+    def one():
+        r = Renderer()
+        r.render(scene, (8, 8), aov="shadow_map")  # atlas and programs, little compiling
+
+    one()
+    gc.collect()
+    before = _rss_mb()
+    for _ in range(50):
+        one()
+        gc.collect()
+    assert _rss_mb() - before < 100

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import time
+import weakref
 
 import moderngl
 import numpy as np
@@ -61,6 +62,10 @@ class Renderer:
             shader runs no code a surface does not need); beyond this many, the least recently
             used is released and rebuilt when needed again, so memory stays bounded however
             many settings are tried (the viewer's panel, the soak benchmark).
+
+    A renderer is a context manager (``with Renderer() as r:`` releases it at the end of the
+    block). One dropped without :meth:`release` still frees the context it created when it is
+    garbage-collected.
     """
 
     def __init__(self, ctx: moderngl.Context | None = None, device_index: int | None = None,
@@ -79,8 +84,18 @@ class Renderer:
         self._released = False
         self._graveyard = ReleaseQueue()
         self.ctx = ctx if ctx is not None else create_context(device_index)
+        # Not a method of self (that would keep it alive): the context and the queue only.
+        self._finalizer = weakref.finalize(self, _drop, self.ctx if self._owns_ctx else None,
+                                           self._graveyard)
+        self._finalizer.atexit = False  # at exit the process's end frees it anyway
         with self._current():
             self._setup()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
 
     def _current(self):
         """Make this renderer's own context current (for a ``with`` block) and free what died
@@ -239,6 +254,7 @@ class Renderer:
         with self._current():
             self._graveyard.flush()
             self._release()
+        self._finalizer.detach()
         self._graveyard.closed = True
         self._released = True
 
@@ -278,6 +294,16 @@ class Renderer:
             resolved = self._auto_settings[key] = dataclasses.replace(
                 settings, pipeline=Pipeline.COMPUTE if compute else Pipeline.RASTER)
         return resolved
+
+
+def _drop(ctx: moderngl.Context | None, graveyard: ReleaseQueue) -> None:
+    """A renderer dropped unreleased: its context goes, with every GL object on it (releasing
+    a context needs no context current: glcontext's EGL release is eglDestroyContext, which
+    defers to when the context stops being current, so it cannot disturb another renderer's
+    frame); the queue takes nothing more."""
+    graveyard.closed = True
+    if ctx is not None:
+        ctx.release()
 
 
 def _check_settings(settings) -> None:
