@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from sjena import CascadeSettings, InputError, ShadowFilter, ShadowSettings
+from sjena import CascadeSettings, InputError, ShadowFilter, ShadowOverrides, ShadowSettings
 from sjena.geometry.primitives import cube, plane, uv_sphere
 from sjena.reference import raycast as rc
 from sjena.render.cascades import cascade_views, split_distances
@@ -247,3 +247,72 @@ def test_shadow_map_aov_lays_the_maps_across_the_frame(renderer):
     assert np.abs(frame - np.hstack(maps)).max() < 1e-5  # texel for texel at this size
     spot = renderer.render(_scene(_spot(map_size=256)), (100, 80), aov="shadow_map")
     assert (spot < 1).mean() > 0.05 and (spot == 1).mean() > 0.1
+
+
+# ---- per-frame overrides (RenderSettings.shadow_overrides) -----------------------------------
+
+@pytest.mark.parametrize("filter", list(ShadowFilter))
+def test_each_filter_as_a_frame_override_matches_the_reference(renderer, spot_reference,
+                                                               filter):
+    """The lights keep their own filter (PCF) and map size; the frame overrides both. The
+    result must meet the same targets against ray casting as the light's own settings do, and
+    the scene must be left as it was."""
+    ref, soft, mask = spot_reference
+    scene = _scene(_spot())
+    light, shadow = scene.lights[0], scene.lights[0].shadow
+    vis = renderer.render(scene, (W, H), aov="visibility",
+                          shadow_overrides={"filter": filter, "map_size": 1024})
+    assert scene.lights[0] is light and light.shadow is shadow
+    assert light.shadow.filter is ShadowFilter.PCF and light.shadow.map_size == 2048
+    truth = soft if filter is ShadowFilter.PCSS else ref["visibility"]
+    lit, shadowed = mask & (truth == 1), mask & (truth == 0)
+    assert (vis[lit] < 0.9).mean() < 0.006
+    assert (vis[shadowed] > 0.5).mean() < 0.02
+    assert rc.shadow_metrics(vis, ref["visibility"], mask)["outline_error"] < 0.25
+
+
+def test_overrides_render_as_the_edited_scene_does(renderer):
+    """Every overridden field, and a directional light's cascade count, reach the frame: the
+    image equals the one of a scene whose lights were edited to the same values."""
+    sun = DirectionalLight(direction=(0.8, -1.0, -0.5),
+                           cascades=CascadeSettings(count=4, max_distance_m=40.0))
+    overrides = ShadowOverrides(filter="evsm", map_size=512, evsm_exponents=(30.0, 20.0),
+                                evsm_blur_texels=2, light_bleeding=0.2, cascade_count=2)
+    scene = _scene(sun)
+    got = renderer.render(scene, (W, H), aov="visibility", shadow_overrides=overrides)
+    assert scene.lights[0] is sun and sun.cascades.count == 4 and sun.shadow == ShadowSettings()
+    assert len(renderer.last_views) == 2
+    edited = _scene(DirectionalLight(
+        direction=(0.8, -1.0, -0.5), cascades=CascadeSettings(count=2, max_distance_m=40.0),
+        shadow=ShadowSettings(filter="evsm", map_size=512, evsm_exponents=(30.0, 20.0),
+                              evsm_blur_texels=2, light_bleeding=0.2)))
+    assert np.array_equal(got, renderer.render(edited, (W, H), aov="visibility"))
+    # A frame without the overrides is the scene's own again.
+    assert np.array_equal(renderer.render(scene, (W, H), aov="visibility"),
+                          renderer.render(_scene(sun), (W, H), aov="visibility"))
+    assert len(renderer.last_views) == 4
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ({"taps": 0}, r"shadow_overrides.taps: expected an integer in \[1, 64\], got 0"),
+    ({"filter": "box"}, "shadow_overrides.filter: expected one of 'hard', 'pcf', "),
+    ({"pcf_radius": 2.5}, "shadow_overrides.pcf_radius: expected an integer, got 2.5"),
+    ({"cascade_count": 5}, r"shadow_overrides.cascade_count: expected an integer in \[1, 4\]"),
+    ({"map_size": 8}, "shadow_overrides.map_size: expected an integer >= 16, got 8"),
+    ({"slope_scale": 2.0}, "shadow_overrides: unknown field.s. slope_scale; expected some of "),
+    ("pcf", "shadow_overrides: expected a ShadowOverrides, a dict or None, got str"),
+])
+def test_bad_overrides_are_one_clear_error(overrides, message):
+    from sjena import RenderSettings
+
+    with pytest.raises(InputError, match="^" + message):
+        RenderSettings(shadow_overrides=overrides)
+
+
+def test_an_override_past_the_gpus_map_limit_names_the_override(renderer):
+    from sjena import GPUError
+
+    limit = renderer.info.max_shadow_map_size
+    with pytest.raises(GPUError, match=f"^shadow_overrides.map_size {2 * limit} exceeds this "
+                                       f"GPU's limit {limit}"):
+        renderer.render(_scene(_spot()), (W, H), shadow_overrides={"map_size": 2 * limit})

@@ -26,7 +26,7 @@ from .scene import (
     Texture,
 )
 from .scene.settings import AOV, Pipeline, RenderSettings
-from .scene.shadow_settings import CascadeSettings, ShadowFilter, ShadowSettings
+from .scene.shadow_settings import CascadeSettings, ShadowFilter, ShadowOverrides, ShadowSettings
 
 __version__ = "0.1.0"
 
@@ -55,17 +55,19 @@ def load_scene(name_or_scene) -> Scene:
 
 def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",
            normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
-           pipeline: str | Pipeline = "auto"):
+           pipeline: str | Pipeline = "auto",
+           shadow_overrides: ShadowOverrides | dict | None = None):
     """Render a scene (or a built-in scene's name) to a numpy array; see :meth:`Renderer.render`."""
     return default_renderer().render(load_scene(scene), size=size, aov=aov,
                                      normal_mapping=normal_mapping, shadows=shadows,
-                                     aov_light=aov_light, pipeline=pipeline)
+                                     aov_light=aov_light, pipeline=pipeline,
+                                     shadow_overrides=shadow_overrides)
 
 
 __all__ = [
     "AOV", "CascadeSettings", "Camera", "ColorSpace", "DirectionalLight", "FrameStats",
     "GPUError", "InputError", "Light", "Material", "Mesh", "Node", "NormalMapConvention",
     "OutputError", "Pipeline", "PointLight", "RenderSettings", "Renderer", "Scene", "ShadowFilter",
-    "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer", "load_scene",
-    "render",
+    "ShadowOverrides", "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer",
+    "load_scene", "render",
 ]

@@ -26,6 +26,7 @@ from ..gpu.shaders import ProgramCache
 from ..limits import MAX_LIGHTS
 from ..scene.model import Camera, Light, Scene
 from ..scene.settings import AOV, Pipeline, RenderSettings
+from ..scene.shadow_settings import ShadowOverrides
 from . import visibility_buffer
 from .forward import CameraBlock, ComputeForward, RasterForward, compute_suits
 from .passes import Frame, FrameStats, FrameTimers, FullscreenTriangle, Pass, value_key
@@ -144,25 +145,29 @@ class Renderer:
     # public API
     def render(self, scene: Scene, size=(640, 480), aov: str | AOV = "color",
                normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
-               pipeline: str | Pipeline = Pipeline.AUTO) -> np.ndarray:
+               pipeline: str | Pipeline = Pipeline.AUTO,
+               shadow_overrides: ShadowOverrides | dict | None = None) -> np.ndarray:
         """Render ``scene`` and read it back.
 
         Returns (H, W, 3) uint8 sRGB for ``color``; float32 (H, W) for ``visibility``,
         ``depth`` and ``cascade``, (H, W, 3) for ``normal``. Row 0 is the top of the image;
         pixel (r, c) samples the camera ray through its centre (no multisampling).
-        ``pipeline``: see :class:`Pipeline`.
+        ``pipeline`` and ``shadow_overrides``: see :class:`RenderSettings`.
         """
-        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline)
+        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline,
+                                  shadow_overrides)
         w, h = checks.image_size(size)
         with self._current():
             fbo = self._targets.get(w, h, settings.aov is AOV.COLOR)
             self.render_to(fbo, scene, settings)
             return read_pixels(fbo, settings.aov)
 
-    def shadow_maps(self, scene: Scene, light: int = 0) -> list[np.ndarray]:
-        """The depth maps of light ``light`` as the last frame of ``scene`` rendered them, one per
-        view (1 spot, 6 cube faces, 1 per cascade), as float32 linear depth normalised to [0, 1]
-        over each view's depth range (1 = nothing). Row 0 is the top of each map."""
+    def shadow_maps(self, scene: Scene, light: int = 0,
+                    shadow_overrides: ShadowOverrides | dict | None = None) -> list[np.ndarray]:
+        """The depth maps of light ``light`` of ``scene`` (with ``shadow_overrides``, see
+        :class:`RenderSettings`), one per view (1 spot, 6 cube faces, 1 per cascade), as
+        float32 linear depth normalised to [0, 1] over each view's depth range (1 = nothing).
+        Row 0 is the top of each map."""
         _check_scene(scene)
         # Checked here, not by render below: its error would name render's aov_light.
         if isinstance(light, (bool, np.bool_)) or not isinstance(light, (int, np.integer)):
@@ -171,7 +176,8 @@ class Renderer:
             raise InputError(f"light: scene {scene.name!r} has {len(scene.lights)} light(s), "
                              f"got index {light}")
         light = int(light)
-        self.render(scene, (1, 1), aov="depth", aov_light=light)
+        self.render(scene, (1, 1), aov="depth", aov_light=light,
+                    shadow_overrides=shadow_overrides)
         with self._current():
             maps = self._shadows.read_maps(light)
         if maps is None:
@@ -225,7 +231,8 @@ class Renderer:
 
     def render_many(self, scene: Scene, cameras, size=(640, 480), aov: str | AOV = "color",
                     normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
-                    pipeline: str | Pipeline = Pipeline.AUTO):
+                    pipeline: str | Pipeline = Pipeline.AUTO,
+                    shadow_overrides: ShadowOverrides | dict | None = None):
         """Render ``scene`` from each camera in turn, yielding arrays as :meth:`render` returns
         them, in order. Frames are pipelined: frame n is read back (asynchronously, into one of
         two pixel buffers) while frame n + 1 renders, so the GPU never waits for Python. Shadow
@@ -234,7 +241,8 @@ class Renderer:
         The arguments are checked here, when called; each camera when its turn comes (they
         may come from a generator). The scene's own camera is put back after the last frame,
         or when the frames are abandoned early."""
-        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline)
+        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline,
+                                  shadow_overrides)
         w, h = checks.image_size(size)
         _check_scene(scene, settings)
         try:

@@ -327,12 +327,13 @@ class ShadowPass:
         """Plan the frame's views and redraw the maps that changed; leaves ``frame.lights``
         and ``frame.light_info`` for the forward pass."""
         state, settings = frame.state, frame.settings
-        lights = frame.scene.lights
+        lights, overrides = frame.scene.lights, settings.shadow_overrides
         aspect = frame.aspect
         # Nothing the maps and the light/shadow blocks are made of changed since this scene's
-        # last frame (lights by value, the casters' transforms, for cascades the camera): reuse
-        # all of it, with no Python work per light or view. Moving a non-caster keeps it.
-        plan_key = (tuple(value_key(light) for light in lights), settings.shadows,
+        # last frame (lights by value, the frame's overrides, the casters' transforms, for
+        # cascades the camera): reuse all of it, with no Python work per light or view. Moving
+        # a non-caster keeps it.
+        plan_key = (tuple(value_key(light) for light in lights), overrides, settings.shadows,
                     state.caster_epoch, round(aspect, 9),
                     frame.camera_key if any(
                         light_type(light) is LightType.DIRECTIONAL for light in lights)
@@ -343,6 +344,8 @@ class ShadowPass:
             frame.stats.shadow_maps = plan.map_count
             frame.lights, frame.light_info = plan.lights, plan.light_info
             return
+        if overrides is not None:  # the lights as this frame renders them
+            lights = [overrides.apply(light) for light in lights]
         info, count = self._update(frame, lights, aspect)
         self._plan = ShadowPlan(state, plan_key, info, count, lights)
         frame.lights, frame.light_info = lights, info
@@ -360,8 +363,11 @@ class ShadowPass:
         for i in shadowed:
             size = lights[i].shadow.map_size
             if size > limit:
-                raise GPUError(f"lights[{i}].shadow.map_size {size} exceeds this GPU's limit "
-                               f"{limit} ({self.info.renderer}): use {limit} or less")
+                overrides = frame.settings.shadow_overrides
+                what = ("shadow_overrides.map_size" if overrides and overrides.map_size
+                        else f"lights[{i}].shadow.map_size")
+                raise GPUError(f"{what} {size} exceeds this GPU's limit {limit} "
+                               f"({self.info.renderer}): use {limit} or less")
             n = tiles_needed(lights[i])
             sizes += [size] * n
             owners += [i] * n

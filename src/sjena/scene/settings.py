@@ -15,6 +15,7 @@ import numpy as np
 from .. import checks
 from ..enums import parse_enum
 from ..errors import InputError
+from .shadow_settings import ShadowOverrides
 
 
 class AOV(enum.IntEnum):
@@ -55,7 +56,8 @@ class Pipeline(enum.Enum):
 
 @dataclass(frozen=True)
 class RenderSettings:
-    """Frame-wide switches (per-light shadow settings live on each light).
+    """Frame-wide switches and overrides (per-light shadow settings live on each light; the
+    frame may override them for every light without changing the scene).
 
     Attributes:
         normal_mapping: apply materials' normal maps (off: vertex normals only).
@@ -63,6 +65,10 @@ class RenderSettings:
         aov: what to output.
         aov_light: index of the light whose visibility the ``visibility`` AOV shows.
         pipeline: how the camera pass runs (:class:`Pipeline`, or its name).
+        shadow_overrides: per-frame replacements for the lights' shadow filter, filter
+            parameters, map size and cascade count (a
+            :class:`~sjena.scene.shadow_settings.ShadowOverrides`, or a dict of its fields);
+            None, the default: each light's own. One that sets nothing is stored as None.
     """
 
     normal_mapping: bool = True
@@ -70,6 +76,7 @@ class RenderSettings:
     aov: AOV = AOV.COLOR
     aov_light: int = 0
     pipeline: Pipeline = Pipeline.AUTO
+    shadow_overrides: ShadowOverrides | None = None
 
     def __post_init__(self) -> None:
         # A string such as "off" is truthy: taken as a switch it would turn the feature on.
@@ -82,3 +89,4 @@ class RenderSettings:
         object.__setattr__(self, "aov_light", int(self.aov_light))
         object.__setattr__(self, "aov", AOV.parse(self.aov))
         object.__setattr__(self, "pipeline", Pipeline.parse(self.pipeline))
+        object.__setattr__(self, "shadow_overrides", ShadowOverrides.parse(self.shadow_overrides))

@@ -6,6 +6,7 @@ them. Filters and bias are explained in docs/shadow_mapping.md.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 from dataclasses import dataclass
 
@@ -151,3 +152,103 @@ class CascadeSettings:
         if self.max_distance_m is not None:
             object.__setattr__(self, "max_distance_m", number(
                 "cascades max_distance_m", self.max_distance_m, 0, lo_open=True))
+
+
+#: The ShadowSettings fields a ShadowOverrides may set: the filter and its parameters, and the
+#: map size. Bias and the near plane stay each light's: they are tuned to its geometry.
+OVERRIDABLE_FIELDS = ("filter", "map_size", "pcf_radius", "disc_radius_texels", "edge_sharpness",
+                      "taps", "blocker_taps", "max_penumbra_texels", "evsm_exponents",
+                      "evsm_blur_texels", "light_bleeding", "evsm_anisotropy")
+
+
+@dataclass(frozen=True)
+class ShadowOverrides:
+    """Per-frame replacements for every light's shadow settings, part of a frame's
+    :class:`~sjena.scene.settings.RenderSettings`: the frame renders as if each light's
+    ``shadow`` (and a directional light's ``cascades.count``) had these values, and the scene
+    is left as it is. Each field is None (the default: the light's own value) or a value with
+    the units and range of the :class:`ShadowSettings` field of the same name, checked the same
+    way.
+
+    Attributes:
+        filter: the :class:`ShadowFilter` (or its name) of every light.
+        map_size: side of each shadow map in texels, 16 .. the GPU's limit.
+        pcf_radius: PCF kernel radius in texels, 0 .. 8.
+        disc_radius_texels: Poisson disc radius in texels, in (0, 32].
+        edge_sharpness: narrowing of the PCF, Poisson and EVSM transition, in [1, 16].
+        taps: taps of the Poisson disc and of the PCSS filter, 1 .. 64.
+        blocker_taps: taps of the PCSS blocker search, 1 .. 64.
+        max_penumbra_texels: largest PCSS filter radius in texels, in (0, 64].
+        evsm_exponents: EVSM warp exponents (positive, negative), each in (0, 42].
+        evsm_blur_texels: EVSM blur radius in texels, 0 .. 8.
+        light_bleeding: EVSM light-bleeding reduction, in [0, 1).
+        evsm_anisotropy: anisotropic filtering of the EVSM moments, 1 .. 16.
+        cascade_count: cascades of every directional light, 1 .. 4 (other lights have none).
+    """
+
+    filter: ShadowFilter | None = None
+    map_size: int | None = None
+    pcf_radius: int | None = None
+    disc_radius_texels: float | None = None
+    edge_sharpness: float | None = None
+    taps: int | None = None
+    blocker_taps: int | None = None
+    max_penumbra_texels: float | None = None
+    evsm_exponents: tuple[float, float] | None = None
+    evsm_blur_texels: int | None = None
+    light_bleeding: float | None = None
+    evsm_anisotropy: float | None = None
+    cascade_count: int | None = None
+
+    def __post_init__(self) -> None:
+        # Checked by the classes whose fields these replace, which also make the values
+        # canonical (a name to a ShadowFilter, a numpy number to a Python one).
+        given = self.shadow_changes()
+        try:
+            checked = ShadowSettings(**given)
+            count = None if self.cascade_count is None else CascadeSettings(
+                count=self.cascade_count).count
+        except InputError as e:  # "shadow taps: ..." -> "shadow_overrides.taps: ..."
+            text = str(e)
+            for prefix in ("shadow ", "cascades count"):
+                if text.startswith(prefix):
+                    name = "" if prefix == "shadow " else "cascade_count"
+                    text = f"shadow_overrides.{name}{text[len(prefix):]}"
+            raise InputError(text) from None
+        for name in given:
+            object.__setattr__(self, name, getattr(checked, name))
+        object.__setattr__(self, "cascade_count", count)
+
+    @classmethod
+    def parse(cls, value: ShadowOverrides | dict | None) -> ShadowOverrides | None:
+        """A ShadowOverrides from itself, a dict of its fields, or None; None when it sets
+        nothing (a frame without overrides)."""
+        if value is None:
+            return None
+        if isinstance(value, dict):
+            unknown = sorted(set(value) - {f for f in cls.__dataclass_fields__})
+            if unknown:
+                raise InputError(f"shadow_overrides: unknown field(s) {', '.join(unknown)}; "
+                                 f"expected some of {', '.join(cls.__dataclass_fields__)}")
+            value = cls(**value)
+        if not isinstance(value, cls):
+            raise InputError(f"shadow_overrides: expected a ShadowOverrides, a dict or None, "
+                             f"got {type(value).__name__}")
+        return value if value.shadow_changes() or value.cascade_count is not None else None
+
+    def shadow_changes(self) -> dict:
+        """The ShadowSettings fields this sets, by name."""
+        return {name: getattr(self, name) for name in OVERRIDABLE_FIELDS
+                if getattr(self, name) is not None}
+
+    def apply(self, light):
+        """``light`` as a frame with these overrides renders it: a new light of the same type
+        (checked as any light is), or ``light`` itself when nothing here changes it."""
+        changes = {}
+        shadow = self.shadow_changes()
+        if shadow:
+            changes["shadow"] = dataclasses.replace(light.shadow, **shadow)
+        cascades = getattr(light, "cascades", None)  # a directional light's
+        if self.cascade_count is not None and cascades is not None:
+            changes["cascades"] = dataclasses.replace(cascades, count=self.cascade_count)
+        return dataclasses.replace(light, **changes) if changes else light
