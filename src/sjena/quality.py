@@ -42,7 +42,7 @@ from .limits import MAX_IMAGE_SIDE
 from .reference import raycast as rc
 from .render.renderer import Renderer
 from .scene.model import DirectionalLight, Scene
-from .scene.shadow_settings import ShadowFilter
+from .scene.shadow_settings import ShadowFilter, ShadowOverrides
 
 #: Filter names whose filter models an area light (scored against the area-light truth).
 AREA_LIGHT_FILTERS = frozenset({"PCSS"})
@@ -210,13 +210,6 @@ def score(rendered: np.ndarray, hard: dict, soft: np.ndarray, mask: np.ndarray,
     }
 
 
-def _configure(scene: Scene, f: ShadowFilter, map_size: int, cascades: int | None) -> None:
-    for light in scene.lights:
-        light.shadow = dataclasses.replace(light.shadow, filter=f, map_size=map_size)
-        if cascades is not None and isinstance(light, DirectionalLight):
-            light.cascades = dataclasses.replace(light.cascades, count=cascades)
-
-
 def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_index: int = 0,
              samples: int = 64, cascades=None, renderer=None, progress: bool = False,
              seed: int = 0, image_map_size: int = MOSAIC_MAP_SIZE,
@@ -224,9 +217,10 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
     """Score every filter at every map size on one light of ``scene``.
 
     Args:
-        scene: the scene (or a built-in scene's name). Each render sets ``filter`` and
-            ``map_size`` on every light (the renderer wants one filter per frame) and the cascade
-            count on directional lights; the lights' settings are restored afterwards.
+        scene: the scene (or a built-in scene's name). Each render overrides ``filter`` and
+            ``map_size`` of every light (the renderer wants one filter per frame) and the
+            cascade count of directional lights for that frame
+            (``RenderSettings.shadow_overrides``); the scene itself is not changed.
         size: (width, height) of the renders and references.
         filters: names or :class:`ShadowFilter` members (default: every member).
         sizes: shadow-map sides (default 512, 1024, 2048, 4096).
@@ -294,33 +288,26 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
         bar.update()
         t1 = time.perf_counter()
         mask = rc.scored_mask(hard)
-        saved = {li: (li.shadow, getattr(li, "cascades", None)) for li in scene.lights}
         report = QualityReport([], hard, soft, mask, keep, reference_s=t1 - t0)
-        try:
-            for f in fl:
-                for m in ms:
-                    for c in counts:
-                        bar.set_postfix_str(f"{f.name.lower()} {m}" + (f" c={c}" if c else ""))
-                        _configure(scene, f, m, c)
-                        times = []
-                        for _ in range(FRAMES):
-                            img = renderer.render(scene, (w, h), aov="visibility",
-                                                  aov_light=light_index)
-                            times.append(renderer.last_stats.gpu_ms)
-                        s = score(img, hard, soft, mask, models_area_light(f))
-                        report.rows.append(QualityRow(
-                            scene=scene.name, light=light_index,
-                            light_type=type(light).__name__, filter=f.name.lower(), map_size=m,
-                            cascades=c,
-                            width=w, height=h, gpu_ms=float(np.median(times)), **s))
-                        if m == keep:
-                            report.images[(f.name.lower(), c)] = img
-                        bar.update()
-        finally:
-            for li, (shadow, casc) in saved.items():
-                li.shadow = shadow
-                if casc is not None:
-                    li.cascades = casc
+        for f in fl:
+            for m in ms:
+                for c in counts:
+                    bar.set_postfix_str(f"{f.name.lower()} {m}" + (f" c={c}" if c else ""))
+                    overrides = ShadowOverrides(filter=f, map_size=m, cascade_count=c)
+                    times = []
+                    for _ in range(FRAMES):
+                        img = renderer.render(scene, (w, h), aov="visibility",
+                                              aov_light=light_index, shadow_overrides=overrides)
+                        times.append(renderer.last_stats.gpu_ms)
+                    s = score(img, hard, soft, mask, models_area_light(f))
+                    report.rows.append(QualityRow(
+                        scene=scene.name, light=light_index,
+                        light_type=type(light).__name__, filter=f.name.lower(), map_size=m,
+                        cascades=c,
+                        width=w, height=h, gpu_ms=float(np.median(times)), **s))
+                    if m == keep:
+                        report.images[(f.name.lower(), c)] = img
+                    bar.update()
         report.render_s = time.perf_counter() - t1
     finally:
         bar.close()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 
 import click
@@ -18,23 +17,26 @@ from .common import (
     renderer_for,
 )
 
+#: The shadow options and the ShadowOverrides fields they set.
+_SHADOW_FLAGS = {"map_size": "--shadow-map-size", "filter": "--shadow-filter",
+                 "pcf_radius": "--pcf-radius", "edge_sharpness": "--edge-sharpness"}
 
-def _configure(scene, shadow_map_size=None, shadow_filter=None, pcf_radius=None,
-               edge_sharpness=None):
-    """Apply the command line's shadow options to every light of ``scene``."""
-    changes = {}
-    if shadow_map_size is not None:
-        changes["map_size"] = shadow_map_size
-    if shadow_filter is not None:
-        changes["filter"] = shadow_filter
-    if pcf_radius is not None:
-        changes["pcf_radius"] = pcf_radius
-    if edge_sharpness is not None:
-        changes["edge_sharpness"] = edge_sharpness
-    if changes:
-        for light in scene.lights:
-            light.shadow = dataclasses.replace(light.shadow, **changes)
-    return scene
+
+def _overrides(shadow_map_size=None, shadow_filter=None, pcf_radius=None, edge_sharpness=None):
+    """The command line's shadow options as the frame's overrides for every light
+    (``RenderSettings.shadow_overrides``; None when none is given): the scene stays as loaded."""
+    from ..scene.shadow_settings import ShadowOverrides
+
+    given = {name: value for name, value in (
+        ("map_size", shadow_map_size), ("filter", shadow_filter), ("pcf_radius", pcf_radius),
+        ("edge_sharpness", edge_sharpness)) if value is not None}
+    try:
+        return ShadowOverrides.parse(given)
+    except InputError as e:  # named by the option, not by the field
+        text = str(e)
+        for name, flag in _SHADOW_FLAGS.items():
+            text = text.replace(f"shadow_overrides.{name}:", f"{flag}:")
+        raise InputError(text) from None
 
 
 def _load(name: str):
@@ -107,18 +109,20 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
     loaded, size, aov, no_normal_map, no_shadows = scene_with_defaults(
         scene, size, aov, no_normal_map, no_shadows)
     w, h = parse_size(size)
-    sc = _configure(loaded, shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
+    overrides = _overrides(shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
+    sc = loaded  # the scene as loaded: the shadow options are the frame's, not the lights'
     if not 0 <= light_index < max(len(sc.lights), 1):
         raise InputError(f"--light: scene has {len(sc.lights)} light(s), got {light_index}")
     r = renderer_for(device)
     if aov == "shadow-map":
-        maps = r.shadow_maps(sc, light_index)
+        maps = r.shadow_maps(sc, light_index, shadow_overrides=overrides)
         img = np.hstack(maps)
         save(out, img, "visibility")
         click.echo(f"wrote {out} ({len(maps)} shadow map(s) of {maps[0].shape[0]}^2)")
         return
     img = r.render(sc, (w, h), aov=aov.replace("-", "_"), normal_mapping=not no_normal_map,
-                   shadows=not no_shadows, aov_light=light_index, pipeline=pipeline)
+                   shadows=not no_shadows, aov_light=light_index, pipeline=pipeline,
+                   shadow_overrides=overrides)
     save(out, img, "visibility" if aov == "shadow-depth" else aov, far=sc.camera.far)
     click.echo(f"wrote {out} ({w}x{h} {aov})")
 
@@ -141,19 +145,19 @@ def compare(scene, toggle, output, size, shadow_map_size, shadow_filter, pcf_rad
     out = check_output_path(output)
     if out.suffix.lower() != ".png":
         raise InputError(f"{out}: compare writes a picture; give a .png name")
-    sc = _configure(_load(scene), shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
-    figure = _compare(renderer_for(device), sc, toggle, (w, h))
+    overrides = _overrides(shadow_map_size, shadow_filter, pcf_radius, edge_sharpness)
+    figure = _compare(renderer_for(device), _load(scene), toggle, (w, h), overrides=overrides)
     save(out, figure, "color")
     click.echo(f"wrote {out}")
 
 
-def _compare(renderer, scene, toggle, size, singles=None):
+def _compare(renderer, scene, toggle, size, singles=None, overrides=None):
     from ..render.figures import side_by_side
 
     key = "normal_mapping" if toggle == "normal-map" else "shadows"
     label = "normal mapping" if toggle == "normal-map" else "shadow mapping"
-    off = renderer.render(scene, size, **{key: False})
-    on = renderer.render(scene, size, **{key: True})
+    off = renderer.render(scene, size, shadow_overrides=overrides, **{key: False})
+    on = renderer.render(scene, size, shadow_overrides=overrides, **{key: True})
     if singles is not None:
         singles.extend([off, on])
     return side_by_side([off, on], [f"{label} off", f"{label} on"])

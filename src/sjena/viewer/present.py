@@ -95,11 +95,7 @@ class Presenter:
         for slot, side in enumerate(state.sides()):
             color = side.settings.aov is AOV.COLOR
             fbo, tex = self._target(slot, size, color)
-            saved = edits.apply_side(side)
-            try:
-                stats.append(self.renderer.render_to(fbo, edits.scene, side.settings))
-            finally:
-                edits.restore(saved)
+            stats.append(self.renderer.render_to(fbo, edits.scene, side.settings))
             frames.append(tex)
             displays.append(display_of(side.settings.aov))
         # Only a complete frame replaces the last one: after a failed render the window keeps

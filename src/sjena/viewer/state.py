@@ -3,7 +3,9 @@
 Everything here is plain Python (no window, no GL), so it is tested directly. The scene the viewer
 shows is its own copy, loaded once; edits replace its lights and camera, and rescale its materials'
 normal-map strengths, so that each frame is exactly what ``Renderer.render`` gives for the same
-scene and :class:`~sjena.RenderSettings`.
+scene and :class:`~sjena.RenderSettings`. What differs between the two sides of the split view is
+in each side's settings (a filter comparison overrides the lights' filter for one side through
+``RenderSettings.shadow_overrides``): rendering a side changes nothing in the scene.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import numpy as np
 
 from ..scene.model import Material, NormalMapSpace, Scene
 from ..scene.settings import RenderSettings
-from ..scene.shadow_settings import ShadowFilter
+from ..scene.shadow_settings import ShadowFilter, ShadowOverrides
 from .fields import Kind, attribute_docs, documented_range, field_specs, to_plain
 
 #: The split view's technique that compares two shadow filters rather than a RenderSettings switch.
@@ -59,14 +61,18 @@ class Side:
     """One rendered part of the window: the settings it is rendered with and its columns.
 
     Attributes:
-        settings: the frame-wide switches.
-        shadow_filter: overrides every light's shadow filter when set (filter comparison).
+        settings: the frame-wide switches and overrides it is rendered with.
         label: the caption drawn over it in split view.
     """
 
     settings: RenderSettings
-    shadow_filter: ShadowFilter | None = None
     label: str = ""
+
+    @property
+    def shadow_filter(self) -> ShadowFilter | None:
+        """The filter this side overrides every light's with (filter comparison), or None."""
+        overrides = self.settings.shadow_overrides
+        return None if overrides is None else overrides.filter
 
 
 @dataclass
@@ -100,11 +106,15 @@ class ViewState:
             return [Side(s)]
         t = self.split.technique
         if t == FILTER_TECHNIQUE:
-            return [Side(s, self.split.left_filter, self.split.left_filter.name.lower()),
-                    Side(s, None, "scene's filter")]
+            left = self.split.left_filter
+            overrides = s.shadow_overrides or ShadowOverrides()
+            return [Side(dataclasses.replace(s, shadow_overrides=dataclasses.replace(
+                        overrides, filter=left)), left.name.lower()),
+                    Side(dataclasses.replace(s, shadow_overrides=dataclasses.replace(
+                        overrides, filter=None)), "scene's filter")]
         label = t.replace("_", " ")
-        return [Side(dataclasses.replace(s, **{t: False}), None, f"{label} off"),
-                Side(dataclasses.replace(s, **{t: True}), None, f"{label} on")]
+        return [Side(dataclasses.replace(s, **{t: False}), f"{label} off"),
+                Side(dataclasses.replace(s, **{t: True}), f"{label} on")]
 
     def divider_px(self, width: int) -> int:
         """First window column of the right side (== width when not split)."""
@@ -187,18 +197,6 @@ class SceneEdits:
         else:
             changes["direction"] = tuple(-unit)
         self.scene.lights[index] = dataclasses.replace(light, **changes)
-
-    def apply_side(self, side: Side) -> list:
-        """Set the lights up for ``side``; returns what :meth:`restore` needs afterwards."""
-        saved = list(self.scene.lights)
-        if side.shadow_filter is not None:
-            self.scene.lights[:] = [
-                dataclasses.replace(light, shadow=dataclasses.replace(
-                    light.shadow, filter=side.shadow_filter)) for light in saved]
-        return saved
-
-    def restore(self, saved: list) -> None:
-        self.scene.lights[:] = saved
 
 
 def describe(scene: Scene, state: ViewState, size: tuple[int, int], source: str | None = None
