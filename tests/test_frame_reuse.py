@@ -111,3 +111,44 @@ def test_several_renderers_interleave(renderer):
     other.release()
     other.release()  # twice is harmless
     assert np.array_equal(renderer.render(scene, (64, 48)), a)
+
+
+def test_switching_filters_redraws_no_depth_map_unless_moments_are_needed(renderer):
+    """A map's depth depends on the light's pose, map size, fit and polygon offset and on the
+    casters, not on how the forward pass filters it: switching PCF -> Poisson -> PCSS -> hard
+    (the light's own setting, or the frame's override), retuning taps or the edge, or
+    recolouring the light redraws nothing. EVSM needs moments, drawn once, and kept when the
+    light goes back to PCF. Each frame equals a fresh renderer's, which draws every map."""
+    from sjena import Renderer
+
+    scene = shadows()
+    size = (96, 64)
+    fresh = Renderer()
+
+    def frame(expect_redrawn, **kw):
+        img = renderer.render(scene, size, aov="visibility", **kw)
+        assert renderer.last_stats.shadow_maps_rendered == expect_redrawn, kw
+        assert np.array_equal(img, fresh.render(scene, size, aov="visibility", **kw)), kw
+        return img
+
+    try:
+        pcf = frame(1)
+        poisson = frame(0, shadow_overrides={"filter": "poisson"})
+        assert not np.array_equal(pcf, poisson)  # the filter did change the image
+        frame(0, shadow_overrides={"filter": "pcss", "taps": 32, "blocker_taps": 8})
+        light = scene.lights[0]
+        light.shadow = dataclasses.replace(light.shadow, filter="hard", edge_sharpness=1.0)
+        frame(0)
+        light.diffuse = (0.5, 0.5, 0.5)
+        light.shadow = dataclasses.replace(light.shadow, constant_bias_m=0.003)
+        frame(0)
+        frame(1, shadow_overrides={"filter": "evsm"})  # moments: drawn (the atlas grows them)
+        frame(0, shadow_overrides={"filter": "pcf"})
+        frame(0, shadow_overrides={"filter": "evsm"})  # its moments were kept
+        frame(1, shadow_overrides={"filter": "evsm", "evsm_exponents": (20.0, 20.0)})
+        # What the depth does depend on: the polygon offset, the map size.
+        light.shadow = dataclasses.replace(light.shadow, slope_scale=2.0)
+        frame(1)
+        frame(1, shadow_overrides={"map_size": 1024})
+    finally:
+        fresh.release()

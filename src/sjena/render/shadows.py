@@ -33,6 +33,7 @@ here unless, like EVSM, it stores something other than depth.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import moderngl
@@ -44,7 +45,7 @@ from ..gpu.resources import ResourceCache
 from ..gpu.shaders import ProgramCache
 from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
 from ..scene.model import Light, box_corners
-from ..scene.shadow_settings import ShadowFilter
+from ..scene.shadow_settings import CascadeSettings, ShadowFilter, ShadowSettings
 from .cascades import cascade_views
 from .culling import boxes_outside, frustum_planes
 from .lights import (
@@ -64,6 +65,7 @@ from .passes import (
     UNIT_SHADOW_DEPTH,
     Frame,
     FullscreenTriangle,
+    hashable,
     set_uniform,
     value_key,
 )
@@ -83,12 +85,68 @@ GL_DEPTH_CLAMP = 0x864F
 Rect = tuple[int, int, int, int]
 
 
+#: Fields of lights and their settings that only the forward pass reads (colours, the light
+#: size of PCSS, the filter and its taps and edge, the bias applied per fragment): the views and
+#: the depth pass never do, so a change to them redraws no map. Every other field is one of a
+#: map's inputs (:func:`depth_inputs`), a field added later too, unless it is listed here.
+SHADING_ONLY_FIELDS: dict[type, frozenset[str]] = {
+    Light: frozenset({"name", "ambient", "diffuse", "specular", "inner_cone_deg", "radius_m",
+                      "angular_radius_deg"}),
+    ShadowSettings: frozenset({"filter", "taps", "blocker_taps", "max_penumbra_texels",
+                               "edge_sharpness", "light_bleeding", "evsm_anisotropy",
+                               "constant_bias_m", "normal_offset_texels", "evsm_exponents"}),
+    CascadeSettings: frozenset({"blend_fraction"}),
+}
+
+
+def depth_inputs(obj) -> tuple:
+    """The values of a light (recursively its shadow and cascade settings) that its views and
+    depth texels depend on: every field but :data:`SHADING_ONLY_FIELDS`. The map size, the
+    fit's margin (the filter radii) and near plane, the polygon offset and the light's pose are
+    in; switching between PCF, Poisson and PCSS, or retuning their taps, is not. (EVSM's moments
+    are :func:`moments_inputs`.)"""
+    skip = next((names for cls, names in SHADING_ONLY_FIELDS.items() if isinstance(obj, cls)),
+                frozenset())
+    out: list = [type(obj)]
+    for f in dataclasses.fields(obj):
+        if f.name in skip:
+            continue
+        v = getattr(obj, f.name)
+        out.append(depth_inputs(v) if dataclasses.is_dataclass(v) else hashable(v))
+    return tuple(out)
+
+
+def moments_inputs(light: Light) -> tuple | None:
+    """What an EVSM light's moments depend on besides its depth: the warp exponents and the
+    blur radius; None for a light whose filter reads no moments."""
+    if not EvsmMoments.uses(light):
+        return None
+    return (light.shadow.evsm_exponents, light.shadow.evsm_blur_texels)
+
+
+@dataclass(frozen=True, slots=True)
+class MapKey:
+    """What a light's maps are made of, besides the casters (which :func:`stale_views`
+    follows): ``depth``, its :func:`depth_inputs`, tiles and atlas side (and for cascades the
+    camera and aspect ratio); ``moments``, its :func:`moments_inputs` (None: no moments)."""
+
+    depth: tuple
+    moments: tuple | None
+
+    def serves(self, wanted: MapKey) -> bool:
+        """Whether maps made from this key are what ``wanted`` asks for: the same depth, and
+        the same moments unless it asks for none (an EVSM light switched to PCF keeps its
+        maps)."""
+        return self.depth == wanted.depth and (wanted.moments is None or
+                                               wanted.moments == self.moments)
+
+
 @dataclass(frozen=True, slots=True)
 class MapRecord:
-    """What a light's maps in the atlas were drawn from: ``key`` (the light's depth key, see
-    :meth:`ShadowPass._plan_views`), its ``views``, and the scene state's caster epoch then."""
+    """What a light's maps in the atlas were drawn from: its :class:`MapKey`, its ``views``,
+    and the scene state's caster epoch then."""
 
-    key: tuple
+    key: MapKey
     views: list[ShadowView]
     epoch: int
 
@@ -142,15 +200,15 @@ def moved_texels(view: ShadowView, lo: np.ndarray, hi: np.ndarray) -> Rect | Non
     return int(x + u0), int(y + v0), int(u1 - u0), int(v1 - v0)
 
 
-def stale_views(state: SceneState, record: MapRecord | None, key: tuple,
+def stale_views(state: SceneState, record: MapRecord | None, key: MapKey,
                 views: list[ShadowView]) -> list[Redraw]:
     """Which of a light's views must be redrawn, and where: all of them, whole, unless its
-    stored maps (``record``) were made from the same key; then those whose view changed (spot
-    and point views are fitted to the casters' bounds), whole, and those whose frustum holds
-    the box of a caster that moved since (before or after the move), within the texels those
-    boxes cover (:func:`moved_texels`)."""
-    moved = None if record is None or record.key != key else state.caster_moves_since(
-        record.epoch)
+    stored maps (``record``) serve the key; then those whose view changed (spot and point
+    views are fitted to the casters' bounds), whole, and those whose frustum holds the box of a
+    caster that moved since (before or after the move), within the texels those boxes cover
+    (:func:`moved_texels`)."""
+    moved = None if record is None or not record.key.serves(key) else \
+        state.caster_moves_since(record.epoch)
     if moved is None:
         return [Redraw(k, None) for k in range(len(views))]
     lo, hi = moved
@@ -352,7 +410,7 @@ class ShadowPass:
         frame.stats.shadow_maps = count
 
     def _plan_views(self, frame: Frame, lights: list[Light], aspect: float
-                    ) -> tuple[int, dict[int, list[ShadowView]], dict[int, tuple]]:
+                    ) -> tuple[int, dict[int, list[ShadowView]], dict[int, MapKey]]:
         """Shadow views of every shadowed light, packed into one atlas: (atlas side, views by
         light, each light's depth key)."""
         state = frame.state
@@ -379,21 +437,22 @@ class ShadowPass:
         records = self._records if self._owner is state else {}
         casters = state.caster_corners
         views: dict[int, list[ShadowView]] = {}
-        keys: dict[int, tuple] = {}
+        keys: dict[int, MapKey] = {}
         for i in shadowed:
             light = lights[i]
             own = [t for t, o in zip(tiles, owners, strict=True) if o == i]
             kind = light_type(light)
             # What this light's maps depend on besides the casters (stale_views checks those):
-            # the light itself, its tiles, and for cascades the camera.
-            key = (kind, value_key(light), tuple(own), side)
+            # what of the light its views and depth read, its tiles, and for cascades the
+            # camera; not its filter, unless it reads moments.
+            depth = (kind, depth_inputs(light), tuple(own), side)
             if kind is LightType.DIRECTIONAL:
-                key += (frame.camera_key, round(aspect, 9))
-            keys[i] = key
+                depth += (frame.camera_key, round(aspect, 9))
+            key = keys[i] = MapKey(depth, moments_inputs(light))
             record = records.get(i)
             # Spot and point views are fitted to the casters' bounds: stored ones do only while
             # no caster moved. Cascades are fitted to the camera alone.
-            if record is not None and record.key == key and record.epoch >= state.moves_from \
+            if record is not None and record.key.serves(key) and record.epoch >= state.moves_from \
                     and (record.epoch == state.caster_epoch or kind is LightType.DIRECTIONAL):
                 views[i] = record.views
             elif kind is LightType.SPOT:
@@ -436,11 +495,13 @@ class ShadowPass:
         self._owner = state
         stale: dict[int, list[Redraw]] = {}
         for i in sorted(views):
-            redraw = stale_views(state, self._records.get(i), keys[i], views[i])
+            record = self._records.get(i)
+            redraw = stale_views(state, record, keys[i], views[i])
             if redraw:
                 stale[i] = redraw
-            else:  # its maps are as they were, up to the casters' latest moves
-                self._records[i] = MapRecord(keys[i], views[i], state.caster_epoch)
+            else:  # its maps are as they were (moments too), up to the casters' latest moves
+                self._records[i] = MapRecord(MapKey(keys[i].depth, record.key.moments),
+                                             views[i], state.caster_epoch)
         if not stale:
             return info, len(flat)  # every map is as the last frame left it
         ctx = self.ctx
