@@ -9,6 +9,7 @@ import pytest
 import sjena
 from sjena import Node, Pipeline, RenderSettings
 from sjena.geometry.primitives import cube
+from sjena.render.forward import compute_suits
 from sjena.render.renderer import AUTO_COMPUTE_INSTANCES
 
 
@@ -17,11 +18,36 @@ def test_auto_is_the_default_everywhere():
     assert RenderSettings(pipeline="AUTO").pipeline is Pipeline.AUTO
 
 
-def test_llvmpipe_keeps_the_raster_pipeline(renderer):
-    """A software rasteriser runs the raster pipeline whatever the frame (7.5x faster there)."""
-    assert "llvmpipe" in renderer.info.renderer.lower()  # what CI runs on
+class _Context:
+    """What compute_suits reads of a moderngl context."""
+
+    def __init__(self, renderer: str, version_code: int):
+        self.info = {"GL_RENDERER": renderer}
+        self.version_code = version_code
+
+
+@pytest.mark.parametrize(("gl_renderer", "version", "suits"), [
+    ("llvmpipe (LLVM 15.0.6, 256 bits)", 450, False),  # software: raster is faster there
+    ("softpipe", 460, False),
+    ("NVIDIA H100 80GB HBM3/PCIe/SSE2", 460, True),
+    ("NVIDIA H100 80GB HBM3/PCIe/SSE2", 450, True),
+    ("NVIDIA H100 80GB HBM3/PCIe/SSE2", 430, False),  # no GLSL 4.50
+])
+def test_compute_suits_hardware_gpus_with_opengl_4_5(gl_renderer, version, suits):
+    assert compute_suits(_Context(gl_renderer, version)) is suits
+
+
+def test_a_few_objects_keep_the_raster_pipeline_on_any_driver(renderer):
+    assert renderer._compute_capable is compute_suits(renderer.ctx)
     scene = sjena.load_scene("shadows")
     renderer.render(scene, (1920, 1080))
+    assert renderer.last_stats.pipeline is Pipeline.RASTER
+
+
+def test_a_context_the_compute_pipeline_does_not_suit_stays_raster(renderer, monkeypatch):
+    """Whatever the frame: a software rasteriser (llvmpipe, CI's) or an older context."""
+    monkeypatch.setattr(renderer, "_compute_capable", False)
+    renderer.render(_cubes(AUTO_COMPUTE_INSTANCES), (32, 24))
     assert renderer.last_stats.pipeline is Pipeline.RASTER
 
 
