@@ -53,10 +53,10 @@ def static_info(lights: list[Light], assigned: dict[int, tuple[int, int]]) -> tu
     They fill both ``Light.info`` in the ``LightBlock`` and, through :func:`static_defines`,
     compile-time constants of the forward program: branches on a light's type and filter and
     loops over its views and taps then fold away. A software rasteriser (llvmpipe) runs every
-    side of a branch and every iteration up to a bound it cannot see (measured on ``shadows``
-    at 640x480: the shadow lookup cost 60 ms a frame with them in the uniform buffer, 3 ms as
-    constants). The tuple is also the program's cache key: it changes only when a light's
-    type, filter, views or tap counts do.
+    side of a branch and every iteration up to a bound it cannot see, so the shadow lookup cost
+    many times more with them in the uniform buffer (docs/performance.md). The tuple is also
+    the program's cache key: it changes only when a light's type, filter, views or tap counts
+    do.
     """
     out = []
     for i, light in enumerate(lights):

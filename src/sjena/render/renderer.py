@@ -37,16 +37,13 @@ from .shadow_mapping import ShadowView
 from .shadows import ShadowMapView, ShadowPass
 
 _DEFAULT_SETTINGS = RenderSettings()
-#: ``Pipeline.AUTO`` picks the compute pipeline on a hardware GPU with OpenGL 4.5, for the
-#: renderer's own targets (render, render_many), when the scene draws at least this many
-#: instances; else the raster one.
-#: Measured on the H100 at 1920x1080 (2026-12-15, docs/performance.md): 1k, 10k, 100k and 1M
-#: instanced cubes under a spot light ran at 1662 / 1804 / 1588 / 943 fps with the compute
-#: pipeline against 623 / 539 / 110 / 12.5 with the raster one. With a few objects the raster
-#: one read back more images a second (`shadows` 2279 against 1532 at 640x480, 424 against 377
-#: at 1920x1080: the compute pass's dispatches cost about 0.2 ms more CPU a frame), though the
-#: compute camera pass took less GPU time (0.24 against 0.99 ms at 1920x1080). On llvmpipe the
-#: raster pipeline is faster everywhere (7.5x on `shadows` at 640x480).
+#: ``Pipeline.AUTO`` picks the compute pipeline where it suits the context (a hardware GPU with
+#: OpenGL 4.5: forward.compute_suits), for the renderer's own targets (render, render_many),
+#: when the scene draws at least this many instances; else the raster one. On the H100 the
+#: compute pipeline was the faster from a thousand instanced cubes up, while with a few objects
+#: the raster one read back more images a second, the compute pass's dispatches costing more
+#: CPU a frame; on llvmpipe the raster pipeline is faster everywhere. The figures are in
+#: docs/performance.md ("NVIDIA H100, 2026-12-15: both pipelines").
 AUTO_COMPUTE_INSTANCES = 1000
 
 

@@ -23,11 +23,11 @@
 Why: on GPUs whose graphics pipeline is a small part of the chip the raster path is bound by
 fixed-function work and the fragment stage. The H100 runs vertex and fragment shaders on a few of
 its SMs (NVIDIA H100 Tensor Core GPU Architecture whitepaper, 2022); its compute work runs on all
-132. The probe (benchmarks/gpu_probe.py) measured the same arithmetic 32x faster as a compute
-shader than as a fragment shader there. On llvmpipe both run on the same CPU cores and the
-raster pipeline is the faster one (7.5x on `shadows` at 640x480). On the H100 this pass took
-0.24 ms at 1920x1080 against the raster pass's 0.99, and drew 100k cubes at 1588 fps against 110
-(docs/performance.md); ``Pipeline.AUTO`` picks it where it was measured faster.
+132, and the probe (benchmarks/gpu_probe.py) ran the same arithmetic many times faster as a
+compute shader than as a fragment shader there. On llvmpipe both run on the same CPU cores and
+the raster pipeline is the faster one. The figures of both machines are in docs/performance.md;
+``Pipeline.AUTO`` picks this pass where it was measured faster. render/forward.py's
+``ComputeForward`` is the camera pass that drives it.
 
 The shadow maps are still rendered by the raster depth pass (they are cached while their light
 and casters keep still), and the target's depth buffer is not written.
