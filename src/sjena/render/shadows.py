@@ -14,10 +14,11 @@ knows about shadow maps' life cycle:
    compiled with (it is left on ``frame.light_info``). When nothing the plan is made of changed
    since the scene's last frame (:class:`ShadowPlan`), all of it is reused with no work per
    light or view.
-2. **Redraw what is stale**: every light's maps carry a :class:`MapRecord` (what they were
-   drawn from, their views, the caster epoch); :func:`stale_views` compares it with this
-   frame's, and after incremental caster moves redraws only the views whose frustum holds a
-   moved caster's box, scissored to the texels the boxes cover (:func:`moved_texels`).
+2. **Redraw what is stale**: every light's maps carry a record of what they were drawn from
+   (render/shadow_cache.py: a key of exactly what the depth depends on, so that a change of
+   filter redraws nothing, the views, the caster epoch); ``stale_views`` compares it with
+   this frame's, and after incremental caster moves redraws only the views whose frustum holds
+   a moved caster's box, scissored to the texels the boxes cover.
 3. **Draw**: per stale view its tile is cleared, the caster groups inside its frustum drawn
    instanced with the light's polygon offset and, for cascades, depth clamping.
 4. **EVSM** (Lauritzen & McCool, "Layered variance shadow maps", 2008): every special case of
@@ -33,7 +34,6 @@ here unless, like EVSM, it stores something other than depth.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import moderngl
@@ -44,10 +44,9 @@ from ..gpu.context import GPUInfo
 from ..gpu.resources import ResourceCache
 from ..gpu.shaders import ProgramCache
 from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
-from ..scene.model import Light, box_corners
-from ..scene.shadow_settings import CascadeSettings, ShadowFilter, ShadowSettings
+from ..scene.model import Light
+from ..scene.shadow_settings import ShadowFilter
 from .cascades import cascade_views
-from .culling import boxes_outside, frustum_planes
 from .lights import (
     LIGHT_BLOCK_BYTES,
     SHADOW_BLOCK_BYTES,
@@ -65,11 +64,11 @@ from .passes import (
     UNIT_SHADOW_DEPTH,
     Frame,
     FullscreenTriangle,
-    hashable,
     set_uniform,
     value_key,
 )
 from .scene_sync import SceneState
+from .shadow_cache import MapKey, MapRecord, Rect, Redraw, depth_inputs, stale_views
 from .shadow_mapping import (
     MAX_RECEIVER_SLOPE,
     ShadowView,
@@ -81,148 +80,18 @@ from .shadow_mapping import (
 
 GL_DEPTH_CLAMP = 0x864F
 
-#: An atlas rectangle: x, y, width, height in texels.
-Rect = tuple[int, int, int, int]
-
-
-#: Fields of lights and their settings that only the forward pass reads (colours, the light
-#: size of PCSS, the filter and its taps and edge, the bias applied per fragment): the views and
-#: the depth pass never do, so a change to them redraws no map. Every other field is one of a
-#: map's inputs (:func:`depth_inputs`), a field added later too, unless it is listed here.
-SHADING_ONLY_FIELDS: dict[type, frozenset[str]] = {
-    Light: frozenset({"name", "ambient", "diffuse", "specular", "inner_cone_deg", "radius_m",
-                      "angular_radius_deg"}),
-    ShadowSettings: frozenset({"filter", "taps", "blocker_taps", "max_penumbra_texels",
-                               "edge_sharpness", "light_bleeding", "evsm_anisotropy",
-                               "constant_bias_m", "normal_offset_texels", "evsm_exponents"}),
-    CascadeSettings: frozenset({"blend_fraction"}),
-}
-
-
-def depth_inputs(obj) -> tuple:
-    """The values of a light (recursively its shadow and cascade settings) that its views and
-    depth texels depend on: every field but :data:`SHADING_ONLY_FIELDS`. The map size, the
-    fit's margin (the filter radii) and near plane, the polygon offset and the light's pose are
-    in; switching between PCF, Poisson and PCSS, or retuning their taps, is not. (EVSM's moments
-    are :func:`moments_inputs`.)"""
-    skip = next((names for cls, names in SHADING_ONLY_FIELDS.items() if isinstance(obj, cls)),
-                frozenset())
-    out: list = [type(obj)]
-    for f in dataclasses.fields(obj):
-        if f.name in skip:
-            continue
-        v = getattr(obj, f.name)
-        out.append(depth_inputs(v) if dataclasses.is_dataclass(v) else hashable(v))
-    return tuple(out)
-
-
-def moments_inputs(light: Light) -> tuple | None:
-    """What an EVSM light's moments depend on besides its depth: the warp exponents and the
-    blur radius; None for a light whose filter reads no moments."""
-    if not EvsmMoments.uses(light):
-        return None
-    return (light.shadow.evsm_exponents, light.shadow.evsm_blur_texels)
-
-
-@dataclass(frozen=True, slots=True)
-class MapKey:
-    """What a light's maps are made of, besides the casters (which :func:`stale_views`
-    follows): ``depth``, its :func:`depth_inputs`, tiles and atlas side (and for cascades the
-    camera and aspect ratio); ``moments``, its :func:`moments_inputs` (None: no moments)."""
-
-    depth: tuple
-    moments: tuple | None
-
-    def serves(self, wanted: MapKey) -> bool:
-        """Whether maps made from this key are what ``wanted`` asks for: the same depth, and
-        the same moments unless it asks for none (an EVSM light switched to PCF keeps its
-        maps)."""
-        return self.depth == wanted.depth and (wanted.moments is None or
-                                               wanted.moments == self.moments)
-
-
-@dataclass(frozen=True, slots=True)
-class MapRecord:
-    """What a light's maps in the atlas were drawn from: its :class:`MapKey`, its ``views``,
-    and the scene state's caster epoch then."""
-
-    key: MapKey
-    views: list[ShadowView]
-    epoch: int
-
 
 @dataclass(frozen=True, slots=True)
 class ShadowPlan:
-    """The last frame's plan: reused whole while ``key`` (every light's values, the shadows
-    switch, the caster epoch, the aspect ratio and, with a directional light, the camera) and
-    the atlas's owner stay the same."""
+    """The last frame's plan: reused whole while ``key`` (every light's values, the frame's
+    shadow overrides and switch, the caster epoch, the aspect ratio and, with a directional
+    light, the camera) and the atlas's owner stay the same."""
 
     state: SceneState
     key: tuple
     light_info: tuple
     map_count: int
     lights: list[Light]
-
-
-@dataclass(frozen=True, slots=True)
-class Redraw:
-    """One view to redraw: its index among its light's views and the atlas rectangle to redraw
-    (None: its whole tile)."""
-
-    index: int
-    rect: Rect | None
-
-
-def same_view(a: ShadowView, b: ShadowView) -> bool:
-    return (a.tile == b.tile and a.ortho == b.ortho and a.near == b.near and a.far == b.far
-            and np.array_equal(a.view_from_world, b.view_from_world)
-            and np.array_equal(a.clip_from_view, b.clip_from_view))
-
-
-def moved_texels(view: ShadowView, lo: np.ndarray, hi: np.ndarray) -> Rect | None:
-    """The atlas rectangle (x, y, width, height) of ``view``'s tile that world boxes ``lo``/``hi``
-    can cover, or None for the whole tile. A texel's stored depth changes only where a moved
-    caster covers it, before or after the move, and a box projects inside the hull of its
-    projected corners while every corner lies in front of the light (w > 0: perspective keeps
-    segments straight there); one texel of margin on each side covers the rasteriser's
-    texel-centre rule. Orthographic (cascade) views clamp depth, not xy: the same holds."""
-    corners = box_corners(lo, hi)
-    clip = corners @ view.clip_from_world[:, :3].T + view.clip_from_world[:, 3]
-    w = clip[:, 3]
-    if (w <= 1e-9).any():
-        return None  # a box reaches behind the light: its projection is unbounded
-    x, y, size = view.tile
-    uv = (clip[:, :2] / w[:, None] * 0.5 + 0.5) * size
-    u0, v0 = np.clip(np.floor(uv.min(axis=0)) - 1, 0, size).astype(int)
-    u1, v1 = np.clip(np.ceil(uv.max(axis=0)) + 1, 0, size).astype(int)
-    if u0 == 0 and v0 == 0 and u1 == size and v1 == size:
-        return None
-    return int(x + u0), int(y + v0), int(u1 - u0), int(v1 - v0)
-
-
-def stale_views(state: SceneState, record: MapRecord | None, key: MapKey,
-                views: list[ShadowView]) -> list[Redraw]:
-    """Which of a light's views must be redrawn, and where: all of them, whole, unless its
-    stored maps (``record``) serve the key; then those whose view changed (spot and point
-    views are fitted to the casters' bounds), whole, and those whose frustum holds the box of a
-    caster that moved since (before or after the move), within the texels those boxes cover
-    (:func:`moved_texels`)."""
-    moved = None if record is None or not record.key.serves(key) else \
-        state.caster_moves_since(record.epoch)
-    if moved is None:
-        return [Redraw(k, None) for k in range(len(views))]
-    lo, hi = moved
-    if not len(lo):
-        return []
-    redraw = []
-    for k, (v, old) in enumerate(zip(views, record.views, strict=True)):
-        if not same_view(v, old):
-            redraw.append(Redraw(k, None))
-            continue
-        inside = ~boxes_outside(frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi)
-        if inside.any():
-            redraw.append(Redraw(k, moved_texels(v, lo[inside], hi[inside])))
-    return redraw
 
 
 class DepthAtlas:
@@ -283,6 +152,15 @@ class EvsmMoments:
     @staticmethod
     def uses(light: Light) -> bool:
         return light.shadow.filter is ShadowFilter.EVSM
+
+    @classmethod
+    def inputs(cls, light: Light) -> tuple | None:
+        """What an EVSM light's moments depend on besides its depth: the warp exponents and
+        the blur radius (a map's MapKey.moments); None for a light whose filter reads no
+        moments."""
+        if not cls.uses(light):
+            return None
+        return (light.shadow.evsm_exponents, light.shadow.evsm_blur_texels)
 
     def ensure(self, depth: DepthAtlas) -> bool:
         """Allocate the moment textures beside ``depth`` if missing; True if they were."""
@@ -448,7 +326,7 @@ class ShadowPass:
             depth = (kind, depth_inputs(light), tuple(own), side)
             if kind is LightType.DIRECTIONAL:
                 depth += (frame.camera_key, round(aspect, 9))
-            key = keys[i] = MapKey(depth, moments_inputs(light))
+            key = keys[i] = MapKey(depth, self.moments.inputs(light))
             record = records.get(i)
             # Spot and point views are fitted to the casters' bounds: stored ones do only while
             # no caster moved. Cascades are fitted to the camera alone.

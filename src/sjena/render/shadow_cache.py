@@ -1,0 +1,153 @@
+"""Which shadow maps are stale: what a light's maps are made of, and what the atlas holds.
+
+One job, for the shadow pass (render/shadows.py): decide, per light and per view, whether the
+maps in the atlas can be kept, must be redrawn whole, or only within the texels that moved
+casters cover.
+
+* :class:`MapKey`: what a light's maps are made of besides the casters: its
+  :func:`depth_inputs` (every field its views and depth texels read: pose, map size, fit
+  margin and near plane, polygon offset; not the filter, its taps or the light's colour), its
+  tiles and the atlas side (for cascades also the camera), and the inputs of any moments it
+  stores (EVSM).
+* :class:`MapRecord`: the key, views and caster epoch a light's maps in the atlas were drawn
+  with.
+* :func:`stale_views`: given this frame's key and views and the scene state's log of caster
+  moves, the views to redraw and where (:func:`moved_texels`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene.model import Light, box_corners
+from ..scene.shadow_settings import CascadeSettings, ShadowSettings
+from .culling import boxes_outside, frustum_planes
+from .passes import hashable
+from .scene_sync import SceneState
+from .shadow_mapping import ShadowView
+
+#: An atlas rectangle: x, y, width, height in texels.
+Rect = tuple[int, int, int, int]
+
+
+#: Fields of lights and their settings that only the forward pass reads (colours, the light
+#: size of PCSS, the filter and its taps and edge, the bias applied per fragment): the views and
+#: the depth pass never do, so a change to them redraws no map. Every other field is one of a
+#: map's inputs (:func:`depth_inputs`), a field added later too, unless it is listed here.
+SHADING_ONLY_FIELDS: dict[type, frozenset[str]] = {
+    Light: frozenset({"name", "ambient", "diffuse", "specular", "inner_cone_deg", "radius_m",
+                      "angular_radius_deg"}),
+    ShadowSettings: frozenset({"filter", "taps", "blocker_taps", "max_penumbra_texels",
+                               "edge_sharpness", "light_bleeding", "evsm_anisotropy",
+                               "constant_bias_m", "normal_offset_texels", "evsm_exponents"}),
+    CascadeSettings: frozenset({"blend_fraction"}),
+}
+
+
+def depth_inputs(obj) -> tuple:
+    """The values of a light (recursively its shadow and cascade settings) that its views and
+    depth texels depend on: every field but :data:`SHADING_ONLY_FIELDS`. The map size, the
+    fit's margin (the filter radii) and near plane, the polygon offset and the light's pose are
+    in; switching between PCF, Poisson and PCSS, or retuning their taps, is not. (EVSM's moments
+    are ``EvsmMoments.inputs`` in render/shadows.py.)"""
+    skip = next((names for cls, names in SHADING_ONLY_FIELDS.items() if isinstance(obj, cls)),
+                frozenset())
+    out: list = [type(obj)]
+    for f in dataclasses.fields(obj):
+        if f.name in skip:
+            continue
+        v = getattr(obj, f.name)
+        out.append(depth_inputs(v) if dataclasses.is_dataclass(v) else hashable(v))
+    return tuple(out)
+
+
+@dataclass(frozen=True, slots=True)
+class MapKey:
+    """What a light's maps are made of, besides the casters (which :func:`stale_views`
+    follows): ``depth``, its :func:`depth_inputs`, tiles and atlas side (and for cascades the
+    camera and aspect ratio); ``moments``, what the moments it needs depend on (None: it needs
+    none; EVSM's: ``EvsmMoments.inputs``)."""
+
+    depth: tuple
+    moments: tuple | None
+
+    def serves(self, wanted: MapKey) -> bool:
+        """Whether maps made from this key are what ``wanted`` asks for: the same depth, and
+        the same moments unless it asks for none (an EVSM light switched to PCF keeps its
+        maps)."""
+        return self.depth == wanted.depth and (wanted.moments is None or
+                                               wanted.moments == self.moments)
+
+
+@dataclass(frozen=True, slots=True)
+class MapRecord:
+    """What a light's maps in the atlas were drawn from: its :class:`MapKey`, its ``views``,
+    and the scene state's caster epoch then."""
+
+    key: MapKey
+    views: list[ShadowView]
+    epoch: int
+
+
+@dataclass(frozen=True, slots=True)
+class Redraw:
+    """One view to redraw: its index among its light's views and the atlas rectangle to redraw
+    (None: its whole tile)."""
+
+    index: int
+    rect: Rect | None
+
+
+def same_view(a: ShadowView, b: ShadowView) -> bool:
+    return (a.tile == b.tile and a.ortho == b.ortho and a.near == b.near and a.far == b.far
+            and np.array_equal(a.view_from_world, b.view_from_world)
+            and np.array_equal(a.clip_from_view, b.clip_from_view))
+
+
+def moved_texels(view: ShadowView, lo: np.ndarray, hi: np.ndarray) -> Rect | None:
+    """The atlas rectangle (x, y, width, height) of ``view``'s tile that world boxes ``lo``/``hi``
+    can cover, or None for the whole tile. A texel's stored depth changes only where a moved
+    caster covers it, before or after the move, and a box projects inside the hull of its
+    projected corners while every corner lies in front of the light (w > 0: perspective keeps
+    segments straight there); one texel of margin on each side covers the rasteriser's
+    texel-centre rule. Orthographic (cascade) views clamp depth, not xy: the same holds."""
+    corners = box_corners(lo, hi)
+    clip = corners @ view.clip_from_world[:, :3].T + view.clip_from_world[:, 3]
+    w = clip[:, 3]
+    if (w <= 1e-9).any():
+        return None  # a box reaches behind the light: its projection is unbounded
+    x, y, size = view.tile
+    uv = (clip[:, :2] / w[:, None] * 0.5 + 0.5) * size
+    u0, v0 = np.clip(np.floor(uv.min(axis=0)) - 1, 0, size).astype(int)
+    u1, v1 = np.clip(np.ceil(uv.max(axis=0)) + 1, 0, size).astype(int)
+    if u0 == 0 and v0 == 0 and u1 == size and v1 == size:
+        return None
+    return int(x + u0), int(y + v0), int(u1 - u0), int(v1 - v0)
+
+
+def stale_views(state: SceneState, record: MapRecord | None, key: MapKey,
+                views: list[ShadowView]) -> list[Redraw]:
+    """Which of a light's views must be redrawn, and where: all of them, whole, unless its
+    stored maps (``record``) serve the key; then those whose view changed (spot and point
+    views are fitted to the casters' bounds), whole, and those whose frustum holds the box of a
+    caster that moved since (before or after the move), within the texels those boxes cover
+    (:func:`moved_texels`)."""
+    moved = None if record is None or not record.key.serves(key) else \
+        state.caster_moves_since(record.epoch)
+    if moved is None:
+        return [Redraw(k, None) for k in range(len(views))]
+    lo, hi = moved
+    if not len(lo):
+        return []
+    redraw = []
+    for k, (v, old) in enumerate(zip(views, record.views, strict=True)):
+        if not same_view(v, old):
+            redraw.append(Redraw(k, None))
+            continue
+        inside = ~boxes_outside(frustum_planes(v.clip_from_world, near=not v.ortho), lo, hi)
+        if inside.any():
+            redraw.append(Redraw(k, moved_texels(v, lo[inside], hi[inside])))
+    return redraw
