@@ -42,7 +42,7 @@ def _check_depth(renderer, scene, w, h, coverage=0.999):
 
 
 def _compute_pass(r):
-    return r._camera_passes[Pipeline.COMPUTE]
+    return r._compute
 
 
 def _vis(r):

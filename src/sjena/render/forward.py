@@ -15,8 +15,8 @@ five hooks: ``_begin`` (before anything is bound), ``_prepare`` (the drawn group
   screen tiles it covers (``visibility_buffer/shade.comp``). Both shade with
   ``forward/shade.glsl``, so every AOV, material and filter works in both.
 
-A third strategy (a deferred G-buffer, say) is a subclass with those hooks, and one entry in
-the renderer's table of camera passes (``Renderer._setup``).
+A third strategy (a deferred G-buffer, say) is a subclass with those hooks, and one
+:class:`~sjena.render.passes.Step` in the renderer's list (``Renderer._steps``).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 :class:`Pass` interface, uniform-block bindings and texture units, and value keys.
 
 A frame is a list of passes run in order by :class:`~sjena.render.renderer.Renderer`
-(``Renderer._passes``, the one place that lists them):
+(``Renderer._steps``, the one place that lists them):
 
 1. :class:`~sjena.render.shadows.ShadowPass`: the shadow views, the light and shadow uniform
    blocks and the depth (and EVSM moment) atlas, redrawing only what changed;
@@ -16,9 +16,11 @@ after them the caller reads the target back (render/readback.py).
 Adding a pass (an MSAA resolve, alpha-blended surfaces drawn after the opaque ones, a
 post-process): write a class with ``run(frame)`` and ``release()`` in its own module of
 render/, reading what earlier passes left on the :class:`Frame` (add a field there for what it
-leaves for later ones), make it in ``Renderer._setup`` and put it in the list that
-``Renderer._passes`` returns. Anything it keeps between frames gets a key of exactly what it
-depends on, as the shadow maps have (render/shadows.py). A technique that is not a pass needs
+leaves for later ones), and add one :class:`Step` (the pass, and the frames it runs in) at its
+place in the list ``Renderer._setup`` makes: that list is the one place in the renderer that
+names the passes; the renderer runs the steps whose condition holds, in order, and releases
+them all. Anything a pass keeps between frames gets a key of exactly what it depends on, as the
+shadow maps have (render/shadow_cache.py). A technique that is not a pass needs
 no change to the renderer: a new shadow filter lives in render/shadows.py, the shaders and
 render/lights.py; a new kind of material in normal_mapping.py-like binding code and the forward
 program's defines (render/programs.py).
@@ -27,6 +29,7 @@ program's defines (render/programs.py).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -134,6 +137,19 @@ class Pass(Protocol):
 
     def release(self) -> None:
         """Free what the pass made on the GPU."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """A pass in the renderer's list, and which frames it runs in: ``runs(settings)``, given
+    the frame's settings (pipeline resolved)."""
+
+    runs: Callable[[RenderSettings], bool]
+    pass_: Pass
+
+
+def always(settings: RenderSettings) -> bool:
+    return True
 
 
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}

@@ -1,11 +1,20 @@
-"""The one renderer under the library, the CLI and the viewer.
+"""The one renderer under the library, the CLI and the viewer: a frame orchestrator.
 
-:class:`Renderer` owns a moderngl context, compiled programs and GPU copies of scene data, and
-renders a :class:`~sjena.scene.Scene` into any framebuffer (:meth:`Renderer.render_to`) or into a
-numpy array (:meth:`Renderer.render`). Per frame it runs one depth pass per shadowed light into a
-shared depth atlas, then one forward pass drawing every (mesh, material) group with a single
-instanced draw call, or (:class:`Pipeline` ``COMPUTE``) the same groups through the visibility
-buffer of render/visibility_buffer.py.
+:class:`Renderer` owns a moderngl context, the caches every pass shares (compiled programs, GPU
+copies of meshes and textures, one synced :class:`~sjena.render.scene_sync.SceneState` per
+scene) and the passes, and renders a :class:`~sjena.scene.Scene` into any framebuffer
+(:meth:`Renderer.render_to`) or into numpy arrays (:meth:`Renderer.render`,
+:meth:`Renderer.render_many`, through render/readback.py). A frame: check the inputs, sync the
+scene's state, resolve ``Pipeline.AUTO``, take a timer query, then run the steps of
+``Renderer._steps`` whose condition holds, in order, on one :class:`~sjena.render.passes.Frame`:
+
+1. the shadow pass (render/shadows.py): views, light and shadow blocks, the atlas, only what
+   changed redrawn;
+2. the camera pass: the forward pass as raster draw calls or as the compute pipeline's
+   visibility buffer (render/forward.py), or the shadow-map debug view.
+
+render/passes.py describes the pass interface and how to add a pass; nothing here knows what a
+pass does inside.
 """
 
 from __future__ import annotations
@@ -29,7 +38,7 @@ from ..scene.settings import AOV, Pipeline, RenderSettings
 from ..scene.shadow_settings import ShadowOverrides
 from . import visibility_buffer
 from .forward import CameraBlock, ComputeForward, RasterForward, compute_suits
-from .passes import Frame, FrameStats, FrameTimers, FullscreenTriangle, Pass, value_key
+from .passes import Frame, FrameStats, FrameTimers, FullscreenTriangle, Step, always, value_key
 from .programs import DEFAULT_PROGRAM_CACHE_SIZE, ForwardPrograms
 from .readback import RenderTargets, pipelined, read_pixels
 from .scene_sync import SceneState, SceneStates
@@ -122,15 +131,18 @@ class Renderer:
             g for state in scenes.values() for g in state.forward.values()])
         self._shadows = ShadowPass(ctx, self.programs, self.resources, self.info,
                                    FullscreenTriangle(ctx))
-        camera = CameraBlock(ctx)
-        shared = (ctx, self.programs, self.resources, self._forward_programs, camera,
+        self._camera = CameraBlock(ctx)
+        shared = (ctx, self.programs, self.resources, self._forward_programs, self._camera,
                   self._shadows)
-        #: the camera passes, by what selects them (Renderer._passes)
-        self._camera_passes: dict[object, Pass] = {
-            Pipeline.RASTER: RasterForward(*shared),
-            Pipeline.COMPUTE: ComputeForward(*shared),
-            AOV.SHADOW_MAP: ShadowMapView(self._shadows),
-        }
+        self._compute = ComputeForward(*shared)
+        #: The frame's passes in order, each with the frames it runs in: the one place that
+        #: lists them (render/passes.py says how to add one).
+        self._steps = [
+            Step(always, self._shadows),
+            Step(_forward_with(Pipeline.RASTER), RasterForward(*shared)),
+            Step(_forward_with(Pipeline.COMPUTE), self._compute),
+            Step(_shows_maps, ShadowMapView(self._shadows)),
+        ]
         self.last_stats = FrameStats()
 
     @property
@@ -220,8 +232,9 @@ class Renderer:
         # culling result are each reused while they stay the same.
         frame = Frame(fbo, scene, state, settings, stats, value_key(scene.camera))
         with query:
-            for p in self._passes(settings):
-                p.run(frame)
+            for step in self._steps:
+                if step.runs(settings):
+                    step.pass_.run(frame)
         stats.cpu_ms = (time.perf_counter() - t0) * 1e3
         self.last_stats = stats
         return stats
@@ -266,21 +279,15 @@ class Renderer:
     def _release(self) -> None:
         self._scenes.release()
         self._forward_programs.release()
-        for p in self._camera_passes.values():
-            p.release()
+        for step in self._steps:
+            step.pass_.release()
+        self._camera.release()
         self._targets.release()
         if self._owns_ctx:
             self.ctx.release()
 
     # ----------------------------------------------------------------------------------------
     # passes
-    def _passes(self, settings: RenderSettings) -> list[Pass]:
-        """The frame's passes, in order: the one place that lists them (render/passes.py says
-        how to add one). ``settings.pipeline`` is resolved (not AUTO)."""
-        camera = self._camera_passes[
-            AOV.SHADOW_MAP if settings.aov is AOV.SHADOW_MAP else settings.pipeline]
-        return [self._shadows, camera]
-
     def _auto(self, settings: RenderSettings, fbo: moderngl.Framebuffer, state: SceneState
               ) -> RenderSettings:
         """``settings`` with Pipeline.AUTO resolved (see :data:`AUTO_COMPUTE_INSTANCES`). Only
@@ -299,6 +306,15 @@ class Renderer:
             resolved = self._auto_settings[key] = dataclasses.replace(
                 settings, pipeline=Pipeline.COMPUTE if compute else Pipeline.RASTER)
         return resolved
+
+
+def _forward_with(pipeline: Pipeline):
+    """A step's condition: the forward pass of ``pipeline`` (the shadow-map view replaces it)."""
+    return lambda s: s.pipeline is pipeline and s.aov is not AOV.SHADOW_MAP
+
+
+def _shows_maps(settings: RenderSettings) -> bool:
+    return settings.aov is AOV.SHADOW_MAP
 
 
 def _drop(ctx: moderngl.Context | None, graveyard: ReleaseQueue) -> None:

@@ -477,6 +477,8 @@ class ShadowPass:
         if self.depth is not None:
             self.depth.release()
             self.depth = None
+        self.light_ubo.release()
+        self.shadow_ubo.release()
 
 
 class ShadowMapView:
