@@ -53,15 +53,24 @@ def depth_inputs(obj) -> tuple:
     fit's margin (the filter radii) and near plane, the polygon offset and the light's pose are
     in; switching between PCF, Poisson and PCSS, or retuning their taps, is not. (EVSM's moments
     are ``EvsmMoments.inputs`` in render/shadows.py.)"""
-    skip = next((names for cls, names in SHADING_ONLY_FIELDS.items() if isinstance(obj, cls)),
-                frozenset())
+    fields = _DEPTH_FIELDS.get(type(obj))
+    if fields is None:
+        skip = next((names for cls, names in SHADING_ONLY_FIELDS.items()
+                     if isinstance(obj, cls)), frozenset())
+        # Nested settings (a light's shadow, its cascades) are dataclasses of a fixed type:
+        # the lights check it.
+        fields = _DEPTH_FIELDS[type(obj)] = tuple(
+            (f.name, dataclasses.is_dataclass(getattr(obj, f.name)))
+            for f in dataclasses.fields(obj) if f.name not in skip)
     out: list = [type(obj)]
-    for f in dataclasses.fields(obj):
-        if f.name in skip:
-            continue
-        v = getattr(obj, f.name)
-        out.append(depth_inputs(v) if dataclasses.is_dataclass(v) else hashable(v))
+    for name, nested in fields:
+        v = getattr(obj, name)
+        out.append(depth_inputs(v) if nested else hashable(v))
     return tuple(out)
+
+
+#: Per class: the fields depth_inputs reads, and whether each holds nested settings.
+_DEPTH_FIELDS: dict[type, tuple[tuple[str, bool], ...]] = {}
 
 
 @dataclass(frozen=True, slots=True)
