@@ -31,7 +31,7 @@ from ..gpu.shaders import ProgramCache
 from ..scene.settings import AOV, RenderSettings
 from . import visibility_buffer
 from .passes import FRAME_BINDING, Frame
-from .programs import ForwardPrograms, frame_variant
+from .programs import ForwardPrograms
 from .scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT, DrawGroup
 from .shadows import ShadowPass
 
@@ -110,17 +110,15 @@ class ForwardPass:
         frame_key = self.camera.update(frame)
         self.camera.bind()
         self.shadows.bind(frame.lights)
-        variant = frame_variant(settings, frame.light_info)
         # Frustum culling per group (one instanced draw), not per instance: see culling.py.
         drawn = state.visible_forward(frame_key, lambda: self.camera.clip_from_world)
         stats.culled += len(state.forward) - len(drawn)
         self._prepare(frame, drawn, bg)
-        programs, resources = self.forward_programs, self.resources
-        for k, group in enumerate(drawn):
-            prog = programs.program(group, variant, settings, frame.light_info, self._build)
-            programs.bind_material(prog, group, resources, settings.normal_mapping)
-            self._draw(k, group, prog)
-            stats.draw_calls += 1
+        draw = self._draw
+        for k, group, prog in self.forward_programs.bound(
+                drawn, settings, frame.light_info, self.resources, self._build):
+            draw(k, group, prog)
+        stats.draw_calls += len(drawn)
         self._finish(frame)
 
     # ---- the strategy's hooks ------------------------------------------------------------------

@@ -19,7 +19,7 @@ new frame-wide switch adds itself to :func:`frame_variant` and :func:`forward_de
 from __future__ import annotations
 
 import collections
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import moderngl
@@ -121,17 +121,35 @@ class ForwardPrograms:
     def __len__(self) -> int:
         return len(self._programs)
 
-    def program(self, group: DrawGroup, variant: tuple, settings: RenderSettings,
-                light_info: tuple, build: Builder) -> moderngl.Program:
-        """``group``'s program for the frame ``variant`` (:func:`frame_variant`), through the
-        group's own lookup after the first time."""
-        cached = group.programs.get(variant)
-        if cached is None:
-            cached = group.programs[variant] = self._get(
-                settings, light_info, group.defines(settings.normal_mapping), build)
-        else:
-            self._programs.move_to_end(cached.key)  # keep the LRU order true
-        return cached.program
+    def bound(self, groups: list[DrawGroup], settings: RenderSettings, light_info: tuple,
+              resources: ResourceCache, build: Builder
+              ) -> Iterator[tuple[int, DrawGroup, moderngl.Program]]:
+        """``(k, group, program)`` for each of ``groups`` in order: the group's program for
+        the frame (looked up through the group's own dict after the first time) with the
+        group's kind of material bound: its colour map, and its surface-map uniforms only when
+        another kind was drawn with the program last (a program keeps its uniforms), else only
+        their textures. What a strategy draws each group with; one loop here rather than calls
+        per group, as it runs for every group of every frame."""
+        variant = frame_variant(settings, light_info)
+        maps_on = settings.normal_mapping
+        programs, bound_kind = self._programs, self._bound_kind
+        for k, group in enumerate(groups):
+            cached = group.programs.get(variant)
+            if cached is None:
+                cached = group.programs[variant] = self._get(
+                    settings, light_info, group.defines(maps_on), build)
+            else:
+                programs.move_to_end(cached.key)  # keep the LRU order true
+            prog = cached.program
+            mat = group.material
+            if mat.color_map is not None:
+                resources.texture(mat.color_map).use(UNIT_COLOR_MAP)
+            if bound_kind.get(prog.glo) is not group.kind:
+                normal_mapping.bind(prog, mat, resources, UNIT_NORMAL_MAP, maps_on)
+                bound_kind[prog.glo] = group.kind
+            else:
+                normal_mapping.bind_textures(prog, mat, resources, UNIT_NORMAL_MAP, maps_on)
+            yield k, group, prog
 
     def _get(self, settings: RenderSettings, light_info: tuple, material: tuple,
              build: Builder) -> CachedProgram:
@@ -155,20 +173,6 @@ class ForwardPrograms:
         while len(self._programs) > self.capacity:
             self._evict(self._programs.popitem(last=False)[1])
         return CachedProgram(prog, key)
-
-    def bind_material(self, prog: moderngl.Program, group: DrawGroup,
-                      resources: ResourceCache, maps_on: bool) -> None:
-        """Bind ``group``'s kind of material for a draw with ``prog``: its colour map, and its
-        surface-map uniforms only when another kind was drawn with ``prog`` last (a program
-        keeps its uniforms), else only their textures."""
-        mat = group.material
-        if mat.color_map is not None:
-            resources.texture(mat.color_map).use(UNIT_COLOR_MAP)
-        if self._bound_kind.get(prog.glo) is not group.kind:
-            normal_mapping.bind(prog, mat, resources, UNIT_NORMAL_MAP, maps_on)
-            self._bound_kind[prog.glo] = group.kind
-        else:
-            normal_mapping.bind_textures(prog, mat, resources, UNIT_NORMAL_MAP, maps_on)
 
     def _evict(self, prog: moderngl.Program) -> None:
         """Release a forward program and the vertex arrays and lookups made for it."""

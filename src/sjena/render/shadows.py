@@ -256,7 +256,6 @@ class ShadowPass:
         #: the last frame's views, by light and in atlas order
         self.light_views: dict[int, list[ShadowView]] = {}
         self.last_views: list[ShadowView] = []
-        self._lights: list[Light] = []  # the last frame's lights (bind reads them)
 
     # ---- the pass ---------------------------------------------------------------------------
     def run(self, frame: Frame) -> None:
