@@ -47,7 +47,7 @@ from .reference import metrics
 from .reference import raycast as rc
 from .render.renderer import Renderer
 from .scene.model import DirectionalLight, Scene
-from .scene.shadow_settings import ShadowFilter
+from .scene.shadow_settings import ShadowFilter, ShadowOverrides
 
 #: Filter names whose filter models an area light (scored against the area-light truth).
 AREA_LIGHT_FILTERS = frozenset({"PCSS"})
@@ -217,13 +217,6 @@ def score(rendered: np.ndarray, hard: dict, soft: np.ndarray, mask: np.ndarray,
     }
 
 
-def _configure(scene: Scene, f: ShadowFilter, map_size: int, cascades: int | None) -> None:
-    for light in scene.lights:
-        light.shadow = dataclasses.replace(light.shadow, filter=f, map_size=map_size)
-        if cascades is not None and isinstance(light, DirectionalLight):
-            light.cascades = dataclasses.replace(light.cascades, count=cascades)
-
-
 def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_index: int = 0,
              samples: int = 64, cascades=None, renderer=None, progress: bool = False,
              seed: int = 0, image_map_size: int = MOSAIC_MAP_SIZE,
@@ -231,9 +224,10 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
     """Score every filter at every map size on one light of ``scene``.
 
     Args:
-        scene: the scene (or a built-in scene's name). Each render sets ``filter`` and
-            ``map_size`` on every light (the renderer wants one filter per frame) and the cascade
-            count on directional lights; the lights' settings are restored afterwards.
+        scene: the scene (or a built-in scene's name). Each render overrides ``filter`` and
+            ``map_size`` of every light (the renderer wants one filter per frame) and the
+            cascade count of directional lights for that frame
+            (``RenderSettings.shadow_overrides``); the scene itself is not changed.
         size: (width, height) of the renders and references.
         filters: names or :class:`ShadowFilter` members (default: every member).
         sizes: shadow-map sides (default 512, 1024, 2048, 4096).
@@ -301,44 +295,38 @@ def evaluate(scene: Scene, size=(1920, 1080), filters=None, sizes=None, light_in
         bar.update()
         t1 = time.perf_counter()
         mask = metrics.scored_mask(hard)
-        saved = {li: (li.shadow, getattr(li, "cascades", None)) for li in scene.lights}
         report = QualityReport([], hard, soft, mask, keep, reference_s=t1 - t0)
         index: dict = {}  # cascade count -> each pixel's shadow view
-        try:
-            for f in fl:
-                for m in ms:
-                    for c in counts:
-                        bar.set_postfix_str(f"{f.name.lower()} {m}" + (f" c={c}" if c else ""))
-                        _configure(scene, f, m, c)
-                        times = []
-                        for _ in range(FRAMES):
-                            img = renderer.render(scene, (w, h), aov="visibility",
-                                                  aov_light=light_index)
-                            times.append(renderer.last_stats.gpu_ms)
-                        area = models_area_light(f)
-                        s = score(img, hard, soft, mask, area)
-                        if c not in index:  # the cascades' splits depend on their count only
-                            cascade = renderer.render(scene, (w, h), aov="cascade",
-                                                      aov_light=light_index) if isinstance(
-                                light, DirectionalLight) else None
-                            index[c] = qv.view_index(light, hard, cascade)
-                        report.views += qv.view_rows(
-                            img, hard, soft, mask, index[c], qv.view_names(light, c), area,
-                            scene=scene.name, light=light_index, filter=f.name.lower(),
-                            map_size=m, cascades=c)
-                        report.rows.append(QualityRow(
-                            scene=scene.name, light=light_index,
-                            light_type=type(light).__name__, filter=f.name.lower(), map_size=m,
-                            cascades=c,
-                            width=w, height=h, gpu_ms=float(np.median(times)), **s))
-                        if m == keep:
-                            report.images[(f.name.lower(), c)] = img
-                        bar.update()
-        finally:
-            for li, (shadow, casc) in saved.items():
-                li.shadow = shadow
-                if casc is not None:
-                    li.cascades = casc
+        for f in fl:
+            for m in ms:
+                for c in counts:
+                    bar.set_postfix_str(f"{f.name.lower()} {m}" + (f" c={c}" if c else ""))
+                    overrides = ShadowOverrides(filter=f, map_size=m, cascade_count=c)
+                    times = []
+                    for _ in range(FRAMES):
+                        img = renderer.render(scene, (w, h), aov="visibility",
+                                              aov_light=light_index, shadow_overrides=overrides)
+                        times.append(renderer.last_stats.gpu_ms)
+                    area = models_area_light(f)
+                    s = score(img, hard, soft, mask, area)
+                    if c not in index:  # the cascades' splits depend on their count only
+                        cascade = renderer.render(
+                            scene, (w, h), aov="cascade", aov_light=light_index,
+                            shadow_overrides=overrides) if isinstance(
+                            light, DirectionalLight) else None
+                        index[c] = qv.view_index(light, hard, cascade)
+                    report.views += qv.view_rows(
+                        img, hard, soft, mask, index[c], qv.view_names(light, c), area,
+                        scene=scene.name, light=light_index, filter=f.name.lower(),
+                        map_size=m, cascades=c)
+                    report.rows.append(QualityRow(
+                        scene=scene.name, light=light_index,
+                        light_type=type(light).__name__, filter=f.name.lower(), map_size=m,
+                        cascades=c,
+                        width=w, height=h, gpu_ms=float(np.median(times)), **s))
+                    if m == keep:
+                        report.images[(f.name.lower(), c)] = img
+                    bar.update()
         report.render_s = time.perf_counter() - t1
     finally:
         bar.close()

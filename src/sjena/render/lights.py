@@ -53,10 +53,10 @@ def static_info(lights: list[Light], assigned: dict[int, tuple[int, int]]) -> tu
     They fill both ``Light.info`` in the ``LightBlock`` and, through :func:`static_defines`,
     compile-time constants of the forward program: branches on a light's type and filter and
     loops over its views and taps then fold away. A software rasteriser (llvmpipe) runs every
-    side of a branch and every iteration up to a bound it cannot see (the shadow lookup was most
-    of the frame with them in the uniform buffer: docs/performance.md, "Mesa llvmpipe"). The
-    tuple is also the program's cache key: it changes only when a light's type, filter, views
-    or tap counts do.
+    side of a branch and every iteration up to a bound it cannot see, so the shadow lookup cost
+    many times more with them in the uniform buffer (docs/performance.md). The tuple is also
+    the program's cache key: it changes only when a light's type, filter, views or tap counts
+    do.
     """
     out = []
     for i, light in enumerate(lights):
@@ -130,5 +130,5 @@ def pack_views(views: list[ShadowView], atlas_side: int) -> bytes:
         x, y, size = v.tile
         data[k, 4] = (x / atlas_side, y / atlas_side, size / atlas_side, size / atlas_side)
         data[k, 5] = (v.near, v.far, 1.0 / size, 1.0 if v.ortho else 0.0)
-        data[k, 6] = (v.texel_ws, v.split_near, v.split_far, v.texel_aspect)
+        data[k, 6] = (v.texel_ws, v.split_near, v.split_far, 0.0)
     return data.tobytes()
