@@ -25,7 +25,9 @@ from .scene import (
     SpotLight,
     Texture,
 )
-from .scene.settings import AOV, Pipeline, RenderSettings
+from .scene.model import Falloff
+from .scene.pbr import PBRMaterial
+from .scene.settings import AOV, Pipeline, RenderSettings, Tonemap
 from .scene.shadow_settings import CascadeSettings, ShadowFilter, ShadowOverrides, ShadowSettings
 
 __version__ = "0.1.0"
@@ -56,18 +58,20 @@ def load_scene(name_or_scene) -> Scene:
 def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",
            normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
            pipeline: str | Pipeline = "auto",
-           shadow_overrides: ShadowOverrides | dict | None = None):
+           shadow_overrides: ShadowOverrides | dict | None = None,
+           tonemap: str | Tonemap = "none", exposure: float = 1.0):
     """Render a scene (or a built-in scene's name) to a numpy array; see :meth:`Renderer.render`."""
     return default_renderer().render(load_scene(scene), size=size, aov=aov,
                                      normal_mapping=normal_mapping, shadows=shadows,
                                      aov_light=aov_light, pipeline=pipeline,
-                                     shadow_overrides=shadow_overrides)
+                                     shadow_overrides=shadow_overrides, tonemap=tonemap,
+                                     exposure=exposure)
 
 
 __all__ = [
-    "AOV", "CascadeSettings", "Camera", "ColorSpace", "DirectionalLight", "FrameStats",
+    "AOV", "CascadeSettings", "Camera", "ColorSpace", "DirectionalLight", "Falloff", "FrameStats",
     "GPUError", "InputError", "Light", "Material", "Mesh", "Node", "NormalMapConvention",
-    "OutputError", "Pipeline", "PointLight", "RenderSettings", "Renderer", "Scene", "ShadowFilter",
-    "ShadowOverrides", "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer",
-    "load_scene", "render",
+    "OutputError", "PBRMaterial", "Pipeline", "PointLight", "RenderSettings", "Renderer", "Scene",
+    "ShadowFilter", "ShadowOverrides", "ShadowSettings", "SjenaError", "SpotLight", "Texture",
+    "Tonemap", "default_renderer", "load_scene", "render",
 ]

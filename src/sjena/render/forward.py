@@ -30,7 +30,7 @@ from ..gpu.resources import ResourceCache, is_software
 from ..gpu.shaders import ProgramCache
 from ..scene.settings import AOV, RenderSettings
 from . import visibility_buffer
-from .passes import FRAME_BINDING, Frame
+from .passes import FRAME_BINDING, Frame, set_uniform
 from .programs import ForwardPrograms, frame_variant
 from .scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT, DrawGroup
 from .shadows import ShadowPass
@@ -119,6 +119,8 @@ class ForwardPass:
         for k, group in enumerate(drawn):
             prog = programs.program(group, variant, settings, frame.light_info, self._build)
             programs.bind_material(prog, group, resources, settings.normal_mapping)
+            if settings.exposure != 1.0:
+                set_uniform(prog, "u_exposure", settings.exposure)
             self._draw(k, group, prog)
             stats.draw_calls += 1
         self._finish(frame)

@@ -15,7 +15,7 @@ from ..scene.shadow_settings import ShadowFilter
 from .shadow_mapping import ShadowView
 
 #: Size of the uniform arrays; defines in the shaders, so one program serves any count.
-_LIGHT_VEC4S = 11
+_LIGHT_VEC4S = 12
 _VIEW_VEC4S = 4 + 3  # one mat4, three vec4
 LIGHT_BLOCK_BYTES = MAX_LIGHTS * _LIGHT_VEC4S * 16 + 16
 SHADOW_BLOCK_BYTES = MAX_SHADOW_VIEWS * _VIEW_VEC4S * 16
@@ -27,6 +27,17 @@ class LightType(enum.IntEnum):
     SPOT = 0
     POINT = 1
     DIRECTIONAL = 2
+
+
+class FalloffId(enum.IntEnum):
+    """:class:`~sjena.scene.model.Falloff` as the ``FALLOFF_*`` defines."""
+
+    NONE = 0
+    INVERSE_SQUARE = 1
+
+
+#: The ``FALLOFF_*`` defines.
+FALLOFF_DEFINES = {f"FALLOFF_{m.name}": int(m) for m in FalloffId}
 
 
 def light_type(light: Light) -> LightType:
@@ -48,7 +59,9 @@ def light_size(light: Light) -> float:
 
 def static_info(lights: list[Light], assigned: dict[int, tuple[int, int]]) -> tuple:
     """The integers of each light that shape the shader's control flow, one tuple per light:
-    ``((type, filter id, first view, view count), (PCF radius, taps, blocker taps, 0))``.
+    ``((type, filter id, first view, view count), (PCF radius, taps, blocker taps, falloff))``
+    (falloff: :class:`FalloffId`, so that the branch between the seed's lights and
+    KHR_lights_punctual's folds too).
 
     They fill both ``Light.info`` in the ``LightBlock`` and, through :func:`static_defines`,
     compile-time constants of the forward program: branches on a light's type and filter and
@@ -64,7 +77,8 @@ def static_info(lights: list[Light], assigned: dict[int, tuple[int, int]]) -> tu
         first, count = assigned.get(i, (0, 0))
         radius = s.pcf_radius if s.filter is ShadowFilter.PCF else 0
         out.append(((int(light_type(light)), int(s.filter), first, count),
-                    (int(radius), int(s.taps), int(s.blocker_taps), 0)))
+                    (int(radius), int(s.taps), int(s.blocker_taps),
+                     int(FalloffId[light.falloff.name]))))
     return tuple(out)
 
 
@@ -114,6 +128,9 @@ def pack_lights(lights: list[Light], static: tuple, max_receiver_slope: float) -
         blend = light.cascades.blend_fraction if kind is LightType.DIRECTIONAL else 0.0
         row[9] = (*s.evsm_exponents, s.light_bleeding, blend)
         row[10, 0] = s.edge_sharpness
+        # The falloff id (z) comes from the program's constants (lights.glsl's light_at).
+        range_m = 0.0 if getattr(light, "range_m", None) is None else light.range_m
+        row[11] = (light.intensity, 0.0, range_m, 0.0)
     count = np.array([len(lights), 0, 0, 0], dtype=np.int32)
     return data.tobytes() + count.tobytes()
 

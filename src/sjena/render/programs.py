@@ -27,10 +27,10 @@ import moderngl
 from ..gpu.resources import ResourceCache
 from ..gpu.shaders import enum_defines
 from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
-from ..scene.settings import AOV, RenderSettings
+from ..scene.settings import AOV, RenderSettings, Tonemap
 from ..scene.shadow_settings import ShadowFilter
-from . import normal_mapping
-from .lights import LightType, static_defines
+from . import normal_mapping, pbr
+from .lights import FALLOFF_DEFINES, LightType, static_defines
 from .passes import (
     FRAME_BINDING,
     LIGHT_BINDING,
@@ -77,7 +77,13 @@ class CachedProgram:
 def frame_variant(settings: RenderSettings, light_info: tuple) -> tuple:
     """What of a frame selects its programs (with each group's kind of material)."""
     return (settings.aov, settings.aov_light, light_info, settings.normal_mapping,
-            settings.pipeline)
+            settings.pipeline, *tone_variant(settings))
+
+
+def tone_variant(settings: RenderSettings) -> tuple:
+    """What of the tone mapping selects a program: the curve, and whether exposure is 1 (its
+    value is a uniform, so that an exposure slider compiles nothing)."""
+    return (settings.tonemap, settings.exposure != 1.0)
 
 
 def forward_defines(settings: RenderSettings, light_info: tuple, material: tuple) -> dict:
@@ -101,6 +107,10 @@ def forward_defines(settings: RenderSettings, light_info: tuple, material: tuple
         **{f"LIGHT_{t.name}": int(t) for t in LightType},
         **enum_defines(AOV, "OUTPUT", settings.aov),
         **normal_mapping.SHADER_DEFINES,
+        **pbr.MODEL_DEFINES,
+        **FALLOFF_DEFINES,
+        **enum_defines(Tonemap, "TONEMAP", settings.tonemap),
+        "TONE_EXPOSURE": int(settings.exposure != 1.0),
         **static_defines(light_info),
         **dict(material),
     }
@@ -137,7 +147,8 @@ class ForwardPrograms:
              build: Builder) -> CachedProgram:
         """The program of a variant and its key, compiled once (groups keep both, so the
         per-frame cost does not include building define dicts)."""
-        key = (settings.aov, settings.aov_light, light_info, material, settings.pipeline)
+        key = (settings.aov, settings.aov_light, light_info, material, settings.pipeline,
+               *tone_variant(settings))
         prog = self._programs.get(key)
         if prog is not None:
             self._programs.move_to_end(key)
@@ -149,7 +160,8 @@ class ForwardPrograms:
                 prog[name].binding = binding
         for name, unit in (("u_shadow_atlas", UNIT_SHADOW_ATLAS), ("u_color_map", UNIT_COLOR_MAP),
                            ("u_normal_map", UNIT_NORMAL_MAP), ("u_shadow_depth", UNIT_SHADOW_DEPTH),
-                           ("u_moment_atlas", UNIT_MOMENT_ATLAS)):
+                           ("u_moment_atlas", UNIT_MOMENT_ATLAS),
+                           *((f"u_{attr}", unit) for attr, unit in pbr.UNITS.items())):
             set_uniform(prog, name, unit)
         self._programs[key] = prog
         while len(self._programs) > self.capacity:
@@ -166,9 +178,11 @@ class ForwardPrograms:
             resources.texture(mat.color_map).use(UNIT_COLOR_MAP)
         if self._bound_kind.get(prog.glo) is not group.kind:
             normal_mapping.bind(prog, mat, resources, UNIT_NORMAL_MAP, maps_on)
+            pbr.bind(prog, mat, resources)
             self._bound_kind[prog.glo] = group.kind
         else:
             normal_mapping.bind_textures(prog, mat, resources, UNIT_NORMAL_MAP, maps_on)
+            pbr.bind_textures(prog, mat, resources)
 
     def _evict(self, prog: moderngl.Program) -> None:
         """Release a forward program and the vertex arrays and lookups made for it."""

@@ -34,7 +34,7 @@ from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy
 from ..gpu.shaders import ProgramCache
 from ..limits import MAX_LIGHTS
 from ..scene.model import Camera, Light, Scene
-from ..scene.settings import AOV, Pipeline, RenderSettings
+from ..scene.settings import AOV, Pipeline, RenderSettings, Tonemap
 from ..scene.shadow_settings import ShadowOverrides
 from . import visibility_buffer
 from .forward import CameraBlock, ComputeForward, RasterForward, compute_suits
@@ -155,16 +155,18 @@ class Renderer:
     def render(self, scene: Scene, size=(640, 480), aov: str | AOV = "color",
                normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
                pipeline: str | Pipeline = Pipeline.AUTO,
-               shadow_overrides: ShadowOverrides | dict | None = None) -> np.ndarray:
+               shadow_overrides: ShadowOverrides | dict | None = None,
+               tonemap: str | Tonemap = Tonemap.NONE, exposure: float = 1.0) -> np.ndarray:
         """Render ``scene`` and read it back.
 
         Returns (H, W, 3) uint8 sRGB for ``color``; float32 (H, W) for ``visibility``,
         ``depth`` and ``cascade``, (H, W, 3) for ``normal``. Row 0 is the top of the image;
         pixel (r, c) samples the camera ray through its centre (no multisampling).
-        ``pipeline`` and ``shadow_overrides``: see :class:`RenderSettings`.
+        ``pipeline``, ``shadow_overrides``, ``tonemap`` and ``exposure``: see
+        :class:`RenderSettings`.
         """
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline,
-                                  shadow_overrides)
+                                  shadow_overrides, tonemap, exposure)
         w, h = checks.image_size(size)
         with self._current():
             fbo = self._targets.get(w, h, settings.aov is AOV.COLOR)
@@ -242,7 +244,8 @@ class Renderer:
     def render_many(self, scene: Scene, cameras, size=(640, 480), aov: str | AOV = "color",
                     normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
                     pipeline: str | Pipeline = Pipeline.AUTO,
-                    shadow_overrides: ShadowOverrides | dict | None = None):
+                    shadow_overrides: ShadowOverrides | dict | None = None,
+                    tonemap: str | Tonemap = Tonemap.NONE, exposure: float = 1.0):
         """Render ``scene`` from each camera in turn, yielding arrays as :meth:`render` returns
         them, in order. Frames are pipelined: frame n is read back (asynchronously, into one of
         two pixel buffers) while frame n + 1 renders, so the GPU never waits for Python. Shadow
@@ -252,7 +255,7 @@ class Renderer:
         may come from a generator). The scene's own camera is put back after the last frame,
         or when the frames are abandoned early."""
         settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline,
-                                  shadow_overrides)
+                                  shadow_overrides, tonemap, exposure)
         w, h = checks.image_size(size)
         _check_scene(scene, settings)
         try:

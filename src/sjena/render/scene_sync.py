@@ -43,7 +43,8 @@ from ..scene.model import (
     moves_since,
     world_boxes,
 )
-from . import normal_mapping
+from ..scene.pbr import PBR_MAPS, PBRMaterial
+from . import normal_mapping, pbr
 from .culling import boxes_outside, frustum_planes
 from .passes import hashable
 from .shadow_mapping import ShadowView
@@ -60,18 +61,35 @@ CASTER_MOVES_KEPT = 64
 
 
 def material_row(material: Material) -> np.ndarray:
-    """A material's per-instance values in MATERIAL_FORMAT order (12 floats)."""
+    """A material's per-instance values in MATERIAL_FORMAT order (12 floats). A PBR material
+    fills the same slots with its own factors (PBRMaterial.instance_row; shade.glsl's Fragment
+    says which is which), so both models share one instance layout."""
+    if isinstance(material, PBRMaterial):
+        return material.instance_row()
     return np.array([*material.ambient, material.shininess, *material.diffuse,
                      *material.specular, *material.uv_scale], dtype=np.float32)
 
 
 def batch_key(material: Material) -> tuple:
     """What of a material one instanced draw must share: its maps and their settings. The rest
-    (colours, shininess, uv scale) travels per instance."""
+    (colours, shininess, uv scale; a PBR material's factors) travels per instance."""
     m = material
+    if isinstance(m, PBRMaterial):
+        return ("pbr", m.color_map, m.normal_map, m.normal_map_strength,
+                m.normal_map_convention, m.normal_map_space, m.normal_map_encoding,
+                m.specular_aa, m.parallax, hashable(m.color_map_transform),
+                hashable(m.normal_map_transform),
+                *((getattr(m, a), hashable(getattr(m, f"{a}_transform")))
+                  for a, _, _ in PBR_MAPS))
     return (m.color_map, m.normal_map, m.normal_map_strength, m.normal_map_convention,
             m.normal_map_space, m.normal_map_encoding, m.specular_aa, m.parallax,
             hashable(m.color_map_transform), hashable(m.normal_map_transform))
+
+
+def kind_defines(material: Material, maps_on: bool) -> tuple:
+    """The ``MATERIAL_*`` defines of ``material``'s kind: its surface maps'
+    (normal_mapping.material_defines) and its model's (pbr.material_defines)."""
+    return normal_mapping.material_defines(material, maps_on) + pbr.material_defines(material)
 
 
 class DrawGroup:
@@ -105,7 +123,7 @@ class DrawGroup:
         RenderSettings.normal_mapping."""
         d = self._defines.get(maps_on)
         if d is None:
-            d = self._defines[maps_on] = normal_mapping.material_defines(self.material, maps_on)
+            d = self._defines[maps_on] = kind_defines(self.material, maps_on)
         return d
 
     def _rows(self, matrices: np.ndarray, materials: np.ndarray) -> bytes:
@@ -427,7 +445,7 @@ class SceneState:
         # object address: coplanar surfaces (a box standing on the ground) resolve their equal
         # depths by draw order, so an order that changed from process to process changed
         # pixels (batch jobs split over workers must render byte-identical files).
-        order = {kind: (normal_mapping.material_defines(mat, True), k)
+        order = {kind: (kind_defines(mat, True), k)
                  for k, (kind, mat) in enumerate(first_material.items())}
         self._sync(self.forward, dict(sorted(fwd.items(), key=lambda kv: (
             order[kv[0][1]], kv[0][2], mesh_rank[id(kv[0][0])]))), first_material)

@@ -39,7 +39,7 @@ Rect = tuple[int, int, int, int]
 #: map's inputs (:func:`depth_inputs`), a field added later too, unless it is listed here.
 SHADING_ONLY_FIELDS: dict[type, frozenset[str]] = {
     Light: frozenset({"name", "ambient", "diffuse", "specular", "inner_cone_deg", "radius_m",
-                      "angular_radius_deg"}),
+                      "angular_radius_deg", "intensity", "falloff", "range_m"}),
     ShadowSettings: frozenset({"filter", "taps", "blocker_taps", "max_penumbra_texels",
                                "edge_sharpness", "light_bleeding", "evsm_anisotropy",
                                "constant_bias_m", "normal_offset_texels", "evsm_exponents"}),

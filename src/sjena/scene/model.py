@@ -13,6 +13,7 @@ import enum
 import functools
 import weakref
 from dataclasses import dataclass, field, fields
+from typing import ClassVar
 
 import numpy as np
 
@@ -181,6 +182,9 @@ class _Tracked(_Checked):
 MAX_VIEW_M = 100 * MAX_COORD_M
 #: Largest colour or intensity component: far above any HDR value, below float32 overflow.
 MAX_COLOR = 1e6
+#: Largest light intensity (candela, lux): the sun's 1e5 lux with a wide margin, and a
+#: 1e9 cd light 1e-3 m away still below float32's range.
+MAX_LIGHT_INTENSITY = 1e9
 #: Largest texture side, texels: GL_MAX_TEXTURE_SIZE of current NVIDIA GPUs and of llvmpipe.
 MAX_TEXTURE_SIDE = 16384
 
@@ -465,6 +469,9 @@ class Material(_Tracked):
             not turn with the texture.
     """
 
+    #: The shading model: "blinn_phong" here, "pbr" for :class:`~sjena.scene.pbr.PBRMaterial`.
+    model: ClassVar[str] = "blinn_phong"
+
     ambient: tuple = (1.0, 1.0, 1.0)
     diffuse: tuple = (0.8, 0.8, 0.8)
     specular: tuple = (0.2, 0.2, 0.2)
@@ -555,13 +562,30 @@ def _light_up(d: np.ndarray) -> tuple[float, float, float]:
     return (0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0)
 
 
+class Falloff(enum.Enum):
+    """How a light's direct light falls off with distance and across a spot's cone."""
+
+    NONE = "none"  #: the seed's: no distance falloff, a smoothstep cone (Blinn-Phong default)
+    #: KHR_lights_punctual's: intensity in candela (point, spot) over the squared distance,
+    #: windowed by ``range_m``; its squared linear cone; a directional light's in lux
+    INVERSE_SQUARE = "inverse_square"
+
+
 @dataclass(eq=False, kw_only=True)
 class Light(_Checked):
     """What every light type has.
 
     Attributes:
-        ambient, diffuse, specular: linear RGB intensities La, Ld, Ls (>= 0). Lights have no
-            distance falloff, as in the seed.
+        ambient, diffuse, specular: linear RGB intensities La, Ld, Ls (>= 0). ``diffuse`` is the
+            light's colour for PBR materials (which ignore ``specular``); ``ambient`` is a
+            uniform ambient radiance around every point whatever the falloff (docs/materials.md).
+        intensity: scales diffuse and specular, >= 0 (default 1). With ``falloff``
+            ``inverse_square``: candela (lm/sr) for point and spot lights, lux (lm/m^2) for
+            directional ones, as KHR_lights_punctual; with ``none`` a plain factor.
+        falloff: :class:`Falloff` (or its name): ``none`` (the default, the seed's lights) or
+            ``inverse_square`` (KHR_lights_punctual).
+        range_m: metres, > 0, or None (no limit): point and spot lights with inverse-square
+            falloff fade to 0 at this distance (KHR_lights_punctual's smooth window).
         casts_shadows: whether a shadow map is rendered for this light.
         shadow: its :class:`ShadowSettings`.
     """
@@ -569,6 +593,9 @@ class Light(_Checked):
     ambient: tuple = (0.08, 0.08, 0.08)
     diffuse: tuple = (1.0, 1.0, 1.0)
     specular: tuple = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+    falloff: Falloff = Falloff.NONE
+    range_m: float | None = None
     casts_shadows: bool = True
     shadow: ShadowSettings = field(default_factory=ShadowSettings)
     name: str = "light"
@@ -578,6 +605,10 @@ class Light(_Checked):
         self.ambient = vector(f"{n}.ambient", self.ambient, 3, 0.0, MAX_COLOR)
         self.diffuse = vector(f"{n}.diffuse", self.diffuse, 3, 0.0, MAX_COLOR)
         self.specular = vector(f"{n}.specular", self.specular, 3, 0.0, MAX_COLOR)
+        self.intensity = number(f"{n}.intensity", self.intensity, 0.0, MAX_LIGHT_INTENSITY)
+        self.falloff = parse_enum(Falloff, self.falloff, f"{n}.falloff")
+        if self.range_m is not None:
+            self.range_m = number(f"{n}.range_m", self.range_m, 0.0, MAX_VIEW_M, lo_open=True)
         boolean(f"{n}.casts_shadows", self.casts_shadows)
         if not isinstance(self.shadow, ShadowSettings):
             raise InputError(
@@ -665,6 +696,9 @@ class DirectionalLight(Light):
     def __post_init__(self) -> None:
         super().__post_init__()
         self.direction = _direction(f"{self.name}.direction", self.direction)
+        if self.range_m is not None:
+            raise InputError(f"{self.name}.range_m: a directional light has no distance to "
+                             "fade over; leave it None")
         self.angular_radius_deg = number(f"{self.name}.angular_radius_deg",
                                           self.angular_radius_deg, 0.0, 10.0)
         if not isinstance(self.cascades, CascadeSettings):

@@ -54,6 +54,25 @@ class Pipeline(enum.Enum):
         return parse_enum(cls, value, "pipeline")
 
 
+class Tonemap(enum.IntEnum):
+    """The curve from linear radiance (times the exposure) to display values before sRGB
+    encoding; values become the ``TONEMAP_*`` defines (shaders/common/tonemap.glsl)."""
+
+    NONE = 0  #: none: radiance clamped to [0, 1] and sRGB-encoded (checkable against formulas)
+    ACES = 1  #: Narkowicz's 2015 fit of the ACES filmic curve
+    PBR_NEUTRAL = 2  #: Khronos PBR Neutral (base colours under 1 lux-equivalent stay as they are)
+
+    @classmethod
+    def parse(cls, value: str | Tonemap) -> Tonemap:
+        if isinstance(value, str):
+            value = value.replace("-", "_")
+        return parse_enum(cls, value, "tonemap")
+
+
+#: Largest exposure factor: 2^40, past any real scene's range of brightness.
+MAX_EXPOSURE = 2.0 ** 40
+
+
 @dataclass(frozen=True)
 class RenderSettings:
     """Frame-wide switches and overrides (per-light shadow settings live on each light; the
@@ -69,6 +88,10 @@ class RenderSettings:
             parameters, map size and cascade count (a
             :class:`~sjena.scene.shadow_settings.ShadowOverrides`, or a dict of its fields);
             None, the default: each light's own. One that sets nothing is stored as None.
+        tonemap: :class:`Tonemap` (or its name: ``none``, ``aces``, ``pbr_neutral``) applied to
+            the colour AOV; default none.
+        exposure: linear factor on the radiance before tone mapping, > 0, default 1 (a photographic
+            exposure of EV stops is ``2 ** -EV`` here, with no 1/1.2 calibration factor).
     """
 
     normal_mapping: bool = True
@@ -77,6 +100,8 @@ class RenderSettings:
     aov_light: int = 0
     pipeline: Pipeline = Pipeline.AUTO
     shadow_overrides: ShadowOverrides | None = None
+    tonemap: Tonemap = Tonemap.NONE
+    exposure: float = 1.0
 
     def __post_init__(self) -> None:
         # A string such as "off" is truthy: taken as a switch it would turn the feature on.
@@ -90,3 +115,6 @@ class RenderSettings:
         object.__setattr__(self, "aov", AOV.parse(self.aov))
         object.__setattr__(self, "pipeline", Pipeline.parse(self.pipeline))
         object.__setattr__(self, "shadow_overrides", ShadowOverrides.parse(self.shadow_overrides))
+        object.__setattr__(self, "tonemap", Tonemap.parse(self.tonemap))
+        object.__setattr__(self, "exposure", checks.number("exposure", self.exposure, 0.0,
+                                                           MAX_EXPOSURE, lo_open=True))

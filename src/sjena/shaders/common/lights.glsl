@@ -15,6 +15,8 @@ struct Light {
                          // w max penumbra (texels)
     vec4 evsm;           // x, y exponents (+, -), z light bleeding, w cascade blend fraction
     vec4 edge;           // x edge sharpness of the PCF, Poisson and EVSM filters (>= 1)
+    vec4 units;          // x intensity (cd, lux, or a factor), y FALLOFF_* (from the
+                         // program's constants), z range (m; 0: none)
 };
 
 struct ShadowView {
@@ -39,7 +41,7 @@ layout(std140) uniform ShadowBlock {
 // built per set of them): every branch on a light's type or filter and every loop over its views
 // or taps folds away, which a software rasteriser cannot do for values in a uniform buffer.
 const ivec4 c_light_info[LIGHT_STATIC_COUNT] = LIGHT_STATIC_INFO;
-// x PCF radius (texels), y disc taps, z blocker taps
+// x PCF radius (texels), y disc taps, z blocker taps, w FALLOFF_*
 const ivec4 c_light_loops[LIGHT_STATIC_COUNT] = LIGHT_STATIC_LOOPS;
 
 // Light i with its static integers from the constants (i itself a constant: loops over lights
@@ -49,6 +51,7 @@ Light light_at(int i) {
     light.info = c_light_info[i];
     if (light.info.y == SHADOW_FILTER_PCF) light.filter_params.x = float(c_light_loops[i].x);
     light.filter_params.yz = vec2(c_light_loops[i].yz);
+    light.units.y = float(c_light_loops[i].w);
     return light;
 }
 #endif

@@ -1,21 +1,25 @@
-// The scene's shading, whichever pass found the surface: normal mapping, Blinn-Phong per light,
-// shadow lookup, AOVs. forward.frag calls it with its interpolants and the hardware's screen
-// derivatives; the visibility-buffer pass (visibility_buffer/shade.comp) with attributes it
+// The scene's shading, whichever pass found the surface: normal mapping, the material's model
+// per light (Blinn-Phong, or glTF's metallic-roughness BRDF, MATERIAL_MODEL), shadow lookup,
+// light falloff, tone mapping, AOVs. forward.frag calls it with its interpolants and the
+// hardware's screen derivatives; the visibility-buffer pass (visibility_buffer/shade.comp) with attributes it
 // interpolated itself and analytic derivatives. The caller defines SHADE_PIXEL (the pixel centre
 // in window coordinates) before including this file.
 // Defines: MAX_LIGHTS, LIGHT_COUNT, LIGHT_STATIC_* (lights.py), SHADOW_FILTERS (+ the filter
 // ids), OUTPUT (+ values), SHADOWS, AOV_LIGHT (light whose visibility the visibility AOV shows),
-// MATERIAL_* (the kind of material: which maps it has, normal_mapping.material_defines).
+// MATERIAL_* (the kind of material: its model and which maps it has,
+// normal_mapping.material_defines), FALLOFF_* (lights.py), TONEMAP, TONE_EXPOSURE (tonemap.glsl).
 #include "../common/frame.glsl"
 #include "../normal_mapping/material_kind.glsl"
 #include "../common/lights.glsl"
 #include "../common/color.glsl"
+#include "../common/tonemap.glsl"
 #include "../common/blinn_phong.glsl"
+#include "../pbr/brdf.glsl"
 #include "../normal_mapping/parallax.glsl"
 #include "../normal_mapping/specular_aa.glsl"
-#include "../shadow_mapping/shadow_mapping.glsl"
-
 uniform sampler2D u_color_map;     // sRGB internal format: texels arrive linear
+#include "../pbr/surface.glsl"
+#include "../shadow_mapping/shadow_mapping.glsl"
 
 // One surface point as the vertex stage's outputs describe it, with its screen derivatives.
 struct Fragment {
@@ -26,10 +30,48 @@ struct Fragment {
     vec3 dp_dx_ws, dp_dy_ws;    // position one pixel right / up
     vec2 duv_dx, duv_dy;        // uv one pixel right / up
     mat3 normal_from_object;    // for object-space normal maps (times |det|)
-    vec4 ambient_shininess;     // Ma, shininess
-    vec3 diffuse;               // Md
-    vec3 specular;              // Ms
+    // The instance's material row (scene_sync.material_row). Blinn-Phong: (Ma, shininess),
+    // Md, Ms. PBR: (base colour, metallic), emission, (roughness, occlusion strength, 0).
+    vec4 ambient_shininess;
+    vec3 diffuse;
+    vec3 specular;
 };
+
+#ifndef FALLOFF_NONE
+#define FALLOFF_NONE 0
+#define FALLOFF_INVERSE_SQUARE 1
+#endif
+
+// The cone's weight at cos_angle from the light's axis. The seed's lights: a smoothstep between
+// the outer and inner half-angles. KHR_lights_punctual's: its recommended
+// saturate(cos_angle * scale + offset)^2, scale = 1 / max(0.001, cos(inner) - cos(outer)),
+// offset = -cos(outer) scale. Point and directional lights store a cone that holds every
+// direction (both give 1 there).
+float light_cone(Light light, float cos_angle) {
+    if (light.units.y == float(FALLOFF_NONE)) {
+        return smoothstep(light.cone.x, light.cone.y, cos_angle);
+    }
+    float scale = 1.0 / max(0.001, light.cone.y - light.cone.x);
+    float w = clamp((cos_angle - light.cone.x) * scale, 0.0, 1.0);
+    return w * w;
+}
+
+// The light's intensity at distance_m: 1 x intensity for the seed's lights and directional
+// ones; KHR_lights_punctual's inverse square, with range its smooth window
+// clamp(1 - (d / range)^4, 0, 1)^2 / d^2.
+float light_distance_scale(Light light, float distance_m) {
+    if (light.units.y == float(FALLOFF_NONE) || light.info.x == LIGHT_DIRECTIONAL) {
+        return light.units.x;
+    }
+    float window = 1.0;
+    if (light.units.z > 0.0) {
+        float r = distance_m / light.units.z;
+        float w = clamp(1.0 - r * r * r * r, 0.0, 1.0);
+        window = w * w;
+    }
+    return light.units.x * window / max(distance_m * distance_m, 1e-12);
+}
+
 
 // Map coordinates (moved by parallax occlusion mapping) and the normal-mapped shading normal.
 vec3 shading_normal_ws(Fragment f, vec3 normal_ws, out MapCoords mc) {
@@ -77,35 +119,53 @@ vec4 shade(Fragment f) {
 #elif OUTPUT == OUTPUT_DEPTH
     return vec4(vec3(-(u_view_from_world * vec4(f.position_ws, 1.0)).z), 1.0);
 #else
+    vec3 view_dir_ws = normalize(u_camera_pos_ws.xyz - f.position_ws);
+#if MATERIAL_MODEL == MATERIAL_MODEL_PBR
+    PBRSurface p = pbr_surface(n_ws, view_dir_ws, f.ambient_shininess, f.diffuse,
+                               f.specular.xy, mc);
+#else
     Surface s;
     s.position_ws = f.position_ws;
     s.normal_ws = n_ws;
-    s.view_dir_ws = normalize(u_camera_pos_ws.xyz - f.position_ws);
+    s.view_dir_ws = view_dir_ws;
     s.ambient = f.ambient_shininess.rgb;
     s.diffuse = f.diffuse;
     s.specular = f.specular;
     s.shininess = f.ambient_shininess.a;
     apply_specular_aa(s, mc);
+#endif
 
     vec3 color = vec3(0.0);
     // LIGHT_COUNT, the scene's light count, is a define: the loop unrolls and every uniform-block
     // offset is a constant (on llvmpipe a dynamic index made each fragment gather whole structs).
     for (int i = 0; i < LIGHT_COUNT; ++i) {
         Light light = light_at(i);
+        vec3 to_light_ws = light.position_ws.xyz - f.position_ws;
         vec3 light_dir_ws = light.info.x == LIGHT_DIRECTIONAL
-            ? -light.direction_ws.xyz : normalize(light.position_ws.xyz - f.position_ws);
-        // Smooth spotlight cone between the outer and inner half-angles; outside: ambient only.
-        // (Point and directional lights store a cone that contains every direction.)
+            ? -light.direction_ws.xyz : normalize(to_light_ws);
+        // Outside the cone: ambient only.
         float cos_angle = dot(-light_dir_ws, light.direction_ws.xyz);
-        float cone = smoothstep(light.cone.x, light.cone.y, cos_angle);
+        float cone = light_cone(light, cos_angle);
         float lit = cone > 0.0 ? cone * light_visibility(i, f, normal_ws) : 0.0;
         lit *= parallax_light(mc, light_dir_ws);
-        color += blinn_phong(s, light_dir_ws, light.ambient.rgb, light.diffuse.rgb,
-                             light.specular.rgb, lit);
+        float intensity = light_distance_scale(light, length(to_light_ws));
+#if MATERIAL_MODEL == MATERIAL_MODEL_PBR
+        // The light's colour is its diffuse one (KHR_lights_punctual's `color`).
+        color += pbr_ambient(p, light.ambient.rgb)
+               + (lit * intensity) * light.diffuse.rgb * pbr_brdf_cos(p, light_dir_ws);
+#else
+        color += blinn_phong(s, light_dir_ws, light.ambient.rgb, light.diffuse.rgb * intensity,
+                             light.specular.rgb * intensity, lit);
+#endif
     }
+#if MATERIAL_MODEL == MATERIAL_MODEL_PBR
+    color += p.emissive;
+#elif MATERIAL_COLOR_MAP
     // The seed multiplies the whole lit colour by the colour map; so do we.
-#if MATERIAL_COLOR_MAP
     color *= color_map_texel(u_color_map, mc);
+#endif
+#if TONEMAP != TONEMAP_NONE || TONE_EXPOSURE
+    color = tone_mapped(color);
 #endif
     return vec4(srgb_from_linear(color), 1.0);
 #endif

@@ -13,18 +13,27 @@
 uniform sampler2D u_normal_moments;  // tangent space: (E[bx], E[by], E[bx^2 + by^2]) of the
                                      // slopes b = xy / z; object space: (E[n]) of unit normals
 
-void apply_specular_aa(inout Surface s, MapCoords mc) {
+// The per-axis variance of the normals' slopes under the pixel's footprint (0 without a map).
+float specular_aa_variance(MapCoords mc) {
 #if MATERIAL_NORMAL_MAP && MATERIAL_SPECULAR_AA
     vec3 m = sample_map(u_normal_moments, u_normal_map_transform, mc).xyz;
 #if MATERIAL_NORMAL_MAP_SPACE == NORMAL_MAP_SPACE_OBJECT
     // Toksvig's variance from the length of the averaged unit normal.
     float len = max(length(m), SPECULAR_AA_MIN_NORMAL_LENGTH);
-    float variance = max(1.0 - len, 0.0) / len;
+    return max(1.0 - len, 0.0) / len;
 #else
     // Slopes scale with the strength; per axis, half the trace of their covariance.
     float k = u_normal_map_strength;
-    float variance = 0.5 * k * k * max(m.z - dot(m.xy, m.xy), 0.0);
+    return 0.5 * k * k * max(m.z - dot(m.xy, m.xy), 0.0);
 #endif
+#else
+    return 0.0;
+#endif
+}
+
+void apply_specular_aa(inout Surface s, MapCoords mc) {
+#if MATERIAL_NORMAL_MAP && MATERIAL_SPECULAR_AA
+    float variance = specular_aa_variance(mc);
     float shininess = s.shininess / (1.0 + s.shininess * variance);
     s.specular *= (1.0 + shininess) / (1.0 + s.shininess);
     s.shininess = shininess;
