@@ -165,7 +165,8 @@ def test_node_matrix_and_sampler_and_texture_transform(tmp_path):
     # The transform on sjena's uvs must map every mesh uv to where glTF's maps the glTF uv.
     c, s = np.cos(0.3), np.sin(0.3)
     g_uv = np.array([[0.1, 0.7], [0.9, 0.2]])
-    g_out = (np.array([[c, -s], [s, c]]) @ (g_uv * [2.0, 3.0]).T).T + [0.25, 0.5]
+    # KHR_texture_transform: R = [[cos, sin], [-sin, cos]] on glTF's uvs.
+    g_out = (np.array([[c, s], [-s, c]]) @ (g_uv * [2.0, 3.0]).T).T + [0.25, 0.5]
     mat = item.material.normal_map_transform
     s_out = (mat @ np.c_[g_uv[:, 0], 1 - g_uv[:, 1], np.ones(2)].T).T[:, :2]
     assert np.allclose(s_out, np.c_[g_out[:, 0], 1 - g_out[:, 1]])

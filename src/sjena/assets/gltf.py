@@ -4,8 +4,9 @@ What is read (docs/assets.md has the full support matrix): the default scene's n
 (matrix or TRS), meshes and their triangle primitives (triangles, strips and fans), indices,
 POSITION, NORMAL (flat normals where missing, as the specification requires), TEXCOORD_n,
 TANGENT with its handedness w (MikkTSpace tangents generated where missing and a normal map needs
-them, as the specification recommends), the metallic-roughness material's base colour (factor and
-sRGB texture) mapped onto sjena's Blinn-Phong material, the normal texture with its scale,
+them, as the specification recommends), the metallic-roughness material as a
+:class:`~sjena.scene.pbr.PBRMaterial` (base colour, metallic-roughness, occlusion and emissive
+factors and textures, KHR_materials_emissive_strength), the normal texture with its scale,
 samplers (wrap, filters) and KHR_texture_transform.
 
 Conventions: glTF's texture coordinates have v down (v = 0 at the top of the image), sjena's v
@@ -37,6 +38,7 @@ from PIL import Image, UnidentifiedImageError
 from ..errors import InputError
 from ..geometry.tangents import generate_tangents, split_mirrored_vertices
 from ..scene.model import (
+    MAX_COLOR,
     MAX_COORD_M,
     ColorSpace,
     Filter,
@@ -48,6 +50,7 @@ from ..scene.model import (
     Wrap,
     world_boxes,
 )
+from ..scene.pbr import PBRMaterial
 from ..textures.heightmap import ImageTooLarge, open_image
 
 GLB_MAGIC = b"glTF"
@@ -67,7 +70,7 @@ _MIN = {9728: (Filter.NEAREST, None), 9729: (Filter.LINEAR, None),
         9986: (Filter.NEAREST, Filter.LINEAR), 9987: (Filter.LINEAR, Filter.LINEAR)}
 _TRIANGLES, _TRIANGLE_STRIP, _TRIANGLE_FAN = 4, 5, 6
 #: Extensions this importer implements; a file that *requires* any other cannot be shown right.
-SUPPORTED_EXTENSIONS = frozenset({"KHR_texture_transform"})
+SUPPORTED_EXTENSIONS = frozenset({"KHR_texture_transform", "KHR_materials_emissive_strength"})
 #: glTF v-down uvs <-> sjena v-up uvs, as an affine 3x3 (its own inverse).
 _FLIP_V = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
 #: Blinn-Phong specular reflectance of a dielectric (F0 of an index of refraction of 1.5).
@@ -442,9 +445,11 @@ def _khr_uv_transform(f: _File, info, key: str) -> tuple[np.ndarray | None, int 
     if tex_coord is not None:
         tex_coord = _nonneg_int(f, f"{k}.texCoord", tex_coord)
     c, s = math.cos(rot), math.sin(rot)
-    # KHR_texture_transform README: uv' = T(offset) R(rotation) S(scale) uv on glTF's uvs.
+    # KHR_texture_transform README: uv' = T(offset) R(rotation) S(scale) uv on glTF's uvs, with
+    # R = [[cos, sin], [-sin, cos]] (its sample shader's mat3 rotation): a positive rotation
+    # turns the image counter-clockwise as seen, in glTF's v-down uvs.
     m = (np.array([[1, 0, offset[0]], [0, 1, offset[1]], [0, 0, 1.0]])
-         @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+         @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1.0]])
          @ np.diag([scale[0], scale[1], 1.0]))
     if abs(np.linalg.det(m[:2, :2])) < 1e-12:
         raise f.error(f"{k}.scale", f"is singular: {scale.tolist()}")
@@ -552,13 +557,50 @@ class _MaterialInfo:
     has_normal_map: bool
 
 
+def blinn_phong_from_metallic_roughness(base_rgb, metallic: float, roughness: float) -> dict:
+    """Material's ``ambient``, ``diffuse``, ``specular`` and ``shininess`` for a glTF
+    metallic-roughness material's base colour (linear RGB), metallic and roughness factors,
+    each in [0, 1], for importers that want a Blinn-Phong approximation (the glTF importer
+    itself makes PBR materials: :func:`pbr_from_metallic_roughness`).
+
+    An approximation (docs/assets.md): metals reflect their base colour specularly and nothing
+    diffusely; roughness r gives Beckmann alpha = r^2 and the exponent 2 / alpha^2 - 2 (Walter
+    et al., EGSR 2007, eq. 30).
+    """
+    rgb = np.asarray(base_rgb, dtype=np.float64)
+    diffuse = rgb * (1.0 - metallic)
+    specular = DIELECTRIC_F0 * (1.0 - metallic) + rgb * metallic
+    alpha = max(roughness * roughness, 1e-2)
+    shininess = float(np.clip(2.0 / (alpha * alpha) - 2.0, 1.0, 1e4))
+    return {"ambient": tuple(rgb), "diffuse": tuple(diffuse), "specular": tuple(specular),
+            "shininess": shininess}
+
+
+def pbr_from_metallic_roughness(base_rgb, metallic: float, roughness: float, **maps
+                                ) -> PBRMaterial:
+    """The :class:`~sjena.scene.pbr.PBRMaterial` of a glTF metallic-roughness material's factors
+    (base colour linear RGB, metallic, roughness, each in [0, 1]) and any other PBRMaterial
+    fields (``color_map``, ``metallic_roughness_map``, ``emissive``, ``name``, ...). Every
+    importer of glTF-style materials (this one, trimesh's) maps them through this."""
+    return PBRMaterial(base_color=tuple(float(x) for x in np.asarray(base_rgb)[:3]),
+                       metallic=float(metallic), roughness=float(roughness), **maps)
+
+
+def _texture_info(f: _File, textures: _Textures, info, key: str, space: ColorSpace,
+                  coords: dict) -> tuple[Texture, np.ndarray | None]:
+    """A textureInfo's texture and KHR_texture_transform matrix; records its texCoord set."""
+    tex = textures.texture(info.index, space, f"{key}.index")
+    xf, override = _khr_uv_transform(f, info, key)
+    coords[key] = override if override is not None else (info.texCoord or 0)
+    return tex, xf
+
+
 def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> _MaterialInfo:
     if index in cache:
         return cache[index]
     if index is None:
-        # glTF 2.0 section 3.9.6: the default material is white, metallic 1, roughness 1.
-        info = _MaterialInfo(Material(ambient=(1, 1, 1), diffuse=(0, 0, 0),
-                                      specular=(1, 1, 1), shininess=1.0, name="default"),
+        # glTF 2.0 section 3.9.6: the default material: base colour 1, metallic 1, roughness 1.
+        info = _MaterialInfo(pbr_from_metallic_roughness((1, 1, 1), 1.0, 1.0, name="default"),
                              0, False, False)
         cache[index] = info
         return info
@@ -567,8 +609,8 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
     pbr = m.pbrMetallicRoughness
     base = np.ones(4)
     metallic, roughness = 1.0, 1.0
-    color_map = color_xf = None
     coords: dict[str, int] = {}
+    maps: dict = {}
     if pbr is not None:
         # glTF 2.0 "Metallic-Roughness Material": every factor is in [0, 1].
         base = _numbers(f, f"{key}.pbrMetallicRoughness.baseColorFactor", pbr.baseColorFactor,
@@ -577,46 +619,63 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
         roughness = _unit(f, f"{key}.pbrMetallicRoughness.roughnessFactor",
                           pbr.roughnessFactor)
         if pbr.baseColorTexture is not None:
-            k = f"{key}.pbrMetallicRoughness.baseColorTexture"
-            color_map = textures.texture(pbr.baseColorTexture.index, ColorSpace.SRGB,
-                                         f"{k}.index")
-            color_xf, override = _khr_uv_transform(f, pbr.baseColorTexture, k)
-            coords[k] = override if override is not None else (
-                pbr.baseColorTexture.texCoord or 0)
-    normal_map = normal_xf = None
-    strength = 1.0
+            maps["color_map"], maps["color_map_transform"] = _texture_info(
+                f, textures, pbr.baseColorTexture, f"{key}.pbrMetallicRoughness.baseColorTexture",
+                ColorSpace.SRGB, coords)
+        if pbr.metallicRoughnessTexture is not None:
+            maps["metallic_roughness_map"], maps["metallic_roughness_map_transform"] = \
+                _texture_info(f, textures, pbr.metallicRoughnessTexture,
+                              f"{key}.pbrMetallicRoughness.metallicRoughnessTexture",
+                              ColorSpace.LINEAR, coords)
     if m.normalTexture is not None:
         k = f"{key}.normalTexture"
-        normal_map = textures.texture(m.normalTexture.index, ColorSpace.LINEAR, f"{k}.index")
+        maps["normal_map"], maps["normal_map_transform"] = _texture_info(
+            f, textures, m.normalTexture, k, ColorSpace.LINEAR, coords)
         strength = m.normalTexture.scale if m.normalTexture.scale is not None else 1.0
         if (isinstance(strength, bool) or not isinstance(strength, (int, float))
                 or not 0.0 <= strength <= 4.0):
             raise f.error(f"{k}.scale", f"expected a number in [0, 4] (sjena's normal-map "
                           f"strength range), got {strength!r}")
-        normal_xf, override = _khr_uv_transform(f, m.normalTexture, k)
-        coords[k] = override if override is not None else (m.normalTexture.texCoord or 0)
+        maps["normal_map_strength"] = float(strength)
+    if m.occlusionTexture is not None:
+        k = f"{key}.occlusionTexture"
+        maps["occlusion_map"], maps["occlusion_map_transform"] = _texture_info(
+            f, textures, m.occlusionTexture, k, ColorSpace.LINEAR, coords)
+        strength = m.occlusionTexture.strength
+        maps["occlusion_strength"] = 1.0 if strength is None else _unit(
+            f, f"{k}.strength", strength)
+    if m.emissiveTexture is not None:
+        maps["emissive_map"], maps["emissive_map_transform"] = _texture_info(
+            f, textures, m.emissiveTexture, f"{key}.emissiveTexture", ColorSpace.SRGB, coords)
     if len(set(coords.values())) > 1:
-        raise f.error(key, "baseColorTexture and normalTexture read different texCoord sets "
-                      f"({coords}); sjena meshes have one uv set")
+        raise f.error(key, f"its textures read different texCoord sets ({coords}); sjena "
+                      "meshes have one uv set")
     emissive = _numbers(f, f"{key}.emissiveFactor", m.emissiveFactor, 3, (0, 0, 0), 0.0, 1.0)
-    _warn_unsupported(f, m, key, emissive)
-    rgb = base[:3]
-    # Metallic-roughness onto Blinn-Phong (an approximation, docs/assets.md): metals reflect
-    # their base colour specularly and nothing diffusely; roughness r gives Beckmann
-    # alpha = r^2 and the exponent 2 / alpha^2 - 2 (Walter et al., EGSR 2007, eq. 30).
-    diffuse = rgb * (1.0 - metallic)
-    specular = DIELECTRIC_F0 * (1.0 - metallic) + rgb * metallic
-    alpha = max(roughness * roughness, 1e-2)
-    shininess = float(np.clip(2.0 / (alpha * alpha) - 2.0, 1.0, 1e4))
-    mat = _construct(f, key, Material, ambient=tuple(rgb), diffuse=tuple(diffuse),
-                     specular=tuple(specular), shininess=shininess, color_map=color_map,
-                     normal_map=normal_map, normal_map_strength=float(strength),
-                     color_map_transform=color_xf, normal_map_transform=normal_xf,
-                     name=m.name or f"{f.name}:{key}")
+    maps["emissive"] = tuple(emissive)
+    maps["emissive_strength"] = _emissive_strength(f, m, key)
+    _warn_unsupported(f, m, key)
+    mat = _construct(f, key, pbr_from_metallic_roughness, base[:3], metallic, roughness,
+                     name=m.name or f"{f.name}:{key}", **maps)
     info = _MaterialInfo(mat, next(iter(coords.values()), 0), bool(coords),
-                         normal_map is not None)
+                         "normal_map" in maps)
     cache[index] = info
     return info
+
+
+def _emissive_strength(f: _File, m, key: str) -> float:
+    """KHR_materials_emissive_strength's ``emissiveStrength`` (>= 0, default 1)."""
+    ext = (m.extensions or {}).get("KHR_materials_emissive_strength")
+    if ext is None:
+        return 1.0
+    k = f"{key}.extensions.KHR_materials_emissive_strength"
+    if not isinstance(ext, dict):
+        raise f.error(k, "expected an object")
+    value = ext.get("emissiveStrength", 1.0)
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not 0.0 <= value <= MAX_COLOR):
+        raise f.error(f"{k}.emissiveStrength", f"expected a number in [0, {MAX_COLOR:g}], got "
+                      f"{value!r}")
+    return float(value)
 
 
 def _unit(f: _File, key: str, value) -> float:
@@ -627,16 +686,15 @@ def _unit(f: _File, key: str, value) -> float:
     return float(value)
 
 
-def _warn_unsupported(f: _File, m, key: str, emissive: np.ndarray) -> None:
+def _warn_unsupported(f: _File, m, key: str) -> None:
     notes = []
     if (m.alphaMode or "OPAQUE") != "OPAQUE":
         notes.append(f"{key}.alphaMode {m.alphaMode} (drawn opaque)")
     if m.doubleSided:
         notes.append(f"{key}.doubleSided (back faces are culled)")
-    if emissive.any():
-        notes.append(f"{key}.emissiveFactor (no emission)")
     for ext in m.extensions or {}:
-        notes.append(f"{key}.extensions.{ext}")
+        if ext not in SUPPORTED_EXTENSIONS:
+            notes.append(f"{key}.extensions.{ext}")
     if notes:
         warnings.warn(f"{f.name}: not supported, ignored: {'; '.join(notes)}", stacklevel=4)
 
