@@ -97,15 +97,24 @@ def cli():
                    "shaded in compute shaders (compute: OpenGL 4.5, meant for GPUs with few "
                    "graphics units such as the H100; slower on llvmpipe); auto: compute on a "
                    "GPU for scenes of 1000 or more instances, else raster.")
+@click.option("--tonemap", type=click.Choice(["none", "aces", "pbr-neutral"]), default="none",
+              show_default=True,
+              help="Tone mapping of the colour: none (linear radiance clamped and sRGB-encoded), "
+                   "aces (Narkowicz's fit) or pbr-neutral (Khronos PBR Neutral).")
+@click.option("--exposure", type=float, default=1.0, show_default=True,
+              help="Linear factor on the radiance before tone mapping (> 0).")
 @device_option
 def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shadow_filter,
-           pcf_radius, edge_sharpness, aov, light_index, pipeline, device):
+           pcf_radius, edge_sharpness, aov, light_index, pipeline, tonemap, exposure, device):
     """Render SCENE (a built-in name or a scene file, see `sjena scenes`) to OUTPUT."""
     import numpy as np
 
     from ..render.output import check_output_path, save
 
     out = check_output_path(output)
+    from ..scene.settings import RenderSettings
+
+    RenderSettings(tonemap=tonemap, exposure=exposure)  # checked before the scene loads
     loaded, size, aov, no_normal_map, no_shadows = scene_with_defaults(
         scene, size, aov, no_normal_map, no_shadows)
     w, h = parse_size(size)
@@ -122,7 +131,7 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
         return
     img = r.render(sc, (w, h), aov=aov.replace("-", "_"), normal_mapping=not no_normal_map,
                    shadows=not no_shadows, aov_light=light_index, pipeline=pipeline,
-                   shadow_overrides=overrides)
+                   shadow_overrides=overrides, tonemap=tonemap, exposure=exposure)
     save(out, img, "visibility" if aov == "shadow-depth" else aov, far=sc.camera.far)
     click.echo(f"wrote {out} ({w}x{h} {aov})")
 

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from ..errors import InputError
 from ..geometry.primitives import cube, plane, uv_sphere
 from ..scene import transforms as tf
-from ..scene.model import Camera, Material, Node, Scene, SpotLight
+from ..scene.model import Camera, Falloff, Material, Node, Scene, SpotLight
 from ..scene.shadow_settings import ShadowSettings
 from ..textures.procedural import brick_textures, checker
 from .light_scenes import lamp, sun
@@ -38,7 +38,8 @@ def cubes() -> Scene:
                  casts_shadows=False)
     light = SpotLight.aimed((-2.2, 2.6, 2.4), (0.0, 0.4, 0.0), inner_cone_deg=30.0,
                             outer_cone_deg=45.0, ambient=(0.06, 0.06, 0.06),
-                            diffuse=(1.0, 0.97, 0.92), specular=(0.8, 0.8, 0.8), name="key")
+                            diffuse=(1.0, 0.97, 0.92), specular=(0.8, 0.8, 0.8),
+                            falloff=Falloff.NONE, intensity=1.0, name="key")  # seed units
     camera = Camera(eye=(1.6, 1.9, 2.6), target=(0.0, 0.45, 0.0), fov_y_deg=40.0, near=0.1,
                     far=30.0)
     return Scene([floor, box], [light], camera, name="cubes")
@@ -79,7 +80,7 @@ def shadows() -> Scene:
     light = SpotLight.aimed((-6.0, 6.0, 4.0), (0.0, 0.0, 0.0), inner_cone_deg=32.0,
                             outer_cone_deg=40.0, ambient=(0.1, 0.1, 0.1), diffuse=(1.0,) * 3,
                             specular=(1.0,) * 3, shadow=ShadowSettings(), radius_m=0.05,
-                            name="spot")
+                            falloff=Falloff.NONE, intensity=1.0, name="spot")  # seed units
     camera = Camera(eye=(10.0, 7.0, 10.0), target=(0.0, 0.5, 0.0), fov_y_deg=45.0, near=0.1,
                     far=100.0)
     return Scene(nodes, [light], camera, name="shadows")

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..geometry.primitives import cube, plane, torus, uv_sphere
 from ..scene import transforms as tf
-from ..scene.model import Camera, DirectionalLight, Material, Node, PointLight, Scene
+from ..scene.model import Camera, DirectionalLight, Falloff, Material, Node, PointLight, Scene
 from ..textures.procedural import checker
 
 #: ``sun``: the ground's side, metres; objects stand within +-SUN_FIELD_HALF of its centre.
@@ -116,7 +116,8 @@ def sun() -> Scene:
              Node(unit, slate, instances=walls, name="walls")]
     light = DirectionalLight(direction=sun_direction(), angular_radius_deg=0.27,
                              ambient=(0.12, 0.13, 0.15), diffuse=(1.0, 0.96, 0.88),
-                             specular=(0.9, 0.9, 0.85), name="sun")
+                             specular=(0.9, 0.9, 0.85), falloff=Falloff.NONE, intensity=1.0,
+                             name="sun")  # the seed's units
     camera = Camera(eye=eye, target=(12.0, 1.0, -50.0), fov_y_deg=55.0, near=0.1, far=300.0)
     return Scene(nodes, [light], camera, background=(0.35, 0.45, 0.6), name="sun")
 
@@ -187,7 +188,8 @@ def lamp() -> Scene:
         block("hung_cube", (1.4, 1.6, -1.8), (0.5, 0.5, 0.5), stone),
     ]
     light = PointLight(position=(0.3, 1.9, -0.2), radius_m=0.05, ambient=(0.06, 0.06, 0.06),
-                       diffuse=(1.0, 0.9, 0.75), specular=(0.9, 0.85, 0.75), name="bulb")
+                       diffuse=(1.0, 0.9, 0.75), specular=(0.9, 0.85, 0.75),
+                       falloff=Falloff.NONE, intensity=1.0, name="bulb")  # seed units
     camera = Camera(eye=(3.5, 1.7, 2.6), target=(-1.0, 1.2, -1.0), fov_y_deg=75.0, near=0.05,
                     far=20.0)
     return Scene(nodes, [light], camera, background=(0.0, 0.0, 0.0), name="lamp")

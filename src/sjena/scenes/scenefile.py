@@ -35,6 +35,7 @@ from ..scene.model import (
     SpotLight,
     Texture,
 )
+from ..scene.pbr import PBRMaterial
 from ..scene.settings import AOV
 from ..textures import procedural
 
@@ -57,6 +58,10 @@ TOP_LEVEL_KEYS = ("format", "scene", "camera", "render", "textures", "materials"
                   "lights")
 #: Texture keys that name another texture table, per material field.
 MATERIAL_TEXTURES = ("color_map", "normal_map")
+#: A material's ``model`` key: Blinn-Phong (the default) or glTF's metallic-roughness PBR.
+MATERIAL_MODELS = {"blinn_phong": Material, "pbr": PBRMaterial}
+#: The PBR model's textures (besides color_map, its base colour, and normal_map).
+PBR_TEXTURES = ("metallic_roughness_map", "occlusion_map", "emissive_map")
 #: Default image size of a scene file without ``render.size``.
 DEFAULT_SIZE = (1280, 720)
 
@@ -202,7 +207,7 @@ def _dataclass_kwargs(c: _Ctx, key: str, cls, table: dict, skip=()) -> dict:
             out[k] = _vector(c, kk, v, len(default), allow_scalar=True)
         elif dataclasses.is_dataclass(default):
             out[k] = _settings(c, kk, type(default), v)
-        elif default is None and f.name == "max_distance_m":
+        elif default is None and f.name in ("max_distance_m", "range_m"):
             out[k] = _num(c, kk, v)
         else:
             raise c.error(kk, "cannot be set in a scene file")
@@ -356,13 +361,19 @@ def _texture(c: _Ctx, key: str, value, name: str) -> Texture:
 
 def _material(c: _Ctx, key: str, value, textures: dict, name: str) -> Material:
     t = dict(_table(c, key, value))
+    model = _str(c, f"{key}.model", t.pop("model")) if "model" in t else "blinn_phong"
+    if model not in MATERIAL_MODELS:
+        raise c.error(f"{key}.model", f"expected one of {', '.join(MATERIAL_MODELS)}, got "
+                      f"{_show(model)}")
+    cls = MATERIAL_MODELS[model]
+    maps = MATERIAL_TEXTURES + (PBR_TEXTURES if cls is PBRMaterial else ())
     kwargs = {}
-    for tk in MATERIAL_TEXTURES:
+    for tk in maps:
         if tk in t:
             kwargs[tk] = _texture_ref(c, f"{key}.{tk}", t.pop(tk), textures)
     if "parallax" in t:
         kwargs["parallax"] = _parallax(c, f"{key}.parallax", t.pop("parallax"), textures)
-    for mk in ("color_map_transform", "normal_map_transform"):
+    for mk in tuple(f"{m}_transform" for m in maps):
         if mk in t:
             kwargs[mk] = _matrix(c, f"{key}.{mk}", t.pop(mk), 2, 3)
     if "normal_map_encoding" in t:
@@ -371,8 +382,8 @@ def _material(c: _Ctx, key: str, value, textures: dict, name: str) -> Material:
         kwargs["normal_map_encoding"] = _enum_value(c, f"{key}.normal_map_encoding",
                                                     NormalMapEncoding,
                                                     t.pop("normal_map_encoding"))
-    kwargs.update(_dataclass_kwargs(c, key, Material, t, skip=("name",)))
-    return _named(c, key, Material, kwargs, name)
+    kwargs.update(_dataclass_kwargs(c, key, cls, t, skip=("name",)))
+    return _named(c, key, cls, kwargs, name)
 
 
 def _texture_ref(c: _Ctx, key: str, value, textures: dict) -> Texture:
