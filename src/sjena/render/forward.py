@@ -30,7 +30,7 @@ from ..gpu.resources import ResourceCache, is_software
 from ..gpu.shaders import ProgramCache
 from ..scene.settings import AOV, RenderSettings
 from . import visibility_buffer
-from .passes import FRAME_BINDING, Frame
+from .passes import FRAME_BINDING, Frame, set_uniform
 from .programs import ForwardPrograms
 from .scene_sync import INSTANCE_FORMAT, MATERIAL_FORMAT, DrawGroup
 from .shadows import ShadowPass
@@ -115,8 +115,11 @@ class ForwardPass:
         stats.culled += len(state.forward) - len(drawn)
         self._prepare(frame, drawn, bg)
         draw = self._draw
+        exposure = settings.exposure
         for k, group, prog in self.forward_programs.bound(
                 drawn, settings, frame.light_info, self.resources, self._build):
+            if exposure != 1.0:  # a uniform: an exposure slider compiles nothing
+                set_uniform(prog, "u_exposure", exposure)
             draw(k, group, prog)
         stats.draw_calls += len(drawn)
         self._finish(frame)
