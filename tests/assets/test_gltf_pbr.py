@@ -12,7 +12,7 @@ import pytest
 
 import sjena
 from sjena.assets import gltf
-from tests.gltf_files import png_bytes, triangle_doc, write_doc
+from tests.assets.gltf_files import png_bytes, triangle_doc, write_doc
 
 SHARED = Path(__file__).resolve().parents[2] / ".." / "shared" / "assets" / "khronos"
 

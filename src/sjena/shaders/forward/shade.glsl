@@ -71,7 +71,6 @@
 #include "../pbr/brdf.glsl"
 #include "../normal_mapping/parallax.glsl"
 #include "../normal_mapping/specular_aa.glsl"
-uniform sampler2D u_color_map;     // sRGB internal format: texels arrive linear
 #include "../pbr/surface.glsl"
 #include "../shadow_mapping/shadow_mapping.glsl"
 

@@ -28,6 +28,7 @@ uniform float u_normal_map_strength;
 uniform float u_normal_map_green_sign;
 uniform mat3 u_normal_map_transform; // mesh uv -> normal-map uv (KHR_texture_transform)
 uniform mat2 u_normal_map_rotation;  // map tilt (xy) -> tilt along the mesh's u and v
+uniform sampler2D u_color_map;       // sRGB internal format: texels arrive linear
 uniform mat3 u_color_map_transform;  // mesh uv -> colour-map uv
 
 // A fragment's texture coordinates and the surface frame that parallax and sampling need.

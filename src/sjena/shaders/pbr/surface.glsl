@@ -4,6 +4,9 @@
 // of metallicRoughnessTexture; occlusion = 1 + strength (R - 1) of occlusionTexture; emission =
 // factor x strength x sRGB emissiveTexture. Needs surface_maps.glsl, specular_aa.glsl, brdf.glsl
 // and the MATERIAL_* defines (normal_mapping.material_defines).
+#ifndef MATERIAL_COLOR_MAP
+#define MATERIAL_COLOR_MAP 0
+#endif
 #ifndef MATERIAL_METALLIC_ROUGHNESS_MAP
 #define MATERIAL_METALLIC_ROUGHNESS_MAP 0
 #endif
@@ -17,6 +20,9 @@
 #ifndef PBR_SPECULAR_AA_THRESHOLD
 #define PBR_SPECULAR_AA_THRESHOLD 0.2
 #endif
+
+#include "brdf.glsl"
+#include "../normal_mapping/specular_aa.glsl"
 
 uniform sampler2D u_metallic_roughness_map;   // linear
 uniform sampler2D u_occlusion_map;            // linear
