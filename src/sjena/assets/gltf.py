@@ -552,6 +552,24 @@ class _MaterialInfo:
     has_normal_map: bool
 
 
+def blinn_phong_from_metallic_roughness(base_rgb, metallic: float, roughness: float) -> dict:
+    """Material's ``ambient``, ``diffuse``, ``specular`` and ``shininess`` for a glTF
+    metallic-roughness material's base colour (linear RGB), metallic and roughness factors,
+    each in [0, 1]. Every importer of PBR materials (glTF, trimesh) maps them through this.
+
+    An approximation (docs/assets.md): metals reflect their base colour specularly and nothing
+    diffusely; roughness r gives Beckmann alpha = r^2 and the exponent 2 / alpha^2 - 2 (Walter
+    et al., EGSR 2007, eq. 30).
+    """
+    rgb = np.asarray(base_rgb, dtype=np.float64)
+    diffuse = rgb * (1.0 - metallic)
+    specular = DIELECTRIC_F0 * (1.0 - metallic) + rgb * metallic
+    alpha = max(roughness * roughness, 1e-2)
+    shininess = float(np.clip(2.0 / (alpha * alpha) - 2.0, 1.0, 1e4))
+    return {"ambient": tuple(rgb), "diffuse": tuple(diffuse), "specular": tuple(specular),
+            "shininess": shininess}
+
+
 def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> _MaterialInfo:
     if index in cache:
         return cache[index]
@@ -600,17 +618,10 @@ def _material(f: _File, textures: _Textures, index: int | None, cache: dict) -> 
                       f"({coords}); sjena meshes have one uv set")
     emissive = _numbers(f, f"{key}.emissiveFactor", m.emissiveFactor, 3, (0, 0, 0), 0.0, 1.0)
     _warn_unsupported(f, m, key, emissive)
-    rgb = base[:3]
-    # Metallic-roughness onto Blinn-Phong (an approximation, docs/assets.md): metals reflect
-    # their base colour specularly and nothing diffusely; roughness r gives Beckmann
-    # alpha = r^2 and the exponent 2 / alpha^2 - 2 (Walter et al., EGSR 2007, eq. 30).
-    diffuse = rgb * (1.0 - metallic)
-    specular = DIELECTRIC_F0 * (1.0 - metallic) + rgb * metallic
-    alpha = max(roughness * roughness, 1e-2)
-    shininess = float(np.clip(2.0 / (alpha * alpha) - 2.0, 1.0, 1e4))
-    mat = _construct(f, key, Material, ambient=tuple(rgb), diffuse=tuple(diffuse),
-                     specular=tuple(specular), shininess=shininess, color_map=color_map,
-                     normal_map=normal_map, normal_map_strength=float(strength),
+    mat = _construct(f, key, Material,
+                     **blinn_phong_from_metallic_roughness(base[:3], metallic, roughness),
+                     color_map=color_map, normal_map=normal_map,
+                     normal_map_strength=float(strength),
                      color_map_transform=color_xf, normal_map_transform=normal_xf,
                      name=m.name or f"{f.name}:{key}")
     info = _MaterialInfo(mat, next(iter(coords.values()), 0), bool(coords),
