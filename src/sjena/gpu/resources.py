@@ -23,7 +23,9 @@ VERTEX_ATTRIBUTES = ("a_position_os", "a_normal_os", "a_uv", "a_tangent_os")
 
 class MeshGPU:
     def __init__(self, ctx: moderngl.Context, mesh: Mesh):
-        interleaved = np.hstack([mesh.positions, mesh.normals, mesh.uvs, mesh.tangents]).astype(
+        # A mesh without uvs draws with untextured materials only: zeros fill the attribute.
+        uvs = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.positions), 2))
+        interleaved = np.hstack([mesh.positions, mesh.normals, uvs, mesh.tangents]).astype(
             np.float32)
         self.vbo = ctx.buffer(interleaved.tobytes())
         self.ibo = ctx.buffer(mesh.indices.astype(np.uint32).tobytes())

@@ -210,14 +210,20 @@ def _array(name: str, value, shape_tail: tuple[int, ...], dtype, allow_none=Fals
 class Mesh(_Checked):
     """Indexed triangle mesh in object space.
 
+    ``uvs`` are the texture coordinates (v up: v = 1 is the top row of an image), or None for a
+    mesh without any: it then draws with materials that have no textures (a material with a
+    colour or normal map on it is an error naming the node, since the maps would be sampled at
+    one point). ``has_uvs`` says which.
+
     ``tangents`` holds the tangent in xyz and the bitangent handedness (+1 or -1) in w, as glTF and
     MikkTSpace store it: ``bitangent = w * cross(normal, tangent)``. Left ``None``, tangents are
-    generated from the uvs (:func:`sjena.geometry.tangents.generate_tangents`).
+    generated from the uvs (:func:`sjena.geometry.tangents.generate_tangents`; without uvs, any
+    unit vector perpendicular to the normal).
     """
 
     positions: np.ndarray
     normals: np.ndarray
-    uvs: np.ndarray
+    uvs: np.ndarray | None
     indices: np.ndarray
     tangents: np.ndarray | None = None
     name: str = "mesh"
@@ -230,9 +236,9 @@ class Mesh(_Checked):
                                 bound=MAX_COORD_M)
         count = len(self.positions)
         self.normals = _array(f"{n}.normals", self.normals, (3,), np.float32)
-        self.uvs = _array(f"{n}.uvs", self.uvs, (2,), np.float32)
+        self.uvs = _array(f"{n}.uvs", self.uvs, (2,), np.float32, allow_none=True)
         for attr in ("normals", "uvs"):
-            if len(getattr(self, attr)) != count:
+            if getattr(self, attr) is not None and len(getattr(self, attr)) != count:
                 raise InputError(
                     f"{n}.{attr}: expected {count} rows (one per position), "
                     f"got {len(getattr(self, attr))}"
@@ -249,8 +255,9 @@ class Mesh(_Checked):
         if self.tangents is None:
             from ..geometry.tangents import generate_tangents
 
-            self.tangents = generate_tangents(self.positions, self.normals, self.uvs,
-                                              self.indices)
+            # Without uvs every triangle's uv area is zero: the generator's fallback frame.
+            uvs = self.uvs if self.uvs is not None else np.zeros((count, 2), np.float32)
+            self.tangents = generate_tangents(self.positions, self.normals, uvs, self.indices)
         self.tangents = _array(f"{n}.tangents", self.tangents, (4,), np.float32)
         if len(self.tangents) != count:
             raise InputError(f"{n}.tangents: expected {count} rows, got {len(self.tangents)}")
@@ -258,6 +265,10 @@ class Mesh(_Checked):
     @property
     def triangle_count(self) -> int:
         return len(self.indices)
+
+    @property
+    def has_uvs(self) -> bool:
+        return self.uvs is not None
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Object-space box (lo, hi). Cached: a mesh is immutable once drawn, and renderers ask
@@ -738,11 +749,17 @@ class Node(_Tracked):
             self._store(name, self._checked(name, getattr(self, name)))
         if self.mesh is not None and self.material is None:
             self._store("material", Material())
+        _check_uvs(self, self.mesh, self.material)
 
     def _assign(self, name, value):
         # A node's fields are independent: check the one assigned (moving a node every frame
-        # pays for one 4x4 check, not for re-checking its instances).
-        self._store(name, self._checked(name, value))
+        # pays for one 4x4 check, not for re-checking its instances). Mesh and material meet:
+        # a textured material needs a mesh with uvs.
+        value = self._checked(name, value)
+        if name in ("mesh", "material"):
+            _check_uvs(self, value if name == "mesh" else self.mesh,
+                       value if name == "material" else self.material)
+        self._store(name, value)
         if name == "mesh" and self.mesh is not None and self.material is None:
             self._store("material", Material())
 
@@ -770,6 +787,20 @@ class Node(_Tracked):
     def add(self, child: Node) -> Node:
         self.children.append(child)
         return child
+
+
+def _check_uvs(node: Node, mesh: Mesh | None, material: Material | None) -> None:
+    """InputError if ``material`` samples a texture and ``mesh`` has no uvs to sample it at."""
+    if mesh is None or material is None or mesh.uvs is not None:
+        return
+    maps = [a for a in ("color_map", "normal_map") if getattr(material, a) is not None]
+    if material.parallax is not None:
+        maps.append("parallax")
+    if maps:
+        raise InputError(
+            f"{node.name}: mesh {mesh.name!r} has no uvs, but material {material.name!r} has "
+            f"{' and '.join(maps)}, which need them; give the mesh uvs (Mesh(..., uvs=...); "
+            "for trimesh, a TextureVisuals with uv) or use a material without textures")
 
 
 def instance_matrices(node: Node, world_from_local: np.ndarray) -> np.ndarray:
@@ -920,6 +951,8 @@ class Scene(_Tracked):
                 ends[p] = len(nodes)
                 on_path.discard(id(nodes[p]))
                 continue
+            if node.mesh is not None and node.mesh.uvs is None:
+                _check_uvs(node, node.mesh, node.material)  # a material textured since
             p = len(nodes)
             world = entry[2] @ node.transform
             nodes.append(node)
