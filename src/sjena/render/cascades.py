@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from .shadow_mapping import ShadowView, ortho
+from ..scene.transforms import ortho
+from .shadow_mapping import ShadowView
 
 
 def split_distances(near: float, far: float, count: int, split_lambda: float) -> list[float]:

@@ -33,6 +33,7 @@ from ..limits import MIN_SHADOW_MAP_SIZE
 from ..scene import transforms as tf
 from ..scene.model import DirectionalLight, PointLight
 from ..scene.shadow_settings import ShadowSettings
+from ..scene.transforms import frustum
 
 #: Receiver-plane depth slopes are clamped to this tangent (depth change along the light per unit
 #: of distance across it; 5.7 = 80 degrees from facing the light): a receiver nearly edge-on to
@@ -66,30 +67,6 @@ class ShadowView:
     @property
     def clip_from_world(self) -> np.ndarray:
         return self.clip_from_view @ self.view_from_world
-
-
-def frustum(left: float, right: float, bottom: float, top: float, near: float, far: float
-            ) -> np.ndarray:
-    """Off-axis perspective (``glFrustum``); the extents are slopes (tangents) of the edges."""
-    m = np.zeros((4, 4))
-    m[0, 0] = 2.0 / (right - left)
-    m[0, 2] = (right + left) / (right - left)
-    m[1, 1] = 2.0 / (top - bottom)
-    m[1, 2] = (top + bottom) / (top - bottom)
-    m[2, 2] = (far + near) / (near - far)
-    m[2, 3] = 2.0 * far * near / (near - far)
-    m[3, 2] = -1.0
-    return m
-
-
-def ortho(left: float, right: float, bottom: float, top: float, near: float, far: float
-          ) -> np.ndarray:
-    """Orthographic projection (``glOrtho``), depth to [-1, 1]."""
-    m = np.eye(4)
-    m[0, 0], m[0, 3] = 2.0 / (right - left), -(right + left) / (right - left)
-    m[1, 1], m[1, 3] = 2.0 / (top - bottom), -(top + bottom) / (top - bottom)
-    m[2, 2], m[2, 3] = -2.0 / (far - near), -(far + near) / (far - near)
-    return m
 
 
 def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,

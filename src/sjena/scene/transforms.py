@@ -140,6 +140,30 @@ def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.
     return m
 
 
+def frustum(left: float, right: float, bottom: float, top: float, near: float, far: float
+            ) -> np.ndarray:
+    """Off-axis perspective (``glFrustum``); the extents are slopes (tangents) of the edges."""
+    m = np.zeros((4, 4))
+    m[0, 0] = 2.0 / (right - left)
+    m[0, 2] = (right + left) / (right - left)
+    m[1, 1] = 2.0 / (top - bottom)
+    m[1, 2] = (top + bottom) / (top - bottom)
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+def ortho(left: float, right: float, bottom: float, top: float, near: float, far: float
+          ) -> np.ndarray:
+    """Orthographic projection (``glOrtho``), depth to [-1, 1]."""
+    m = np.eye(4)
+    m[0, 0], m[0, 3] = 2.0 / (right - left), -(right + left) / (right - left)
+    m[1, 1], m[1, 3] = 2.0 / (top - bottom), -(top + bottom) / (top - bottom)
+    m[2, 2], m[2, 3] = -2.0 / (far - near), -(far + near) / (far - near)
+    return m
+
+
 def transform_points(m: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply a 4x4 affine or projective matrix to (N, 3) points; divides by w."""
     m = array("m", m, (4, 4))
