@@ -164,6 +164,75 @@ def ortho(left: float, right: float, bottom: float, top: float, near: float, far
     return m
 
 
+def intrinsics_projection(fx: float, fy: float, cx: float, cy: float, width: float,
+                          height: float, near: float, far: float) -> np.ndarray:
+    """``clip_from_view`` of a pinhole camera with intrinsics ``K = [[fx, 0, cx], [0, fy, cy],
+    [0, 0, 1]]`` in pixels for ``width`` x ``height`` images, exactly, off-axis where (cx, cy)
+    is not the centre and with non-square pixels where fx != fy.
+
+    Pixel (row r, column c) covers [c, c + 1] x [r, r + 1] and is sampled at its centre, as
+    OpenCV takes it. A view-space point (X, Y, Z) (OpenGL axes: x right, y up, looking down -z)
+    is (X, -Y, -Z) in OpenCV's axes (x right, y down, z forward), so with depth d = -Z > 0::
+
+        u = fx X / d + cx                     v = -fy Y / d + cy
+        x_ndc = 2 u / w - 1                   y_ndc = 1 - 2 v / h     (row 0 at the top)
+              = (2 fx / w) X / d + 2 cx / w - 1     = (2 fy / h) Y / d + 1 - 2 cy / h
+
+    and clip = ndc * w_clip with w_clip = d = -Z gives the rows
+    ``[2 fx / w, 0, 1 - 2 cx / w, 0]`` and ``[0, 2 fy / h, 2 cy / h - 1, 0]``; depth is
+    :func:`perspective`'s (near to -1, far to +1). It is ``glFrustum`` with edge slopes
+    left = -cx / fx, right = (w - cx) / fx, bottom = -(h - cy) / fy, top = cy / fy. Only the
+    ratios fx / w, cx / w, fy / h, cy / h enter: the same K scaled with the image gives the same
+    matrix.
+    """
+    m = np.zeros((4, 4))
+    m[0, 0] = 2.0 * fx / width
+    m[0, 2] = 1.0 - 2.0 * cx / width
+    m[1, 1] = 2.0 * fy / height
+    m[1, 2] = 2.0 * cy / height - 1.0
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+#: What a camera pose's axes mean: OpenGL (and pyrender, trimesh, Blender): x right, y up,
+#: looking down -z; OpenCV (and COLMAP, most datasets): x right, y down, looking down +z.
+POSE_CONVENTIONS = ("opengl", "opencv")
+
+
+def camera_axes(name: str, pose, convention: str = "opengl"
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A 4x4 ``world_from_camera`` pose (rigid: a rotation and a translation) as its eye, unit
+    forward (view) direction and unit up vector in world space.
+
+    ``convention`` says which way the pose's camera axes point (:data:`POSE_CONVENTIONS`); the
+    OpenCV axes are OpenGL's with y and z negated.
+    """
+    if convention not in POSE_CONVENTIONS:
+        raise InputError(f"convention: expected one of {', '.join(POSE_CONVENTIONS)}, got "
+                         f"{convention!r}")
+    m = array(name, pose, (4, 4)).astype(np.float64)
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], rtol=0.0, atol=1e-9):
+        raise InputError(f"{name}: expected the last row (0, 0, 0, 1) of a rigid pose, got "
+                         f"{m[3].tolist()}")
+    r = m[:3, :3]
+    err = float(np.abs(r.T @ r - np.eye(3)).max())
+    if err > 1e-6:
+        raise InputError(f"{name}: its 3x3 part is not a rotation (columns not orthonormal, "
+                         f"off by {err:.3g}: scale or shear?); give world_from_camera of a "
+                         "rigid camera")
+    if np.linalg.det(r) < 0:
+        raise InputError(f"{name}: its 3x3 part mirrors (determinant -1); a camera pose is a "
+                         "rotation (flip an axis of the convention instead?)")
+    eye = m[:3, 3]
+    if convention == "opengl":
+        forward, up = -r[:, 2], r[:, 1]
+    else:
+        forward, up = r[:, 2], -r[:, 1]
+    return eye, forward / np.linalg.norm(forward), up / np.linalg.norm(up)
+
+
 def transform_points(m: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply a 4x4 affine or projective matrix to (N, 3) points; divides by w."""
     m = array("m", m, (4, 4))
