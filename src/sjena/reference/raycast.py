@@ -208,16 +208,22 @@ def pixel_rays(camera: Camera, width: int, height: int) -> tuple[np.ndarray, np.
     """One ray per pixel centre of a ``width`` x ``height`` image, row 0 at the top.
 
     The ray through NDC ``(x, y)`` is found by unprojecting ``(x, y, -1)`` and ``(x, y, +1)``
-    through ``inv(camera.clip_from_world(width / height))`` (OpenGL depth range), in float64.
+    through ``inv(camera.clip_from_world(width / height))`` (OpenGL depth range), in float64, so
+    any projection the camera has (perspective, off-axis from intrinsics, orthographic) gives
+    its own rays.
 
     Returns:
-        ``(origins, dirs)``, each ``(H * W, 3)`` float32, row-major (ray ``r * W + c``); origins
-        are all the camera eye, dirs are unit vectors.
+        ``(origins, dirs)``, each ``(H * W, 3)`` float32, row-major (ray ``r * W + c``); dirs
+        are unit vectors. A perspective camera's rays all start at its eye; an orthographic
+        camera's are parallel (along its view direction) and start on the plane through the
+        eye across the view, one point per pixel, so that a hit's distance along its ray is
+        its view depth, as a perspective ray's is its distance from the eye.
     """
     if not isinstance(camera, Camera):
         raise InputError(f"camera: expected a sjena Camera, got {type(camera).__name__}")
     w = _size_arg("width", width)
     h = _size_arg("height", height)
+    camera.check_size((w, h))
     inv = np.linalg.inv(camera.clip_from_world(w / h))
     x = (np.arange(w) + 0.5) / w * 2.0 - 1.0
     y = 1.0 - (np.arange(h) + 0.5) / h * 2.0
@@ -226,7 +232,11 @@ def pixel_rays(camera: Camera, width: int, height: int) -> tuple[np.ndarray, np.
     near = tf.transform_points(inv, np.column_stack([ndc, np.full(len(ndc), -1.0)]))
     far = tf.transform_points(inv, np.column_stack([ndc, np.full(len(ndc), 1.0)]))
     dirs, _ = _normalize(far - near)
-    origins = np.broadcast_to(np.asarray(camera.eye, dtype=np.float64), dirs.shape)
+    if camera.is_orthographic:
+        # Back from the near plane to the eye's plane, along the (common) view direction.
+        origins = near - camera.near * camera.forward_ws()
+    else:
+        origins = np.broadcast_to(np.asarray(camera.eye, dtype=np.float64), dirs.shape)
     return np.ascontiguousarray(origins, dtype=np.float32), dirs.astype(np.float32)
 
 
@@ -503,8 +513,9 @@ def _primary(scene: Scene, width: int, height: int):
     """Camera hits, clipped to the camera's near and far planes as the rasteriser clips them."""
     cam = scene.camera
     o, d = pixel_rays(cam, width, height)
-    forward, _ = _normalize(np.subtract(cam.target, cam.eye))
-    # depth along the view axis is t * cos(angle to the axis): clip planes in t per ray
+    forward = cam.forward_ws()
+    # depth along the view axis is t * cos(angle to the axis): clip planes in t per ray (an
+    # orthographic camera's rays start on the eye's plane along the axis: cos = 1, t = depth)
     cos = d.astype(np.float64) @ forward
     everything = RayScene(scene)
     hits = everything.intersect(o, d, tnear=cam.near / cos, tfar=cam.far / cos)
@@ -539,7 +550,8 @@ def visibility(scene: Scene, width: int, height: int, light_index: int = 0) -> d
         toward ``-direction``, to infinity), 0 where blocked, where the light is behind the
         point's geometric face (as seen from the camera), or on background.
         ``hit`` bool; ``object_id``, ``item_id`` int32 (-1 background); ``depth`` float32
-        distance from the eye, metres (inf background); ``position_ws`` (H, W, 3) float32
+        distance from the eye, metres (an orthographic camera: from the eye's plane, the view
+        depth; inf background); ``position_ws`` (H, W, 3) float32
         world point and ``normal_ws`` (H, W, 3) float32 unit shading normal (NaN background);
         ``normal_geometric_ws`` (H, W, 3) float32 unit face normal facing the camera;
         ``n_dot_l`` float32 shading normal . unit direction to the light (directional:
