@@ -624,7 +624,7 @@ class Renderer:
         self.info = gpu_info(self.ctx)
         self.programs = ProgramCache(self.ctx)
         self.resources = ResourceCache(self.ctx, self._graveyard, self._max_anisotropy)
-        self.frame_ubo = self.ctx.buffer(reserve=4 * 16 * 2 + 16)
+        self.frame_ubo = self.ctx.buffer(reserve=4 * 16 * 2 + 16 * 2)
         self.light_ubo = self.ctx.buffer(reserve=LIGHT_BLOCK_BYTES)
         self.shadow_ubo = self.ctx.buffer(reserve=SHADOW_BLOCK_BYTES)
         self._scenes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -708,7 +708,10 @@ class Renderer:
             raise InputError(f"light: scene {scene.name!r} has {len(scene.lights)} light(s), "
                              f"got index {light}")
         light = int(light)
-        self.render(scene, (1, 1), aov="depth", aov_light=light)
+        # The smallest frame (its cascades are fitted to its aspect); K's own size for a
+        # camera with intrinsics, which takes no other aspect.
+        size = getattr(scene.camera, "intrinsics_size", None) or (1, 1)
+        self.render(scene, size, aov="depth", aov_light=light)
         views = self._light_views.get(light, [])
         if not views:
             raise InputError(f"light {light} of scene {scene.name!r} has no shadow map (it casts "
@@ -753,6 +756,7 @@ class Renderer:
         if not isinstance(scene.camera, Camera):
             raise InputError(f"{scene.name}.camera: expected a sjena Camera, got "
                              f"{type(scene.camera).__name__}")
+        scene.camera.check_size(fbo.size)  # a camera with intrinsics: frames of K's aspect
         state = self._scenes.get(scene)
         if state is None:
             state = self._scenes[scene] = _SceneState(self.ctx)
@@ -1094,9 +1098,10 @@ class Renderer:
         if frame_key != self._frame_key:
             view = scene.camera.view_from_world()
             clip = scene.camera.clip_from_view(w / h) @ view
+            ortho = scene.camera.is_orthographic
             self.frame_ubo.write(np.concatenate([
-                clip.T.reshape(-1), view.T.reshape(-1), [*scene.camera.eye, 1.0]]).astype(
-                    np.float32).tobytes())
+                clip.T.reshape(-1), view.T.reshape(-1), [*scene.camera.eye, 1.0],
+                [*view[2, :3], 1.0 if ortho else 0.0]]).astype(np.float32).tobytes())
             self._frame_key, self._frame_clip = frame_key, clip
         self.frame_ubo.bind_to_uniform_block(FRAME_BINDING)
         self.light_ubo.bind_to_uniform_block(LIGHT_BINDING)

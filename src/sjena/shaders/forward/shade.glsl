@@ -34,7 +34,7 @@ struct Fragment {
 // Map coordinates (moved by parallax occlusion mapping) and the normal-mapped shading normal.
 vec3 shading_normal_ws(Fragment f, vec3 normal_ws, out MapCoords mc) {
     mc = surface_coords(normal_ws, f.uv, f.duv_dx, f.duv_dy, f.dp_dx_ws, f.dp_dy_ws);
-    apply_parallax(mc, normalize(u_camera_pos_ws.xyz - f.position_ws));
+    apply_parallax(mc, view_dir_ws(f.position_ws));
     return mapped_normal_ws(mc, f.tangent_ws, f.normal_from_object);
 }
 
@@ -80,7 +80,7 @@ vec4 shade(Fragment f) {
     Surface s;
     s.position_ws = f.position_ws;
     s.normal_ws = n_ws;
-    s.view_dir_ws = normalize(u_camera_pos_ws.xyz - f.position_ws);
+    s.view_dir_ws = view_dir_ws(f.position_ws);
     s.ambient = f.ambient_shininess.rgb;
     s.diffuse = f.diffuse;
     s.specular = f.specular;
