@@ -184,3 +184,20 @@ def test_the_documented_example_parses(tmp_path):
                                                           "PointLight"]
     assert sf.render.size == (1280, 720) and len(sf.scene.draw_items()) == 2
     assert sf.scene.nodes[0].instances.shape == (2, 4, 4)
+
+
+def test_headlight_cone_follows_an_orthographic_view():
+    """The headlight covers an orthographic camera's view: its cone is the angle the view's
+    height subtends at the target, as a perspective camera's is its field of view."""
+    import math
+
+    from sjena.geometry.primitives import cube
+    from sjena.scenes.scenefile import headlight
+
+    scene = sjena.Scene([sjena.Node(cube(1.0))])
+    scene.camera = sjena.Camera.orthographic(eye=(0.0, 0.0, 10.0), target=(0, 0, 0),
+                                             height_m=4.0)
+    light = headlight(scene)
+    assert light.outer_cone_deg == pytest.approx(math.degrees(2 * math.atan(2.0 / 10.0)))
+    scene.camera = sjena.Camera(eye=(0.0, 0.0, 10.0), target=(0, 0, 0), fov_y_deg=30.0)
+    assert headlight(scene).outer_cone_deg == 30.0

@@ -650,8 +650,13 @@ def headlight(scene: Scene) -> SpotLight:
     cam = scene.camera
     eye, target = np.asarray(cam.eye), np.asarray(cam.target)
     up = np.asarray(cam.up) / np.linalg.norm(cam.up)
-    position = eye + 0.1 * np.linalg.norm(target - eye) * up
-    outer = min(cam.fov_y_deg, 80.0)
+    distance = float(np.linalg.norm(target - eye))
+    position = eye + 0.1 * distance * up
+    # The cone is the view's vertical angle (as a half-angle: room for wide frames); an
+    # orthographic view subtends 2 atan(height / 2 / distance) at its target.
+    fov = cam.fov_y_deg if not cam.is_orthographic else math.degrees(
+        2.0 * math.atan(0.5 * cam.ortho_height_m / distance))
+    outer = min(fov, 80.0)
     return SpotLight.aimed(tuple(position), tuple(target), inner_cone_deg=outer * 0.8,
                            outer_cone_deg=outer, name="headlight")
 

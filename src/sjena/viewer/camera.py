@@ -7,6 +7,7 @@ is then the headless render of the scene. World +Y is up, as everywhere in sjena
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -52,7 +53,12 @@ def _angles(v: np.ndarray) -> tuple[float, float]:
 
 
 class CameraController:
-    """Orbit (around ``target``), pan, zoom and fly (WASD, mouse look) a perspective camera."""
+    """Orbit (around ``target``), pan, zoom and fly (WASD, mouse look) a camera.
+
+    An orthographic camera stays one: zooming scales its view height with the distance, and
+    panning follows the cursor at its metres per pixel. A camera with intrinsics is shown as a
+    centred camera of its vertical field of view (K fixes the aspect ratio, a window's is the
+    user's to change)."""
 
     def __init__(self, camera: Camera, controls: CameraControls | None = None):
         self.controls = controls or CameraControls()
@@ -65,6 +71,7 @@ class CameraController:
         self.eye = np.array(c.eye, dtype=np.float64)
         self.target = np.array(c.target, dtype=np.float64)
         self.up, self.fov_y_deg, self.near, self.far = c.up, c.fov_y_deg, c.near, c.far
+        self.ortho_height_m = c.ortho_height_m
 
     @property
     def distance(self) -> float:
@@ -81,8 +88,10 @@ class CameraController:
         return f, right, np.cross(right, f)
 
     def camera(self) -> Camera:
-        return Camera(eye=tuple(self.eye), target=tuple(self.target), up=self.up,
-                      fov_y_deg=self.fov_y_deg, near=self.near, far=self.far)
+        return dataclasses.replace(
+            self._home, eye=tuple(self.eye), target=tuple(self.target), up=self.up,
+            fov_y_deg=self.fov_y_deg, near=self.near, far=self.far,
+            ortho_height_m=self.ortho_height_m, intrinsics=None, intrinsics_size=None)
 
     def orbit(self, dx_px: float, dy_px: float) -> None:
         """Rotate the eye around the target: drag right turns the scene right, drag up looks
@@ -102,8 +111,9 @@ class CameraController:
     def pan(self, dx_px: float, dy_px: float, viewport_height_px: int) -> None:
         """Slide eye and target together so that the target plane follows the cursor."""
         _, right, up = self._basis()
-        metres_per_px = (2.0 * self.distance * math.tan(math.radians(self.fov_y_deg) / 2)
-                         / max(viewport_height_px, 1))
+        view_height_m = self.ortho_height_m if self.ortho_height_m is not None else (
+            2.0 * self.distance * math.tan(math.radians(self.fov_y_deg) / 2))
+        metres_per_px = view_height_m / max(viewport_height_px, 1)
         shift = (-dx_px * right + dy_px * up) * metres_per_px
         self.eye += shift
         self.target += shift
@@ -113,6 +123,8 @@ class CameraController:
         the far plane."""
         d = self.distance * self.controls.zoom_per_step ** steps
         d = min(max(d, 2.0 * self.near), 0.9 * self.far)
+        if self.ortho_height_m is not None:  # moving closer shows nothing larger: zoom the view
+            self.ortho_height_m *= d / self.distance
         self.eye = self.target - d * self.forward
 
     def fly(self, forward: float, right: float, up: float, dt_s: float, fast: bool = False
