@@ -9,6 +9,8 @@ For many frames keep a :class:`Renderer`: it holds the context, programs and GPU
 
 from __future__ import annotations
 
+import os
+
 from .errors import GPUError, InputError, OutputError, SjenaError
 from .render.renderer import FrameStats, Renderer
 from .scene import (
@@ -66,21 +68,49 @@ def show(scene_or_image, size=(640, 480), **render_kwargs):
     return _show(scene_or_image, size=size, **render_kwargs)
 
 
+def from_trimesh(obj, name: str | None = None) -> Scene:
+    """A ready-to-render Scene from a ``trimesh.Trimesh`` or a ``trimesh.Scene``: its graph
+    (nodes, transforms, shared geometry), materials, colours, camera and lights (framed and lit
+    as a model is where it has none); see docs/api.md, "From trimesh". Needs trimesh
+    (``pip install 'sjena[trimesh]'``)."""
+    from .assets.trimesh_scene import from_trimesh as _from_trimesh
+
+    return _from_trimesh(obj, name)
+
+
+def node_from_trimesh(tm, transform=None, name: str | None = None) -> Node:
+    """A ``trimesh.Trimesh`` as a Node (mesh and material) at ``transform`` (parent_from_local,
+    4x4), to add to a Scene: what ``pyrender.Mesh.from_trimesh`` and ``scene.add(mesh, pose)``
+    do together."""
+    from .assets.trimesh_scene import node_from_trimesh as _node_from_trimesh
+
+    return _node_from_trimesh(tm, transform, name)
+
+
 def load_scene(name_or_scene) -> Scene:
     """A built-in scene by name (see ``sjena scenes``), a scene file (``.toml``) or a model
-    (``.gltf``, ``.glb``, ``.obj``; framed by a default camera and headlight) by path, or the
-    scene itself."""
+    (``.gltf``, ``.glb``, ``.obj``; framed by a default camera and headlight) by path, a trimesh
+    ``Trimesh`` or ``Scene`` (:func:`from_trimesh`), or the scene itself."""
     if isinstance(name_or_scene, Scene):
         return name_or_scene
+    from .assets.trimesh_scene import is_trimesh_object
+
+    if is_trimesh_object(name_or_scene):
+        return from_trimesh(name_or_scene)
+    if not isinstance(name_or_scene, (str, os.PathLike)):
+        raise InputError(f"scene: expected a built-in scene's name, a scene or model file's "
+                         f"path, a sjena Scene or a trimesh Trimesh or Scene, got "
+                         f"{type(name_or_scene).__name__}")
     from .scenes.scenefile import load_any
 
     return load_any(name_or_scene)[0]
 
 
-def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",
+def render(scene, size=(640, 480), aov: str | AOV = "color",
            normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
            pipeline: str | Pipeline = "auto"):
-    """Render a scene (or a built-in scene's name) to a numpy array; see :meth:`Renderer.render`."""
+    """Render a scene (a Scene, a built-in scene's name, a file's path, or a trimesh Trimesh or
+    Scene: :func:`load_scene`) to a numpy array; see :meth:`Renderer.render`."""
     return default_renderer().render(load_scene(scene), size=size, aov=aov,
                                      normal_mapping=normal_mapping, shadows=shadows,
                                      aov_light=aov_light, pipeline=pipeline)
@@ -91,5 +121,5 @@ __all__ = [
     "GPUError", "InputError", "Light", "Material", "Mesh", "Node", "NormalMapConvention",
     "OutputError", "Pipeline", "PointLight", "RenderSettings", "Renderer", "Scene", "ShadowFilter",
     "ShadowSettings", "SjenaError", "SpotLight", "Texture", "default_renderer", "framing_camera",
-    "headlight", "load_scene", "render", "show",
+    "from_trimesh", "headlight", "load_scene", "node_from_trimesh", "render", "show",
 ]
