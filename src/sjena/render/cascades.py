@@ -36,8 +36,9 @@ import numpy as np
 from ..scene import transforms as tf
 from ..scene.model import box_corners
 from ..scene.shadow_settings import ShadowFilter
+from ..scene.transforms import ortho
 from .culling import frustum_planes
-from .shadow_mapping import ShadowView, ortho
+from .shadow_mapping import ShadowView
 
 #: Turn of every cascade's light view about the light's direction, degrees. With the light
 #: view's up along world up, every world-vertical edge (a box's, a pillar's, a wall's: most of an
@@ -230,11 +231,89 @@ def kernel_margin_texels(settings) -> float:
     return reach + 2.0
 
 
-def _sphere_view(light_view, eye, forward, a, b, tan_x, tan_y, tile) -> ShadowView:
-    z, r = slice_sphere(a, b, tan_x, tan_y)
+def slice_corners(clip_from_view: np.ndarray, a: float, b: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """View-space corners, (4, 3) each, of the camera frustum's cross-sections at view depths
+    ``a`` and ``b``: the NDC corners unprojected through ``inv(clip_from_view)`` onto the near
+    and far planes, and interpolated along each edge (view depth is linear along it), so any
+    projection serves (symmetric, off-axis from intrinsics, orthographic)."""
+    inv = np.linalg.inv(clip_from_view)
+    xy = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    ends = []
+    for z in (-1.0, 1.0):
+        h = np.column_stack([xy, np.full(4, z), np.ones(4)]) @ inv.T
+        ends.append(h[:, :3] / h[:, 3:])
+    near_pts, far_pts = ends
+    n, f = -near_pts[0, 2], -far_pts[0, 2]
+    edge = far_pts - near_pts
+    return (near_pts + edge * ((a - n) / (f - n)), near_pts + edge * ((b - n) / (f - n)))
+
+
+def corners_sphere(corners_a: np.ndarray, corners_b: np.ndarray) -> tuple[np.ndarray, float]:
+    """Smallest sphere centred on the segment between the centres of a frustum slice's two
+    cross-sections that holds all eight corners: returns (centre, radius), view space.
+
+    Along the segment ``S(t)`` each corner's squared distance is a quadratic in t with the same
+    leading coefficient, so the largest of them is least at an endpoint, at one quadratic's
+    vertex or where two of them cross (a linear equation): every such t is tried, exactly. On a
+    symmetric frustum this is :func:`slice_sphere`.
+    """
+    pts = np.vstack([corners_a, corners_b])
+    c0 = corners_a.mean(axis=0)
+    d = corners_b.mean(axis=0) - c0
+    q = c0 - pts  # |S(t) - p|^2 = L t^2 + B t + C, S(t) = c0 + t d
+    lead = float(d @ d)
+    lin = 2.0 * (q @ d)
+    const = np.einsum("ij,ij->i", q, q)
+    ts = [0.0, 1.0]
+    if lead > 0:
+        ts += list(-lin / (2.0 * lead))
+    i, j = np.triu_indices(len(pts), 1)
+    dl = lin[j] - lin[i]
+    ok = np.abs(dl) > 1e-300
+    ts += list((const[i] - const[j])[ok] / dl[ok])
+    t = np.clip(np.array(ts), 0.0, 1.0)
+    worst = (lead * t[:, None] ** 2 + lin[None] * t[:, None] + const[None]).max(axis=1)
+    k = int(np.argmin(worst))
+    return c0 + t[k] * d, math.sqrt(max(float(worst[k]), 0.0))
+
+
+def _symmetric(camera) -> bool:
+    """A camera of the classic kind (field of view, centred axis): the closed-form fits apply.
+    Orthographic and intrinsics cameras take the general ones (their frustum's own corners)."""
+    return getattr(camera, "ortho_height_m", None) is None and \
+        getattr(camera, "intrinsics", None) is None
+
+
+def _range_projection(camera, aspect: float, near: float, far: float) -> np.ndarray:
+    """The camera's projection with its depth range replaced by [near, far] (a slice's)."""
+    if _symmetric(camera):
+        return tf.perspective(camera.fov_y_deg, aspect, near, far)
+    p = camera.clip_from_view(aspect).copy()
+    if camera.ortho_height_m is not None:  # the z row of glOrtho
+        p[2, 2], p[2, 3] = -2.0 / (far - near), -(far + near) / (far - near)
+    else:  # the z row of glFrustum (off-axis perspective keeps its x and y rows)
+        p[2, 2], p[2, 3] = (far + near) / (near - far), 2.0 * far * near / (near - far)
+    return p
+
+
+def _slice_sphere_ws(camera, aspect: float, a: float, b: float) -> tuple[np.ndarray, float]:
+    """The bounding sphere of the camera frustum's slice between view depths a and b: (centre,
+    world space; radius). Its radius depends on the projection, aspect and splits only."""
+    view = camera.view_from_world()
+    if _symmetric(camera):
+        tan_y = math.tan(math.radians(camera.fov_y_deg) / 2.0)
+        z, r = slice_sphere(a, b, tan_y * aspect, tan_y)
+        return np.asarray(camera.eye, np.float64) + (-view[2, :3]) * z, r
+    centre_vs, r = corners_sphere(*slice_corners(camera.clip_from_view(aspect), a, b))
+    world_from_view = np.linalg.inv(view)
+    return world_from_view[:3, :3] @ centre_vs + world_from_view[:3, 3], r
+
+
+def _sphere_view(light_view, centre_ws, r, a, b, tile) -> ShadowView:
     r = math.ceil(r * 64.0) / 64.0  # identical radius frame to frame despite rounding
     texel = 2.0 * r / tile[2]
-    centre = light_view[:3, :3] @ (eye + forward * z) + light_view[:3, 3]
+    centre = light_view[:3, :3] @ centre_ws + light_view[:3, 3]
     # Snapped to whole texels, depth too, so that sub-texel motion changes nothing.
     cx, cy, cz = (math.floor(c / texel) * texel for c in centre)
     near, far = -cz - r, -cz + r
@@ -290,10 +369,6 @@ def cascade_views(light, camera, aspect: float, tiles: Sequence, receivers=None,
     splits = split_distances(camera.near, far, cs.count, cs.split_lambda)
     light_view = light_view_from_world(light.direction)
     cam_view = camera.view_from_world()
-    eye = np.asarray(camera.eye, np.float64)
-    forward = -cam_view[2, :3]
-    tan_y = math.tan(math.radians(camera.fov_y_deg) / 2.0)
-    tan_x = tan_y * aspect
     margin = kernel_margin_texels(light.shadow)
     views = []
     for k, tile in enumerate(tiles):
@@ -302,12 +377,13 @@ def cascade_views(light, camera, aspect: float, tiles: Sequence, receivers=None,
         if fit:
             # from where the previous cascade starts blending into this one (shadow_mapping.glsl)
             start = a - cs.blend_fraction * (a - splits[k - 1]) if k else a
-            slice_clip = tf.perspective(camera.fov_y_deg, aspect, start, b) @ cam_view
+            slice_clip = _range_projection(camera, aspect, start, b) @ cam_view
             window = fitted_window(light_view, frustum_planes(slice_clip), receivers, casters,
                                    light.direction)
+        centre_ws, r = _slice_sphere_ws(camera, aspect, a, b)
         if window is None:
-            views.append(_sphere_view(light_view, eye, forward, a, b, tan_x, tan_y, tile))
+            views.append(_sphere_view(light_view, centre_ws, r, a, b, tile))
         else:
-            diameter = 2.0 * math.ceil(slice_sphere(a, b, tan_x, tan_y)[1] * 64.0) / 64.0
+            diameter = 2.0 * math.ceil(r * 64.0) / 64.0
             views.append(_fitted_view(light_view, window, diameter, margin, tile, a, b))
     return views

@@ -65,7 +65,9 @@ class CameraBlock:
     view_from_world and the eye, rewritten only when the camera or the target size changed."""
 
     def __init__(self, ctx: moderngl.Context):
-        self.ubo = ctx.buffer(reserve=4 * 16 * 2 + 16)
+        # clip_from_world, view_from_world, the camera's position, its view direction
+        # (frame.glsl's FrameBlock)
+        self.ubo = ctx.buffer(reserve=4 * 16 * 2 + 16 * 2)
         self.key: tuple | None = None  # what the block holds
         self.clip_from_world: np.ndarray | None = None  # its matrix (culling reuses it)
 
@@ -79,7 +81,8 @@ class CameraBlock:
             view = camera.view_from_world()
             clip = camera.clip_from_view(w / h) @ view
             self.ubo.write(np.concatenate([
-                clip.T.reshape(-1), view.T.reshape(-1), [*camera.eye, 1.0]]).astype(
+                clip.T.reshape(-1), view.T.reshape(-1), [*camera.eye, 1.0],
+                [*view[2, :3], 1.0 if camera.is_orthographic else 0.0]]).astype(
                     np.float32).tobytes())
             self.key, self.clip_from_world = key, clip
         return key

@@ -187,7 +187,10 @@ class Renderer:
             raise InputError(f"light: scene {scene.name!r} has {len(scene.lights)} light(s), "
                              f"got index {light}")
         light = int(light)
-        self.render(scene, (1, 1), aov="depth", aov_light=light,
+        # The smallest frame (its cascades are fitted to its aspect); K's own size for a
+        # camera with intrinsics, which takes no other aspect.
+        size = getattr(scene.camera, "intrinsics_size", None) or (1, 1)
+        self.render(scene, size, aov="depth", aov_light=light,
                     shadow_overrides=shadow_overrides)
         with self._current():
             maps = self._shadows.read_maps(light)
@@ -224,6 +227,7 @@ class Renderer:
         if not isinstance(scene.camera, Camera):
             raise InputError(f"{scene.name}.camera: expected a sjena Camera, got "
                              f"{type(scene.camera).__name__}")
+        scene.camera.check_size(fbo.size)  # a camera with intrinsics: frames of K's aspect
         state = self._scenes.get(scene)
         sync = state.update(scene)
         if settings.pipeline is Pipeline.AUTO:

@@ -129,7 +129,7 @@ float light_distance_scale(Light light, float distance_m) {
 // Map coordinates (moved by parallax occlusion mapping) and the normal-mapped shading normal.
 vec3 shading_normal_ws(Fragment f, vec3 normal_ws, out MapCoords mc) {
     mc = surface_coords(normal_ws, f.uv, f.duv_dx, f.duv_dy, f.dp_dx_ws, f.dp_dy_ws);
-    apply_parallax(mc, normalize(u_camera_pos_ws.xyz - f.position_ws));
+    apply_parallax(mc, view_dir_ws(f.position_ws));
     return mapped_normal_ws(mc, f.tangent_ws, f.normal_from_object);
 }
 
@@ -172,15 +172,15 @@ vec4 shade(Fragment f) {
 #elif OUTPUT == OUTPUT_DEPTH
     return vec4(vec3(-(u_view_from_world * vec4(f.position_ws, 1.0)).z), 1.0);
 #else
-    vec3 view_dir_ws = normalize(u_camera_pos_ws.xyz - f.position_ws);
+    vec3 to_eye_ws = view_dir_ws(f.position_ws);  // constant for an orthographic camera
 #if MATERIAL_MODEL == MATERIAL_MODEL_PBR
-    PBRSurface p = pbr_surface(n_ws, view_dir_ws, f.ambient_shininess, f.diffuse,
+    PBRSurface p = pbr_surface(n_ws, to_eye_ws, f.ambient_shininess, f.diffuse,
                                f.specular.xy, mc);
 #else
     Surface s;
     s.position_ws = f.position_ws;
     s.normal_ws = n_ws;
-    s.view_dir_ws = view_dir_ws;
+    s.view_dir_ws = to_eye_ws;
     s.ambient = f.ambient_shininess.rgb;
     s.diffuse = f.diffuse;
     s.specular = f.specular;
