@@ -83,16 +83,14 @@ def test_pbr_material_maps_as_the_gltf_loader_reads_trimeshs_export(renderer, tm
     theirs = _framed(gltf.load(path))
     ours.camera, ours.lights = theirs.camera, theirs.lights
     a, b = ours.draw_items()[0].material, theirs.draw_items()[0].material
-    for attr in ("ambient", "diffuse", "specular", "shininess"):
+    assert isinstance(a, sjena.PBRMaterial) and isinstance(b, sjena.PBRMaterial)
+    for attr in ("base_color", "metallic", "roughness", "emissive"):
         np.testing.assert_allclose(getattr(a, attr), getattr(b, attr), rtol=1e-6)
     assert np.array_equal(a.color_map.data, b.color_map.data)
     assert np.array_equal(a.normal_map.data, b.normal_map.data)
-    # The formula, written out: metallic 0.3 keeps 70 % diffuse; roughness 0.45 gives the
-    # Beckmann exponent 2 / alpha^2 - 2 with alpha = roughness^2.
-    base = np.array([200, 150, 90]) / 255
-    np.testing.assert_allclose(a.diffuse, base * 0.7)
-    np.testing.assert_allclose(a.specular, 0.04 * 0.7 + base * 0.3)
-    assert a.shininess == pytest.approx(2 / 0.45 ** 4 - 2)
+    # The factors as trimesh holds them: 8-bit base colour, the metallic and roughness given.
+    np.testing.assert_allclose(a.base_color, np.array([200, 150, 90]) / 255)
+    assert (a.metallic, a.roughness) == pytest.approx((0.3, 0.45))
     np.testing.assert_allclose(ours.draw_items()[0].world_from_object[0],
                                theirs.draw_items()[0].world_from_object[0], atol=1e-6)
     img = renderer.render(ours, SIZE)
@@ -255,5 +253,6 @@ def test_unsupported_pbr_parts_are_warned():
     box = _pbr_box()
     box.visual.material.emissiveFactor = [0.5, 0.2, 0.0]
     box.visual.material.alphaMode = "BLEND"
-    with pytest.warns(UserWarning, match="not supported, ignored: emission; alphaMode BLEND"):
-        sjena.node_from_trimesh(box)
+    with pytest.warns(UserWarning, match="not supported, ignored: alphaMode BLEND"):
+        node = sjena.node_from_trimesh(box)
+    np.testing.assert_allclose(node.material.emissive, (0.5, 0.2, 0.0))  # emission is drawn

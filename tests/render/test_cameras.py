@@ -14,7 +14,7 @@ from sjena import CascadeSettings, ShadowSettings
 from sjena.errors import InputError
 from sjena.geometry.primitives import cube, plane, uv_sphere
 from sjena.reference import raycast as rc
-from sjena.render.cascades import cascade_views, slice_corners, slice_sphere, split_distances
+from sjena.render.cascades import cascade_views, corners_sphere, slice_corners, split_distances
 from sjena.scene import transforms as tf
 from sjena.scene.model import Camera, DirectionalLight, Material, Node, Scene, SpotLight
 
@@ -180,7 +180,7 @@ def test_slice_sphere_is_the_closed_form_on_a_symmetric_frustum():
     for a, b in [(0.1, 1.0), (1.0, 6.0), (6.0, 100.0)]:
         z = min(max(0.5 * (a + b) * (1 + k2), a), b)
         r = math.sqrt(max((z - a) ** 2 + a * a * k2, (b - z) ** 2 + b * b * k2))
-        centre, radius = slice_sphere(*slice_corners(proj, a, b))
+        centre, radius = corners_sphere(*slice_corners(proj, a, b))
         np.testing.assert_allclose(centre, [0, 0, -z], atol=1e-9 * b)
         assert radius == pytest.approx(r, rel=1e-12)
     assert tx > 0

@@ -61,7 +61,7 @@ from ..scene.model import (
     SpotLight,
     Texture,
 )
-from .gltf import _to_uint8, blinn_phong_from_metallic_roughness
+from .gltf import _to_uint8, pbr_from_metallic_roughness
 
 #: Most distinct colours of one mesh split into nodes of their own (one material each).
 MAX_COLOR_GROUPS = 256
@@ -137,29 +137,31 @@ def _unit(name: str, value, default: float = 1.0) -> float:
 
 
 def _pbr(m, name: str) -> Material:
+    """A trimesh PBRMaterial as the glTF loader makes one (trimesh's PBRMaterial is glTF's)."""
     base = np.ones(4) if m.baseColorFactor is None else np.asarray(m.baseColorFactor) / 255.0
     metallic = _unit(f"{name}.metallicFactor", m.metallicFactor)
     roughness = _unit(f"{name}.roughnessFactor", m.roughnessFactor)
     notes = []
-    if m.emissiveTexture is not None or (
-            m.emissiveFactor is not None and np.any(np.asarray(m.emissiveFactor) > 0)):
-        notes.append("emission")
-    for attr, what in (("occlusionTexture", "occlusionTexture"),
-                       ("metallicRoughnessTexture", "metallicRoughnessTexture")):
-        if getattr(m, attr, None) is not None:
-            notes.append(what)
     if (m.alphaMode or "OPAQUE") != "OPAQUE":
         notes.append(f"alphaMode {m.alphaMode} (drawn opaque)")
     if m.doubleSided:
         notes.append("doubleSided (back faces are culled)")
     if notes:
         _warn(f"{name}: not supported, ignored: {'; '.join(notes)}")
-    color_map = None if m.baseColorTexture is None else _texture(
-        m.baseColorTexture, ColorSpace.SRGB, f"{name}.baseColorTexture")
-    normal_map = None if m.normalTexture is None else _texture(
-        m.normalTexture, ColorSpace.LINEAR, f"{name}.normalTexture")
-    return Material(**blinn_phong_from_metallic_roughness(base[:3], metallic, roughness),
-                    color_map=color_map, normal_map=normal_map, name=name)
+    maps = {}
+    for attr, field, space in (("baseColorTexture", "color_map", ColorSpace.SRGB),
+                               ("normalTexture", "normal_map", ColorSpace.LINEAR),
+                               ("metallicRoughnessTexture", "metallic_roughness_map",
+                                ColorSpace.LINEAR),
+                               ("occlusionTexture", "occlusion_map", ColorSpace.LINEAR),
+                               ("emissiveTexture", "emissive_map", ColorSpace.SRGB)):
+        tex = getattr(m, attr, None)
+        if tex is not None:
+            maps[field] = _texture(tex, space, f"{name}.{attr}")
+    if m.emissiveFactor is not None:
+        emissive = np.asarray(m.emissiveFactor, np.float64)[:3]
+        maps["emissive"] = tuple(float(_unit(f"{name}.emissiveFactor", x)) for x in emissive)
+    return pbr_from_metallic_roughness(base[:3], metallic, roughness, name=name, **maps)
 
 
 def _simple(m, name: str) -> Material:
