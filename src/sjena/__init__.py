@@ -28,6 +28,7 @@ from .scene import (
 from .scene.settings import AOV, Pipeline, RenderSettings
 from .scene.shadow_settings import CascadeSettings, ShadowFilter, ShadowSettings
 
+# The one place the version is written: pyproject.toml reads it (setuptools dynamic version).
 __version__ = "0.1.0"
 
 _default_renderer: Renderer | None = None

@@ -7,6 +7,7 @@ import sys
 
 import click
 
+from .. import __version__
 from ..errors import InputError, SjenaError
 from .common import (
     AOV_CHOICES,
@@ -70,7 +71,7 @@ def _with(options):
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="sjena")
+@click.version_option(__version__, prog_name="sjena")  # the source's own, as installed or not
 def cli():
     """sjena: normal mapping and shadow mapping, headless on EGL."""
 
