@@ -31,10 +31,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: test files run against the installed wheel: the compute pipeline (and its comparison with the
 #: raster one), the shader composer on the packaged GLSL, the packaged scene files, shadow
-#: mapping and the OBJ path (trimesh). Found by name anywhere
+#: mapping, the OBJ path (trimesh) and the optional-dependency messages. Found by name anywhere
 #: under tests/, so moving a file between folders keeps it in the list.
 INSTALLED_TESTS = ("test_visibility_buffer.py", "test_shaders.py", "test_scenefile.py",
-                   "test_shadow_mapping.py", "test_obj.py")
+                   "test_shadow_mapping.py", "test_obj.py", "test_optional.py")
+
+#: the distributions a plain `pip install sjena` brings (the rest are extras)
+CORE = {"moderngl", "glcontext", "numpy", "pillow", "pypng", "click", "tqdm", "tomli",
+        "pygltflib", "trimesh"}
 
 _SKIP = {".git", ".venv", "out", "build", "dist", "__pycache__", ".pytest_cache", ".ruff_cache"}
 
@@ -145,8 +149,12 @@ def test_wheel_metadata(built):
                                                 for m in range(10, 14))):
         assert c in classifiers, c
     reqs = [Requirement(r) for r in meta.get_all("Requires-Dist")]
+    core = {r.name.lower() for r in reqs if "extra" not in str(r.marker or "")}
+    assert core == CORE
     for r in reqs:  # every requirement has a floor
         assert any(s.operator == ">=" for s in r.specifier) or r.name == "sjena", r
+    extras = set(meta.get_all("Provides-Extra"))
+    assert {"reference", "quality", "viewer", "ray", "exr", "all", "test"} <= extras
 
 
 def test_the_installed_wheel_runs(built, tmp_path):
@@ -164,7 +172,7 @@ def test_the_installed_wheel_runs(built, tmp_path):
     (purelib / "_outer_dependencies.pth").write_text("".join(f"{p}\n" for p in outer))
 
     # the wheel's copy is the one imported, with the wheel's version, and its dependencies
-    # are installed at versions its metadata allows
+    # (core and reference) are installed at versions its metadata allows
     check = f"""
 import importlib.metadata as md, sys
 from packaging.requirements import Requirement
@@ -174,7 +182,7 @@ assert not [p for p in sys.path if p.rstrip("/").endswith("/src")], sys.path
 assert md.version("sjena") == sjena.__version__, (md.version("sjena"), sjena.__version__)
 for line in md.requires("sjena"):
     r = Requirement(line)
-    if r.marker is None or r.marker.evaluate({{"extra": ""}}):
+    if r.marker is None or r.marker.evaluate({{"extra": "reference"}}):
         assert r.specifier.contains(md.version(r.name), prereleases=True), (r, md.version(r.name))
 print(sjena.__version__)
 """

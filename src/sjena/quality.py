@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._optional import require
 from .checks import boolean, integer
 from .errors import InputError
 from .limits import MAX_IMAGE_SIDE
@@ -405,6 +406,14 @@ def _series(rows: Sequence[QualityRow]) -> dict:
     return out
 
 
+def check_dependencies() -> None:
+    """Raise :class:`~sjena._optional.MissingDependencyError` now if :func:`evaluate` or
+    :func:`write_outputs` would lack embreex or matplotlib later (``pip install
+    'sjena[quality]'``), before minutes of rendering."""
+    require("embreex", extra="quality", purpose="sjena quality (the exact reference)")
+    require("matplotlib", extra="quality", purpose="sjena quality (quality.png)")
+
+
 def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
     """``quality.png``: outline error and penumbra error (log scale) against map size, one line
     per filter (and cascade count)."""
@@ -419,6 +428,7 @@ def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
     if not isinstance(title, str):
         raise InputError(f"title: expected a string, got {title!r}")
 
+    require("matplotlib", extra="quality", purpose="quality.plot")
     import matplotlib
 
     matplotlib.use("Agg")

@@ -14,6 +14,7 @@ import io
 import numpy as np
 import png
 
+from .._optional import require
 from ..render.output import encode
 from .job import OutputSettings
 
@@ -44,7 +45,7 @@ def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
 
 
 def _exr(array: np.ndarray, aov: str) -> bytes:
-    import OpenEXR
+    OpenEXR = require("OpenEXR", extra="exr", purpose="exr output")
 
     a = _srgb_to_linear(array) if aov == "color" else np.asarray(array, dtype=np.float32)
     channels = {"RGB": np.ascontiguousarray(a)} if a.ndim == 3 else {"Y": np.ascontiguousarray(a)}

@@ -13,6 +13,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._optional import MissingDependencyError, require
 from ..assets import MODEL_SUFFIXES
 from ..errors import InputError
 from ..scene.model import MAX_COORD_M
@@ -405,10 +406,9 @@ def _output(t: _Table, base: Path) -> OutputSettings:
             raise t.error("bit_depth", f"expected 8 or 16, got {_show(bit_depth)}")
     if fmt == "exr":
         try:
-            import OpenEXR  # noqa: F401
-        except ImportError:
-            raise t.error("format", "exr needs the OpenEXR package: pip install 'sjena[exr]'"
-                          ) from None
+            require("OpenEXR", extra="exr", purpose="exr")
+        except MissingDependencyError as e:
+            raise t.error("format", str(e)) from None
     t.finish()
     return OutputSettings((base / folder).resolve(), fmt, bit_depth)
 

@@ -18,6 +18,7 @@ from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._optional import require
 from ..errors import InputError
 from .job import Job
 from .local import _one_line
@@ -139,11 +140,7 @@ class RayPool:
     """Runs views on Ray actors; connects to the cluster when made."""
 
     def __init__(self, job: Job, options: RayOptions, log: Log):
-        try:
-            import ray
-        except ImportError:
-            raise InputError("--ray needs Ray: pip install 'sjena[ray]'") from None
-        self.ray = ray
+        self.ray = ray = require("ray", extra="ray", purpose="--ray")
         self.job = job
         self.options = options
         self.log = log

@@ -136,6 +136,7 @@ def quality(scene, out_dir, size, filters, sizes, light_index, samples, cascades
     from .. import quality as q
     from .common import make_folder, renderer_for
 
+    q.check_dependencies()
     w, h = parse_size(size)
     _samples(samples)
     try:

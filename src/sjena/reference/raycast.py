@@ -333,8 +333,11 @@ class RayScene:
         self._face_normal, _ = _normalize(np.cross(self._e1, self._e2))
         self._embree = None
         if len(self.triangles):
-            import embreex.mesh_construction as mc
-            import embreex.rtcore_scene as rs
+            from .._optional import require
+
+            why = "the exact reference (embree ray casting)"
+            mc = require("embreex.mesh_construction", extra="reference", purpose=why)
+            rs = require("embreex.rtcore_scene", extra="reference", purpose=why)
 
             # robust: watertight traversal so rays cannot slip between triangles sharing an edge
             self._embree = rs.EmbreeScene(robust=True)

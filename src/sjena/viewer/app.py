@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._optional import require
 from ..errors import GPUError, SjenaError
 from ..gpu.context import NEWER_GL, REQUIRED_GL
 from ..render.output import save, write_atomic
@@ -56,12 +57,8 @@ def _import_ui():
     """glfw and imgui_bundle, in that library's required order: imgui_bundle first, so that the
     glfw package loads the GLFW library imgui_bundle's GLFW backend is linked against (one GLFW,
     one window state)."""
-    try:
-        from imgui_bundle import imgui  # noqa: I001 (this order matters, see above)
-        import glfw
-    except ImportError as e:
-        raise ViewerError(f"the viewer needs glfw and imgui-bundle ({e.name} is missing): "
-                          "pip install 'sjena[viewer]'") from None
+    imgui = require("imgui_bundle.imgui", extra="viewer", purpose="the viewer")
+    glfw = require("glfw", extra="viewer", purpose="the viewer")
     return glfw, imgui
 
 
