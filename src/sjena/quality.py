@@ -428,13 +428,14 @@ def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
     if not isinstance(title, str):
         raise InputError(f"title: expected a string, got {title!r}")
 
+    # A Figure on its own Agg canvas, never pyplot: no global state, and the caller's backend
+    # (matplotlib.use, an interactive session's) stays as it was.
     require("matplotlib", extra="quality", purpose="quality.plot")
-    import matplotlib
-
-    matplotlib.use("Agg")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(11, 4.4), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2)
     metrics = (("outline_error", "outline error (misclassified px per boundary px)"),
                ("penumbra_error", "penumbra error (mean |rendered - area truth|)"))
