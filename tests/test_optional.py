@@ -9,6 +9,7 @@ import importlib.abc
 import subprocess
 import sys
 import textwrap
+import types
 
 import numpy as np
 import pytest
@@ -144,6 +145,10 @@ def test_viewer_without_imgui_bundle_or_glfw(monkeypatch):
 
     for module in ("imgui_bundle", "glfw"):
         with monkeypatch.context() as m:
+            # imgui_bundle is imported first: for the glfw case it is a stand-in, so that the
+            # test does not depend on whether the viewer extra is installed here
+            for name in ("imgui_bundle", "imgui_bundle.imgui"):
+                m.setitem(sys.modules, name, types.ModuleType(name))
             _block(m, module)
             with pytest.raises(MissingDependencyError) as info:
                 _import_ui()
