@@ -40,7 +40,8 @@ INSTALLED_TESTS = ("test_visibility_buffer.py", "test_shaders.py", "test_scenefi
 CORE = {"moderngl", "glcontext", "numpy", "pillow", "pypng", "click", "tqdm", "tomli",
         "pygltflib", "trimesh"}
 
-_SKIP = {".git", ".venv", "out", "build", "dist", "__pycache__", ".pytest_cache", ".ruff_cache"}
+_SKIP = {".git", ".venv", ".venv-lowest", "out", "build", "dist", "__pycache__", ".pytest_cache",
+         ".ruff_cache"}
 
 
 def _clean_env() -> dict[str, str]:
