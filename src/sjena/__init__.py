@@ -32,6 +32,7 @@ from .scene.pbr import PBRMaterial
 from .scene.settings import AOV, Pipeline, RenderSettings, Tonemap
 from .scene.shadow_settings import CascadeSettings, ShadowFilter, ShadowOverrides, ShadowSettings
 
+# The one place the version is written: pyproject.toml reads it (setuptools dynamic version).
 __version__ = "0.1.0"
 
 _default_renderer: Renderer | None = None

@@ -21,12 +21,10 @@ def show(scene_or_image, size=(640, 480), **render_kwargs):
             :func:`sjena.render` returns one (uint8 (H, W, 3) colour, or a float AOV: (H, W)
             scalars in [0, 1] are shown grey, (H, W, 3) normals as (n + 1) / 2).
     """
-    try:
-        from IPython.display import Image, display
-    except ImportError:
-        raise InputError("sjena.show displays in a notebook and needs IPython (pip install "
-                         "ipython); elsewhere save the array of sjena.render with "
-                         "sjena.render.output.save or Pillow") from None
+    from ._optional import require
+
+    ipython_display = require("IPython.display", extra="notebook", purpose="sjena.show")
+    Image, display = ipython_display.Image, ipython_display.display
     from PIL import Image as PILImage
 
     if isinstance(scene_or_image, np.ndarray):

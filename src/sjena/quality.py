@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from . import quality_views as qv
+from ._optional import require
 from .checks import boolean, integer
 from .errors import InputError
 from .limits import MAX_IMAGE_SIDE
@@ -472,6 +473,14 @@ def _series(rows: Sequence[QualityRow]) -> dict:
     return out
 
 
+def check_dependencies() -> None:
+    """Raise :class:`~sjena._optional.MissingDependencyError` now if :func:`evaluate` or
+    :func:`write_outputs` would lack embreex or matplotlib later (``pip install
+    'sjena[quality]'``), before minutes of rendering."""
+    require("embreex", extra="quality", purpose="sjena quality (the exact reference)")
+    require("matplotlib", extra="quality", purpose="sjena quality (quality.png)")
+
+
 def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
     """``quality.png``: outline error and penumbra error (log scale) against map size, one line
     per filter (and cascade count)."""
@@ -486,12 +495,14 @@ def plot(path, rows: Sequence[QualityRow], title: str = "") -> Path:
     if not isinstance(title, str):
         raise InputError(f"title: expected a string, got {title!r}")
 
-    import matplotlib
-
-    matplotlib.use("Agg")
+    # A Figure on its own Agg canvas, never pyplot: no global state, and the caller's backend
+    # (matplotlib.use, an interactive session's) stays as it was.
+    require("matplotlib", extra="quality", purpose="quality.plot")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(11, 4.4), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2)
     panels = (("outline_error", "outline error (misclassified px per boundary px)"),
               ("penumbra_error", "penumbra error (mean |rendered - area truth|)"))

@@ -71,12 +71,9 @@ _MAX_CONE_DEG = 89.0
 
 def require_trimesh():
     """The trimesh module, or one line naming the extra that installs it."""
-    try:
-        import trimesh
-    except ImportError:
-        raise InputError("converting trimesh objects needs trimesh, which is not installed: "
-                         "pip install 'sjena[trimesh]'") from None
-    return trimesh
+    from .._optional import require
+
+    return require("trimesh", extra="trimesh", purpose="converting trimesh objects")
 
 
 def is_trimesh_object(value) -> bool:

@@ -44,12 +44,9 @@ def orbit_cameras(camera, frames: int, turns: float = 1.0) -> list:
 
 
 def _imageio_ffmpeg():
-    try:
-        import imageio_ffmpeg
-    except ImportError:
-        raise InputError("writing .mp4 needs imageio-ffmpeg: pip install 'sjena[video]' "
-                         "(or write a .gif)") from None
-    return imageio_ffmpeg
+    from .._optional import require
+
+    return require("imageio_ffmpeg", extra="video", purpose="writing .mp4 (or write a .gif)")
 
 
 def _write_mp4(path: Path, frames, size: tuple[int, int], fps: float) -> None:
