@@ -243,7 +243,7 @@ def test_bad_input_is_one_line(monkeypatch):
         with pytest.raises(InputError, match="no triangles to draw"):
             sjena.from_trimesh(empty)
     monkeypatch.setitem(sys.modules, "trimesh", None)  # as if it were not installed
-    with pytest.raises(InputError) as e:
+    with pytest.raises(sjena.SjenaError) as e:
         ts_mod.require_trimesh()
     assert str(e.value) == ("converting trimesh objects needs trimesh, which is not installed: "
                             "pip install 'sjena[trimesh]'")

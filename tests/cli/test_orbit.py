@@ -74,16 +74,9 @@ def test_bad_arguments_are_one_line(tmp_path, capsys, args, message, monkeypatch
 
 
 def test_missing_video_extra_names_the_install(tmp_path, capsys, monkeypatch):
-    import builtins
+    import sys
 
-    real = builtins.__import__
-
-    def fake(name, *a, **k):
-        if name == "imageio_ffmpeg":
-            raise ImportError(name)
-        return real(name, *a, **k)
-
-    monkeypatch.setattr(builtins, "__import__", fake)
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import raises ImportError
     assert main(["orbit", "cubes", "-o", str(tmp_path / "o.mp4")]) == 2
     assert "pip install 'sjena[video]'" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
