@@ -136,14 +136,17 @@ class DrawGroup:
         self.lo_ws, self.hi_ws = world_boxes(self.mesh, self.matrices)
         self.update_bounds()
 
-    def write_rows(self, start: int, matrices: np.ndarray) -> None:
-        """New transforms for instances ``start ..`` (their material values unchanged): only
-        their bytes are sent, by a partial buffer write. Call :meth:`update_bounds` after."""
+    def write_rows(self, start: int, matrices: np.ndarray,
+                   boxes: tuple[np.ndarray, np.ndarray]) -> None:
+        """New transforms for instances ``start ..`` (their material values unchanged) and
+        their world boxes (``world_boxes`` of this group's mesh at ``matrices``, which the
+        caller computes once for an item's forward and caster rows): only their bytes are
+        sent, by a partial buffer write. Call :meth:`update_bounds` after."""
         end = start + len(matrices)
         self.matrices[start:end] = matrices
         self.buffer.write(self._rows(matrices, self.materials[start:end]),
                           offset=start * self.row_bytes)
-        self.lo_ws[start:end], self.hi_ws[start:end] = world_boxes(self.mesh, matrices)
+        self.lo_ws[start:end], self.hi_ws[start:end] = boxes
 
     def update_bounds(self) -> None:
         self.bounds_lo_ws = self.lo_ws.min(axis=0)
@@ -357,17 +360,20 @@ class SceneState:
         touched: dict[DrawGroup, None] = {}
         moved_lo, moved_hi = [], []
         for slots, m in changes:
+            # One item's forward and caster rows share its mesh: its boxes are computed once.
+            lo, hi = world_boxes(slots.mesh, m)
             for part in slots.forward:
-                part.group.write_rows(part.start, m[part.indices])
+                part.group.write_rows(part.start, m[part.indices],
+                                      (lo[part.indices], hi[part.indices]))
                 touched[part.group] = None
             if slots.caster is not None:
                 group, start = slots.caster.group, slots.caster.start
                 end = start + slots.count
                 moved_lo.append(group.lo_ws[start:end].min(axis=0))  # where it was
                 moved_hi.append(group.hi_ws[start:end].max(axis=0))
-                group.write_rows(start, m)
-                moved_lo.append(group.lo_ws[start:end].min(axis=0))  # where it is
-                moved_hi.append(group.hi_ws[start:end].max(axis=0))
+                group.write_rows(start, m, (lo, hi))
+                moved_lo.append(lo.min(axis=0))  # where it is
+                moved_hi.append(hi.max(axis=0))
                 touched[group] = None
                 c0, c1 = slots.corners
                 self.caster_corners[c0:c1] = item_corners(slots.mesh, m)
