@@ -248,6 +248,10 @@ class ShadowPass:
         self.fullscreen = fullscreen
         self.light_ubo = ctx.buffer(reserve=LIGHT_BLOCK_BYTES)
         self.shadow_ubo = ctx.buffer(reserve=SHADOW_BLOCK_BYTES)
+        # The bytes last written to each block: a caster move refits the views, and mostly
+        # leaves the light block (and an unrefitted view block) as it was; an equal block is
+        # not sent again.
+        self._blocks: dict[str, bytes] = {}
         self.depth: DepthAtlas | None = None
         self.moments = EvsmMoments(ctx, programs, fullscreen)
         self._plan: ShadowPlan | None = None
@@ -355,8 +359,8 @@ class ShadowPass:
         view_block = pack_views(flat, side)
         light_block = pack_lights(lights, info, MAX_RECEIVER_SLOPE)
         self.light_views, self.last_views = views, flat
-        self.shadow_ubo.write(view_block)
-        self.light_ubo.write(light_block)
+        self._write_block("shadow", self.shadow_ubo, view_block)
+        self._write_block("light", self.light_ubo, light_block)
         moments = any(self.moments.uses(lights[i]) for i in views)
         reallocated = self.depth is None or self.depth.side != side
         if reallocated:
@@ -428,6 +432,11 @@ class ShadowPass:
             self.moments.blur(lights, {i: [views[i][r.index] for r in redraw]
                                        for i, redraw in stale.items()})
         return info, len(flat)
+
+    def _write_block(self, name: str, ubo: moderngl.Buffer, data: bytes) -> None:
+        if self._blocks.get(name) != data:
+            ubo.write(data)
+            self._blocks[name] = data
 
     # ---- what the other passes use -----------------------------------------------------------
     def bind(self, lights: list[Light]) -> None:
