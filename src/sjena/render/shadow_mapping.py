@@ -113,12 +113,18 @@ def fit_perspective(view: np.ndarray, half_tan: float, settings: ShadowSettings,
         n = settings.near_m
         return ShadowView(view, frustum(-half_tan, half_tan, -half_tan, half_tan, n, 2 * n), n,
                           2 * n, False, 2 * half_tan / size, tile)
-    # A box corner behind the light makes that box span the whole view: clamp to the cone.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sx = np.where(front, v[:, 0] / depth, np.sign(v[:, 0]) * np.inf)
-        sy = np.where(front, v[:, 1] / depth, np.sign(v[:, 1]) * np.inf)
-    left, right = max(np.nanmin(sx), -half_tan), min(np.nanmax(sx), half_tan)
-    bottom, top = max(np.nanmin(sy), -half_tan), min(np.nanmax(sy), half_tan)
+    if front.all():  # the usual case, and the same values as below without its NaN guards
+        sx, sy = v[:, 0] / depth, v[:, 1] / depth
+        left, right, bottom, top = sx.min(), sx.max(), sy.min(), sy.max()
+    else:
+        # A box corner behind the light makes that box span the whole view: clamp to the cone.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sx = np.where(front, v[:, 0] / depth, np.sign(v[:, 0]) * np.inf)
+            sy = np.where(front, v[:, 1] / depth, np.sign(v[:, 1]) * np.inf)
+        left, right = np.nanmin(sx), np.nanmax(sx)
+        bottom, top = np.nanmin(sy), np.nanmax(sy)
+    left, right = max(left, -half_tan), min(right, half_tan)
+    bottom, top = max(bottom, -half_tan), min(top, half_tan)
     if right <= left or top <= bottom:  # casters entirely outside the cone
         left, right, bottom, top = -half_tan, half_tan, -half_tan, half_tan
     margin = (max(settings.pcf_radius, settings.disc_radius_texels,
