@@ -70,6 +70,18 @@ class RenderTargets:
         self._targets.clear()
 
 
+def top_down(img: np.ndarray) -> np.ndarray:
+    """A new C-contiguous array of ``img`` (H, W, C, as GL reads it: row 0 at the bottom) with
+    its rows reversed; (H, W) when C is 1. The copy goes through a (H, W * C) view of each
+    side, so that numpy copies whole rows: a reversed view of the 3-D array copied with
+    ``np.ascontiguousarray`` walks it pixel by pixel, which costs more at large sizes
+    (docs/performance.md)."""
+    h, w, c = img.shape
+    out = np.empty((h, w, c) if c > 1 else (h, w), dtype=img.dtype)
+    out.reshape(h, w * c)[...] = img.reshape(h, w * c)[::-1]
+    return out
+
+
 def read_pixels(fbo: moderngl.Framebuffer, aov: AOV) -> np.ndarray:
     """``fbo``'s colour attachment as the array the AOV's documentation promises."""
     w, h = fbo.size
@@ -80,9 +92,7 @@ def read_pixels(fbo: moderngl.Framebuffer, aov: AOV) -> np.ndarray:
         comps = components(aov)
         raw = fbo.read(components=comps, dtype="f4")
         img = np.frombuffer(raw, dtype=np.float32).reshape(h, w, comps)
-        if comps == 1:
-            img = img[:, :, 0]
-    return np.ascontiguousarray(img[::-1])  # GL's first row is the bottom
+    return top_down(img)  # GL's first row is the bottom
 
 
 def pipelined(ctx: moderngl.Context, current: Callable[[], contextlib.AbstractContextManager],
@@ -109,8 +119,7 @@ def pipelined(ctx: moderngl.Context, current: Callable[[], contextlib.AbstractCo
         img = np.empty((h, w, comps), dtype=np.uint8 if color else np.float32)
         with current():
             pbos[k].read_into(img)
-        img = img[::-1]
-        return np.ascontiguousarray(img if comps == 3 else img[:, :, 0])
+        return top_down(img)
 
     try:
         for n, cam in enumerate(cameras):
