@@ -396,6 +396,26 @@ def load_export(path: Path) -> tuple[dict, dict]:
     return meta, arrays
 
 
+def light_frustum(meta: dict, arrays: dict) -> tuple[float, float, float, np.ndarray]:
+    """The exported spot light's shadow frustum as the raw floor fits it: (vertical field of
+    view in degrees: the outer cone plus a degree each side, near, far: the shadow casters'
+    depth range from the light with 5 % margins, view_from_world). The peers that let their
+    light's lens be set (Panda3D) get the same one."""
+    light = meta["light"]
+    corners = []
+    for obj in meta["objects"]:
+        if obj["casts_shadows"]:
+            pos = arrays[f"{obj['key']}_positions"]
+            for m in arrays[f"{obj['key']}_world"]:
+                corners.append(pos @ m[:3, :3].T + m[:3, 3])
+    p, d = np.asarray(light["position"]), np.asarray(light["direction"])
+    up = (0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0)
+    view = look_at(p, p + d, up)
+    depth = -(np.concatenate(corners) @ view[:3, :3].T + view[:3, 3])[:, 2]
+    near, far = max(0.05, depth.min() * 0.95), depth.max() * 1.05
+    return 2 * light["outer_cone_deg"] + 2, float(near), float(far), view
+
+
 # look_at and perspective repeat sjena.scene.transforms on purpose: pyrender_bench.py runs in
 # pyrender's own environment (numpy < 2, no moderngl), where `import sjena` fails, and the raw
 # floor must not lean on sjena's code at all.
@@ -427,3 +447,32 @@ def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.
     m[2, 2], m[2, 3] = (far + near) / (near - far), 2 * far * near / (near - far)
     m[3, 2] = -1.0
     return m
+
+
+def peers_scene():
+    """The scene every peer renderer can draw the same way (benchmarks/peers.py): a 20 x 20 m
+    ground, five unit cubes, one spot light at (4, 8, 4) aimed at the origin (outer cone 35
+    degrees, a 2048 map), camera (10, 7, 10) looking at (0, 0.5, 0), 45 degrees vertical field
+    of view. Plain colours, no textures: every peer shades a lit, shadowed Blinn-Phong (or its
+    nearest) surface, so the comparison is of the passes, not of material features. The ground
+    receives shadows but casts none (it has nothing below it to shadow): sjena and the raw floor
+    leave it out of the depth pass; Panda3D and pygfx, which draw their maps with front faces
+    culled, leave it out too; pyrender draws every mesh into its map."""
+    from sjena import Camera, Material, Node, Scene, ShadowSettings, SpotLight
+    from sjena.geometry.primitives import cube, plane
+    from sjena.scene import transforms as tf
+
+    ground = Node(plane((20.0, 20.0)), Material(diffuse=(0.7, 0.7, 0.7), specular=(0.1,) * 3,
+                                                 shininess=16.0, name="ground"),
+                  casts_shadows=False, name="ground")
+    spots = ((0.0, 0.0), (2.5, 1.0), (-2.0, 2.0), (1.0, -2.5), (-2.5, -1.5))
+    cubes = [Node(cube(1.0), Material(diffuse=(0.8, 0.35, 0.2), specular=(0.4,) * 3,
+                                      shininess=48.0, name=f"cube{k}"),
+                  transform=tf.translation((x, 0.5, z)), name=f"cube{k}")
+             for k, (x, z) in enumerate(spots)]
+    light = SpotLight.aimed((4.0, 8.0, 4.0), (0.0, 0.0, 0.0), inner_cone_deg=30.0,
+                            outer_cone_deg=35.0, shadow=ShadowSettings(map_size=2048),
+                            name="spot")
+    camera = Camera(eye=(10.0, 7.0, 10.0), target=(0.0, 0.5, 0.0), fov_y_deg=45.0, near=0.1,
+                    far=60.0)
+    return Scene([ground, *cubes], [light], camera, name="peers")

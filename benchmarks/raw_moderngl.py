@@ -29,9 +29,9 @@ import moderngl
 import numpy as np
 
 try:
-    from common import load_export, look_at, perspective
+    from common import light_frustum, load_export, look_at, perspective
 except ImportError:  # imported as benchmarks.raw_moderngl
-    from .common import load_export, look_at, perspective
+    from .common import light_frustum, load_export, look_at, perspective
 
 DEPTH_VS = """
 #version 330 core
@@ -124,7 +124,6 @@ class RawRenderer:
         self.fbo = ctx.framebuffer([ctx.renderbuffer((w, h), 4)], ctx.depth_renderbuffer((w, h)))
         self.query = ctx.query(time=True)
         self.objects = []
-        corners = []
         for obj in meta["objects"]:
             key = obj["key"]
             pos, nrm = arrays[f"{key}_positions"], arrays[f"{key}_normals"]
@@ -137,16 +136,9 @@ class RawRenderer:
             worlds = arrays[f"{key}_world"]
             normals = [np.linalg.inv(m[:3, :3]).T for m in worlds]
             self.objects.append((obj, lit_vao, depth_vao, worlds, normals))
-            if obj["casts_shadows"]:
-                for m in worlds:
-                    corners.append(pos @ m[:3, :3].T + m[:3, 3])
-        # The light frustum: the cone (plus a margin), near/far fitted to the casters.
+        fov, near, far, view = light_frustum(meta, arrays)
         p, d = np.asarray(light["position"]), np.asarray(light["direction"])
-        up = (0.0, 1.0, 0.0) if abs(d[1]) < 0.99 else (1.0, 0.0, 0.0)
-        view = look_at(p, p + d, up)
-        depth = -(np.concatenate(corners) @ view[:3, :3].T + view[:3, 3])[:, 2]
-        near, far = max(0.05, depth.min() * 0.95), depth.max() * 1.05
-        self.light_clip = perspective(2 * light["outer_cone_deg"] + 2, 1.0, near, far) @ view
+        self.light_clip = perspective(fov, 1.0, near, far) @ view
         lp = self.lit_prog
         lp["u_shadow"].value = 0
         lp["u_light_position"].value = tuple(p)
