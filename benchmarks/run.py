@@ -57,11 +57,11 @@ import common  # noqa: E402
 ORDER = ["startup", "shadows", "cubes", "raw", "pyrender", "cpu", "many", "soak", "batch"]
 DEFAULT = [n for n in ORDER if n != "batch"]
 PYRENDER_VENV = HERE / ".pyrender-venv"
-#: What pyrender 0.1.45 imports for offscreen rendering (checked in its source: scipy is only
-#: reached through trimesh's optional paths, which building Primitives directly never takes).
-PYRENDER_REQUIREMENTS = ["pyrender==0.1.45", "numpy<2", "PyOpenGL==3.1.0", "trimesh==5.2.5",
-                         "networkx==3.6.1", "pyglet==2.1.19", "freetype-py==2.5.1",
-                         "imageio==2.38.2", "six==1.17.0", "pillow"]
+#: pyrender 0.1.45 and what it imports for offscreen rendering, pinned: the one list that this
+#: suite and peers_setup.sh install (benchmarks/requirements/pyrender.txt).
+PYRENDER_REQUIREMENTS = [line.strip() for line in
+                         (HERE / "requirements" / "pyrender.txt").read_text().splitlines()
+                         if line.strip() and not line.startswith("#")]
 PYOPENGL_FALLBACK = "PyOpenGL==3.1.7"
 SOAK_GROWTH_LIMIT = 0.05
 TIMER_WRAP_MS = (2**32 - 1) / 1e6 - 1e-3
