@@ -10,6 +10,7 @@ every frame, as pyrender does) and the same cameras. ``OffscreenRenderer.render`
 and depth back into numpy each frame. Prints one JSON line::
 
     python pyrender_bench.py SCENE.json --size 640x480 --frames 100 [--png out.png]
+    python pyrender_bench.py SCENE.json --serve    # benchmarks/peers.py's worker protocol
 """
 
 from __future__ import annotations
@@ -35,8 +36,11 @@ def build(meta: dict, arrays: dict, size: tuple[int, int]):
     import pyrender
 
     light = meta["light"]
-    scene = pyrender.Scene(bg_color=[*meta["background"], 1.0],
-                           ambient_light=np.asarray(light["ambient"]))
+    # pyrender gamma-encodes what it shades (mesh.frag) but clears to bg_color as given: the
+    # background's sRGB value, as the other renderers write it.
+    bg = [12.92 * c if c <= 0.0031308 else 1.055 * c ** (1 / 2.4) - 0.055
+          for c in meta["background"]]
+    scene = pyrender.Scene(bg_color=[*bg, 1.0], ambient_light=np.asarray(light["ambient"]))
     for obj in meta["objects"]:
         k = obj["key"]
         textures = {}
@@ -76,6 +80,39 @@ def build(meta: dict, arrays: dict, size: tuple[int, int]):
     return scene, cam_node, poses
 
 
+class PyrenderPeer:
+    """The exported scene in an OffscreenRenderer of ``size`` (``peers.py``'s protocol)."""
+
+    def __init__(self, meta: dict, arrays: dict, size: tuple[int, int]):
+        import pyrender
+
+        self.scene, self.cam_node, self.poses = build(meta, arrays, size)
+        self.r = pyrender.OffscreenRenderer(*size)
+        self.flags = pyrender.RenderFlags.SHADOWS_SPOT
+
+    def frames(self, mode: str = "default"):
+        k = 0
+        while True:
+            self.scene.set_pose(self.cam_node, self.poses[k % len(self.poses)])
+            color, _depth = self.r.render(self.scene, flags=self.flags)
+            yield color
+            k += 1
+
+
+def info() -> dict:
+    import OpenGL
+    import pyrender
+    from OpenGL import GL
+
+    return {"renderer": "pyrender", "version": pyrender.__version__,
+            "pyopengl": OpenGL.__version__, "numpy": np.__version__,
+            "python": sys.version.split()[0],
+            # None before the first OffscreenRenderer has made a context
+            "gl_renderer": (GL.glGetString(GL.GL_RENDERER) or b"").decode() or None,
+            "readback": "colour (H, W, 3) uint8 and depth (H, W) float32, every frame",
+            "shadow_map": "pyrender's own 2048 spot map, re-rendered every frame"}
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("scene", help="scene.json written by common.export_scene")
@@ -84,7 +121,14 @@ def main(argv=None) -> int:
     p.add_argument("--budget-s", type=float, default=None,
                    help="stop after this many seconds (at least 3 frames)")
     p.add_argument("--png", default=None, help="write the first frame here")
+    p.add_argument("--serve", action="store_true",
+                   help="answer peers.py's requests (peer_worker.py) instead")
     a = p.parse_args(argv)
+    if a.serve:
+        import peer_worker
+
+        meta, arrays = load_export(a.scene)
+        return peer_worker.serve(lambda size: PyrenderPeer(meta, arrays, size), info)
     size = tuple(int(v) for v in a.size.lower().split("x"))
     import OpenGL
     import pyrender
