@@ -27,8 +27,10 @@ import numpy as np
 import peer_worker
 from common import light_frustum, load_export
 
-# Panda3D 1.10's shader generator (setShaderAuto) emits Cg, whose profiles fail on a headless
-# Mesa context ("The profile is not supported"; lights with shadows are then ignored): the
+# Panda3D 1.10's shader generator (setShaderAuto) emits Cg: on a compatibility context Mesa
+# rejects its profile ("The profile is not supported"), and a core context (gl-version 3 3, as
+# here) has no Cg at all (GraphicsStateGuardian.getSupportsBasicShaders() is False), so the
+# generator makes nothing and everything is drawn unlit white (both tried on llvmpipe). The
 # documented alternative is a GLSL shader reading Panda3D's light inputs, among them the shadow
 # map and shadow matrix that Panda3D renders and binds for a shadow-casting light
 # (p3d_LightSource[i].shadowMap, .shadowViewMatrix: view space to the map's [0, 1] texture
