@@ -46,15 +46,21 @@ class Peer(Protocol):
 
 
 def measure(peer: Peer, mode: str, budget_s: float, min_frames: int) -> dict:
-    """Frames of ``mode`` until ``budget_s`` seconds and ``min_frames`` frames have passed."""
+    """Frames of ``mode`` until ``budget_s`` seconds and ``min_frames`` frames have passed,
+    after one untimed frame: whatever the previous measurement left to redo (sjena, say, keeps
+    one shadow atlas per renderer, so after another size's scene or the nudged light of
+    ``map_every_frame`` its first frame redraws the map) is done before the clock starts."""
+    it = peer.frames(mode)
+    next(it)
     times = []
     t0 = last = time.perf_counter()
-    for _img in peer.frames(mode):
+    for _img in it:
         now = time.perf_counter()
         times.append(now - last)
         last = now
         if len(times) >= min_frames and now - t0 >= budget_s:
             break
+    it.close()
     elapsed = time.perf_counter() - t0
     return {"fps": len(times) / elapsed, "frames": len(times), "seconds": elapsed,
             "frame_ms_median": float(np.median(times) * 1e3)}

@@ -86,8 +86,10 @@ class SjenaPeer:
             raise ValueError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
 
     def extra(self) -> dict:
-        """What the last measurement's frames did: maps re-rendered per frame, the pipeline."""
-        s = self.stats
+        """What the last measurement's timed frames did: maps re-rendered per frame, the
+        pipeline (the first frame of each run of frames is peer_worker.measure's untimed
+        one)."""
+        s = self.stats[1:]
         return {"maps_rendered_per_frame": float(np.mean([x.shadow_maps_rendered for x in s]))
                 if s else None, "pipeline": str(s[-1].pipeline.value) if s else None}
 
