@@ -66,10 +66,11 @@ def _log(msg: str) -> None:
 
 
 class Worker:
-    """One renderer's process: requests on its stdin, replies (after REPLY_MARK) on its
-    stdout; its stderr goes to a log file."""
+    """One renderer's process at one image size (Panda3D allows one ShowBase, so one window,
+    per process; every peer is run the same way): requests on its stdin, replies (after
+    REPLY_MARK) on its stdout; its stderr goes to a log file."""
 
-    def __init__(self, name: str, scene_json: Path, log_dir: Path):
+    def __init__(self, name: str, scene_json: Path, log_dir: Path, tag: str):
         script, venv, self.modes, extra_env = PEERS[name]
         self.name = name
         if venv is None:
@@ -88,7 +89,7 @@ class Worker:
         args = [python, str(HERE / script), str(scene_json), "--serve"]
         if script == "peers_sjena.py":
             args += ["--renderer", name]
-        self.log_path = log_dir / f"{name}.log"
+        self.log_path = log_dir / f"{tag}.log"
         self._log = open(self.log_path, "w")  # noqa: SIM115 (the worker's life, closed by close)
         self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=self._log, env=env, text=True, cwd=HERE)
@@ -217,23 +218,26 @@ def run(args) -> int:
     folder = Path(tmp.name)
     scene = common.peers_scene()
     scene_json = common.export_scene(scene, common.orbit(scene.camera, CAMERAS), folder)
-    workers, missing = {}, {}
+    workers: dict[tuple[str, tuple[int, int]], Worker] = {}
+    missing: dict[str, str] = {}
     for name in names:
-        try:
-            workers[name] = Worker(name, scene_json, folder)
-        except FileNotFoundError as exc:
-            missing[name] = str(exc)
-            _log(str(exc))
+        for w, h in sizes:
+            try:
+                workers[name, (w, h)] = Worker(name, scene_json, folder, f"{name}-{w}x{h}")
+            except FileNotFoundError as exc:
+                missing[name] = str(exc)
+                _log(str(exc))
+                break
     try:
         infos = {}
-        for name, w in list(workers.items()):
+        for (name, _size), w in list(workers.items()):
             try:
                 infos[name] = {k: v for k, v in w.ask(op="info").items() if k != "ok"}
             except RuntimeError as exc:
                 missing[name] = str(exc).splitlines()[-1]
                 _log(f"{name} failed to start: {exc}")
-                w.close()
-                del workers[name]
+        for key in [k for k in workers if k[0] in missing]:
+            workers.pop(key).close()
         gpu = infos["sjena"].get("gl_renderer", "unknown")
         tag = "llvmpipe" if "llvmpipe" in gpu.lower() else "gpu"
         date = datetime.date.today().isoformat()
@@ -248,12 +252,13 @@ def run(args) -> int:
                   "rounds": [], "pngs": {}}
         if not args.no_png:  # the first camera's frame, after each renderer's warm-up
             w, h = sizes[0]
-            for name, wk in workers.items():
-                mode = wk.modes[0]
-                path = prefix.parent / f"{prefix.name}-{name}-{w}x{h}.png"
-                wk.ask(op="png", mode=mode, size=[w, h], path=str(path))
-                report["pngs"][name] = path.name
-        jobs = [(name, mode) for name, wk in workers.items() for mode in wk.modes]
+            for (name, size), wk in workers.items():
+                if size == (w, h):
+                    path = prefix.parent / f"{prefix.name}-{name}-{w}x{h}.png"
+                    wk.ask(op="png", mode=wk.modes[0], size=[w, h], path=str(path))
+                    report["pngs"][name] = path.name
+        jobs = [(name, mode) for (name, size), wk in workers.items() if size == sizes[0]
+                for mode in wk.modes]
         for r in range(args.rounds):
             rnd = {"loadavg_start": os.getloadavg()[0], "fps": {}, "detail": {}}
             order = jobs[r % len(jobs):] + jobs[:r % len(jobs)]
@@ -261,7 +266,7 @@ def run(args) -> int:
                 size = f"{w}x{h}"
                 rnd["fps"][size], rnd["detail"][size] = {}, {}
                 for name, mode in order:
-                    res = workers[name].ask(op="measure", mode=mode, size=[w, h],
+                    res = workers[name, (w, h)].ask(op="measure", mode=mode, size=[w, h],
                                             budget_s=args.budget_s, min_frames=args.min_frames)
                     key = f"{name}/{mode}"
                     rnd["fps"][size][key] = res["fps"]
@@ -271,7 +276,7 @@ def run(args) -> int:
             report["rounds"].append(rnd)
             report["ratios"] = ratios(report)
             prefix.with_suffix(".json").write_text(json.dumps(report, indent=1) + "\n")
-        for name, w in workers.items():  # again: some name their GL renderer only now
+        for (name, _size), w in workers.items():  # again: some name their GL renderer now
             report["peers"][name] = {k: v for k, v in w.ask(op="info").items() if k != "ok"}
         prefix.with_suffix(".json").write_text(json.dumps(report, indent=1) + "\n")
         table = format_tables(report)
