@@ -16,10 +16,6 @@ pipes there). Requests:
         S seconds and at least N frames have passed. Reply: fps, frames, seconds, median ms.
     {"op": "png", "mode": M, "size": [W, H], "path": P}
         the frame of the first camera after the warm-up, saved as a PNG at P.
-    {"op": "profile", "size": [W, H], "frames": N}
-        (sjena and the raw floor) wall ms of the frame's parts: see peers_profile.py.
-    {"op": "cprofile", "mode": M, "size": [W, H], "frames": N}
-        the functions that took most of N frames' own time (cProfile).
     {"op": "info"}  versions and the GL/Vulkan renderer.
     {"op": "quit"}
 """
@@ -86,32 +82,6 @@ def first_frame(peer: Peer, mode: str) -> np.ndarray:
     return img
 
 
-def cprofile(peer: Peer, mode: str, frames: int, limit: int = 15) -> list[dict]:
-    """The functions that took most of ``frames`` frames' own time (cProfile's tottime), with
-    their calls per frame: what the renderer's Python and its GL calls cost (on llvmpipe the
-    rasterising runs on its own threads, outside; a call that waits for it, a readback or a
-    finish, carries that wait)."""
-    import cProfile
-    import pstats
-
-    it = peer.frames(mode)
-    next(it)  # as measure: the previous request's leftovers first
-    prof = cProfile.Profile()
-    prof.enable()
-    for _ in range(frames):
-        next(it)
-    prof.disable()
-    it.close()
-    rows = []
-    for (file, line, func), (_cc, calls, tt, ct, _callers) in pstats.Stats(prof).stats.items():
-        name = file.rsplit("/", 1)[-1]
-        rows.append({"function": f"{name}:{line}({func})", "calls_per_frame": calls / frames,
-                     "tottime_ms_per_frame": tt * 1e3 / frames,
-                     "cumtime_ms_per_frame": ct * 1e3 / frames})
-    rows.sort(key=lambda d: d["tottime_ms_per_frame"], reverse=True)
-    return rows[:limit]
-
-
 def save_png(img: np.ndarray, path: str) -> None:
     from PIL import Image
 
@@ -150,11 +120,6 @@ def serve(make: Callable[[tuple[int, int]], Peer], info: Callable[[], dict]) -> 
                                                float(req["budget_s"]), int(req["min_frames"]))}
                 if hasattr(peer, "extra"):  # what the frames did (sjena: maps re-rendered)
                     reply.update(peer.extra())
-            elif op == "profile":  # peers_profile.py: the frame's parts, where a peer has it
-                reply = {"ok": True, **get(req).profile(int(req["frames"]))}
-            elif op == "cprofile":  # peers_profile.py: where the Python time of frames goes
-                reply = {"ok": True, "top": cprofile(get(req), req.get("mode", "default"),
-                                                     int(req["frames"]))}
             elif op == "png":
                 img = first_frame(get(req), req.get("mode", "default"))
                 save_png(img, req["path"])

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -86,55 +85,6 @@ class SjenaPeer:
         else:
             raise ValueError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
 
-    def profile(self, frames: int) -> dict:
-        """Wall ms per frame (median over ``frames``) of the frame's parts, each frame ended
-        by ``ctx.finish()`` so that llvmpipe's rasterising is inside it: see _profile_cases.
-        Also sjena's own CPU ms (``last_stats.cpu_ms``: Python and GL calls up to the finish)
-        and its timer-query GPU ms (``last_stats.gpu_ms``)."""
-        from sjena import RenderSettings
-
-        ctx, size = self.r.ctx, self.size
-        fbo = ctx.framebuffer([ctx.renderbuffer(size, 4)], ctx.depth_renderbuffer(size))
-        on, off = RenderSettings(), RenderSettings(shadows=False)
-        x, y, z = self.light.position
-        out = {}
-        for case, (settings, redraw, read) in _SJENA_CASES.items():
-            settings = on if settings == "on" else off
-            wall, cpu, gpu = [], [], []
-            for k in range(frames + 1):  # the first: whatever the previous case left to redo
-                self.scene.camera = self.cameras[k % len(self.cameras)]
-                if redraw:
-                    self.light.position = (x + JITTER_M * (k % 2), y, z)
-                t = time.perf_counter()
-                stats = self.r.render_to(fbo, self.scene, settings)
-                if read:
-                    raw = fbo.read(components=3, dtype="f1", alignment=1)
-                    np.ascontiguousarray(np.frombuffer(raw, np.uint8).reshape(
-                        size[1], size[0], 3)[::-1])
-                ctx.finish()
-                if k:
-                    wall.append(time.perf_counter() - t)
-                    cpu.append(stats.cpu_ms)
-                    gpu.append(stats.gpu_ms)
-            self.light.position = (x, y, z)
-            out[case] = {"wall_ms": float(np.median(wall) * 1e3),
-                         "cpu_ms": float(np.median(cpu)), "gpu_ms": float(np.median(gpu))}
-        # The uploads: the first frame of a scene the renderer has not seen (its meshes,
-        # instance and uniform buffers made and filled, its map drawn; the programs are
-        # already compiled), against map_redrawn's steady frames.
-        wall = []
-        for _ in range(3):
-            fresh = common.peers_scene()
-            fresh.camera = self.cameras[0]
-            t = time.perf_counter()
-            self.r.render_to(fbo, fresh, on)
-            ctx.finish()
-            wall.append(time.perf_counter() - t)
-            del fresh
-        out["new_scene_first_frame"] = {"wall_ms": float(np.median(wall) * 1e3)}
-        fbo.release()
-        return out
-
     def extra(self) -> dict:
         """What the last measurement's timed frames did: maps re-rendered per frame, the
         pipeline (the first frame of each run of frames is peer_worker.measure's untimed
@@ -142,16 +92,6 @@ class SjenaPeer:
         s = self.stats[1:]
         return {"maps_rendered_per_frame": float(np.mean([x.shadow_maps_rendered for x in s]))
                 if s else None, "pipeline": str(s[-1].pipeline.value) if s else None}
-
-
-#: sjena's profile cases: (shadows "on"/"off", map redrawn every frame, colour read back).
-_SJENA_CASES = {
-    "map_redrawn+readback": ("on", True, True),
-    "map_cached+readback": ("on", False, True),
-    "map_redrawn": ("on", True, False),
-    "map_cached": ("on", False, False),
-    "shadows_off": ("off", False, False),
-}
 
 
 class RawPeer:
@@ -166,38 +106,6 @@ class RawPeer:
         while True:
             yield self.r.render(self.cameras[k % len(self.cameras)])
             k += 1
-
-    def profile(self, frames: int) -> dict:
-        """As SjenaPeer.profile: wall ms per frame of both passes or the lit pass alone (the
-        depth pass done once before), with or without the readback, each ended by
-        ``ctx.finish()``; the floor's own timer query's GPU ms beside them."""
-        r, ctx = self.r, self.r.ctx
-        out = {}
-        for case, (depth_pass, read) in _RAW_CASES.items():
-            wall, gpu = [], []
-            for k in range(frames + 1):
-                cam = self.cameras[k % len(self.cameras)]
-                t = time.perf_counter()
-                if read:
-                    r.render(cam, depth_pass)
-                else:
-                    r.draw(cam, depth_pass)
-                ctx.finish()
-                if k:
-                    wall.append(time.perf_counter() - t)
-                    gpu.append(r.query.elapsed / 1e6)
-            out[case] = {"wall_ms": float(np.median(wall) * 1e3),
-                         "gpu_ms": float(np.median(gpu))}
-        return out
-
-
-#: The raw floor's profile cases: (depth pass every frame, colour read back).
-_RAW_CASES = {
-    "map_redrawn+readback": (True, True),
-    "map_cached+readback": (False, True),
-    "map_redrawn": (True, False),
-    "map_cached": (False, False),
-}
 
 
 def main(argv=None) -> int:
