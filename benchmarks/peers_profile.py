@@ -1,6 +1,6 @@
 """Where sjena's and the raw floor's frames of the peers scene spend their time.
 
-    python benchmarks/peers_profile.py [--sizes 640x480,1280x720] [--rounds 3] [--frames 15]
+    python benchmarks/peers_profile.py [--sizes 64x48,640x480,1280x720] [--rounds 3] [--frames 15]
                                        [--out PREFIX]
 
 On llvmpipe the "GPU" is this machine's CPU cores, and timer queries do not time its
@@ -18,9 +18,12 @@ cases, each frame ended by ``ctx.finish()``:
 
 The cases of both renderers take turns frame by frame, in an order rotated every frame, so that
 the load of this shared machine, which moves by the second, weighs on all of them alike. The
-parts are differences of the cases' medians: depth pass = map_redrawn - map_cached, readback =
-map_cached+readback - map_cached, forward pass = map_cached, shadow lookups = map_cached -
-shadows_off, and (sjena) uploads = the first frame of a scene it has not seen - map_redrawn.
+parts are differences of the cases' medians: depth pass = map_redrawn - map_cached, forward
+pass = map_cached, shadow lookups = map_cached - shadows_off, and (sjena) uploads = the first
+frame of a scene it has not seen - map_redrawn; the readback (glReadPixels of RGB and the flip
+into a numpy array, as ``render()`` does) is timed alone, after the frame's finish. Also the
+fraction of the 2048 map that each renderer's casters cover (sjena fits the spot's frustum to
+the casters; the floor spans the cone).
 sjena's own figures beside them: CPU ms (``last_stats.cpu_ms``: Python and GL calls up to the
 finish; on llvmpipe the vertex work of each draw runs inside its call), timer-query GPU ms, and
 the maps it redrew per frame, which prove each case. Then cProfile of each sjena mode and of the
@@ -67,7 +70,7 @@ PARTS = {  # name: (minuend case, subtrahend case or None)
     "depth pass (map redrawn)": ("map_redrawn", "map_cached"),
     "forward pass": ("map_cached", None),
     "shadow lookups in the forward pass": ("map_cached", "shadows_off"),
-    "readback into numpy": ("map_cached+readback", "map_cached"),
+    "readback into numpy (timed alone, after the finish)": ("map_cached+readback", "read_ms"),
     "uploads (a new scene's first frame - a redrawn frame)": ("new_scene_first_frame",
                                                               "map_redrawn"),
 }
@@ -105,22 +108,29 @@ class Bench:
             self.sjena.scene.camera = self.sjena.cameras[k % len(self.sjena.cameras)]
             t = time.perf_counter()
             stats = self.r.render_to(self.fbo, self.sjena.scene, self.settings[shadows])
-            if read:  # what Renderer.render does after render_to
-                raw = self.fbo.read(components=3, dtype="f1", alignment=1)
-                np.ascontiguousarray(np.frombuffer(raw, np.uint8).reshape(h, w, 3)[::-1])
-            self.ctx.finish()
-            out.update(cpu_ms=stats.cpu_ms, gpu_ms=stats.gpu_ms,
-                       maps=stats.shadow_maps_rendered)
+            fbo = self.fbo
+            out.update(cpu_ms=stats.cpu_ms, maps=stats.shadow_maps_rendered)
         else:
-            cam = self.raw.cameras[k % len(self.raw.cameras)]
-            if read:
-                self.raw.r.render(cam, redraw)
-            else:
-                self.raw.r.draw(cam, redraw)
-            self.ctx.finish()
-            out["gpu_ms"] = self.raw.r.query.elapsed / 1e6
+            self.raw.r.draw(self.raw.cameras[k % len(self.raw.cameras)], redraw)
+            fbo = self.raw.r.fbo
+        self.ctx.finish()
+        if read:  # after the finish, so that it is the readback alone; as render() reads
+            t_read = time.perf_counter()
+            raw = fbo.read(components=3, dtype="f1", alignment=1)
+            np.ascontiguousarray(np.frombuffer(raw, np.uint8).reshape(h, w, 3)[::-1])
+            out["read_ms"] = (time.perf_counter() - t_read) * 1e3
         out["wall_ms"] = (time.perf_counter() - t) * 1e3
+        out["gpu_ms"] = stats.gpu_ms if name == "sjena" else self.raw.r.query.elapsed / 1e6
         return out
+
+    def map_coverage(self) -> dict:
+        """The fraction of each renderer's 2048 map that its casters cover: sjena fits the
+        spot's frustum to the casters, the raw floor (and Panda3D, given its frustum) spans the
+        cone; more covered texels are more fragments for the depth pass to rasterise."""
+        sj = self.r.shadow_maps(self.sjena.scene)[0]
+        self.raw.r.draw(self.raw.cameras[0], True)
+        depth = np.frombuffer(self.raw.r.shadow_tex.read(), dtype=np.float32)
+        return {"sjena": float((sj < 1.0).mean()), "raw": float((depth < 1.0).mean())}
 
     def new_scene_first_frame(self) -> float:
         """ms of the first frame of a scene sjena has not seen: its meshes, instance and
@@ -164,7 +174,9 @@ def run_round(bench: Bench, frames: int) -> dict:
 def parts(cases: dict) -> dict:
     out = {}
     for name, (a, b) in PARTS.items():
-        if a in cases and (b is None or b in cases):
+        if b == "read_ms":
+            out[name] = cases[a]["read_ms"]
+        elif a in cases and (b is None or b in cases):
             out[name] = cases[a]["wall_ms"] - (cases[b]["wall_ms"] if b else 0.0)
     return out
 
@@ -205,7 +217,9 @@ def format_tables(rep: dict) -> str:
              f"{m['date']}, commit {m['commit']}, {m['cpus']}-core {m['cpu']}; "
              f"{len(rep['rounds'])} rounds of {m['frames']} frames per case, the cases taking "
              f"turns frame by frame; load average {min(loads):.1f} to {max(loads):.1f}; "
-             f"images unchanged by sharing the context: {rep['images_unchanged']}", "",
+             f"images unchanged by sharing the context: {rep['images_unchanged']}; the 2048 "
+             f"map's texels covered by the casters: sjena {rep['map_coverage']['sjena']:.1%}, "
+             f"raw {rep['map_coverage']['raw']:.1%}", "",
              "ms per frame (wall time to ctx.finish()), median over the rounds; sjena / raw: "
              "median of the same-round ratios:", "",
              "| size | part | sjena ms | raw ms | sjena / raw |", "| --- | --- | --- | --- | --- |"]
@@ -243,7 +257,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog=__doc__.split("\n", 2)[2])
-    p.add_argument("--sizes", type=peers._sizes, default="640x480,1280x720")
+    p.add_argument("--sizes", type=peers._sizes, default="64x48,640x480,1280x720",
+                   help="WxH,... (default 64x48, where the depth pass is most of the frame, "
+                   "640x480, 1280x720)")
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--frames", type=int, default=15, help="frames per case and round")
     p.add_argument("--cprofile-frames", type=int, default=30)
@@ -282,6 +298,7 @@ def main(argv=None) -> int:
                     f"{k} {v:.1f}" for k, v in rnd["parts"][size][name].items()))
         rnd["loadavg"].append(os.getloadavg()[0])
         rep["rounds"].append(rnd)
+    rep["map_coverage"] = benches[a.sizes[0]].map_coverage()
     rep["images_unchanged"] = all(
         np.array_equal(x, y) for size, bench in benches.items()
         for x, y in zip(before[size], images(bench), strict=True))
