@@ -230,8 +230,10 @@ def format_tables(rep: dict) -> str:
             ratio = [a / b for a, b in zip(sj, raw, strict=True) if a is not None and b]
             lines.append(f"| {size} | {part} | {_cells([_med(sj), _med(raw), _med(ratio)])} |")
     lines += ["", "Each case (medians over the rounds): wall ms to ctx.finish(); sjena's CPU ms "
-              "(Python and GL calls up to the finish) and maps drawn per frame; the timer "
-              "query's GPU ms:", "",
+              "(Python and GL calls up to the finish: where the floor's frame came just before, "
+              "a GL call of the redrawn map waits there for llvmpipe, the same wall time spent "
+              "in render_to instead of the finish) and maps drawn per frame; the timer query's "
+              "GPU ms:", "",
               "| size | renderer | case | wall ms | CPU ms | GPU ms (timer query) | maps/frame |",
               "| --- | --- | --- | --- | --- | --- | --- |"]
     for size in rep["sizes"]:
