@@ -154,6 +154,7 @@ def add_view(doc: dict, data: bytes, **fields) -> int:
 
 
 def write_doc(path, doc: dict):
-    """``doc`` (a glTF JSON dict) saved as a .gltf file at ``path``."""
-    path.write_text(json.dumps(doc))
+    """``doc`` (a glTF JSON dict) saved as a .gltf file at ``path``; collections left empty
+    are left out (glTF 2.0 forbids empty arrays)."""
+    path.write_text(json.dumps({k: v for k, v in doc.items() if v != []}))
     return path

@@ -249,23 +249,23 @@ def test_missing_texture(tmp_path):
     path = _good(tmp_path, mode="gltf")
     (tmp_path / "bad_normal.png").unlink()
     _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
-                   "bad.gltf: images[0].uri: image file 'bad_normal.png' not found")
+                   "bad.gltf: /images/0/uri: Resource not found (bad_normal.png).")
 
 
 def test_wrong_accessor_type(tmp_path):
     path = _good(tmp_path, position_type="VEC4")
     _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
-                   "bad.glb: accessors[0].type: expected VEC3 for "
-                   "meshes[0].primitives[0].attributes.POSITION, got 'VEC4'")
+                   "bad.glb: /accessors/0: Accessor (offset: 0, length: 64) does not fit "
+                   "referenced bufferView [0] length 48. [ACCESSOR_TOO_LONG")
 
 
 def test_missing_buffer_and_bad_json(tmp_path):
     path = _good(tmp_path, mode="gltf")
     (tmp_path / "bad.bin").unlink()
     _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"),
-                   "bad.gltf: buffers[0].uri: buffer file 'bad.bin' not found")
+                   "bad.gltf: /buffers/0/uri: Resource not found (bad.bin). [IO_ERROR]")
     path.write_text("{ not json")
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"), "bad.gltf", "invalid JSON")
+    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"), "bad.gltf", "Invalid JSON data")
 
 
 def test_model_without_normals_gets_flat_normals(tmp_path, renderer):

@@ -1,6 +1,10 @@
 """glTF files that break the specification's rules (or sjena's bounds): each is one InputError
 naming the file and the JSON key, never a traceback, a huge allocation or a silently wrong
-scene. The documents are built as JSON dicts (tests/gltf_files.triangle_doc) and edited."""
+scene. The documents are built as JSON dicts (tests/gltf_files.triangle_doc) and edited.
+
+Defects the Khronos glTF-Validator reports are refused by sjena's port of it first, naming the
+JSON pointer and the validator's issue code; the importer's own checks (sjena's bounds, and
+what the validator lets through) name the key path."""
 
 import base64
 import re
@@ -44,13 +48,15 @@ TRIANGLE = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32)
 
 
 def test_huge_count_without_a_buffer_view(tmp_path):
-    doc = triangle_doc(POSITION={"componentType": 5126, "count": 10**12, "type": "VEC3"})
+    doc = triangle_doc(POSITION={"componentType": 5126, "count": 10**12, "type": "VEC3",
+                                 "min": [0, 0, 0], "max": [0, 0, 0]})
     _fails(tmp_path, doc, "m.gltf: accessors[0].count: 1000000000000 elements is more than the "
            "268435456 sjena reads from one accessor")
 
 
 def test_count_of_unstored_zeros_is_bounded(tmp_path):
-    doc = triangle_doc(POSITION={"componentType": 5126, "count": 2**24 + 3, "type": "VEC3"})
+    doc = triangle_doc(POSITION={"componentType": 5126, "count": 2**24 + 3, "type": "VEC3",
+                                 "min": [0, 0, 0], "max": [0, 0, 0]})
     _fails(tmp_path, doc, "m.gltf: accessors[0].count: 16777219 elements without a bufferView "
            "(zeros not stored in the file) is more than the 16777216 sjena makes up")
 
@@ -58,8 +64,8 @@ def test_count_of_unstored_zeros_is_bounded(tmp_path):
 def test_attributes_must_agree_in_count(tmp_path):
     # An unstored NORMAL of a huge count is refused before its zeros are allocated.
     doc = triangle_doc(NORMAL={"componentType": 5126, "count": 2**27, "type": "VEC3"})
-    _fails(tmp_path, doc, "m.gltf: accessors[1].count: is 134217728 for "
-           "meshes[0].primitives[0].attributes.NORMAL, but the primitive's POSITION has 3")
+    _fails(tmp_path, doc, "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: All accessors of "
+           "the same primitive must have the same count. [MESH_PRIMITIVE_UNEQUAL_ACCESSOR_COUNT]")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -67,15 +73,14 @@ def test_attributes_must_agree_in_count(tmp_path):
 
 
 @pytest.mark.parametrize(("sparse", "message"), [
-    ({"count": 1}, "accessors[0].sparse.indices: missing (required in a sparse accessor)"),
+    ({"count": 1}, "/accessors/0/sparse: Property 'indices' must be defined."),
     ({"count": 1, "indices": {"bufferView": 1, "componentType": 5121}},
-     "accessors[0].sparse.values: missing (required in a sparse accessor)"),
+     "/accessors/0/sparse: Property 'values' must be defined."),
     ({"count": 1, "indices": {"componentType": 5121}, "values": {"bufferView": 2}},
-     "accessors[0].sparse.indices.bufferView: missing (required)"),
+     "/accessors/0/sparse/indices: Property 'bufferView' must be defined."),
     ({"count": 0, "indices": {"bufferView": 1, "componentType": 5121},
       "values": {"bufferView": 2}},
-     "accessors[0].sparse.count: expected 1 to 3 (the accessor's count) replaced elements, "
-     "got 0"),
+     "/accessors/0/sparse/count: Value 0 is out of range."),
 ], ids=["no indices", "no values", "indices without bufferView", "count 0"])
 def test_sparse_needs_indices_and_values(tmp_path, sparse, message):
     doc = triangle_doc()
@@ -90,6 +95,7 @@ def test_sparse_accessor_replaces_elements(tmp_path):
     doc["accessors"][0]["sparse"] = {
         "count": 1, "indices": {"bufferView": add_view(doc, bytes([2])), "componentType": 5121},
         "values": {"bufferView": add_view(doc, np.array([[0, 2, 0]], np.float32).tobytes())}}
+    doc["accessors"][0]["max"] = [1, 2, 0]  # the bounds of the replaced elements
     mesh = _loads(tmp_path, doc)
     assert np.allclose(mesh.positions[mesh.indices[0]], [[0, 0, 0], [1, 0, 0], [0, 2, 0]])
 
@@ -118,8 +124,8 @@ def test_hierarchy_at_the_depth_limit_loads(tmp_path):
 def test_cycle_in_children(tmp_path):
     doc = triangle_doc()
     doc["nodes"] = [{"children": [1]}, {"children": [0], "mesh": 0}]
-    _fails(tmp_path, doc, "m.gltf: nodes[1].children[0]: the node hierarchy has a cycle: "
-           "nodes[0] is its own descendant")
+    _fails(tmp_path, doc, "m.gltf: /scenes/0/nodes/0: Node 0 is not a root node. "
+           "[SCENE_NON_ROOT_NODE")
 
 
 def test_node_with_two_parents(tmp_path):
@@ -127,8 +133,8 @@ def test_node_with_two_parents(tmp_path):
     doc = triangle_doc()
     doc["nodes"] = [{"children": [2]}, {"children": [2]}, {"mesh": 0}]
     doc["scenes"] = [{"nodes": [0, 1]}]
-    _fails(tmp_path, doc, "m.gltf: nodes[2]: is listed at nodes[0].children[0] and again at "
-           "nodes[1].children[0]; a glTF node has at most one parent")
+    _fails(tmp_path, doc, "m.gltf: /nodes/1/children/0: Value overrides parent of node 2. "
+           "[NODE_PARENT_OVERRIDE]")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -156,7 +162,11 @@ def test_huge_positions_through_the_cli(tmp_path):
 def test_huge_node_transforms(tmp_path, field, value, n):
     doc = triangle_doc()
     doc["nodes"][0][field] = value
-    _fails(tmp_path, doc, f"m.gltf: nodes[0].{field}: expected {n} numbers in [-1e+09, 1e+09]")
+    if field == "rotation":  # a unit quaternion's components are in [-1, 1] (the validator)
+        _fails(tmp_path, doc, "m.gltf: /nodes/0/rotation/2: Value 1e+300 is out of range.")
+    else:
+        _fails(tmp_path, doc, f"m.gltf: nodes[0].{field}: expected {n} numbers in "
+               "[-1e+09, 1e+09]")
 
 
 def test_world_transform_is_bounded(tmp_path):
@@ -202,16 +212,15 @@ def test_interleaved_attributes_load(tmp_path):
 def test_byte_stride_smaller_than_the_element(tmp_path):
     doc = triangle_doc()
     doc["bufferViews"][0]["byteStride"] = 4
-    _fails(tmp_path, doc, "m.gltf: bufferViews[0].byteStride: is 4, less than the 12-byte "
-           "elements of accessors[0] (VEC3 FLOAT), which would overlap; give at least 12")
+    _fails(tmp_path, doc, "m.gltf: /accessors/0: Referenced bufferView's byteStride value 4 is "
+           "less than accessor element's length 12. [ACCESSOR_SMALL_BYTESTRIDE]")
 
 
 def test_byte_stride_not_a_multiple_of_four(tmp_path):
     doc = triangle_doc()
     view = add_view(doc, np.zeros(42, np.uint8).tobytes(), byteStride=14)
     doc["accessors"][0]["bufferView"] = view
-    _fails(tmp_path, doc, "m.gltf: bufferViews[1].byteStride: expected a multiple of 4 in "
-           "[4, 252], got 14")
+    _fails(tmp_path, doc, "m.gltf: /bufferViews/1/byteStride: Value 14 is not a multiple of 4.")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -221,8 +230,8 @@ def test_byte_stride_not_a_multiple_of_four(tmp_path):
 def test_projective_node_matrix(tmp_path):
     doc = triangle_doc()
     doc["nodes"][0]["matrix"] = [1, 0, 0, 0.5, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]
-    _fails(tmp_path, doc, "m.gltf: nodes[0].matrix: expected an affine matrix (last row 0, 0, "
-           "0, 1: elements 3, 7, 11 and 15 of the column-major array), got [0.5, 0.0, 0.0, 1.0]")
+    _fails(tmp_path, doc, "m.gltf: /nodes/0/matrix: Matrix must be decomposable to TRS. "
+           "[NODE_MATRIX_NON_TRS]")
 
 
 @pytest.mark.parametrize(("field", "value"), [
@@ -230,7 +239,10 @@ def test_projective_node_matrix(tmp_path):
 def test_singular_node_transform_names_the_file(tmp_path, field, value):
     doc = triangle_doc()
     doc["nodes"][0][field] = value
-    _fails(tmp_path, doc, "m.gltf: nodes[0]: nodes[0].transform: is singular (zero scale?)")
+    if field == "matrix":  # the validator: a singular matrix has no TRS decomposition
+        _fails(tmp_path, doc, "m.gltf: /nodes/0/matrix: Matrix must be decomposable to TRS.")
+    else:
+        _fails(tmp_path, doc, "m.gltf: nodes[0]: nodes[0].transform: is singular (zero scale?)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -239,13 +251,10 @@ def test_singular_node_transform_names_the_file(tmp_path, field, value):
 
 @pytest.mark.parametrize(("material", "message"), [
     ({"pbrMetallicRoughness": {"baseColorFactor": [-1, 1, 1, 1]}},
-     "materials[0].pbrMetallicRoughness.baseColorFactor: expected 4 numbers in [0, 1], got "
-     "[-1.0, 1.0, 1.0, 1.0]"),
+     "/materials/0/pbrMetallicRoughness/baseColorFactor/0: Value -1 is out of range."),
     ({"pbrMetallicRoughness": {"baseColorFactor": [5, 1, 1, 1]}},
-     "materials[0].pbrMetallicRoughness.baseColorFactor: expected 4 numbers in [0, 1], got "
-     "[5.0, 1.0, 1.0, 1.0]"),
-    ({"emissiveFactor": [5, 0, 0]},
-     "materials[0].emissiveFactor: expected 3 numbers in [0, 1], got [5.0, 0.0, 0.0]"),
+     "/materials/0/pbrMetallicRoughness/baseColorFactor/0: Value 5 is out of range."),
+    ({"emissiveFactor": [5, 0, 0]}, "/materials/0/emissiveFactor/0: Value 5 is out of range."),
 ], ids=["negative base colour", "base colour above 1", "emissive above 1"])
 def test_material_factors_out_of_range(tmp_path, material, message):
     _fails(tmp_path, _with_material(triangle_doc(), material), f"m.gltf: {message}")
@@ -260,11 +269,15 @@ def test_material_factors_out_of_range(tmp_path, material, message):
 def test_integer_texcoords_must_be_normalized(tmp_path, dtype, name):
     top = np.iinfo(dtype).max
     uv = np.array([[0, 0], [top, 0], [0, top]], dtype)
-    _fails(tmp_path, triangle_doc(TEXCOORD_0=uv), "m.gltf: accessors[1].normalized: must be "
-           "true for meshes[0].primitives[0].attributes.TEXCOORD_0: glTF allows "
-           f"{name} components only normalized to [0, 1]")
+    _fails(tmp_path, triangle_doc(TEXCOORD_0=uv), "m.gltf: /meshes/0/primitives/0/attributes/"
+           f"TEXCOORD_0: Invalid accessor format '{{VEC2, {name}}}' for this attribute "
+           "semantic.")
     doc = triangle_doc(TEXCOORD_0=uv)
     doc["accessors"][1]["normalized"] = True
+    if uv.itemsize * 2 % 4:  # glTF 2.0 "Data Alignment": vertex elements start 4-byte aligned
+        padded = np.zeros((3, 4 // uv.itemsize), dtype)
+        padded[:, :2] = uv
+        doc["accessors"][1]["bufferView"] = add_view(doc, padded.tobytes(), byteStride=4)
     assert np.allclose(_loads(tmp_path, doc).uvs, [[0, 1], [1, 1], [0, 0]])  # v flipped
 
 
@@ -274,15 +287,15 @@ def test_float_attributes_are_never_normalized(tmp_path, attribute):
               "NORMAL": np.tile(np.float32([0, 0, 1]), (3, 1))}[attribute]
     doc = triangle_doc(**{attribute: values})
     doc["accessors"][1]["normalized"] = True
-    _fails(tmp_path, doc, "m.gltf: accessors[1].normalized: must be false for "
-           f"meshes[0].primitives[0].attributes.{attribute} (FLOAT components)")
+    _fails(tmp_path, doc, "m.gltf: /accessors/1/normalized: Only (u)byte and (u)short "
+           "accessors can be normalized. [ACCESSOR_NORMALIZED_INVALID")
 
 
 def test_integer_normals_are_refused(tmp_path):
     doc = triangle_doc(NORMAL=np.tile(np.uint8([0, 0, 255]), (3, 1)))
     doc["accessors"][1]["normalized"] = True
-    _fails(tmp_path, doc, "m.gltf: accessors[1].componentType: expected FLOAT for "
-           "meshes[0].primitives[0].attributes.NORMAL, got UNSIGNED_BYTE")
+    _fails(tmp_path, doc, "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: Invalid accessor "
+           "format '{VEC3, UNSIGNED_BYTE normalized}' for this attribute semantic.")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -334,14 +347,19 @@ def test_image_header_past_pils_warning_is_a_decoding_error(tmp_path):
 # normals and tangents
 
 
-def test_huge_normals_are_normalised_not_zeroed(tmp_path):
-    # A float32 norm of 3e38 overflowed to infinity, and the normal became (0, 0, 0).
-    mesh = _loads(tmp_path, triangle_doc(NORMAL=np.tile(np.float32([0, 0, 3e38]), (3, 1))))
-    assert np.array_equal(mesh.normals, np.tile(np.float32([0, 0, 1]), (3, 1)))
+def test_normals_of_other_lengths_are_refused(tmp_path):
+    # glTF 2.0 "Meshes": NORMAL is unit length; a float32 norm of 3e38 once overflowed and the
+    # normal became (0, 0, 0). The validator's tolerance is that of 8-bit quantization.
+    _fails(tmp_path, triangle_doc(NORMAL=np.tile(np.float32([0, 0, 3e38]), (3, 1))),
+           "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: Vector3 at accessor indices 0..2 "
+           "is not of unit length: 3.0000000054977558e+38. [ACCESSOR_VECTOR3_NON_UNIT")
+    mesh = _loads(tmp_path, triangle_doc(NORMAL=np.tile(np.float32([0, 0, 1.005]), (3, 1))))
+    assert np.allclose(mesh.normals, np.tile([0, 0, 1], (3, 1)))
 
 
 def test_zero_tangent(tmp_path):
     normals = np.tile(np.float32([0, 0, 1]), (3, 1))
     tangents = np.float32([[1, 0, 0, 1], [0, 0, 0, 1], [1, 0, 0, 1]])
-    _fails(tmp_path, triangle_doc(NORMAL=normals, TANGENT=tangents), "m.gltf: accessors[2]: "
-           "tangent 1 has zero length (meshes[0].primitives[0].attributes.TANGENT)")
+    _fails(tmp_path, triangle_doc(NORMAL=normals, TANGENT=tangents), "m.gltf: /meshes/0/"
+           "primitives/0/attributes/TANGENT: Vector3 at accessor indices 4..6 is not of unit "
+           "length: 0.0. [ACCESSOR_VECTOR3_NON_UNIT]")

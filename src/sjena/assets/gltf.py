@@ -49,6 +49,8 @@ from ..scene.model import (
     world_boxes,
 )
 from ..textures.heightmap import ImageTooLarge, open_image
+from . import gltf_ext
+from .gltf_validate import check as validate_document
 
 GLB_MAGIC = b"glTF"
 GLB_CHUNK_JSON = 0x4E4F534A
@@ -67,7 +69,7 @@ _MIN = {9728: (Filter.NEAREST, None), 9729: (Filter.LINEAR, None),
         9986: (Filter.NEAREST, Filter.LINEAR), 9987: (Filter.LINEAR, Filter.LINEAR)}
 _TRIANGLES, _TRIANGLE_STRIP, _TRIANGLE_FAN = 4, 5, 6
 #: Extensions this importer implements; a file that *requires* any other cannot be shown right.
-SUPPORTED_EXTENSIONS = frozenset({"KHR_texture_transform"})
+SUPPORTED_EXTENSIONS = frozenset({"KHR_texture_transform"}) | gltf_ext.SUPPORTED
 #: glTF v-down uvs <-> sjena v-up uvs, as an affine 3x3 (its own inverse).
 _FLIP_V = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
 #: Blinn-Phong specular reflectance of a dielectric (F0 of an index of refraction of 1.5).
@@ -83,6 +85,11 @@ MAX_UNSTORED_COUNT = 2**24
 #: scene file's material override), one frame a level under Python's default limit of 1000;
 #: `sjena render` of a 900-deep chain worked, and 256 leaves its callers room.
 MAX_NODE_DEPTH = 256
+
+
+class _NoBufferData(InputError):
+    """A buffer with neither a uri nor a GLB chunk: valid glTF (the validator accepts it), but
+    nothing that reads it can be drawn."""
 
 
 @dataclass(frozen=True)
@@ -103,7 +110,12 @@ class _File:
             raw = path.read_bytes()
         except OSError as e:
             raise InputError(f"{path}: cannot read ({e.strerror})") from None
+        # The whole document checked first, as the Khronos glTF-Validator checks it: an error
+        # anywhere (used by the scene or not) is refused naming its JSON pointer.
+        validate_document(path, raw)
         self.blob: bytes | None = None
+        self.overrides: dict[int, np.ndarray] = {}  # accessor -> data decoded by an extension
+        self._views: dict[int, bytes] = {}  # bufferView -> bytes decoded by EXT_meshopt
         if raw[:4] == GLB_MAGIC:
             text, self.blob = self._glb_chunks(raw)
         else:
@@ -132,6 +144,10 @@ class _File:
                                  f"the file but not supported (supported: "
                                  f"{', '.join(sorted(SUPPORTED_EXTENSIONS))})")
         self.json = doc
+        used = doc.get("extensionsUsed")
+        self.extensions_used = set(used) if isinstance(used, list) else set()
+        if gltf_ext.needs_plain_extras(doc):
+            text = json.dumps(gltf_ext.plain_extras(doc))
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -152,9 +168,10 @@ class _File:
         _, version, length = struct.unpack_from("<4sII", raw, 0)
         if version != 2:
             raise self.error("", f"GLB container version {version}; expected 2")
-        if length != len(raw):
-            raise self.error("", f"truncated or padded GLB: the header says {length} bytes, "
-                             f"the file has {len(raw)}")
+        if length > len(raw):
+            raise self.error("", f"truncated GLB: the header says {length} bytes, the file "
+                             f"has {len(raw)}")
+        raw = raw[:length]  # bytes past the declared length: the validator's GLB_EXTRA_DATA
         offset, text, blob = 12, None, None
         while offset < length:
             if offset + 8 > length:
@@ -198,8 +215,9 @@ class _File:
         buf = self.item("buffers", index, where)
         key = f"buffers[{index}]"
         if buf.uri is None:
-            if self.blob is None:
-                raise self.error(f"{key}.uri", "missing, and there is no GLB binary chunk")
+            if self.blob is None or index != 0:
+                raise _NoBufferData(f"{self.name}: {where} reads {key}, which has no data (no "
+                                    "uri, and no GLB binary chunk)")
             data = self.blob
         else:
             data = self.uri_bytes(buf.uri, f"{key}.uri", "buffer")
@@ -236,6 +254,13 @@ class _File:
         """(buffer, start, length, byteStride) of bufferViews[index], bounds-checked."""
         view = self.item("bufferViews", index, where)
         key = f"bufferViews[{index}]"
+        meshopt = (view.extensions or {}).get("EXT_meshopt_compression")
+        if meshopt is not None:
+            if index not in self._views:
+                from .gltf_ext.meshopt import decode_view
+                self._views[index] = decode_view(self, index, view, meshopt)
+            data = self._views[index]
+            return data, 0, len(data), view.byteStride
         data = self.buffer(view.buffer, f"{key}.buffer")
         start = _nonneg_int(self, f"{key}.byteOffset", view.byteOffset or 0)
         length = _nonneg_int(self, f"{key}.byteLength", view.byteLength)
@@ -251,13 +276,15 @@ class _File:
         return data, start, length, stride
 
     def accessor(self, index, where: str, types: tuple[str, ...], components: tuple[int, ...],
-                 normalized_ints: bool = False, count: int | None = None) -> _Accessor:
+                 normalized_ints: bool | None = False, count: int | None = None) -> _Accessor:
         """accessors[index], read for ``where`` as one of ``types`` and ``components``.
 
         ``normalized_ints``: integer components are allowed, normalised only (TEXCOORD_n; glTF
         2.0 "Vertex Attributes" lists unorm8 and unorm16 for it, not uint8 or uint16); without
         it, ``normalized`` must be false. ``count``: the number of elements required (all
-        attributes of a primitive have the same count), checked before anything is read."""
+        attributes of a primitive have the same count), checked before anything is read.
+        ``normalized_ints`` None: integer components either way (KHR_mesh_quantization's
+        formats, which the validator has checked against the extension's table)."""
         acc = self.item("accessors", index, where)
         key = f"accessors[{index}]"
         if acc.type not in types:
@@ -270,10 +297,12 @@ class _File:
         component = _COMPONENT_NAMES[acc.componentType]
         integer = acc.componentType != 5126
         # glTF 2.0 "Accessor Data Types": normalized is never true for FLOAT (or UNSIGNED_INT).
-        if acc.normalized and not (normalized_ints and integer):
+        if normalized_ints is None:
+            pass
+        elif acc.normalized and not (normalized_ints and integer):
             raise self.error(f"{key}.normalized", f"must be false for {where} ({component} "
                              "components)")
-        if normalized_ints and integer and not acc.normalized:
+        elif normalized_ints and integer and not acc.normalized:
             raise self.error(f"{key}.normalized", f"must be true for {where}: glTF allows "
                              f"{component} components only normalized to [0, 1]; set "
                              "normalized to true or store FLOAT")
@@ -291,7 +320,9 @@ class _File:
                              "makes up; store the data in a bufferView")
         dtype = np.dtype(_COMPONENTS[acc.componentType]).newbyteorder("<")
         width = _WIDTHS[acc.type]
-        if acc.bufferView is None:
+        if index in self.overrides:  # decoded by KHR_draco_mesh_compression
+            data = self.overrides[index]
+        elif acc.bufferView is None:
             data = np.zeros((n, width), dtype=dtype)
         else:
             data = self._read_view(acc, key, n, width, dtype)
@@ -476,6 +507,10 @@ class _Textures:
             label = f"{key}.bufferView"
         else:
             raise f.error(key, "has neither uri nor bufferView")
+        if gltf_ext.ktx2.is_ktx2(data):  # KHR_texture_basisu
+            array = gltf_ext.ktx2.decode(data, f.name, label)
+            self._images[index] = array
+            return array
         try:
             with open_image(io.BytesIO(data)) as im:
                 im.load()
@@ -494,10 +529,8 @@ class _Textures:
             return self._textures[key]
         tex = f.item("textures", index, where)
         k = f"textures[{index}]"
-        if tex.source is None:
-            raise f.error(f"{k}.source", "missing: no image (image extensions such as "
-                          "KHR_texture_basisu are not supported)")
-        data = self.image(tex.source, f"{k}.source")
+        source, where = gltf_ext.texture_source(f, tex, k)
+        data = self.image(source, where)
         wrap_u = wrap_v = Wrap.REPEAT
         mag, (minf, mip) = Filter.LINEAR, (Filter.LINEAR, Filter.LINEAR)
         if tex.sampler is not None:
@@ -679,10 +712,15 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
     attrs = prim.attributes
     if getattr(attrs, "POSITION", None) is None:
         raise f.error(f"{key}.attributes.POSITION", "missing (required)")
-    # glTF 2.0 "Vertex Attributes": POSITION, NORMAL and TANGENT are float32 only (integer
-    # positions need KHR_mesh_quantization, which is not supported); TEXCOORD_n float32, unorm8
-    # or unorm16.
-    pos = f.accessor(attrs.POSITION, f"{key}.attributes.POSITION", ("VEC3",), (5126,)).data
+    draco = (prim.extensions or {}).get("KHR_draco_mesh_compression")
+    if draco is not None:
+        from .gltf_ext.draco import decode_primitive
+        f.overrides.update(decode_primitive(f, prim, draco, key))
+    # glTF 2.0 "Vertex Attributes": POSITION, NORMAL and TANGENT are float32, TEXCOORD_n
+    # float32, unorm8 or unorm16; KHR_mesh_quantization adds integer formats to each.
+    formats = gltf_ext.attribute_formats("KHR_mesh_quantization" in f.extensions_used)
+    pos = f.accessor(attrs.POSITION, f"{key}.attributes.POSITION", ("VEC3",),
+                     formats["POSITION"][0], formats["POSITION"][1]).data
     count = len(pos)
     big = ~(np.abs(pos) <= MAX_COORD_M).all(axis=1)
     if big.any():
@@ -698,8 +736,8 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
     uv_name = f"TEXCOORD_{info.tex_coord}"
     uv_index = _attribute(attrs, uv_name)
     if uv_index is not None:
-        uv = f.accessor(uv_index, f"{key}.attributes.{uv_name}", ("VEC2",), (5126, 5121, 5123),
-                        normalized_ints=True, count=count).data.astype(np.float64)
+        uv = f.accessor(uv_index, f"{key}.attributes.{uv_name}", ("VEC2",),
+                        *formats["TEXCOORD"], count=count).data.astype(np.float64)
         uv = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1)  # glTF v down -> sjena v up
     elif info.needs_uvs:
         raise f.error(f"{key}.attributes.{uv_name}", f"missing, but material "
@@ -709,8 +747,8 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
     normals = tangents = None
     if getattr(attrs, "NORMAL", None) is not None:
         # In float64: the squares of float32 values near 3e38 overflow float32.
-        normals = f.accessor(attrs.NORMAL, f"{key}.attributes.NORMAL", ("VEC3",), (5126,),
-                             count=count).data.astype(np.float64)
+        normals = f.accessor(attrs.NORMAL, f"{key}.attributes.NORMAL", ("VEC3",),
+                             *formats["NORMAL"], count=count).data.astype(np.float64)
         length = np.linalg.norm(normals, axis=1)
         if (length < 1e-12).any():
             raise f.error(f"accessors[{attrs.NORMAL}]", f"normal {int(np.argmin(length))} has "
@@ -718,7 +756,7 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
         normals = normals / length[:, None]
         if getattr(attrs, "TANGENT", None) is not None:
             tangents = f.accessor(attrs.TANGENT, f"{key}.attributes.TANGENT", ("VEC4",),
-                                  (5126,), count=count).data.astype(np.float64)
+                                  *formats["TANGENT"], count=count).data.astype(np.float64)
             # glTF 2.0 "Vertex Attributes": the xyz of a tangent is normalised; a zero one
             # would shade as NaN.
             length = np.linalg.norm(tangents[:, :3], axis=1)
@@ -781,6 +819,7 @@ def load(path: str | Path) -> Scene:
     meshes: dict[tuple[int, int], tuple[Mesh, Material] | None] = {}
     gltf = f.gltf
     nodes = f.items("nodes")
+    no_data: list[str] = []  # primitives skipped: their buffers hold no data
 
     def mesh_nodes(mesh_index: int, where: str, world: np.ndarray) -> list[Node]:
         """One node per primitive of meshes[mesh_index], listed at ``where`` by a node whose
@@ -793,8 +832,13 @@ def load(path: str | Path) -> Scene:
                 key = f"meshes[{mesh_index}].primitives[{j}]"
                 if prim is None:
                     raise f.error(key, "expected an object, got null")
-                info = _material(f, textures, prim.material, materials)
-                m = _primitive(f, prim, key, info, f"{mesh.name or f'mesh{mesh_index}'}[{j}]")
+                try:
+                    info = _material(f, textures, prim.material, materials)
+                    m = _primitive(f, prim, key, info,
+                                   f"{mesh.name or f'mesh{mesh_index}'}[{j}]")
+                except _NoBufferData as e:
+                    no_data.append(str(e))
+                    m = None
                 meshes[k] = None if m is None else (m, info.material)
             if meshes[k] is not None:
                 m, mat = meshes[k]
@@ -872,5 +916,8 @@ def load(path: str | Path) -> Scene:
     top = [build(r, f"{root_key}[{i}]") for i, r in enumerate(roots)]
     scene = Scene(top, name=p.stem)
     if not scene.draw_items():
-        raise f.error("", "has no triangles to draw in its scene")
+        why = f" ({no_data[0].split(': ', 1)[1]})" if no_data else ""
+        raise f.error("", f"has no triangles to draw in its scene{why}")
+    if no_data:
+        warnings.warn(f"{no_data[0]}; {len(no_data)} primitive(s) not drawn", stacklevel=2)
     return scene
