@@ -73,8 +73,11 @@ _IMAGE_EXTENSIONS = {"KHR_texture_basisu": "opengl_basisu", "EXT_texture_webp": 
 
 def _decodable(extension: str) -> bool:
     if extension == "KHR_texture_basisu":
-        import importlib.util
-        return importlib.util.find_spec("opengl_basisu") is not None
+        try:
+            import opengl_basisu  # noqa: F401
+        except ImportError:
+            return False
+        return True
     from PIL import features
     return bool(features.check("webp"))
 

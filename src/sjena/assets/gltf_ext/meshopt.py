@@ -55,8 +55,7 @@ def decode_view(f, index: int, view, ext) -> bytes:
             raise f.error(k, why)
     source = {"buffer": ext.get("buffer"), "byteOffset": ext.get("byteOffset", 0),
               "byteLength": ext.get("byteLength")}
-    buf, start, length = f.raw_range(source, k)
-    data = bytes(buf[start:start + length])
+    data = _compressed_bytes(f, source, k)
     try:
         if mode == "ATTRIBUTES":
             out = decode_attributes(data, count, stride)
@@ -68,6 +67,20 @@ def decode_view(f, index: int, view, ext) -> bytes:
     except MeshoptError as e:
         raise f.error(k, f"cannot decode the {mode} bitstream: {e}") from None
     return out
+
+
+def _compressed_bytes(f, source: dict, k: str) -> bytes:
+    """The extension's own byte range of its buffer, bounds-checked."""
+    for name in ("byteOffset", "byteLength"):
+        v = source[name]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise f.error(f"{k}.{name}", f"expected an integer >= 0, got {v!r}")
+    data = f.buffer(source["buffer"], f"{k}.buffer")
+    start, length = source["byteOffset"], source["byteLength"]
+    if start + length > len(data):
+        raise f.error(k, f"bytes {start}..{start + length} run past the end of "
+                      f"buffers[{source['buffer']}] ({len(data)} bytes)")
+    return bytes(data[start:start + length])
 
 
 def _unzigzag8(v: np.ndarray) -> np.ndarray:
