@@ -3,9 +3,9 @@ render difference.
 
 For each source model, variants are written to a scratch folder (never into the repository):
 ``plain`` (float attributes and PNG images, the reference), ``draco`` (KHR_draco_mesh_compression
-by DracoPy, 14-bit positions, 10-bit normals, 12-bit uvs), ``quantized`` (KHR_mesh_quantization
-as gltfpack writes it: int16 positions dequantized by the node transform, snorm8 normals and
-tangents, unorm16 uvs), ``meshopt`` (the quantized data through EXT_meshopt_compression, encoded
+by DracoPy, 14-bit positions, 10-bit normals, 12-bit uvs), ``quantized`` (KHR_mesh_quantization:
+snorm16 positions dequantized by the node transform, snorm8 normals and tangents, unorm16
+uvs), ``meshopt`` (the quantized data through EXT_meshopt_compression, encoded
 by tests/assets/gltf_build.py), ``ktx2`` (KHR_texture_basisu UASTC textures, alktx2) and ``webp``
 (EXT_texture_webp, lossless). Each is loaded (median of interleaved runs; Python-side peak
 memory by tracemalloc) and rendered with the reference's camera and lights; the difference is
@@ -13,8 +13,9 @@ the mean absolute difference of the 8-bit sRGB images, in 1/255.
 
     python benchmarks/gltf_compressed.py [MODEL.glb ...] [--runs 5] [--size 256]
 
-Without models it takes the Khronos sample models in ../shared/assets/khronos (Duck,
-NormalTangentTest, TextureCoordinateTest, and Box-Draco against its decoded self).
+Without models it takes the Khronos sample models in ../shared/assets/khronos (or
+$SJENA_SHARED_ASSETS/khronos): Duck,
+NormalTangentTest, TextureCoordinateTest, and Box-Draco against its decoded self.
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # tests/assets/gltf_build: the meshopt encoder and the writer
-SHARED = ROOT / ".." / "shared" / "assets" / "khronos"
+SHARED = Path(__import__("os").environ.get("SJENA_SHARED_ASSETS", ROOT / ".." / "shared" /
+                                           "assets")) / "khronos"
 DEFAULT = ["Duck/Duck.glb", "NormalTangentTest/NormalTangentTest.glb",
            "TextureCoordinateTest/TextureCoordinateTest.glb"]
 VARIANTS = ("plain", "draco", "quantized", "meshopt", "ktx2", "webp")
@@ -78,13 +80,24 @@ def write_variant(src: Path, variant: str, out: Path) -> Path:
     mesh_scale: dict[int, tuple[np.ndarray, float]] = {}
     for mi, mesh in enumerate(doc.get("meshes", [])):
         prims = []
+        if quantize and any("KHR_draco_mesh_compression" in p.get("extensions", {})
+                            for p in mesh["primitives"]):
+            raise SystemExit(f"{src}: quantizing a Draco source is not done here")
         if quantize:  # one dequantization transform per mesh (it goes on the nodes)
             lo = np.min([_accessor(f, p["attributes"]["POSITION"]).min(0)
                          for p in mesh["primitives"]], axis=0)
             hi = np.max([_accessor(f, p["attributes"]["POSITION"]).max(0)
                          for p in mesh["primitives"]], axis=0)
-            mesh_scale[mi] = (lo, float((hi - lo).max()) / 65535 or 1.0)
-        for p in mesh["primitives"]:
+            # normalized int16 positions in [-1, 1] around the centre, the half extent on
+            # the node: sjena refuses node matrices of |det| < 1e-12, which a scale of one
+            # int16 step (extent / 65535) would be for models under about 1.5 m
+            mesh_scale[mi] = ((lo + hi) / 2, float((hi - lo).max()) / 2 or 1.0)
+        for pj, p in enumerate(mesh["primitives"]):
+            draco = p.get("extensions", {}).get("KHR_draco_mesh_compression")
+            if draco is not None:  # a Draco source: its accessors read the decoded data
+                from sjena.assets.gltf_ext.draco import decode_primitive
+                f.overrides.update(decode_primitive(f, f.gltf.meshes[mi].primitives[pj], draco,
+                                                    f"meshes[{mi}].primitives[{pj}]"))
             attrs = {k: _accessor(f, v) for k, v in p["attributes"].items()
                      if k in ("POSITION", "NORMAL", "TANGENT", "TEXCOORD_0", "TEXCOORD_1")}
             indices = _accessor(f, p["indices"]).reshape(-1) if "indices" in p else \
@@ -98,12 +111,12 @@ def write_variant(src: Path, variant: str, out: Path) -> Path:
                 used.append("KHR_draco_mesh_compression")
             else:
                 if quantize:
-                    lo, step = mesh_scale[mi]
-                    attrs = _quantized(attrs, lo, step)
+                    centre, half = mesh_scale[mi]
+                    attrs = _quantized(attrs, centre, half)
                     used.append("KHR_mesh_quantization")
                 q["attributes"] = {}
                 for k, a in attrs.items():
-                    norm = a.dtype != np.float32 and k != "POSITION"
+                    norm = a.dtype != np.float32
                     q["attributes"][k] = d.accessor(a, normalized=norm, bounds=k == "POSITION")
                 q["indices"] = d.accessor(indices.astype(np.uint32).reshape(-1, 1))
                 if variant == "meshopt":
@@ -114,9 +127,9 @@ def write_variant(src: Path, variant: str, out: Path) -> Path:
     if quantize:
         for node in new.get("nodes", []):
             if "mesh" in node and node["mesh"] in mesh_scale:
-                lo, step = mesh_scale[node["mesh"]]
-                deq = np.diag([step, step, step, 1.0])
-                deq[:3, 3] = lo + 32768 * step  # int16 = unsigned steps - 32768
+                centre, half = mesh_scale[node["mesh"]]
+                deq = np.diag([half, half, half, 1.0])
+                deq[:3, 3] = centre
                 m = _node_matrix(node) @ deq
                 for k in ("translation", "rotation", "scale"):
                     node.pop(k, None)
@@ -168,8 +181,8 @@ def _node_matrix(node: dict) -> np.ndarray:
     return m
 
 
-def _quantized(attrs: dict, lo: np.ndarray, step: float) -> dict:
-    out = {"POSITION": np.rint((attrs["POSITION"] - lo) / step - 32768).clip(-32768, 32767)
+def _quantized(attrs: dict, centre: np.ndarray, half: float) -> dict:
+    out = {"POSITION": np.rint((attrs["POSITION"] - centre) / half * 32767).clip(-32767, 32767)
            .astype(np.int16)}
     if "NORMAL" in attrs:
         out["NORMAL"] = np.rint(attrs["NORMAL"] * 127).astype(np.int8)
