@@ -50,7 +50,6 @@ from ..scene.model import (
 )
 from ..textures.heightmap import ImageTooLarge, open_image
 from . import gltf_ext
-from .gltf_validate import check as validate_document
 
 GLB_MAGIC = b"glTF"
 GLB_CHUNK_JSON = 0x4E4F534A
@@ -110,9 +109,6 @@ class _File:
             raw = path.read_bytes()
         except OSError as e:
             raise InputError(f"{path}: cannot read ({e.strerror})") from None
-        # The whole document checked first, as the Khronos glTF-Validator checks it: an error
-        # anywhere (used by the scene or not) is refused naming its JSON pointer.
-        validate_document(path, raw)
         self.blob: bytes | None = None
         self.overrides: dict[int, np.ndarray] = {}  # accessor -> data decoded by an extension
         self._views: dict[int, bytes] = {}  # bufferView -> bytes decoded by EXT_meshopt
