@@ -249,23 +249,24 @@ def test_missing_texture(tmp_path):
     path = _good(tmp_path, mode="gltf")
     (tmp_path / "bad_normal.png").unlink()
     _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
-                   "bad.gltf: /images/0/uri: Resource not found (bad_normal.png).")
+                   "bad.gltf: /images/0/uri: image file 'bad_normal.png' not found")
 
 
 def test_wrong_accessor_type(tmp_path):
     path = _good(tmp_path, position_type="VEC4")
     _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png", "--size", "32x32"),
-                   "bad.glb: /accessors/0: Accessor (offset: 0, length: 64) does not fit "
-                   "referenced bufferView [0] length 48. [ACCESSOR_TOO_LONG")
+                   "bad.glb: /accessors/0: 4 element(s) of 16 bytes (stride 16) from byte 0 end "
+                   "at byte 64, past the 48 bytes of buffer view 0 [accessor-too-long]")
 
 
 def test_missing_buffer_and_bad_json(tmp_path):
     path = _good(tmp_path, mode="gltf")
     (tmp_path / "bad.bin").unlink()
     _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"),
-                   "bad.gltf: /buffers/0/uri: Resource not found (bad.bin). [IO_ERROR]")
+                   "bad.gltf: /buffers/0/uri: buffer file 'bad.bin' not found")
     path.write_text("{ not json")
-    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"), "bad.gltf", "Invalid JSON data")
+    _fails_cleanly(sjena("render", path, "-o", tmp_path / "x.png"), "bad.gltf",
+                   "invalid JSON at line 1 column 3")
 
 
 def test_model_without_normals_gets_flat_normals(tmp_path, renderer):

@@ -2,9 +2,10 @@
 naming the file and the JSON key, never a traceback, a huge allocation or a silently wrong
 scene. The documents are built as JSON dicts (tests/gltf_files.triangle_doc) and edited.
 
-Defects the Khronos glTF-Validator reports are refused by sjena's port of it first, naming the
-JSON pointer and the validator's issue code; the importer's own checks (sjena's bounds, and
-what the validator lets through) name the key path."""
+Breaks of the specification are refused by sjena's whole-document validation first
+(sjena.assets.gltf_check), naming the JSON pointer and sjena's identifier of the problem; the
+importer's own checks (sjena's bounds, and what the specification allows but sjena cannot
+draw) name the key path."""
 
 import base64
 import re
@@ -64,8 +65,9 @@ def test_count_of_unstored_zeros_is_bounded(tmp_path):
 def test_attributes_must_agree_in_count(tmp_path):
     # An unstored NORMAL of a huge count is refused before its zeros are allocated.
     doc = triangle_doc(NORMAL={"componentType": 5126, "count": 2**27, "type": "VEC3"})
-    _fails(tmp_path, doc, "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: All accessors of "
-           "the same primitive must have the same count. [MESH_PRIMITIVE_UNEQUAL_ACCESSOR_COUNT]")
+    _fails(tmp_path, doc, "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: accessor 1 has "
+           "134217728 elements, but the attribute POSITION has 3; all attributes of a primitive "
+           "have the same count [attribute-count]")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -73,14 +75,14 @@ def test_attributes_must_agree_in_count(tmp_path):
 
 
 @pytest.mark.parametrize(("sparse", "message"), [
-    ({"count": 1}, "/accessors/0/sparse: Property 'indices' must be defined."),
+    ({"count": 1}, "/accessors/0/sparse: required property 'indices' is missing"),
     ({"count": 1, "indices": {"bufferView": 1, "componentType": 5121}},
-     "/accessors/0/sparse: Property 'values' must be defined."),
+     "/accessors/0/sparse: required property 'values' is missing"),
     ({"count": 1, "indices": {"componentType": 5121}, "values": {"bufferView": 2}},
-     "/accessors/0/sparse/indices: Property 'bufferView' must be defined."),
+     "/accessors/0/sparse/indices: required property 'bufferView' is missing"),
     ({"count": 0, "indices": {"bufferView": 1, "componentType": 5121},
       "values": {"bufferView": 2}},
-     "/accessors/0/sparse/count: Value 0 is out of range."),
+     "/accessors/0/sparse/count: 0 is out of range (expected >= 1)"),
 ], ids=["no indices", "no values", "indices without bufferView", "count 0"])
 def test_sparse_needs_indices_and_values(tmp_path, sparse, message):
     doc = triangle_doc()
@@ -124,8 +126,8 @@ def test_hierarchy_at_the_depth_limit_loads(tmp_path):
 def test_cycle_in_children(tmp_path):
     doc = triangle_doc()
     doc["nodes"] = [{"children": [1]}, {"children": [0], "mesh": 0}]
-    _fails(tmp_path, doc, "m.gltf: /scenes/0/nodes/0: Node 0 is not a root node. "
-           "[SCENE_NON_ROOT_NODE")
+    _fails(tmp_path, doc, "m.gltf: /scenes/0/nodes/0: node 0 is a child of node 1; a scene "
+           "lists root nodes only [scene-node-not-root]")
 
 
 def test_node_with_two_parents(tmp_path):
@@ -133,8 +135,8 @@ def test_node_with_two_parents(tmp_path):
     doc = triangle_doc()
     doc["nodes"] = [{"children": [2]}, {"children": [2]}, {"mesh": 0}]
     doc["scenes"] = [{"nodes": [0, 1]}]
-    _fails(tmp_path, doc, "m.gltf: /nodes/1/children/0: Value overrides parent of node 2. "
-           "[NODE_PARENT_OVERRIDE]")
+    _fails(tmp_path, doc, "m.gltf: /nodes/1/children/0: node 2 is already a child of node 0; "
+           "a node has at most one parent [second-parent]")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -162,8 +164,9 @@ def test_huge_positions_through_the_cli(tmp_path):
 def test_huge_node_transforms(tmp_path, field, value, n):
     doc = triangle_doc()
     doc["nodes"][0][field] = value
-    if field == "rotation":  # a unit quaternion's components are in [-1, 1] (the validator)
-        _fails(tmp_path, doc, "m.gltf: /nodes/0/rotation/2: Value 1e+300 is out of range.")
+    if field == "rotation":  # a unit quaternion's components are in [-1, 1] (node schema)
+        _fails(tmp_path, doc, "m.gltf: /nodes/0/rotation/2: 1e+300 is out of range (expected "
+               ">= -1 and <= 1) [out-of-range]")
     else:
         _fails(tmp_path, doc, f"m.gltf: nodes[0].{field}: expected {n} numbers in "
                "[-1e+09, 1e+09]")
@@ -212,15 +215,17 @@ def test_interleaved_attributes_load(tmp_path):
 def test_byte_stride_smaller_than_the_element(tmp_path):
     doc = triangle_doc()
     doc["bufferViews"][0]["byteStride"] = 4
-    _fails(tmp_path, doc, "m.gltf: /accessors/0: Referenced bufferView's byteStride value 4 is "
-           "less than accessor element's length 12. [ACCESSOR_SMALL_BYTESTRIDE]")
+    _fails(tmp_path, doc, "m.gltf: /accessors/0: buffer view 0 has byteStride 4, less than "
+           "this accessor's 12-byte elements (VEC3 FLOAT), which would overlap "
+           "[stride-too-small]")
 
 
 def test_byte_stride_not_a_multiple_of_four(tmp_path):
     doc = triangle_doc()
     view = add_view(doc, np.zeros(42, np.uint8).tobytes(), byteStride=14)
     doc["accessors"][0]["bufferView"] = view
-    _fails(tmp_path, doc, "m.gltf: /bufferViews/1/byteStride: Value 14 is not a multiple of 4.")
+    _fails(tmp_path, doc, "m.gltf: /bufferViews/1/byteStride: 14 is not a multiple of 4 "
+           "[not-multiple]")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -230,8 +235,16 @@ def test_byte_stride_not_a_multiple_of_four(tmp_path):
 def test_projective_node_matrix(tmp_path):
     doc = triangle_doc()
     doc["nodes"][0]["matrix"] = [1, 0, 0, 0.5, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]
-    _fails(tmp_path, doc, "m.gltf: /nodes/0/matrix: Matrix must be decomposable to TRS. "
-           "[NODE_MATRIX_NON_TRS]")
+    _fails(tmp_path, doc, "m.gltf: /nodes/0/matrix: not a translation * rotation * scale "
+           "matrix: its last row is [0.5, 0.0, 0.0, 1.0], not [0, 0, 0, 1] [matrix-not-trs]")
+
+
+def test_sheared_node_matrix(tmp_path):
+    # glTF 2.0 "Transformations": a matrix decomposes into T * R * S, so it cannot shear.
+    doc = triangle_doc()
+    doc["nodes"][0]["matrix"] = [1, 0, 0, 0, 0.5, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]
+    _fails(tmp_path, doc, "m.gltf: /nodes/0/matrix: not a translation * rotation * scale "
+           "matrix: columns 0 and 1 are not perpendicular (it shears) [matrix-not-trs]")
 
 
 @pytest.mark.parametrize(("field", "value"), [
@@ -239,10 +252,8 @@ def test_projective_node_matrix(tmp_path):
 def test_singular_node_transform_names_the_file(tmp_path, field, value):
     doc = triangle_doc()
     doc["nodes"][0][field] = value
-    if field == "matrix":  # the validator: a singular matrix has no TRS decomposition
-        _fails(tmp_path, doc, "m.gltf: /nodes/0/matrix: Matrix must be decomposable to TRS.")
-    else:
-        _fails(tmp_path, doc, "m.gltf: nodes[0]: nodes[0].transform: is singular (zero scale?)")
+    # a zero scale is a valid T * R * S (glTF allows it), but nothing sjena can draw
+    _fails(tmp_path, doc, "m.gltf: nodes[0]: nodes[0].transform: is singular (zero scale?)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -251,10 +262,13 @@ def test_singular_node_transform_names_the_file(tmp_path, field, value):
 
 @pytest.mark.parametrize(("material", "message"), [
     ({"pbrMetallicRoughness": {"baseColorFactor": [-1, 1, 1, 1]}},
-     "/materials/0/pbrMetallicRoughness/baseColorFactor/0: Value -1 is out of range."),
+     "/materials/0/pbrMetallicRoughness/baseColorFactor/0: -1 is out of range (expected >= 0 "
+     "and <= 1)"),
     ({"pbrMetallicRoughness": {"baseColorFactor": [5, 1, 1, 1]}},
-     "/materials/0/pbrMetallicRoughness/baseColorFactor/0: Value 5 is out of range."),
-    ({"emissiveFactor": [5, 0, 0]}, "/materials/0/emissiveFactor/0: Value 5 is out of range."),
+     "/materials/0/pbrMetallicRoughness/baseColorFactor/0: 5 is out of range (expected >= 0 "
+     "and <= 1)"),
+    ({"emissiveFactor": [5, 0, 0]}, "/materials/0/emissiveFactor/0: 5 is out of range "
+     "(expected >= 0 and <= 1)"),
 ], ids=["negative base colour", "base colour above 1", "emissive above 1"])
 def test_material_factors_out_of_range(tmp_path, material, message):
     _fails(tmp_path, _with_material(triangle_doc(), material), f"m.gltf: {message}")
@@ -270,8 +284,9 @@ def test_integer_texcoords_must_be_normalized(tmp_path, dtype, name):
     top = np.iinfo(dtype).max
     uv = np.array([[0, 0], [top, 0], [0, top]], dtype)
     _fails(tmp_path, triangle_doc(TEXCOORD_0=uv), "m.gltf: /meshes/0/primitives/0/attributes/"
-           f"TEXCOORD_0: Invalid accessor format '{{VEC2, {name}}}' for this attribute "
-           "semantic.")
+           f"TEXCOORD_0: accessor 1 is VEC2 {name}; TEXCOORD_0 takes VEC2 FLOAT, VEC2 "
+           "UNSIGNED_BYTE normalized, VEC2 UNSIGNED_SHORT normalized (integer formats need "
+           "KHR_mesh_quantization) [attribute-format]")
     doc = triangle_doc(TEXCOORD_0=uv)
     doc["accessors"][1]["normalized"] = True
     if uv.itemsize * 2 % 4:  # glTF 2.0 "Data Alignment": vertex elements start 4-byte aligned
@@ -287,15 +302,16 @@ def test_float_attributes_are_never_normalized(tmp_path, attribute):
               "NORMAL": np.tile(np.float32([0, 0, 1]), (3, 1))}[attribute]
     doc = triangle_doc(**{attribute: values})
     doc["accessors"][1]["normalized"] = True
-    _fails(tmp_path, doc, "m.gltf: /accessors/1/normalized: Only (u)byte and (u)short "
-           "accessors can be normalized. [ACCESSOR_NORMALIZED_INVALID")
+    _fails(tmp_path, doc, "m.gltf: /accessors/1/normalized: only BYTE, UNSIGNED_BYTE, SHORT "
+           "and UNSIGNED_SHORT components can be normalized [normalized-not-allowed]")
 
 
 def test_integer_normals_are_refused(tmp_path):
     doc = triangle_doc(NORMAL=np.tile(np.uint8([0, 0, 255]), (3, 1)))
     doc["accessors"][1]["normalized"] = True
-    _fails(tmp_path, doc, "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: Invalid accessor "
-           "format '{VEC3, UNSIGNED_BYTE normalized}' for this attribute semantic.")
+    _fails(tmp_path, doc, "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: accessor 1 is "
+           "VEC3 UNSIGNED_BYTE normalized; NORMAL takes VEC3 FLOAT (integer formats need "
+           "KHR_mesh_quantization) [attribute-format]")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -349,17 +365,33 @@ def test_image_header_past_pils_warning_is_a_decoding_error(tmp_path):
 
 def test_normals_of_other_lengths_are_refused(tmp_path):
     # glTF 2.0 "Meshes": NORMAL is unit length; a float32 norm of 3e38 once overflowed and the
-    # normal became (0, 0, 0). The validator's tolerance is that of 8-bit quantization.
+    # normal became (0, 0, 0).
     _fails(tmp_path, triangle_doc(NORMAL=np.tile(np.float32([0, 0, 3e38]), (3, 1))),
-           "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: Vector3 at accessor indices 0..2 "
-           "is not of unit length: 3.0000000054977558e+38. [ACCESSOR_VECTOR3_NON_UNIT")
-    mesh = _loads(tmp_path, triangle_doc(NORMAL=np.tile(np.float32([0, 0, 1.005]), (3, 1))))
-    assert np.allclose(mesh.normals, np.tile([0, 0, 1], (3, 1)))
+           "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: normal 0 has length 3e+38; "
+           "normals are unit vectors [normal-not-unit]")
+    _fails(tmp_path, triangle_doc(NORMAL=np.tile(np.float32([0, 0, 1.02]), (3, 1))),
+           "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: normal 0 has length 1.02")
+    # within the tolerance: the rounding of an 8-bit quantized normal, at most
+    # sqrt(3) * 0.5 / 127 = 0.0068 off unit length
+    normal = np.float32(np.round(np.array([1, 1, 1]) / np.sqrt(3) * 127 + 0.5) / 127)
+    assert abs(np.linalg.norm(normal) - 1) > 0.006
+    mesh = _loads(tmp_path, triangle_doc(NORMAL=np.tile(normal, (3, 1))))
+    assert np.allclose(mesh.normals, np.tile(normal / np.linalg.norm(normal), (3, 1)))
 
 
 def test_zero_tangent(tmp_path):
     normals = np.tile(np.float32([0, 0, 1]), (3, 1))
     tangents = np.float32([[1, 0, 0, 1], [0, 0, 0, 1], [1, 0, 0, 1]])
     _fails(tmp_path, triangle_doc(NORMAL=normals, TANGENT=tangents), "m.gltf: /meshes/0/"
-           "primitives/0/attributes/TANGENT: Vector3 at accessor indices 4..6 is not of unit "
-           "length: 0.0. [ACCESSOR_VECTOR3_NON_UNIT]")
+           "primitives/0/attributes/TANGENT: tangent 1 has length 0; tangents are unit vectors "
+           "[tangent-not-unit]")
+
+
+def test_tangent_handedness_is_plus_or_minus_one(tmp_path):
+    # glTF 2.0 "Meshes": "The W component of each TANGENT accessor element MUST be set to 1.0
+    # or -1.0."
+    normals = np.tile(np.float32([0, 0, 1]), (3, 1))
+    tangents = np.float32([[1, 0, 0, 1], [1, 0, 0, -1], [1, 0, 0, 0.5]])
+    _fails(tmp_path, triangle_doc(NORMAL=normals, TANGENT=tangents), "m.gltf: /meshes/0/"
+           "primitives/0/attributes/TANGENT: tangent 2 has w = 0.5; w is the handedness, +1 or "
+           "-1 [tangent-w]")

@@ -1,7 +1,8 @@
 """Compressed and quantized glTF: files made here with the encoders (DracoPy, a spec-written
 meshopt encoder, hand quantization, alktx2 for KTX2, Pillow for WebP), loaded by sjena, and the
 decoded data compared with the data they were made from; a missing decoder is one line naming
-the extension, the file and the install command; and the validator's valid oddities load."""
+the extension, the file and the install command; and valid oddities of the specification
+load."""
 
 import io
 import struct
@@ -177,7 +178,8 @@ def test_quantization_must_be_declared(tmp_path):
     d.prim["attributes"] = {"POSITION": d.accessor(np.rint(pos * 100).astype(np.int16),
                                                    bounds=True)}
     with pytest.raises(InputError, match=r"^q\.gltf: /meshes/0/primitives/0/attributes/"
-                       r"POSITION: Invalid accessor format '\{VEC3, SHORT\}'"):
+                       r"POSITION: accessor 0 is VEC3 SHORT; POSITION takes VEC3 FLOAT \(integer "
+                       r"formats need KHR_mesh_quantization\) \[attribute-format\]$"):
         gltf.load(d.write(tmp_path / "q.gltf"))
 
 
@@ -258,7 +260,7 @@ def test_webp_texture_is_read_exactly(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# the validator's valid oddities, and a defect outside the scene
+# valid oddities of the specification, and a defect outside the scene
 
 def _plain(tmp_path, **edits):
     pos, nrm, _, tris = grid_mesh(3)
@@ -285,8 +287,10 @@ def test_glb_padded_past_its_length_warns_and_loads(tmp_path):
     from tests.gltf_files import write_plane
     pos, nrm, uv, tris = grid_mesh(3)
     path = write_plane(tmp_path / "p.glb", pos, nrm, uv, tris)
+    length = len(path.read_bytes())
     path.write_bytes(path.read_bytes() + b"\0")
-    with pytest.warns(UserWarning, match=r"byte \d+: Extra data after the end of GLB stream"):
+    with pytest.warns(UserWarning, match=rf"^p\.glb: byte {length}: 1 byte\(s\) past the length "
+                      "the GLB header declares are ignored$"):
         assert len(gltf.load(path).draw_items()) == 1
 
 
@@ -296,5 +300,6 @@ def test_bad_texture_index_in_an_unused_map_is_named(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with pytest.raises(InputError, match=r"^x\.gltf: /materials/0/emissiveTexture/index: "
-                           r"Unresolved reference: 5\. \[UNRESOLVED_REFERENCE"):
+                           r"refers to texture 5, but the file has no textures "
+                           r"\[bad-reference\]$"):
             gltf.load(d.write(tmp_path / "x.gltf"))

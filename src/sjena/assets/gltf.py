@@ -20,8 +20,6 @@ meshes[0].primitives[0].attributes.POSITION, got 'VEC2'``.
 
 from __future__ import annotations
 
-import base64
-import binascii
 import io
 import json
 import math
@@ -50,6 +48,8 @@ from ..scene.model import (
 )
 from ..textures.heightmap import ImageTooLarge, open_image
 from . import gltf_ext
+from .gltf_check import check as validate_document
+from .gltf_check import uris
 
 GLB_MAGIC = b"glTF"
 GLB_CHUNK_JSON = 0x4E4F534A
@@ -87,7 +87,7 @@ MAX_NODE_DEPTH = 256
 
 
 class _NoBufferData(InputError):
-    """A buffer with neither a uri nor a GLB chunk: valid glTF (the validator accepts it), but
+    """A buffer with neither a uri nor a GLB chunk: valid glTF (the specification allows it), but
     nothing that reads it can be drawn."""
 
 
@@ -109,6 +109,9 @@ class _File:
             raw = path.read_bytes()
         except OSError as e:
             raise InputError(f"{path}: cannot read ({e.strerror})") from None
+        # The whole document is checked against the specification first: an error anywhere,
+        # in what the scene shows or not, refuses the file naming its JSON pointer.
+        validate_document(path, raw)
         self.blob: bytes | None = None
         self.overrides: dict[int, np.ndarray] = {}  # accessor -> data decoded by an extension
         self._views: dict[int, bytes] = {}  # bufferView -> bytes decoded by EXT_meshopt
@@ -167,7 +170,7 @@ class _File:
         if length > len(raw):
             raise self.error("", f"truncated GLB: the header says {length} bytes, the file "
                              f"has {len(raw)}")
-        raw = raw[:length]  # bytes past the declared length: the validator's GLB_EXTRA_DATA
+        raw = raw[:length]  # bytes past the declared length: gltf_check warned about them
         offset, text, blob = 12, None, None
         while offset < length:
             if offset + 8 > length:
@@ -229,14 +232,11 @@ class _File:
     def uri_bytes(self, uri, key: str, what: str) -> bytes:
         if not isinstance(uri, str):
             raise self.error(key, f"expected a string, got {uri!r}")
-        if uri.startswith("data:"):
-            head, sep, payload = uri.partition(",")
-            if not sep or not head.endswith(";base64"):
-                raise self.error(key, "expected a base64 data URI (data:...;base64,...)")
-            try:
-                return base64.b64decode(payload, validate=True)
-            except (binascii.Error, ValueError):
-                raise self.error(key, "data URI holds invalid base64") from None
+        if uri[:5].lower() == "data:":
+            try:  # base64 or percent-encoded (RFC 2397), as gltf_check reads it
+                return uris.parse(uri).data
+            except uris.UriError as e:
+                raise self.error(key, str(e)) from None
         target = self.path.parent / urllib.parse.unquote(uri)
         try:
             return target.read_bytes()
@@ -280,7 +280,7 @@ class _File:
         it, ``normalized`` must be false. ``count``: the number of elements required (all
         attributes of a primitive have the same count), checked before anything is read.
         ``normalized_ints`` None: integer components either way (KHR_mesh_quantization's
-        formats, which the validator has checked against the extension's table)."""
+        formats, which gltf_check has checked against the extension's table)."""
         acc = self.item("accessors", index, where)
         key = f"accessors[{index}]"
         if acc.type not in types:

@@ -25,7 +25,8 @@ PIP_HINT = "pip install 'sjena[compressed]'"
 
 # glTF 2.0 "Meshes" and the KHR_mesh_quantization README, "Extending Mesh Attributes": the
 # component types of each attribute; None: integer components may be normalized or not, the
-# validator having checked the exact format against the extension's table.
+# whole-document validation (sjena.assets.gltf_check) having checked the exact format against
+# the extension's table.
 _CORE = {"POSITION": ((5126,), False), "NORMAL": ((5126,), False),
          "TANGENT": ((5126,), False), "TEXCOORD": ((5126, 5121, 5123), True)}
 _QUANTIZED = {"POSITION": ((5126, 5120, 5121, 5122, 5123), None),
