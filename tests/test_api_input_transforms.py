@@ -207,12 +207,39 @@ def test_lights_at_the_coordinate_limit_still_render(renderer):
 
 
 def test_normal_matrix_of_nested_small_scales():
-    """Each node's transform is held to |det| >= 1e-12; their product may be smaller and is
-    still invertible (the reference ray caster takes normal matrices of world matrices)."""
+    """Each node's transform is held to a relative determinant test; their product may have a
+    far smaller determinant and is still invertible (the reference ray caster takes normal
+    matrices of world matrices)."""
     m = np.diag([1e-5, 1e-5, 1e-5, 1.0])
     np.testing.assert_allclose(tf.normal_matrix(m), np.eye(3) * 1e5)
     with pytest.raises(InputError, match="model: its upper 3x3 is singular"):
         tf.normal_matrix(np.diag([1.0, 0.0, 1.0, 1.0]))
+
+
+@pytest.mark.parametrize("stack", [False, True], ids=["transform", "instances"])
+def test_node_transforms_may_be_tiny_but_not_degenerate(stack):
+    """|det| is compared with the product of the columns' lengths (its largest possible value,
+    Hadamard's inequality): any uniform or axis scale passes however small (a
+    KHR_mesh_quantization step of 1/32767 has det 2.8e-14), a transform whose columns are
+    dependent does not."""
+    def node(m):
+        field = {"instances": np.stack([np.eye(4), m])} if stack else {"transform": m}
+        return sjena.Node(None, name="n", **field)
+
+    for m in (np.diag([1 / 32767] * 3 + [1.0]), np.diag([1e-6, 1.0, 1e-7, 1.0])):
+        assert abs(np.linalg.det(m)) < 1e-12
+        node(m)
+    sheared = np.eye(4)
+    sheared[:3, 1] = [1.0, 1.0, 0.0]  # columns at 45 degrees: fine
+    node(sheared)
+    for offset in (0.0, 1e-14):  # the second column along the first, or off it by 1e-14
+        flat = np.eye(4)
+        flat[:3, 1] = [1.0, offset, 0.0]
+        with pytest.raises(InputError, match=r"n\.(transform|instances): is singular"):
+            node(flat)
+    for bad in (np.nan, np.inf):
+        with pytest.raises(InputError, match="contains NaN or infinity"):
+            node(np.diag([bad, 1.0, 1.0, 1.0]))
 
 
 def test_rotation_axes_as_short_as_scene_files_allow():

@@ -172,6 +172,41 @@ def test_quantized_attributes_dequantize(tmp_path):
     assert np.abs(item.mesh.uvs[:, 0] - uv[:, 0]).max() <= 0.5 / 32767 + 1e-7
 
 
+def test_a_node_scale_of_one_int16_step_renders_like_the_float_mesh(tmp_path, renderer):
+    # KHR_mesh_quantization README, "Decoding Quantized Data": the dequantization scale is the
+    # node's. Positions in [-1, 1] at full int16 precision need a scale of 1/32767, whose
+    # determinant (2.8e-14) is tiny though the transform is a plain uniform scale.
+    from sjena.scene.model import Camera, DirectionalLight
+
+    pos, nrm, _, tris = grid_mesh(8)
+    scale = 1 / 32767
+    qpos = np.rint(pos / scale).astype(np.int16)
+    scenes = []
+    for quantized in (True, False):
+        d = Doc()
+        stored = qpos if quantized else (qpos * scale).astype(np.float32)  # same geometry
+        d.prim["attributes"] = {"POSITION": d.accessor(stored, bounds=True),
+                                "NORMAL": d.accessor(nrm)}
+        d.prim["indices"] = d.accessor(tris.reshape(-1, 1))
+        if quantized:
+            d.doc["nodes"][0]["scale"] = [scale] * 3
+            d.require("KHR_mesh_quantization")
+        scene = gltf.load(d.write(tmp_path / ("q.gltf" if quantized else "f.gltf")))
+        scene.camera = Camera(eye=(0.3, 2.0, 1.5), target=(0, 0, 0), fov_y_deg=50.0)
+        scene.lights = [DirectionalLight(direction=(-0.3, -1.0, -0.4))]
+        scenes.append(scene)
+    quantized, plain = scenes
+    world = quantized.draw_items()[0]
+    np.testing.assert_allclose(world.mesh.positions @ world.world_from_object[0][:3, :3].T,
+                               plain.draw_items()[0].mesh.positions, atol=1e-6)
+    for aov in ("normal", "depth", "color"):
+        a, b = (renderer.render(s, (64, 48), aov=aov).astype(np.float64) for s in scenes)
+        covered = (b != 0).reshape(48, 64, -1).any(-1)
+        assert covered.mean() > 0.3  # the grid fills much of the frame
+        # the same pixels, and values within float32 rounding (or one 8-bit colour level)
+        assert np.abs(a - b).max() <= (1.0 if aov == "color" else 1e-4), aov
+
+
 def test_quantization_must_be_declared(tmp_path):
     pos, _, _, tris = grid_mesh(3)
     d = Doc()

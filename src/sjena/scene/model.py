@@ -822,9 +822,16 @@ class DrawItem:
     node: Node
 
 
+#: Smallest |det| / (|c0| |c1| |c2|) of a transform's 3x3 part, whose columns are c0, c1, c2.
+#: The ratio is at most 1 (Hadamard's inequality; 1 for orthogonal columns) and does not change
+#: with scale, so a uniformly tiny transform (a KHR_mesh_quantization step of 1/32767: det ~
+#: 3e-14) passes, while a zero column, or columns dependent up to float64 rounding, do not.
+MIN_DET_RATIO = 1e-12
+
+
 def _transforms(name: str, value, stack: bool) -> np.ndarray:
     """A 4x4 matrix, or with ``stack`` a (K, 4, 4) array of them, float64, each finite, within
-    MAX_COORD_M and invertible in its 3x3 part."""
+    MAX_COORD_M and not degenerate in its 3x3 part (MIN_DET_RATIO)."""
     try:
         a = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -836,8 +843,12 @@ def _transforms(name: str, value, stack: bool) -> np.ndarray:
         r = a[:3, :3].ravel().tolist()
         det = (r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6])
                + r[2] * (r[3] * r[7] - r[4] * r[6]))
-        if np.abs(a).max() <= MAX_COORD_M and abs(det) >= 1e-12:  # False for NaN too
-            return a
+        # squared column norms (no sqrt; where they underflow, the test below decides)
+        columns2 = ((r[0] * r[0] + r[3] * r[3] + r[6] * r[6])
+                    * (r[1] * r[1] + r[4] * r[4] + r[7] * r[7])
+                    * (r[2] * r[2] + r[5] * r[5] + r[8] * r[8]))
+        if np.abs(a).max() <= MAX_COORD_M and det * det > MIN_DET_RATIO**2 * columns2:
+            return a  # (False for NaN too)
     if a.shape[-2:] != (4, 4) or a.ndim != (3 if stack else 2):
         raise InputError(f"{name}: expected {'a (K, 4, 4) array' if stack else 'a 4x4 matrix'}"
                          f", got shape {a.shape}")
@@ -846,7 +857,8 @@ def _transforms(name: str, value, stack: bool) -> np.ndarray:
     checks = ((lambda: ~np.isfinite(m).all(axis=(1, 2)), "contains NaN or infinity"),
               (lambda: np.abs(m).max(axis=(1, 2), initial=0.0) > MAX_COORD_M,
                f"has entries beyond +-{MAX_COORD_M:g} (check the units)"),
-              (lambda: np.abs(np.linalg.det(m[:, :3, :3])) < 1e-12, "is singular (zero scale?)"))
+              (lambda: ~(np.abs(np.linalg.det(m[:, :3, :3])) > MIN_DET_RATIO * np.prod(
+                  np.linalg.norm(m[:, :3, :3], axis=1), axis=1)), "is singular (zero scale?)"))
     for test, what in checks:  # in turn: the determinant runs on finite matrices only
         bad = test()
         if bad.any():

@@ -152,8 +152,9 @@ def transform_points(m: np.ndarray, points: np.ndarray) -> np.ndarray:
 def normal_matrix(model: np.ndarray) -> np.ndarray:
     """Inverse transpose of the upper 3x3: transforms normals correctly under non-uniform scale."""
     r = array("model", model, (4, 4))[:3, :3]
-    # Exactly singular only: each node's own transform is held to |det| >= 1e-12, but their
-    # product (small scales nested) may well be smaller and is still invertible.
+    # Exactly singular only: each node's own transform is held to a relative determinant test
+    # (model.MIN_DET_RATIO), and its product with others (small scales nested) may have a tiny
+    # determinant and still be invertible.
     if np.linalg.det(r) == 0:
         raise InputError("model: its upper 3x3 is singular (zero scale?), so normals have no "
                          "transform")
