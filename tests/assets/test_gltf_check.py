@@ -317,6 +317,13 @@ def test_skin_weights_sum_to_one(tmp_path):
         [[255, 0, 0, 0]] * 2 + [[200, 50, 0, 0]], np.uint8).tobytes())
     assert _first(doc, tmp_path) == ("weights-not-normalized",
                                      "/meshes/0/primitives/0/attributes/WEIGHTS_0")
+    # float weights "SHOULD be as close as reasonably possible to 1.0": a warning
+    floats = np.array([[1, 0, 0, 0]] * 2 + [[0.5, 0.4, 0, 0]], np.float32)
+    doc["accessors"][2].update(bufferView=add_view(doc, floats.tobytes()), componentType=5126,
+                               normalized=False)
+    r = _valid(doc, tmp_path)
+    assert [(w.code, w.where) for w in r.warnings] == [
+        ("weights-sum-not-one", "/meshes/0/primitives/0/attributes/WEIGHTS_0")]
     # "Joints MUST NOT contain more than one non-zero weight for a given vertex"
     doc["accessors"][1]["bufferView"] = add_view(doc, np.zeros((3, 4), np.uint8).tobytes())
     assert _first(doc, tmp_path) == ("joint-repeated",

@@ -15,8 +15,9 @@ from .issues import ptr
 from .meshes import semantic
 from .rules import UNIT_TOLERANCE
 
-#: glTF 2.0 "Skinned Mesh Attributes", implementation note: the weights' sum may be off by
-#: 2e-7 per non-zero weight (float data; normalized integers sum exactly to 255 or 65535).
+#: glTF 2.0 "Skinned Mesh Attributes": float weights SHOULD sum to 1 "as close as reasonably
+#: possible", which its implementation note puts at 2e-7 per non-zero weight (a warning past
+#: it); normalized integer weights MUST sum to exactly 255 or 65535 (an error).
 WEIGHT_SUM_TOLERANCE = 2e-7
 
 
@@ -179,8 +180,12 @@ def _influences(st: State, read: Reader, m: int, attrs: dict, p: str) -> None:
         return
     if bad.any():
         v = _first(bad)
-        st.out.error("weights-not-normalized", q, f"the weights of vertex {v} sum to "
-                     f"{total[v]:.9g}, not to 1")
+        if raw.dtype.kind == "f":  # float sums "SHOULD be as close as reasonably possible"
+            st.out.warning("weights-sum-not-one", q, f"the weights of vertex {v} sum to "
+                           f"{total[v]:.9g}, not to 1")
+        else:  # normalized integers "MUST be 255 or 65535"
+            st.out.error("weights-not-normalized", q, f"the weights of vertex {v} sum to "
+                         f"{int(total[v])}, not to {np.iinfo(raw.dtype).max}")
 
 
 def _first_duplicate(j: np.ndarray, used: np.ndarray) -> tuple[int, int] | None:
