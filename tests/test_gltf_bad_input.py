@@ -285,7 +285,7 @@ def test_integer_texcoords_must_be_normalized(tmp_path, dtype, name):
     uv = np.array([[0, 0], [top, 0], [0, top]], dtype)
     _fails(tmp_path, triangle_doc(TEXCOORD_0=uv), "m.gltf: /meshes/0/primitives/0/attributes/"
            f"TEXCOORD_0: accessor 1 is VEC2 {name}; TEXCOORD_0 takes VEC2 FLOAT, VEC2 "
-           "UNSIGNED_BYTE normalized, VEC2 UNSIGNED_SHORT normalized (integer formats need "
+           "UNSIGNED_BYTE normalized, VEC2 UNSIGNED_SHORT normalized (this integer format needs "
            "KHR_mesh_quantization) [attribute-format]")
     doc = triangle_doc(TEXCOORD_0=uv)
     doc["accessors"][1]["normalized"] = True
@@ -310,8 +310,7 @@ def test_integer_normals_are_refused(tmp_path):
     doc = triangle_doc(NORMAL=np.tile(np.uint8([0, 0, 255]), (3, 1)))
     doc["accessors"][1]["normalized"] = True
     _fails(tmp_path, doc, "m.gltf: /meshes/0/primitives/0/attributes/NORMAL: accessor 1 is "
-           "VEC3 UNSIGNED_BYTE normalized; NORMAL takes VEC3 FLOAT (integer formats need "
-           "KHR_mesh_quantization) [attribute-format]")
+           "VEC3 UNSIGNED_BYTE normalized; NORMAL takes VEC3 FLOAT [attribute-format]")
 
 
 # ---------------------------------------------------------------------------------------------

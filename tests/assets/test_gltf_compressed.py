@@ -213,8 +213,8 @@ def test_quantization_must_be_declared(tmp_path):
     d.prim["attributes"] = {"POSITION": d.accessor(np.rint(pos * 100).astype(np.int16),
                                                    bounds=True)}
     with pytest.raises(InputError, match=r"^q\.gltf: /meshes/0/primitives/0/attributes/"
-                       r"POSITION: accessor 0 is VEC3 SHORT; POSITION takes VEC3 FLOAT \(integer "
-                       r"formats need KHR_mesh_quantization\) \[attribute-format\]$"):
+                       r"POSITION: accessor 0 is VEC3 SHORT; POSITION takes VEC3 FLOAT \(this "
+                       r"integer format needs KHR_mesh_quantization\) \[attribute-format\]$"):
         gltf.load(d.write(tmp_path / "q.gltf"))
 
 

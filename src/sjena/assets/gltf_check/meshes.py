@@ -6,7 +6,7 @@ textures, and a tangent space where a material extension needs one."""
 
 from __future__ import annotations
 
-from .document import COMPONENT_NAMES, State, accessor_format, extension, format_text, integer
+from .document import State, accessor_format, extension, format_text, integer
 from .issues import ptr
 from .layout import is_compressed, use_view
 from .rules import ATTRIBUTE
@@ -89,9 +89,9 @@ class _Primitive:
                 st.out.error("custom-attribute-uint", q, f"accessor {index} has UNSIGNED_INT "
                              "components, which application-specific attributes must not use")
             elif allowed:
-                hint = "" if self.quantized or target else (
-                    " (integer formats need KHR_mesh_quantization)"
-                    if semantic(name) in QUANTIZED and fmt[1] != F else "")
+                extra = (QUANTIZED_TARGETS if target else QUANTIZED).get(semantic(name), set())
+                hint = " (this integer format needs KHR_mesh_quantization)" if \
+                    not self.quantized and (fmt[1], fmt[2]) in extra else ""
                 st.out.error("attribute-format", q, f"accessor {index} is "
                              f"{format_text(*fmt)}; {name} takes {allowed}{hint}")
         if semantic(name) == "POSITION" and ("min" not in acc or "max" not in acc):
@@ -240,7 +240,3 @@ def check(st: State) -> None:
                         walk.attribute(name, index, ptr(p, "targets", t, name), target=True)
             walk.mode()
             _material(st, prim, p, attrs)
-
-
-def component_name(comp: int) -> str:
-    return COMPONENT_NAMES.get(comp, str(comp))
