@@ -30,6 +30,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "trimesh": ("trimesh",),
     "video": ("imageio-ffmpeg",),
     "notebook": ("ipython",),
+    "compressed": ("DracoPy", "opengl_basisu"),
 }
 
 #: top-level module -> its distribution's name, where they differ.

@@ -26,8 +26,6 @@ attribute 'items'``) for a mistyped member instead of naming it.
 
 from __future__ import annotations
 
-import base64
-import binascii
 import io
 import json
 import math
@@ -57,8 +55,11 @@ from ..scene.model import (
 )
 from ..scene.pbr import PBRMaterial
 from ..textures.heightmap import ImageTooLarge, open_image
-from .access import FileAccess, access_for, read_up_to
+from . import gltf_ext
+from .access import FileAccess, access_for
 from .documents import check_json
+from .gltf_check import check as validate_document
+from .gltf_check import uris
 
 GLB_MAGIC = b"glTF"
 GLB_CHUNK_JSON = 0x4E4F534A
@@ -77,7 +78,8 @@ _MIN = {9728: (Filter.NEAREST, None), 9729: (Filter.LINEAR, None),
         9986: (Filter.NEAREST, Filter.LINEAR), 9987: (Filter.LINEAR, Filter.LINEAR)}
 _TRIANGLES, _TRIANGLE_STRIP, _TRIANGLE_FAN = 4, 5, 6
 #: Extensions this importer implements; a file that *requires* any other cannot be shown right.
-SUPPORTED_EXTENSIONS = frozenset({"KHR_texture_transform", "KHR_materials_emissive_strength"})
+SUPPORTED_EXTENSIONS = frozenset({"KHR_texture_transform", "KHR_materials_emissive_strength"}
+                                  ) | gltf_ext.SUPPORTED
 #: glTF v-down uvs <-> sjena v-up uvs, as an affine 3x3 (its own inverse).
 _FLIP_V = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
 #: Blinn-Phong specular reflectance of a dielectric (F0 of an index of refraction of 1.5).
@@ -156,10 +158,27 @@ class _Obj:
         return value
 
 
+class _NoBufferData(InputError):
+    """A buffer with neither a uri nor a GLB chunk: valid glTF (the specification allows it), but
+    nothing that reads it can be drawn."""
+
+
 @dataclass(frozen=True)
 class _Accessor:
     index: int
     data: np.ndarray  # (count, width), the component type's dtype (or float64 if normalised)
+
+
+def _glb_json_chunk(raw: bytes) -> str | None:
+    """The text of a GLB's first chunk where it is a well-framed JSON chunk, else None (then the
+    validator names the framing defect): read only to bound its nesting before anything
+    parses it."""
+    if len(raw) < 20:
+        return None
+    length, kind = struct.unpack_from("<II", raw, 12)
+    if kind != 0x4E4F534A or 20 + length > len(raw):  # "JSON"
+        return None
+    return raw[20:20 + length].decode("utf-8", errors="replace")
 
 
 class _File:
@@ -170,27 +189,34 @@ class _File:
         self.name = path.name
         self.access = access
         self.blob: bytes | None = None
-        with access.open(path, "glTF file", str(path)) as fh:
-            head = fh.read(12)
-            if head[:4] == GLB_MAGIC:
-                text, self.blob = self._glb_chunks(head, fh)
-            else:
-                if not head:
-                    raise self.error("", "is empty: not a glTF file")
-                if path.suffix.lower() == ".glb":
-                    raise self.error("", "not a binary glTF file: a .glb starts with the bytes "
-                                     "'glTF'")
-                raw = read_up_to(fh, MAX_DOCUMENT_BYTES - len(head))
-                if raw is None:
-                    raise self.error("", f"the glTF JSON is larger than the "
-                                     f"{MAX_DOCUMENT_BYTES} bytes sjena parses "
-                                     "(MAX_DOCUMENT_BYTES)")
-                try:
-                    text = (head + raw).decode("utf-8-sig")
-                except UnicodeDecodeError:
-                    raise self.error("", "not a glTF file: neither a .glb container nor UTF-8 "
-                                     "JSON") from None
-        check_json(text, self.name)
+        self.overrides: dict[int, np.ndarray] = {}  # accessor -> data decoded by an extension
+        self._views: dict[int, bytes] = {}  # bufferView -> bytes decoded by EXT_meshopt
+        raw = access.read(path, "glTF file", str(path), limit=access.max_file_bytes)
+        if not raw:
+            raise self.error("", "is empty: not a glTF file")
+        if raw[:4] != GLB_MAGIC:
+            if path.suffix.lower() == ".glb":
+                raise self.error("", "not a binary glTF file: a .glb starts with the bytes "
+                                 "'glTF'")
+            if len(raw) > MAX_DOCUMENT_BYTES:
+                raise self.error("", f"the glTF JSON is larger than the {MAX_DOCUMENT_BYTES} "
+                                 "bytes sjena parses (MAX_DOCUMENT_BYTES)")
+            try:
+                text = raw.decode("utf-8-sig")
+            except UnicodeDecodeError:
+                raise self.error("", "not a glTF file: neither a .glb container nor UTF-8 "
+                                 "JSON") from None
+            check_json(text, self.name)  # nesting and size bounded before anything parses it
+        else:
+            json_chunk = _glb_json_chunk(raw)
+            if json_chunk is not None:
+                check_json(json_chunk, self.name)
+        # The whole document is checked against the specification first: an error anywhere,
+        # in what the scene shows or not, refuses the file naming its JSON pointer. Its reads
+        # of external buffers and images go through the same access policy.
+        validate_document(path, raw, reader=self._read_for_check)
+        if raw[:4] == GLB_MAGIC:
+            text, self.blob = self._glb_chunks(raw)
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as e:
@@ -219,31 +245,34 @@ class _File:
                                  f"the file but not supported (supported: "
                                  f"{', '.join(sorted(SUPPORTED_EXTENSIONS))})")
         self.json = doc
+        used = doc.get("extensionsUsed")
+        self.extensions_used = set(used) if isinstance(used, list) else set()
         self.gltf = _Obj(doc, self, "")
         self._buffers: dict[int, bytes] = {}
 
     def error(self, key: str, message: str) -> InputError:
         return InputError(f"{self.name}: {key}: {message}" if key else f"{self.name}: {message}")
 
-    def _glb_chunks(self, head: bytes, fh) -> tuple[str, bytes | None]:
-        """The JSON text and BIN chunk of a GLB container whose first 12 bytes are ``head``,
-        read from ``fh`` as far as the header's length says, and checked against the file
-        (glTF 2.0 specification, section 4.4 "Binary glTF layout")."""
-        if len(head) < 12:
+    def _read_for_check(self, uri: str, where: str, what: str) -> bytes:
+        """An external buffer or image file for gltf_check, read as the loader reads it: within
+        the access policy, a regular file, at most max_file_bytes."""
+        target = self.uri_path(uri, where.lstrip("/").replace("/", ".") or where)
+        return self.access.read(target, f"{what} file", f"{self.name}: {where}", uri,
+                                limit=self.access.max_file_bytes)
+
+    def _glb_chunks(self, raw: bytes) -> tuple[str, bytes | None]:
+        """The JSON text and BIN chunk of the GLB container ``raw``, as far as the header's
+        length says, checked against the file (glTF 2.0 specification, section 4.4 "Binary glTF
+        layout"); bytes past that length are ignored (gltf_check warned about them)."""
+        if len(raw) < 12:
             raise self.error("", "truncated GLB: the file ends inside its 12-byte header")
-        _, version, length = struct.unpack_from("<4sII", head, 0)
+        _, version, length = struct.unpack_from("<4sII", raw, 0)
         if version != 2:
             raise self.error("", f"GLB container version {version}; expected 2")
-        if length > self.access.max_file_bytes:
-            raise self.error("", f"the GLB header says {length} bytes, more than the "
-                             f"{self.access.max_file_bytes} sjena reads from one file")
-        raw = head + fh.read(max(length - 12, 0))
-        if len(raw) < length:
+        if length > len(raw):
             raise self.error("", f"truncated GLB: the header says {length} bytes, the file "
                              "is shorter")
-        if fh.read(1) or length < 12:
-            raise self.error("", f"padded GLB: the file is longer than the {length} bytes "
-                             "its header says")
+        raw = raw[:length]  # bytes past the declared length: gltf_check warned about them
         offset, text, blob = 12, None, None
         while offset < length:
             if offset + 8 > length:
@@ -296,8 +325,9 @@ class _File:
         if isinstance(length, bool) or not isinstance(length, int) or length < 1:
             raise self.error(f"{key}.byteLength", f"expected an integer >= 1, got {length!r}")
         if buf.uri is None:
-            if self.blob is None:
-                raise self.error(f"{key}.uri", "missing, and there is no GLB binary chunk")
+            if self.blob is None or index != 0:
+                raise _NoBufferData(f"{self.name}: {where} reads {key}, which has no data (no "
+                                    "uri, and no GLB binary chunk)")
             data = self.blob
             if len(data) < length:
                 raise self.error(f"{key}.byteLength", f"is {length} but the GLB binary chunk "
@@ -326,18 +356,22 @@ class _File:
         """The bytes of a base64 data URI."""
         if not isinstance(uri, str):
             raise self.error(key, f"expected a string, got {uri!r}")
-        head, sep, payload = uri.partition(",")
-        if not sep or not head.endswith(";base64"):
-            raise self.error(key, "expected a base64 data URI (data:...;base64,...)")
-        try:
-            return base64.b64decode(payload, validate=True)
-        except (binascii.Error, ValueError):
-            raise self.error(key, "data URI holds invalid base64") from None
+        try:  # base64 or percent-encoded (RFC 2397), as gltf_check reads it
+            return uris.parse(uri).data
+        except uris.UriError as e:
+            raise self.error(key, str(e)) from None
 
     def view_bytes(self, index: int, where: str) -> tuple[bytes, int, int, int | None]:
         """(buffer, start, length, byteStride) of bufferViews[index], bounds-checked."""
         view = self.item("bufferViews", index, where)
         key = f"bufferViews[{index}]"
+        meshopt = (view.extensions or {}).get("EXT_meshopt_compression")
+        if meshopt is not None:
+            if index not in self._views:
+                from .gltf_ext.meshopt import decode_view
+                self._views[index] = decode_view(self, index, view, meshopt)
+            data = self._views[index]
+            return data, 0, len(data), view.byteStride
         data = self.buffer(view.buffer, f"{key}.buffer")
         start = _nonneg_int(self, f"{key}.byteOffset", view.byteOffset or 0)
         length = _nonneg_int(self, f"{key}.byteLength", view.byteLength)
@@ -353,13 +387,15 @@ class _File:
         return data, start, length, stride
 
     def accessor(self, index, where: str, types: tuple[str, ...], components: tuple[int, ...],
-                 normalized_ints: bool = False, count: int | None = None) -> _Accessor:
+                 normalized_ints: bool | None = False, count: int | None = None) -> _Accessor:
         """accessors[index], read for ``where`` as one of ``types`` and ``components``.
 
         ``normalized_ints``: integer components are allowed, normalised only (TEXCOORD_n; glTF
         2.0 "Vertex Attributes" lists unorm8 and unorm16 for it, not uint8 or uint16); without
         it, ``normalized`` must be false. ``count``: the number of elements required (all
-        attributes of a primitive have the same count), checked before anything is read."""
+        attributes of a primitive have the same count), checked before anything is read.
+        ``normalized_ints`` None: integer components either way (KHR_mesh_quantization's
+        formats, which gltf_check has checked against the extension's table)."""
         acc = self.item("accessors", index, where)
         key = f"accessors[{index}]"
         if acc.type not in types:
@@ -373,10 +409,12 @@ class _File:
         component = _COMPONENT_NAMES[acc.componentType]
         integer = acc.componentType != 5126
         # glTF 2.0 "Accessor Data Types": normalized is never true for FLOAT (or UNSIGNED_INT).
-        if acc.normalized and not (normalized_ints and integer):
+        if normalized_ints is None:
+            pass
+        elif acc.normalized and not (normalized_ints and integer):
             raise self.error(f"{key}.normalized", f"must be false for {where} ({component} "
                              "components)")
-        if normalized_ints and integer and not acc.normalized:
+        elif normalized_ints and integer and not acc.normalized:
             raise self.error(f"{key}.normalized", f"must be true for {where}: glTF allows "
                              f"{component} components only normalized to [0, 1]; set "
                              "normalized to true or store FLOAT")
@@ -394,7 +432,9 @@ class _File:
                              "makes up; store the data in a bufferView")
         dtype = np.dtype(_COMPONENTS[acc.componentType]).newbyteorder("<")
         width = _WIDTHS[acc.type]
-        if acc.bufferView is None:
+        if index in self.overrides:  # decoded by KHR_draco_mesh_compression
+            data = self.overrides[index]
+        elif acc.bufferView is None:
             data = np.zeros((n, width), dtype=dtype)
         else:
             data = self._read_view(acc, key, n, width, dtype)
@@ -607,6 +647,10 @@ class _Textures:
     def _decode(self, source, key: str, label: str) -> np.ndarray:
         """The pixels of an image file object; Pillow reads what the header says it needs."""
         f = self.f
+        head = source.read(12)
+        source.seek(0)
+        if gltf_ext.ktx2.is_ktx2(head):  # KHR_texture_basisu
+            return gltf_ext.ktx2.decode(source.read(), f.name, label)
         try:
             with open_image(source) as im:
                 im.load()
@@ -627,10 +671,8 @@ class _Textures:
             return self._textures[key]
         tex = f.item("textures", index, where)
         k = f"textures[{index}]"
-        if tex.source is None:
-            raise f.error(f"{k}.source", "missing: no image (image extensions such as "
-                          "KHR_texture_basisu are not supported)")
-        data = self.image(tex.source, f"{k}.source")
+        source, where = gltf_ext.texture_source(f, tex, k)
+        data = self.image(source, where)
         wrap_u = wrap_v = Wrap.REPEAT
         mag, (minf, mip) = Filter.LINEAR, (Filter.LINEAR, Filter.LINEAR)
         if tex.sampler is not None:
@@ -875,10 +917,15 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
     attrs = prim.attributes
     if getattr(attrs, "POSITION", None) is None:
         raise f.error(f"{key}.attributes.POSITION", "missing (required)")
-    # glTF 2.0 "Vertex Attributes": POSITION, NORMAL and TANGENT are float32 only (integer
-    # positions need KHR_mesh_quantization, which is not supported); TEXCOORD_n float32, unorm8
-    # or unorm16.
-    pos = f.accessor(attrs.POSITION, f"{key}.attributes.POSITION", ("VEC3",), (5126,)).data
+    draco = (prim.extensions or {}).get("KHR_draco_mesh_compression")
+    if draco is not None:
+        from .gltf_ext.draco import decode_primitive
+        f.overrides.update(decode_primitive(f, prim, draco, key))
+    # glTF 2.0 "Vertex Attributes": POSITION, NORMAL and TANGENT are float32, TEXCOORD_n
+    # float32, unorm8 or unorm16; KHR_mesh_quantization adds integer formats to each.
+    formats = gltf_ext.attribute_formats("KHR_mesh_quantization" in f.extensions_used)
+    pos = f.accessor(attrs.POSITION, f"{key}.attributes.POSITION", ("VEC3",),
+                     formats["POSITION"][0], formats["POSITION"][1]).data
     count = len(pos)
     big = ~(np.abs(pos) <= MAX_COORD_M).all(axis=1)
     if big.any():
@@ -894,8 +941,8 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
     uv_name = f"TEXCOORD_{info.tex_coord}"
     uv_index = _attribute(attrs, uv_name)
     if uv_index is not None:
-        uv = f.accessor(uv_index, f"{key}.attributes.{uv_name}", ("VEC2",), (5126, 5121, 5123),
-                        normalized_ints=True, count=count).data.astype(np.float64)
+        uv = f.accessor(uv_index, f"{key}.attributes.{uv_name}", ("VEC2",),
+                        *formats["TEXCOORD"], count=count).data.astype(np.float64)
         uv = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1)  # glTF v down -> sjena v up
     elif info.needs_uvs:
         raise f.error(f"{key}.attributes.{uv_name}", f"missing, but material "
@@ -905,8 +952,8 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
     normals = tangents = None
     if getattr(attrs, "NORMAL", None) is not None:
         # In float64: the squares of float32 values near 3e38 overflow float32.
-        normals = f.accessor(attrs.NORMAL, f"{key}.attributes.NORMAL", ("VEC3",), (5126,),
-                             count=count).data.astype(np.float64)
+        normals = f.accessor(attrs.NORMAL, f"{key}.attributes.NORMAL", ("VEC3",),
+                             *formats["NORMAL"], count=count).data.astype(np.float64)
         length = np.linalg.norm(normals, axis=1)
         if (length < 1e-12).any():
             raise f.error(f"accessors[{attrs.NORMAL}]", f"normal {int(np.argmin(length))} has "
@@ -914,7 +961,7 @@ def _primitive(f: _File, prim, key: str, info: _MaterialInfo, name: str) -> Mesh
         normals = normals / length[:, None]
         if getattr(attrs, "TANGENT", None) is not None:
             tangents = f.accessor(attrs.TANGENT, f"{key}.attributes.TANGENT", ("VEC4",),
-                                  (5126,), count=count).data.astype(np.float64)
+                                  *formats["TANGENT"], count=count).data.astype(np.float64)
             # glTF 2.0 "Vertex Attributes": the xyz of a tangent is normalised; a zero one
             # would shade as NaN.
             length = np.linalg.norm(tangents[:, :3], axis=1)
@@ -984,6 +1031,7 @@ def load(path: str | Path, access: FileAccess | None = None, *,
     materials: dict = {}
     meshes: dict[tuple[int, int], tuple[Mesh, Material] | None] = {}
     gltf = f.gltf
+    no_data: list[str] = []  # primitives skipped: their buffers hold no data
 
     def mesh_nodes(mesh_index: int, where: str, world: np.ndarray) -> list[Node]:
         """One node per primitive of meshes[mesh_index], listed at ``where`` by a node whose
@@ -996,8 +1044,13 @@ def load(path: str | Path, access: FileAccess | None = None, *,
                 key = f"meshes[{mesh_index}].primitives[{j}]"
                 if prim is None:
                     raise f.error(key, "expected an object, got null")
-                info = _material(f, textures, prim.material, materials)
-                m = _primitive(f, prim, key, info, f"{mesh.name or f'mesh{mesh_index}'}[{j}]")
+                try:
+                    info = _material(f, textures, prim.material, materials)
+                    m = _primitive(f, prim, key, info,
+                                   f"{mesh.name or f'mesh{mesh_index}'}[{j}]")
+                except _NoBufferData as e:
+                    no_data.append(str(e))
+                    m = None
                 meshes[k] = None if m is None else (m, info.material)
             if meshes[k] is not None:
                 m, mat = meshes[k]
@@ -1086,6 +1139,10 @@ def load(path: str | Path, access: FileAccess | None = None, *,
         root_key = "nodes"
     top = [build(r, f"{root_key}[{i}]") for i, r in enumerate(roots)]
     if not placements:
-        raise f.error("", "has no triangles to draw in its scene")
+        why = f" ({no_data[0].split(': ', 1)[1]})" if no_data else ""
+        raise f.error("", f"has no triangles to draw in its scene{why}")
     check_reach()
-    return Scene(top, name=p.stem)
+    scene = Scene(top, name=p.stem)
+    if no_data:
+        warnings.warn(f"{no_data[0]}; {len(no_data)} primitive(s) not drawn", stacklevel=2)
+    return scene
