@@ -15,7 +15,7 @@ from PIL import Image
 from sjena.assets.gltf_check import Severity, check, validate
 from sjena.errors import InputError
 
-from ..gltf_files import add_view, triangle_doc
+from .gltf_files import add_view, triangle_doc
 
 
 def _report(doc, tmp_path, name="m.gltf"):

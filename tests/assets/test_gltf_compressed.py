@@ -319,7 +319,7 @@ def test_unused_buffer_without_data_loads(tmp_path):
 
 
 def test_glb_padded_past_its_length_warns_and_loads(tmp_path):
-    from tests.gltf_files import write_plane
+    from tests.assets.gltf_files import write_plane
     pos, nrm, uv, tris = grid_mesh(3)
     path = write_plane(tmp_path / "p.glb", pos, nrm, uv, tris)
     length = len(path.read_bytes())

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+import sjena
 from sjena import InputError
 from sjena.scene import transforms as tf
 
