@@ -256,7 +256,7 @@ class _File:
     def _read_for_check(self, uri: str, where: str, what: str) -> bytes:
         """An external buffer or image file for gltf_check, read as the loader reads it: within
         the access policy, a regular file, at most max_file_bytes."""
-        target = self.uri_path(uri, where.lstrip("/").replace("/", ".") or where)
+        target = self.uri_path(uri, where)
         return self.access.read(target, f"{what} file", f"{self.name}: {where}", uri,
                                 limit=self.access.max_file_bytes)
 

@@ -49,8 +49,10 @@ def buffers(st: State) -> None:
             if data is None:
                 data = _read_file(st, uri, q, "buffer")
             if data is not None and length is not None and len(data) < length:
-                st.out.error("buffer-too-short", p, f"holds {len(data)} bytes, less than its "
-                             f"byteLength of {length}")
+                # The shortfall, not the file's size: a message must not tell what lies in a
+                # file that is not what the document says it is.
+                st.out.error("buffer-too-short", p, f"holds fewer bytes than its byteLength of "
+                             f"{length}")
                 data = None
         elif st.glb and i == 0 and "uri" not in buf:
             # "GLB-stored Buffer": the first buffer without uri is the BIN chunk, which may
