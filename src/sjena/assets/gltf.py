@@ -880,9 +880,10 @@ def _triangles(f: _File, prim, key: str, count: int) -> np.ndarray:
     mode = _TRIANGLES if prim.mode is None else prim.mode
     if prim.indices is not None:
         acc = f.item("accessors", prim.indices, f"{key}.indices")
-        if acc.bufferView is None and acc.sparse is None:
-            # glTF 2.0 "Accessors": without a bufferView the elements are zeros, so every
-            # triangle would be (0, 0, 0): refused before 2^24 zeros are made and dropped.
+        if acc.bufferView is None and acc.sparse is None and prim.indices not in f.overrides:
+            # glTF 2.0 "Accessors": without a bufferView (and not decoded by
+            # KHR_draco_mesh_compression, whose accessors have none) the elements are zeros,
+            # so every triangle would be (0, 0, 0): refused before 2^24 zeros are made.
             raise f.error(f"accessors[{prim.indices}]", f"has neither a bufferView nor sparse "
                           f"values, so every index is 0 and no triangle can be drawn "
                           f"({key}.indices)")
