@@ -118,6 +118,7 @@ class FileAccess:
         self.hash_contents = hash_contents
         self.max_file_bytes = max_file_bytes
         self.opened: list[OpenedFile] = []
+        self._recorded: set[tuple[Path, str, str | None]] = set()
 
     # -----------------------------------------------------------------------------------------
     # names
@@ -195,7 +196,7 @@ class FileAccess:
                     h.update(chunk)
                 digest = h.hexdigest()
                 f.seek(0)
-            self.opened.append(OpenedFile(Path(os.path.abspath(path)), what, where, digest))
+            self._record(OpenedFile(Path(os.path.abspath(path)), what, where, digest))
             yield f
 
     def read(self, path: str | Path, what: str, where: str, name: str | None = None, *,
@@ -222,8 +223,18 @@ class FileAccess:
                     raise InputError(f"{where}: {label} is larger than the {cap} bytes sjena "
                                      f"reads as a {what}")
         digest = hashlib.sha256(data).hexdigest() if self.hash_contents else None
-        self.opened.append(OpenedFile(Path(os.path.abspath(path)), what, where, digest))
+        self._record(OpenedFile(Path(os.path.abspath(path)), what, where, digest))
         return data
+
+    def _record(self, opened: OpenedFile) -> None:
+        # A glTF file's buffers and images are read twice through one access: by the
+        # validator (gltf_check) and then by the loader. The record lists each file once per
+        # use and content; a file whose bytes changed between the two reads stays listed
+        # twice, with both digests, so a batch job keyed on the hashes sees the change.
+        key = (opened.path, opened.what, opened.sha256)
+        if key not in self._recorded:
+            self._recorded.add(key)
+            self.opened.append(opened)
 
     def read_text(self, path: str | Path, what: str, where: str, name: str | None = None, *,
                   limit: int | None = None, errors: str = "strict") -> str:
