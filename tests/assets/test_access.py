@@ -44,6 +44,12 @@ def deadline(seconds=20):
         signal.signal(signal.SIGALRM, old)
 
 
+#: The key a refusal of buffers[0].uri names: the JSON pointer when the whole-document check
+#: (gltf_check) refuses the file, the loader's key path when the loader does (an absolute path
+#: or a URI scheme is legal glTF, which the check only warns about; sjena's loader refuses it).
+BUFFER_URI = r"(?:/buffers/0/uri|buffers\[0\]\.uri)"
+
+
 def _fails(load, message, *absent):
     """``load()`` raises one InputError matching ``message`` (a regex) and holding none of
     ``absent``."""
@@ -84,23 +90,23 @@ def _with_image(folder, uri):
 def test_fifo_as_buffer_is_refused_without_blocking(tmp_path):
     os.mkfifo(tmp_path / "pipe.bin")
     path = _external(tmp_path, "pipe.bin")
-    _fails(lambda: gltf.load(path), r"^m\.gltf: buffers\[0\]\.uri: buffer file 'pipe\.bin' "
+    _fails(lambda: gltf.load(path), r"^m\.gltf: /buffers/0/uri: buffer file 'pipe\.bin' "
            r"\(.*pipe\.bin\) is a FIFO \(named pipe\), not a file")
 
 
 def test_fifo_as_image_is_refused_without_blocking(tmp_path):
     os.mkfifo(tmp_path / "pipe.png")
     path = _with_image(tmp_path, "pipe.png")
-    _fails(lambda: gltf.load(path), r"^m\.gltf: images\[0\]\.uri: image file 'pipe\.png' .* is "
+    _fails(lambda: gltf.load(path), r"^m\.gltf: /images/0/uri: image file 'pipe\.png' .* is "
            "a FIFO")
 
 
 @pytest.mark.parametrize("uri", ["/dev/zero", "../../../../../../dev/zero"])
 def test_dev_zero_is_outside_and_not_a_file(tmp_path, uri):
     path = _external(tmp_path, uri, byte_length=10**9)
-    _fails(lambda: gltf.load(path), r"^m\.gltf: buffers\[0\]\.uri: '.*dev/zero' is outside the "
+    _fails(lambda: gltf.load(path), rf"^m\.gltf: {BUFFER_URI}: '.*dev/zero' is outside the "
            r"folder of m\.gltf .* allow_outside_paths=True allows it")
-    _fails(lambda: gltf.load(path, allow_outside_paths=True), r"^m\.gltf: buffers\[0\]\.uri: "
+    _fails(lambda: gltf.load(path, allow_outside_paths=True), rf"^m\.gltf: {BUFFER_URI}: "
            "buffer file .* is a character device, not a file")
 
 
@@ -116,21 +122,21 @@ def sparse_8gb(tmp_path):
 @pytest.mark.parametrize("byte_length", [36, 8 << 30])
 def test_8gb_sparse_buffer_is_refused_by_the_cap(tmp_path, sparse_8gb, byte_length):
     path = _external(tmp_path, sparse_8gb.name, byte_length=byte_length)
-    _fails(lambda: gltf.load(path), rf"^m\.gltf: buffers\[0\]\.uri: buffer file 'big\.bin' .* "
+    _fails(lambda: gltf.load(path), rf"^m\.gltf: /buffers/0/uri: buffer file 'big\.bin' .* "
            rf"is larger than the {MAX_FILE_BYTES} bytes sjena reads from one file")
 
 
 def test_8gb_sparse_image_is_refused_by_the_cap(tmp_path, sparse_8gb):
     path = _with_image(tmp_path, sparse_8gb.name)
-    _fails(lambda: gltf.load(path), rf"^m\.gltf: images\[0\]\.uri: image file 'big\.bin' .* is "
+    _fails(lambda: gltf.load(path), rf"^m\.gltf: /images/0/uri: image file 'big\.bin' .* is "
            rf"larger than the {MAX_FILE_BYTES} bytes")
 
 
 def test_a_buffer_shorter_than_its_byte_length_does_not_say_its_size(tmp_path):
     (tmp_path / "m.bin").write_bytes(b"x" * 1221)
     path = _external(tmp_path, "m.bin", byte_length=10**6, write_bin=False)
-    _fails(lambda: gltf.load(path), r"^m\.gltf: buffers\[0\]\.uri: buffer file 'm\.bin' is "
-           r"shorter than the 1000000 bytes expected \(truncated file\?\)", "1221")
+    _fails(lambda: gltf.load(path), r"^m\.gltf: /buffers/0: holds fewer bytes than its "
+           r"byteLength of 1000000 \[buffer-too-short\]", "1221")
 
 
 @pytest.mark.parametrize("uri", ["/etc/hostname", "../outside/m.bin", "link/m.bin",
@@ -146,7 +152,7 @@ def test_buffer_outside_the_models_folder_is_refused(tmp_path, uri):
     path = _external(model, uri, write_bin=False)
     why = {"/etc/hostname": "an absolute path", "../outside/m.bin": "'..' leads out of it"}.get(
         uri, "a symbolic link leads out of it")
-    _fails(lambda: gltf.load(path), rf"^m\.gltf: buffers\[0\]\.uri: '{re.escape(uri)}' is "
+    _fails(lambda: gltf.load(path), rf"^m\.gltf: {BUFFER_URI}: '{re.escape(uri)}' is "
            rf"outside the folder of m\.gltf \({why}\); .* allow_outside_paths=True allows it")
     if uri != "/etc/hostname":
         assert gltf.load(path, allow_outside_paths=True).draw_items()
@@ -168,7 +174,7 @@ def test_paths_inside_the_folder_tree_are_read(tmp_path):
 ])
 def test_uri_schemes_and_nul(tmp_path, uri, message):
     path = _external(tmp_path, uri)
-    _fails(lambda: gltf.load(path), rf"^m\.gltf: buffers\[0\]\.uri: .*{re.escape(message)}")
+    _fails(lambda: gltf.load(path), rf"^m\.gltf: {BUFFER_URI}: .*{re.escape(message)}")
 
 
 def test_data_uris_stay_supported(tmp_path):
@@ -182,7 +188,7 @@ def test_image_outside_is_refused(tmp_path):
     (tmp_path / "model").mkdir()
     Image.fromarray(np.zeros((2, 2, 3), np.uint8)).save(tmp_path / "t.png")
     path = _with_image(tmp_path / "model", "../t.png")
-    _fails(lambda: gltf.load(path), r"^m\.gltf: images\[0\]\.uri: '\.\./t\.png' is outside")
+    _fails(lambda: gltf.load(path), r"^m\.gltf: /images/0/uri: '\.\./t\.png' is outside")
 
 
 def test_the_policy_records_every_file_it_opened(tmp_path):
@@ -280,7 +286,7 @@ def test_the_command_line_names_its_flag(tmp_path):
     (tmp_path / "m.bin").write_bytes(TRIANGLE)
     path = _external(tmp_path / "model", "../m.bin", write_bin=False)
     _fails_cleanly(run_cli("render", path, "-o", tmp_path / "x.png", "--size", "8x8"),
-                   "m.gltf: buffers[0].uri: '../m.bin' is outside the folder of m.gltf",
+                   "m.gltf: /buffers/0/uri: '../m.bin' is outside the folder of m.gltf",
                    "--allow-outside-paths allows it")
     assert not (tmp_path / "x.png").exists()
     res = run_cli("render", path, "-o", tmp_path / "x.png", "--size", "8x8",

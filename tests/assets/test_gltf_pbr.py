@@ -70,11 +70,16 @@ def test_default_material_is_the_specs(tmp_path):
 
 
 def test_bad_emissive_strength_and_occlusion_strength(tmp_path):
+    # Ranges from the schemas: KHR_materials_emissive_strength's emissiveStrength >= 0,
+    # material.occlusionTextureInfo's strength in [0, 1].
     doc = _pbr_doc(extensions={"KHR_materials_emissive_strength": {"emissiveStrength": -1}})
-    with pytest.raises(sjena.InputError, match="emissiveStrength: expected a number"):
+    doc["extensionsUsed"] = ["KHR_materials_emissive_strength"]
+    with pytest.raises(sjena.InputError, match=r"^e\.gltf: /materials/0/extensions/"
+                       r"KHR_materials_emissive_strength/emissiveStrength: -1 is out of range"):
         gltf.load(write_doc(tmp_path / "e.gltf", doc))
     doc = _pbr_doc(occlusionTexture={"index": 2, "strength": 2.0})
-    with pytest.raises(sjena.InputError, match=r"occlusionTexture.strength: expected a number"):
+    with pytest.raises(sjena.InputError, match=r"^o\.gltf: /materials/0/occlusionTexture/"
+                       r"strength: 2 is out of range"):
         gltf.load(write_doc(tmp_path / "o.gltf", doc))
 
 

@@ -54,7 +54,7 @@ def test_wrong_typed_top_level_arrays(tmp_path, key, value):
     doc = triangle_doc()
     doc[key] = value
     text = _message(lambda: gltf.load(write_doc(tmp_path / "m.gltf", doc)))
-    assert text.startswith(f"m.gltf: {key}: expected an array"), text
+    assert text.startswith(f"m.gltf: /{key}: expected an array, got "), text
 
 
 @pytest.mark.parametrize("key", ["accessors", "buffers", "bufferViews", "meshes", "nodes",
@@ -63,18 +63,20 @@ def test_elements_of_top_level_arrays_must_be_objects(tmp_path, key):
     doc = triangle_doc()
     doc[key] = [7] + doc[key][1:]
     text = _message(lambda: gltf.load(write_doc(tmp_path / "m.gltf", doc)))
-    assert text.startswith(f"m.gltf: {key}[0]: expected an object, got 7"), text
+    assert text.startswith(f"m.gltf: /{key}/0: expected an object, got the number 7"), text
 
 
 @pytest.mark.parametrize(("path", "value", "message"), [
-    (("meshes", 0, "primitives"), "x", "meshes[0].primitives: expected an array of objects"),
-    (("meshes", 0, "primitives", 0), 3, "meshes[0].primitives[0]: expected an object"),
-    (("meshes", 0, "primitives", 0, "attributes"), [], "meshes[0].primitives[0].attributes: "
+    (("meshes", 0, "primitives"), "x", "/meshes/0/primitives: expected an array"),
+    (("meshes", 0, "primitives", 0), 3, "/meshes/0/primitives/0: expected an object"),
+    (("meshes", 0, "primitives", 0, "attributes"), [], "/meshes/0/primitives/0/attributes: "
                                                        "expected an object"),
-    (("nodes", 0, "children"), "x", "nodes[0].children: expected an array of indices"),
-    (("scenes", 0, "nodes"), {}, "scenes[0].nodes: expected an array of indices"),
-    (("asset",), "2.0", 'asset.version: expected "2.x"'),
-], ids=["primitives", "primitive", "attributes", "children", "scene nodes", "asset"])
+    (("nodes", 0, "children"), "x", "/nodes/0/children: expected an array"),
+    (("scenes", 0, "nodes"), {}, "/scenes/0/nodes: expected an array"),
+    (("asset",), "2.0", "/asset: expected an object"),
+    (("asset", "version"), "1.0", "/asset/version: "),
+], ids=["primitives", "primitive", "attributes", "children", "scene nodes", "asset",
+         "version"])
 def test_wrong_typed_members_name_their_key(tmp_path, path, value, message):
     doc = triangle_doc()
     target = doc
@@ -87,10 +89,10 @@ def test_wrong_typed_members_name_their_key(tmp_path, path, value, message):
 
 def test_wrong_typed_material_members(tmp_path):
     for material, message in [
-        ({"pbrMetallicRoughness": "x"}, "materials[0].pbrMetallicRoughness: expected an object"),
-        ({"normalTexture": 1}, "materials[0].normalTexture: expected an object"),
+        ({"pbrMetallicRoughness": "x"}, "/materials/0/pbrMetallicRoughness: expected an object"),
+        ({"normalTexture": 1}, "/materials/0/normalTexture: expected an object"),
         ({"pbrMetallicRoughness": {"baseColorTexture": []}},
-         "materials[0].pbrMetallicRoughness.baseColorTexture: expected an object"),
+         "/materials/0/pbrMetallicRoughness/baseColorTexture: expected an object"),
     ]:
         doc = triangle_doc()
         doc["materials"] = [material]
@@ -116,7 +118,10 @@ def test_corrupt_image_in_gltf(tmp_path, source):
                materials=[{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}])
     doc["meshes"][0]["primitives"][0]["material"] = 0
     text = _message(lambda: gltf.load(write_doc(tmp_path / "m.gltf", doc)))
-    assert re.match(r"m\.gltf: images\[0\]\.(uri|bufferView): cannot decode the image", text)
+    # One line naming the image by its JSON pointer, saying it is corrupt, quoting none of
+    # its bytes.
+    assert re.match(r"m\.gltf: /images/0(/uri|/bufferView)?: .*\[image-corrupt\]$", text), text
+    assert "\\x00" not in text and "\\\\x00" not in text, text
 
 
 def test_corrupt_texture_in_scene_and_mtl(tmp_path):

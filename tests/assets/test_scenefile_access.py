@@ -82,7 +82,7 @@ def test_a_models_files_are_relative_to_the_model(tmp_path):
     doc["buffers"][0]["uri"] = "../m.bin"  # out of the model's folder, inside the scene's
     write_doc(tmp_path / "models" / "m.gltf", doc)
     (tmp_path / "m.bin").write_bytes((tmp_path / "models" / "m.bin").read_bytes())
-    _fails(tmp_path / "s.toml", r"^s\.toml: objects\[0\]\.model: m\.gltf: buffers\[0\]\.uri: "
+    _fails(tmp_path / "s.toml", r"^s\.toml: objects\[0\]\.model: m\.gltf: /buffers/0/uri: "
            r"'\.\./m\.bin' is outside the folder of m\.gltf")
 
 
