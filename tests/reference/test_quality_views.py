@@ -14,7 +14,7 @@ from PIL import Image
 
 from sjena import quality as q
 from sjena import quality_views as qv
-from sjena.reference import raycast as rc
+from sjena.reference import metrics
 from sjena.scene.model import DirectionalLight, PointLight, SpotLight
 
 
@@ -83,7 +83,7 @@ def test_view_rows_add_up_to_the_whole_image(area):
         assert r.lit == lit.sum()
         if r.lit:
             assert r.acne == pytest.approx((lit & (rendered < 0.9)).sum() / lit.sum())
-        pen = rc.dilate(mask & (soft > 0) & (soft < 1), 2) & mask & (index == k)
+        pen = metrics.dilate(mask & (soft > 0) & (soft < 1), 2) & mask & (index == k)
         assert r.penumbra_pixels == pen.sum()
         if pen.any():
             assert r.penumbra_error == pytest.approx(np.abs(rendered - soft)[pen].mean())

@@ -13,6 +13,7 @@ import pytest
 from sjena import CascadeSettings, ShadowSettings
 from sjena.errors import InputError
 from sjena.geometry.primitives import cube, plane, uv_sphere
+from sjena.reference import metrics
 from sjena.reference import raycast as rc
 from sjena.render.cascades import cascade_views, corners_sphere, slice_corners, split_distances
 from sjena.scene import transforms as tf
@@ -82,7 +83,7 @@ def test_reference_sees_the_same_depth_as_the_renderer(renderer, pipeline, kind)
     hit = ref["hit"]
     assert hit.mean() > 0.5
     assert ((depth > 0) == hit).mean() > 0.999
-    both = hit & (depth > 0) & ~rc.silhouette_mask(ref["object_id"])
+    both = hit & (depth > 0) & ~metrics.silhouette_mask(ref["object_id"])
     view = cam.view_from_world()
     p = ref["position_ws"].astype(np.float64)
     view_depth = -(p @ view[2, :3] + view[2, 3])
@@ -195,8 +196,8 @@ def test_directional_shadows_against_the_reference(renderer, kind):
                              cascades=CascadeSettings(count=3, max_distance_m=30.0))
     scene = Scene(_objects(), [light], cam)
     ref = rc.visibility(scene, w, h)
-    mask = rc.scored_mask(ref)
-    m = rc.shadow_metrics(renderer.render(scene, (w, h), aov="visibility"), ref["visibility"],
+    mask = metrics.scored_mask(ref)
+    m = metrics.shadow_metrics(renderer.render(scene, (w, h), aov="visibility"), ref["visibility"],
                           mask)
     assert m["shadowed"] > 1000, m
     assert m["leak"] < 0.02 and m["acne"] < 0.003 and m["outline_error"] < 0.25, m

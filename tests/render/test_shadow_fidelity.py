@@ -15,6 +15,7 @@ import pytest
 
 from sjena import quality as q
 from sjena.geometry.primitives import cube, plane
+from sjena.reference import metrics
 from sjena.reference import raycast as rc
 from sjena.scene import transforms as tf
 from sjena.scene.model import Camera, Material, Node, PointLight, Scene
@@ -57,7 +58,7 @@ def references():
     for name in SCENES:
         scene = load(name)
         hard = rc.visibility(scene, W, H)
-        out[name] = (hard, rc.soft_visibility(scene, W, H, samples=64), rc.scored_mask(hard))
+        out[name] = (hard, rc.soft_visibility(scene, W, H, samples=64), metrics.scored_mask(hard))
     return out
 
 
@@ -129,9 +130,9 @@ def test_pcss_penumbra_beyond_the_casters_and_off_the_face_axis(renderer, tan):
     scene = _wall_scene(tan)
     ref = rc.visibility(scene, 160, 120)
     soft = rc.soft_visibility(scene, 160, 120, samples=64)
-    mask = rc.scored_mask(ref)
+    mask = metrics.scored_mask(ref)
     vis = renderer.render(scene, (160, 120), aov="visibility")
     pen = mask & (soft > 0) & (soft < 1)
     assert pen.sum() > 2000  # penumbrae some 10 pixels wide
-    err = rc.penumbra_error(vis, soft, mask)
+    err = metrics.penumbra_error(vis, soft, mask)
     assert err < 0.05, err

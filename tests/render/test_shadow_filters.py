@@ -263,7 +263,7 @@ def test_each_filter_as_a_frame_override_matches_the_reference(renderer, spot_re
     lit, shadowed = mask & (truth == 1), mask & (truth == 0)
     assert (vis[lit] < 0.9).mean() < 0.006
     assert (vis[shadowed] > 0.5).mean() < 0.02
-    assert rc.shadow_metrics(vis, ref["visibility"], mask)["outline_error"] < 0.25
+    assert shadow_metrics(vis, ref["visibility"], mask)["outline_error"] < 0.25
 
 
 def test_overrides_render_as_the_edited_scene_does(renderer):

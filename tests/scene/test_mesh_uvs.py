@@ -8,6 +8,7 @@ import pytest
 
 from sjena.errors import InputError
 from sjena.geometry import primitives
+from sjena.reference import metrics
 from sjena.reference import raycast as rc
 from sjena.scene.model import (
     Camera,
@@ -93,7 +94,7 @@ def test_uvless_mesh_renders_where_the_ray_caster_sees_it(renderer):
     scene = _scene(_uvless(cube))
     depth = renderer.render(scene, (w, h), aov="depth")
     ref = rc.visibility(scene, w, h)
-    inside = ~rc.silhouette_mask(ref["object_id"])
+    inside = ~metrics.silhouette_mask(ref["object_id"])
     assert ref["hit"].sum() > 300
     assert ((depth > 0) == ref["hit"])[inside].all()
     # Untextured, it shades as the same mesh whose uvs are all zero (what the GPU gets).
