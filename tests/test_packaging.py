@@ -37,8 +37,9 @@ INSTALLED_TESTS = ("test_visibility_buffer.py", "test_shaders.py", "test_scenefi
                    "test_shadow_mapping.py", "test_obj.py", "test_optional.py")
 
 #: the distributions a plain `pip install sjena` brings (the rest are extras)
+#: (no pygltflib: the glTF loader reads the JSON itself; the tests use it to write files)
 CORE = {"moderngl", "glcontext", "numpy", "pillow", "pypng", "click", "tqdm", "tomli",
-        "pygltflib", "trimesh"}
+        "trimesh"}
 
 _SKIP = {".git", ".venv", ".venv-lowest", "out", "build", "dist", "__pycache__", ".pytest_cache",
          ".ruff_cache"}
@@ -155,7 +156,8 @@ def test_wheel_metadata(built):
     for r in reqs:  # every requirement has a floor
         assert any(s.operator == ">=" for s in r.specifier) or r.name == "sjena", r
     extras = set(meta.get_all("Provides-Extra"))
-    assert {"reference", "quality", "viewer", "ray", "exr", "all", "test"} <= extras
+    assert {"reference", "quality", "viewer", "ray", "exr", "trimesh", "video", "notebook",
+            "compressed", "all", "test"} <= extras
 
 
 def test_the_installed_wheel_runs(built, tmp_path):
