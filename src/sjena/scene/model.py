@@ -191,12 +191,25 @@ MAX_LIGHT_INTENSITY = 1e9
 MAX_TEXTURE_SIDE = 16384
 
 
+def _immutable(a: np.ndarray) -> bool:
+    """Whether no one can write to ``a``'s memory: read-only all the way down to a ``bytes``
+    object (what ``np.asarray`` of a Pillow image gives), which numpy refuses to make
+    writeable. Such an array needs no copy of its own; copying a decoded texture would add a
+    third full-size host copy to the loading peak (tests/render/test_texture_memory.py)."""
+    base = a
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return False
+        base = base.base
+    return isinstance(base, bytes)
+
+
 def _owned(a: np.ndarray, given) -> np.ndarray:
     """``a`` as an array of the object's own, read-only: copied if it may share memory with the
     caller's ``given`` (which may still be written through), then locked. Renderers upload these
     arrays and trust the checks made on them (an index edited in place past the vertex count
     would be an unchecked GPU read)."""
-    if isinstance(given, np.ndarray) and np.may_share_memory(a, given):
+    if isinstance(given, np.ndarray) and np.may_share_memory(a, given) and not _immutable(a):
         a = a.copy()
     a.flags.writeable = False
     return a
