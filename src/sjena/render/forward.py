@@ -50,13 +50,18 @@ def _srgb_background(bg: tuple) -> tuple:
     return tuple(np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055))
 
 
+#: Background values of the AOVs whose background is not 0 (colour: the scene's).
+_BACKGROUND = {AOV.CASCADE: -1.0, AOV.DEPTH_ZBUFFER: 1.0}
+
+
 def background(frame: Frame) -> tuple:
     """The value of pixels no surface covers: the scene's background, sRGB-encoded, for the
-    colour AOV; -1 for the cascade index; 0 for the other AOVs."""
+    colour AOV; -1 for the cascade index; 1 (the far plane) for the z-buffer depth; 0 for the
+    other AOVs."""
     aov = frame.settings.aov
     if aov is AOV.COLOR:
         return (*_srgb_background(tuple(frame.scene.background)), 1.0)
-    value = -1.0 if aov is AOV.CASCADE else 0.0
+    value = _BACKGROUND.get(aov, 0.0)
     return (value, value, value, 0.0)
 
 

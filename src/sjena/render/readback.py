@@ -26,13 +26,14 @@ from ..errors import GPUError, InputError
 from ..scene.model import Camera, Scene
 from ..scene.settings import AOV
 
-#: AOVs read back with three components; the rest (but colour) with one.
-_VECTOR_AOVS = (AOV.NORMAL, AOV.TANGENT)
+#: Components per pixel of the AOVs with more than one (the rest have one).
+_COMPONENTS = {AOV.COLOR: 3, AOV.NORMAL: 3, AOV.TANGENT: 3, AOV.POSITION: 3, AOV.UV: 2,
+               AOV.ALBEDO: 3, AOV.NORMAL_VIEW: 3}
 
 
 def components(aov: AOV) -> int:
     """Components an AOV's array has per pixel."""
-    return 3 if aov is AOV.COLOR or aov in _VECTOR_AOVS else 1
+    return _COMPONENTS.get(aov, 1)
 
 
 class RenderTargets:
@@ -110,7 +111,7 @@ def pipelined(ctx: moderngl.Context, current: Callable[[], contextlib.AbstractCo
         with current():
             pbos[k].read_into(img)
         img = img[::-1]
-        return np.ascontiguousarray(img if comps == 3 else img[:, :, 0])
+        return np.ascontiguousarray(img[:, :, 0] if comps == 1 else img)
 
     try:
         for n, cam in enumerate(cameras):

@@ -31,6 +31,11 @@ class AOV(enum.IntEnum):
     #: each point's texel, linear and normalised over the view's range (1 = no caster); bg 0
     SHADOW_MAP = 7  #: the light's shadow maps themselves, side by side across the frame, linear
     #: depth normalised (1 = no caster); 0 where the light has none
+    POSITION = 8  #: world-space position of the surface, metres, float32 (H, W, 3); bg 0
+    UV = 9  #: TEXCOORD_0 times the material's uv scale, float32 (H, W, 2); bg 0
+    ALBEDO = 10  #: unlit linear base colour (diffuse Md x colour map), float32 (H, W, 3); bg 0
+    DEPTH_ZBUFFER = 11  #: window-space depth in [0, 1] as the GL depth buffer holds it; bg 1
+    NORMAL_VIEW = 12  #: the ``normal`` AOV in camera space (view_from_world's rotation); bg 0
 
     @classmethod
     def parse(cls, value: str | AOV) -> AOV:

@@ -46,37 +46,69 @@ float light_visibility(int i, Fragment f, vec3 normal_ws) {
 #endif
 }
 
-// What the frame outputs at this point (OUTPUT: the AOV).
-vec4 shade(Fragment f) {
+// The value of a non-colour AOV ``which`` (one of the OUTPUT_* ids, a constant wherever it is
+// called, so each call compiles to its one branch) at this point. Shared by the single-AOV
+// output (shade, below) and the several render targets of forward.frag (AOV_COUNT > 1).
+vec4 aov_value(Fragment f, const int which) {
     vec3 normal_ws = normalize(f.normal_ws);
     MapCoords mc;
     vec3 n_ws = shading_normal_ws(f, normal_ws, mc);
+    if (which == OUTPUT_VISIBILITY) {
+        float visibility = AOV_LIGHT < u_light_count.x ? light_visibility(AOV_LIGHT, f, normal_ws)
+                                                       : 0.0;
+        return vec4(vec3(visibility), 1.0);
+    }
+    if (which == OUTPUT_NORMAL) return vec4(n_ws, 1.0);
+    if (which == OUTPUT_SHADOW_DEPTH) {
+        float stored = 1.0;
+#if SHADOWS
+        if (AOV_LIGHT < u_light_count.x) stored = shadow_map_depth(AOV_LIGHT, f.position_ws);
+#endif
+        return vec4(vec3(stored), 1.0);
+    }
+    if (which == OUTPUT_TANGENT) {
+        // The tangent frame's T as the shader uses it: Gram-Schmidt against the vertex normal.
+        vec3 t_ws = f.tangent_ws.xyz - normal_ws * dot(normal_ws, f.tangent_ws.xyz);
+        return vec4(length(t_ws) > 1e-6 ? normalize(t_ws) : vec3(0.0), 1.0);
+    }
+    if (which == OUTPUT_CASCADE) {
+        int cascade = -1;
+#if SHADOWS
+        if (AOV_LIGHT < u_light_count.x) cascade = shadow_cascade(AOV_LIGHT, f.position_ws);
+#endif
+        return vec4(vec3(float(cascade)), 1.0);
+    }
+    if (which == OUTPUT_DEPTH)
+        return vec4(vec3(-(u_view_from_world * vec4(f.position_ws, 1.0)).z), 1.0);
+    if (which == OUTPUT_POSITION) return vec4(f.position_ws, 1.0);
+    if (which == OUTPUT_UV) return vec4(f.uv, 0.0, 1.0);
+    if (which == OUTPUT_ALBEDO) {
+        // The unlit base colour: the material's diffuse colour Md times the colour map's
+        // linear texel, at the (parallax-moved) map coordinates the colour output samples.
+        vec3 albedo = f.diffuse;
+#if MATERIAL_COLOR_MAP
+        albedo *= color_map_texel(u_color_map, mc);
+#endif
+        return vec4(albedo, 1.0);
+    }
+    if (which == OUTPUT_DEPTH_ZBUFFER) {
+        // Window-space depth as glDepthRange(0, 1) maps it: z_ndc / 2 + 1/2 (OpenGL 4.6 core
+        // spec, 13.8.1 "Controlling the Viewport"), from the point's clip position.
+        vec4 clip = u_clip_from_world * vec4(f.position_ws, 1.0);
+        return vec4(vec3(0.5 * clip.z / clip.w + 0.5), 1.0);
+    }
+    if (which == OUTPUT_NORMAL_VIEW) return vec4(mat3(u_view_from_world) * n_ws, 1.0);
+    return vec4(0.0);
+}
 
-#if OUTPUT == OUTPUT_VISIBILITY
-    float visibility = AOV_LIGHT < u_light_count.x ? light_visibility(AOV_LIGHT, f, normal_ws)
-                                                   : 0.0;
-    return vec4(vec3(visibility), 1.0);
-#elif OUTPUT == OUTPUT_NORMAL
-    return vec4(n_ws, 1.0);
-#elif OUTPUT == OUTPUT_SHADOW_DEPTH
-    float stored = 1.0;
-#if SHADOWS
-    if (AOV_LIGHT < u_light_count.x) stored = shadow_map_depth(AOV_LIGHT, f.position_ws);
-#endif
-    return vec4(vec3(stored), 1.0);
-#elif OUTPUT == OUTPUT_TANGENT
-    // The tangent frame's T as the shader uses it: Gram-Schmidt against the vertex normal.
-    vec3 t_ws = f.tangent_ws.xyz - normal_ws * dot(normal_ws, f.tangent_ws.xyz);
-    return vec4(length(t_ws) > 1e-6 ? normalize(t_ws) : vec3(0.0), 1.0);
-#elif OUTPUT == OUTPUT_CASCADE
-    int cascade = -1;
-#if SHADOWS
-    if (AOV_LIGHT < u_light_count.x) cascade = shadow_cascade(AOV_LIGHT, f.position_ws);
-#endif
-    return vec4(vec3(float(cascade)), 1.0);
-#elif OUTPUT == OUTPUT_DEPTH
-    return vec4(vec3(-(u_view_from_world * vec4(f.position_ws, 1.0)).z), 1.0);
+// What the frame outputs at this point (OUTPUT: the AOV).
+vec4 shade(Fragment f) {
+#if OUTPUT != OUTPUT_COLOR
+    return aov_value(f, OUTPUT);
 #else
+    vec3 normal_ws = normalize(f.normal_ws);
+    MapCoords mc;
+    vec3 n_ws = shading_normal_ws(f, normal_ws, mc);
     Surface s;
     s.position_ws = f.position_ws;
     s.normal_ws = n_ws;
