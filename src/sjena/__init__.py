@@ -56,12 +56,14 @@ def load_scene(name_or_scene) -> Scene:
 def render(scene: str | Scene, size=(640, 480), aov: str | AOV = "color",
            normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
            pipeline: str | Pipeline = "auto",
-           shadow_overrides: ShadowOverrides | dict | None = None):
-    """Render a scene (or a built-in scene's name) to a numpy array; see :meth:`Renderer.render`."""
+           shadow_overrides: ShadowOverrides | dict | None = None,
+           aovs: tuple | list | None = None):
+    """Render a scene (or a built-in scene's name) to a numpy array, or with ``aovs`` to a dict
+    {AOV name: array} from one frame; see :meth:`Renderer.render`."""
     return default_renderer().render(load_scene(scene), size=size, aov=aov,
                                      normal_mapping=normal_mapping, shadows=shadows,
                                      aov_light=aov_light, pipeline=pipeline,
-                                     shadow_overrides=shadow_overrides)
+                                     shadow_overrides=shadow_overrides, aovs=aovs)
 
 
 __all__ = [

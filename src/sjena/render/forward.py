@@ -54,15 +54,19 @@ def _srgb_background(bg: tuple) -> tuple:
 _BACKGROUND = {AOV.CASCADE: -1.0, AOV.DEPTH_ZBUFFER: 1.0}
 
 
-def background(frame: Frame) -> tuple:
-    """The value of pixels no surface covers: the scene's background, sRGB-encoded, for the
-    colour AOV; -1 for the cascade index; 1 (the far plane) for the z-buffer depth; 0 for the
-    other AOVs."""
-    aov = frame.settings.aov
+def background(frame: Frame, aov: AOV | None = None) -> tuple:
+    """The value of pixels no surface covers in ``aov`` (default: the frame's): the scene's
+    background, sRGB-encoded, for the colour AOV; -1 for the cascade index; 1 (the far plane)
+    for the z-buffer depth; 0 for the other AOVs."""
+    if aov is None:
+        aov = frame.settings.aov
     if aov is AOV.COLOR:
         return (*_srgb_background(tuple(frame.scene.background)), 1.0)
     value = _BACKGROUND.get(aov, 0.0)
     return (value, value, value, 0.0)
+
+
+_aov_background = background  # for the hooks, whose argument of that name shadows it
 
 
 class CameraBlock:
@@ -159,7 +163,17 @@ class RasterForward(ForwardPass):
         fbo = frame.fbo
         fbo.use()
         self.ctx.viewport = (0, 0, *fbo.size)
-        fbo.clear(*background, depth=1.0)
+        aovs = frame.settings.aovs
+        if aovs:
+            # Several targets, each with its own background: cleared one at a time through
+            # the colour mask (glClear writes only the unmasked draw buffers).
+            off = (False,) * 4
+            for k, aov in enumerate(aovs):
+                fbo.color_mask = [(True,) * 4 if j == k else off for j in range(len(aovs))]
+                fbo.clear(*_aov_background(frame, aov), depth=1.0)
+            fbo.color_mask = [(True,) * 4] * len(aovs)
+        else:
+            fbo.clear(*background, depth=1.0)
         self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
 
     def _draw(self, k: int, group: DrawGroup, prog: moderngl.Program) -> None:

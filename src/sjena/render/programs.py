@@ -77,7 +77,7 @@ class CachedProgram:
 def frame_variant(settings: RenderSettings, light_info: tuple) -> tuple:
     """What of a frame selects its programs (with each group's kind of material)."""
     return (settings.aov, settings.aov_light, light_info, settings.normal_mapping,
-            settings.pipeline)
+            settings.pipeline, settings.aovs)
 
 
 def forward_defines(settings: RenderSettings, light_info: tuple, material: tuple) -> dict:
@@ -103,7 +103,18 @@ def forward_defines(settings: RenderSettings, light_info: tuple, material: tuple
         **normal_mapping.SHADER_DEFINES,
         **static_defines(light_info),
         **dict(material),
+        **aov_defines(settings.aovs),
     }
+
+
+def aov_defines(aovs: tuple[AOV, ...]) -> dict:
+    """The several render targets of forward.frag: AOV_COUNT, and per target k its AOV
+    (``AOV_k``, an OUTPUT_* id); OUTPUT becomes colour so that shade() computes the lit colour
+    (written only where colour is one of them). None for a single-AOV frame."""
+    if not aovs:
+        return {}
+    return {"AOV_COUNT": len(aovs), "OUTPUT": "OUTPUT_COLOR",
+            **{f"AOV_{k}": f"OUTPUT_{a.name}" for k, a in enumerate(aovs)}}
 
 
 class ForwardPrograms:
@@ -137,7 +148,8 @@ class ForwardPrograms:
              build: Builder) -> CachedProgram:
         """The program of a variant and its key, compiled once (groups keep both, so the
         per-frame cost does not include building define dicts)."""
-        key = (settings.aov, settings.aov_light, light_info, material, settings.pipeline)
+        key = (settings.aov, settings.aov_light, light_info, material, settings.pipeline,
+               settings.aovs)
         prog = self._programs.get(key)
         if prog is not None:
             self._programs.move_to_end(key)

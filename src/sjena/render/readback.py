@@ -22,6 +22,7 @@ from collections.abc import Callable, Iterator
 import moderngl
 import numpy as np
 
+from ..enums import enum_label
 from ..errors import GPUError, InputError
 from ..scene.model import Camera, Scene
 from ..scene.settings import AOV
@@ -58,6 +59,20 @@ class RenderTargets:
             self._own.add(fbo)
         return fbo
 
+    def get_many(self, w: int, h: int, aovs: tuple[AOV, ...]) -> moderngl.Framebuffer:
+        """A target with one colour attachment per AOV, in order (uint8 for colour, float32
+        for the rest), and a depth buffer: the several render targets of one frame."""
+        key = (w, h, aovs)
+        fbo = self._targets.get(key)
+        if fbo is None:
+            color = self.get(w, h, True)  # checks the size against the GPU's limit
+            attachments = [self.ctx.texture((w, h), 4, dtype="f1" if a is AOV.COLOR else "f4")
+                           for a in aovs]
+            fbo = self._targets[key] = self.ctx.framebuffer(
+                attachments, self.ctx.depth_renderbuffer(color.size))
+            self._own.add(fbo)
+        return fbo
+
     def owns(self, fbo: moderngl.Framebuffer) -> bool:
         """Whether ``fbo`` is one of these targets (not a caller's framebuffer)."""
         return fbo in self._own
@@ -71,15 +86,16 @@ class RenderTargets:
         self._targets.clear()
 
 
-def read_pixels(fbo: moderngl.Framebuffer, aov: AOV) -> np.ndarray:
-    """``fbo``'s colour attachment as the array the AOV's documentation promises."""
+def read_pixels(fbo: moderngl.Framebuffer, aov: AOV, attachment: int = 0) -> np.ndarray:
+    """``fbo``'s colour attachment ``attachment`` as the array the AOV's documentation
+    promises."""
     w, h = fbo.size
     if aov is AOV.COLOR:
-        raw = fbo.read(components=3, dtype="f1", alignment=1)
+        raw = fbo.read(components=3, dtype="f1", alignment=1, attachment=attachment)
         img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
     else:
         comps = components(aov)
-        raw = fbo.read(components=comps, dtype="f4")
+        raw = fbo.read(components=comps, dtype="f4", attachment=attachment)
         img = np.frombuffer(raw, dtype=np.float32).reshape(h, w, comps)
         if comps == 1:
             img = img[:, :, 0]
@@ -88,30 +104,39 @@ def read_pixels(fbo: moderngl.Framebuffer, aov: AOV) -> np.ndarray:
 
 def pipelined(ctx: moderngl.Context, current: Callable[[], contextlib.AbstractContextManager],
               render: Callable[[], object], scene: Scene, cameras: Iterator,
-              fbo: moderngl.Framebuffer, aov: AOV) -> Iterator[np.ndarray]:
-    """The frames of ``scene`` seen from each of ``cameras``, as arrays, in order; ``render()``
-    draws one frame of ``scene`` into ``fbo`` (its camera set here), ``current()`` makes the
-    renderer's context current. Nothing is made on the GPU before the first frame is asked
-    for, so a generator never started leaves nothing behind. The scene's own camera is put
-    back after the last frame, or when the frames are abandoned early."""
+              fbo: moderngl.Framebuffer, aovs: tuple[AOV, ...], as_dict: bool = False
+              ) -> Iterator:
+    """The frames of ``scene`` seen from each of ``cameras``, in order: an array per frame
+    (``aovs``: one AOV), or with ``as_dict`` a dict {AOV name: array} (``aovs``: one per colour
+    attachment of ``fbo``, in order); ``render()`` draws one frame of ``scene`` into ``fbo``
+    (its camera set here), ``current()`` makes the renderer's context current. Nothing is made
+    on the GPU before the first frame is asked for, so a generator never started leaves
+    nothing behind. The scene's own camera is put back after the last frame, or when the
+    frames are abandoned early."""
     w, h = fbo.size
-    color = aov is AOV.COLOR
-    comps = components(aov)
-    dtype, itemsize = ("f1", 1) if color else ("f4", 4)
-    nbytes = w * h * comps * itemsize
+    # Per AOV: (attachment, components, numpy dtype, read dtype, bytes)
+    reads = []
+    for k, aov in enumerate(aovs):
+        comps = components(aov)
+        dtype, np_dtype = ("f1", np.uint8) if aov is AOV.COLOR else ("f4", np.float32)
+        reads.append((k, comps, np_dtype, dtype, w * h * comps * np.dtype(np_dtype).itemsize))
+    names = [enum_label(a) for a in aovs]
     with current():
         # moderngl's DYNAMIC_DRAW usage: GL_STREAM_READ buffers (made through EGL) measured
         # no faster on the H100 (benchmarks/gpu_probe.py, docs/performance.md).
-        pbos = [ctx.buffer(reserve=nbytes, dynamic=True) for _ in range(2)]
+        pbos = [[ctx.buffer(reserve=r[4], dynamic=True) for r in reads] for _ in range(2)]
     original = scene.camera
     pending: list[int] = []
 
-    def take(k: int) -> np.ndarray:
-        img = np.empty((h, w, comps), dtype=np.uint8 if color else np.float32)
-        with current():
-            pbos[k].read_into(img)
-        img = img[::-1]
-        return np.ascontiguousarray(img[:, :, 0] if comps == 1 else img)
+    def take(n: int):
+        images = []
+        for (_, comps, np_dtype, _, _), pbo in zip(reads, pbos[n], strict=True):
+            img = np.empty((h, w, comps), dtype=np_dtype)
+            with current():
+                pbo.read_into(img)
+            img = img[::-1]
+            images.append(np.ascontiguousarray(img[:, :, 0] if comps == 1 else img))
+        return dict(zip(names, images, strict=True)) if as_dict else images[0]
 
     try:
         for n, cam in enumerate(cameras):
@@ -121,7 +146,9 @@ def pipelined(ctx: moderngl.Context, current: Callable[[], contextlib.AbstractCo
             scene.camera = cam
             with current():
                 render()
-                fbo.read_into(pbos[n % 2], components=comps, dtype=dtype, alignment=1)
+                for (k, comps, _, dtype, _), pbo in zip(reads, pbos[n % 2], strict=True):
+                    fbo.read_into(pbo, components=comps, dtype=dtype, alignment=1,
+                                  attachment=k)
             pending.append(n % 2)
             if len(pending) == 2:
                 yield take(pending.pop(0))
@@ -130,5 +157,6 @@ def pipelined(ctx: moderngl.Context, current: Callable[[], contextlib.AbstractCo
     finally:
         scene.camera = original
         with current():
-            for b in pbos:
-                b.release()
+            for pair in pbos:
+                for b in pair:
+                    b.release()

@@ -28,6 +28,7 @@ import moderngl
 import numpy as np
 
 from .. import checks
+from ..enums import enum_label
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
 from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy
@@ -155,21 +156,34 @@ class Renderer:
     def render(self, scene: Scene, size=(640, 480), aov: str | AOV = "color",
                normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
                pipeline: str | Pipeline = Pipeline.AUTO,
-               shadow_overrides: ShadowOverrides | dict | None = None) -> np.ndarray:
+               shadow_overrides: ShadowOverrides | dict | None = None,
+               aovs: tuple | list | None = None) -> np.ndarray | dict[str, np.ndarray]:
         """Render ``scene`` and read it back.
 
         Returns (H, W, 3) uint8 sRGB for ``color``; float32 (H, W) for ``visibility``,
         ``depth`` and ``cascade``, (H, W, 3) for ``normal``. Row 0 is the top of the image;
         pixel (r, c) samples the camera ray through its centre (no multisampling).
         ``pipeline`` and ``shadow_overrides``: see :class:`RenderSettings`.
+
+        ``aovs`` (several AOV names, instead of ``aov``): the frame is rendered once into one
+        render target per AOV and a dict {name: array} comes back, each array as the single
+        AOV would give it (the raster pipeline; ``auto`` picks it; ``compute`` is refused).
         """
-        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline,
-                                  shadow_overrides)
+        settings = _settings(normal_mapping, shadows, aov, aov_light, pipeline,
+                             shadow_overrides, aovs)
         w, h = checks.image_size(size)
         with self._current():
-            fbo = self._targets.get(w, h, settings.aov is AOV.COLOR)
+            fbo = self._target(w, h, settings)
             self.render_to(fbo, scene, settings)
-            return read_pixels(fbo, settings.aov)
+            if aovs is None:
+                return read_pixels(fbo, settings.aov)
+            return {enum_label(a): read_pixels(fbo, a, k)
+                    for k, a in enumerate(settings.outputs)}
+
+    def _target(self, w: int, h: int, settings: RenderSettings) -> moderngl.Framebuffer:
+        if settings.aovs:
+            return self._targets.get_many(w, h, settings.aovs)
+        return self._targets.get(w, h, settings.aov is AOV.COLOR)
 
     def shadow_maps(self, scene: Scene, light: int = 0,
                     shadow_overrides: ShadowOverrides | dict | None = None) -> list[np.ndarray]:
@@ -209,6 +223,10 @@ class Renderer:
                 settings.pipeline is not Pipeline.COMPUTE and settings.aov is not AOV.SHADOW_MAP:
             raise InputError("fbo: has no depth attachment; the forward pass depth-tests (add "
                              "ctx.depth_renderbuffer(size))")
+        if settings.aovs and fbo.color_attachments is not None and \
+                len(fbo.color_attachments) != len(settings.aovs):
+            raise InputError(f"fbo: has {len(fbo.color_attachments)} colour attachment(s), the "
+                             f"frame's aovs need {len(settings.aovs)} (one per AOV, in order)")
         w, h = fbo.size
         if w < 1 or h < 1:  # a headless context's framebuffer 0, say: no pixels to draw
             raise InputError(f"fbo: expected a framebuffer of at least 1x1 pixels, got {w}x{h}")
@@ -242,17 +260,18 @@ class Renderer:
     def render_many(self, scene: Scene, cameras, size=(640, 480), aov: str | AOV = "color",
                     normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
                     pipeline: str | Pipeline = Pipeline.AUTO,
-                    shadow_overrides: ShadowOverrides | dict | None = None):
-        """Render ``scene`` from each camera in turn, yielding arrays as :meth:`render` returns
-        them, in order. Frames are pipelined: frame n is read back (asynchronously, into one of
-        two pixel buffers) while frame n + 1 renders, so the GPU never waits for Python. Shadow
-        maps of lights that did not change are rendered once.
+                    shadow_overrides: ShadowOverrides | dict | None = None,
+                    aovs: tuple | list | None = None):
+        """Render ``scene`` from each camera in turn, yielding arrays (dicts, with ``aovs``)
+        as :meth:`render` returns them, in order. Frames are pipelined: frame n is read back
+        (asynchronously, into one of two pixel buffers) while frame n + 1 renders, so the GPU
+        never waits for Python. Shadow maps of lights that did not change are rendered once.
 
         The arguments are checked here, when called; each camera when its turn comes (they
         may come from a generator). The scene's own camera is put back after the last frame,
         or when the frames are abandoned early."""
-        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline,
-                                  shadow_overrides)
+        settings = _settings(normal_mapping, shadows, aov, aov_light, pipeline,
+                             shadow_overrides, aovs)
         w, h = checks.image_size(size)
         _check_scene(scene, settings)
         try:
@@ -261,9 +280,9 @@ class Renderer:
             raise InputError(f"cameras: expected an iterable of sjena Cameras, got "
                              f"{type(cameras).__name__}") from None
         with self._current():
-            fbo = self._targets.get(w, h, settings.aov is AOV.COLOR)
+            fbo = self._target(w, h, settings)
         return pipelined(self.ctx, self._current, lambda: self._render_to(fbo, scene, settings),
-                         scene, cameras, fbo, settings.aov)
+                         scene, cameras, fbo, settings.outputs, as_dict=aovs is not None)
 
     def release(self) -> None:
         """Free every GPU object, and the context if this renderer created it."""
@@ -296,7 +315,7 @@ class Renderer:
         draws into afterwards) may need; and only for frames its 32-bit triangle ids can
         number."""
         groups = state.forward.values()
-        compute = self._compute_capable and self._targets.owns(fbo) and (
+        compute = self._compute_capable and self._targets.owns(fbo) and not settings.aovs and (
             sum(g.count for g in groups) >= AUTO_COMPUTE_INSTANCES) and (
             sum(g.mesh.triangle_count * g.count for g in groups)
             < visibility_buffer.MAX_FRAME_TRIANGLES)
@@ -306,6 +325,19 @@ class Renderer:
             resolved = self._auto_settings[key] = dataclasses.replace(
                 settings, pipeline=Pipeline.COMPUTE if compute else Pipeline.RASTER)
         return resolved
+
+
+def _settings(normal_mapping, shadows, aov, aov_light, pipeline, shadow_overrides,
+              aovs) -> RenderSettings:
+    """render's and render_many's settings; ``aovs`` (not None) replaces ``aov``."""
+    if aovs is not None:
+        if aov not in ("color", AOV.COLOR):
+            raise InputError("aov, aovs: give one AOV as aov or several as aovs, not both")
+        if not isinstance(aovs, (list, tuple)) or not aovs:
+            raise InputError(f"aovs: expected a non-empty list or tuple of AOV names, got "
+                             f"{aovs!r}")
+    return RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline, shadow_overrides,
+                          tuple(aovs) if aovs is not None else ())
 
 
 def _forward_with(pipeline: Pipeline):

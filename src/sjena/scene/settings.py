@@ -74,6 +74,9 @@ class RenderSettings:
             parameters, map size and cascade count (a
             :class:`~sjena.scene.shadow_settings.ShadowOverrides`, or a dict of its fields);
             None, the default: each light's own. One that sets nothing is stored as None.
+        aovs: several AOVs of one frame, rendered once into as many render targets (the
+            raster pipeline; in this order, at most :data:`MAX_AOVS`, no ``shadow_map``, no
+            AOV twice); empty, the default: the one ``aov``. A single AOV is stored as ``aov``.
     """
 
     normal_mapping: bool = True
@@ -82,6 +85,7 @@ class RenderSettings:
     aov_light: int = 0
     pipeline: Pipeline = Pipeline.AUTO
     shadow_overrides: ShadowOverrides | None = None
+    aovs: tuple[AOV, ...] = ()
 
     def __post_init__(self) -> None:
         # A string such as "off" is truthy: taken as a switch it would turn the feature on.
@@ -95,3 +99,36 @@ class RenderSettings:
         object.__setattr__(self, "aov", AOV.parse(self.aov))
         object.__setattr__(self, "pipeline", Pipeline.parse(self.pipeline))
         object.__setattr__(self, "shadow_overrides", ShadowOverrides.parse(self.shadow_overrides))
+        aovs = parse_aovs(self.aovs)
+        if len(aovs) == 1:  # one AOV is the single-AOV frame, same programs and targets
+            object.__setattr__(self, "aov", aovs[0])
+            aovs = ()
+        object.__setattr__(self, "aovs", aovs)
+        if aovs and self.pipeline is Pipeline.COMPUTE:
+            raise InputError("aovs: pipeline 'compute' renders one AOV a frame; render several "
+                             "with pipeline 'raster' or 'auto' (which picks raster for them)")
+
+    @property
+    def outputs(self) -> tuple[AOV, ...]:
+        """The frame's AOVs, in order (one, or ``aovs``)."""
+        return self.aovs or (self.aov,)
+
+
+#: Most AOVs one frame renders (OpenGL 3.3 guarantees 8 colour attachments and draw buffers).
+MAX_AOVS = 8
+
+
+def parse_aovs(value) -> tuple[AOV, ...]:
+    """Several AOVs (names or members) as a tuple of members; one clear InputError for an
+    unknown name, a repeat, ``shadow_map`` among others, more than MAX_AOVS, or not a list."""
+    if isinstance(value, (str, AOV)) or not isinstance(value, (list, tuple)):
+        raise InputError(f"aovs: expected a list or tuple of AOV names, got {value!r}")
+    aovs = tuple(parse_enum(AOV, a, "aovs") for a in value)
+    if len(set(aovs)) != len(aovs):
+        raise InputError(f"aovs: lists an AOV twice: {[a.name.lower() for a in aovs]}")
+    if len(aovs) > 1 and AOV.SHADOW_MAP in aovs:
+        raise InputError("aovs: shadow_map shows the light's maps, not the camera's view; "
+                         "render it alone (aov='shadow_map')")
+    if len(aovs) > MAX_AOVS:
+        raise InputError(f"aovs: at most {MAX_AOVS} AOVs a frame, got {len(aovs)}")
+    return aovs

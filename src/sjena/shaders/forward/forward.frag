@@ -1,6 +1,10 @@
 #version 330 core
 // Scene pass fragment stage: the interpolants and their hardware screen derivatives, shaded by
-// shade.glsl (which lists the defines).
+// shade.glsl (which lists the defines). AOV_COUNT > 1: several AOVs at once, AOV_k (an OUTPUT_*
+// id) into render target k (programs.aov_defines).
+#ifndef AOV_COUNT
+#define AOV_COUNT 1
+#endif
 #define SHADE_PIXEL gl_FragCoord.xy
 #include "shade.glsl"
 
@@ -15,7 +19,34 @@ flat in vec4 v_ambient_shininess;  // Ma, shininess
 flat in vec3 v_diffuse;            // Md
 flat in vec3 v_specular;           // Ms
 
+#if AOV_COUNT == 1
 out vec4 f_out;
+#else
+// One output per render target, up to MAX_AOVS (8, settings.py). Fixed names, not an array:
+// a later integer AOV needs its own type.
+layout(location = 0) out vec4 f_aov0;
+layout(location = 1) out vec4 f_aov1;
+#if AOV_COUNT > 2
+layout(location = 2) out vec4 f_aov2;
+#endif
+#if AOV_COUNT > 3
+layout(location = 3) out vec4 f_aov3;
+#endif
+#if AOV_COUNT > 4
+layout(location = 4) out vec4 f_aov4;
+#endif
+#if AOV_COUNT > 5
+layout(location = 5) out vec4 f_aov5;
+#endif
+#if AOV_COUNT > 6
+layout(location = 6) out vec4 f_aov6;
+#endif
+#if AOV_COUNT > 7
+layout(location = 7) out vec4 f_aov7;
+#endif
+// Target k's value: the lit colour (computed once), or the AOV's (a constant id: one branch).
+#define AOV_OUT(which) ((which) == OUTPUT_COLOR ? color : aov_value(f, which))
+#endif
 
 void main() {
     Fragment f;
@@ -36,5 +67,50 @@ void main() {
     f.ambient_shininess = v_ambient_shininess;
     f.diffuse = v_diffuse;
     f.specular = v_specular;
+#if AOV_COUNT == 1
     f_out = shade(f);
+#else
+    // OUTPUT is colour here: shade() gives the lit colour, used where a target asks for it.
+    vec4 color = vec4(0.0);
+    if (AOV_0 == OUTPUT_COLOR || AOV_1 == OUTPUT_COLOR
+#if AOV_COUNT > 2
+        || AOV_2 == OUTPUT_COLOR
+#endif
+#if AOV_COUNT > 3
+        || AOV_3 == OUTPUT_COLOR
+#endif
+#if AOV_COUNT > 4
+        || AOV_4 == OUTPUT_COLOR
+#endif
+#if AOV_COUNT > 5
+        || AOV_5 == OUTPUT_COLOR
+#endif
+#if AOV_COUNT > 6
+        || AOV_6 == OUTPUT_COLOR
+#endif
+#if AOV_COUNT > 7
+        || AOV_7 == OUTPUT_COLOR
+#endif
+        ) color = shade(f);
+    f_aov0 = AOV_OUT(AOV_0);
+    f_aov1 = AOV_OUT(AOV_1);
+#if AOV_COUNT > 2
+    f_aov2 = AOV_OUT(AOV_2);
+#endif
+#if AOV_COUNT > 3
+    f_aov3 = AOV_OUT(AOV_3);
+#endif
+#if AOV_COUNT > 4
+    f_aov4 = AOV_OUT(AOV_4);
+#endif
+#if AOV_COUNT > 5
+    f_aov5 = AOV_OUT(AOV_5);
+#endif
+#if AOV_COUNT > 6
+    f_aov6 = AOV_OUT(AOV_6);
+#endif
+#if AOV_COUNT > 7
+    f_aov7 = AOV_OUT(AOV_7);
+#endif
+#endif
 }
