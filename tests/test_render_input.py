@@ -20,7 +20,7 @@ from .scenes import quad_mesh
     ({"shadows": 1}, "shadows: expected True or False, got 1"),
     ({"aov_light": 1.5}, r"aov_light: expected a light index \(an integer\), got 1.5"),
     ({"aov_light": True}, "aov_light: expected a light index"),
-    ({"aov": "albedo"}, "aov: expected one of 'color', 'visibility'"),
+    ({"aov": "emission"}, "aov: expected one of 'color', 'visibility'"),
     ({"pipeline": "vulkan"}, "pipeline: expected one of 'auto', 'raster', 'compute', got 'vulkan'"),
 ])
 def test_render_settings_reject_wrong_types(kwargs, message):

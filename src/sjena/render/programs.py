@@ -27,7 +27,7 @@ import moderngl
 from ..gpu.resources import ResourceCache
 from ..gpu.shaders import enum_defines
 from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
-from ..scene.settings import AOV, RenderSettings
+from ..scene.settings import AOV, INTEGER_AOVS, RenderSettings
 from ..scene.shadow_settings import ShadowFilter
 from . import normal_mapping
 from .lights import LightType, static_defines
@@ -103,18 +103,25 @@ def forward_defines(settings: RenderSettings, light_info: tuple, material: tuple
         **normal_mapping.SHADER_DEFINES,
         **static_defines(light_info),
         **dict(material),
-        **aov_defines(settings.aovs),
+        **aov_defines(settings),
     }
 
 
-def aov_defines(aovs: tuple[AOV, ...]) -> dict:
-    """The several render targets of forward.frag: AOV_COUNT, and per target k its AOV
-    (``AOV_k``, an OUTPUT_* id); OUTPUT becomes colour so that shade() computes the lit colour
-    (written only where colour is one of them). None for a single-AOV frame."""
-    if not aovs:
+def aov_defines(settings: RenderSettings) -> dict:
+    """The render targets of forward.frag when a frame has several AOVs or an integer one:
+    AOV_COUNT, and per target k its AOV (``AOV_k``, an OUTPUT_* id), its output type
+    (``AOV_k_TYPE``: vec4, or uvec4 for an integer target) and value (``AOV_k_VALUE``: a
+    macro of forward.frag); OUTPUT becomes colour so that shade() computes the lit colour
+    (used only where colour is one of them). None for a single float AOV (one ``f_out``)."""
+    if not settings.aovs and not settings.integer:
         return {}
-    return {"AOV_COUNT": len(aovs), "OUTPUT": "OUTPUT_COLOR",
-            **{f"AOV_{k}": f"OUTPUT_{a.name}" for k, a in enumerate(aovs)}}
+    out: dict = {"AOV_COUNT": len(settings.outputs), "OUTPUT": "OUTPUT_COLOR"}
+    for k, a in enumerate(settings.outputs):
+        integer = a in INTEGER_AOVS
+        out[f"AOV_{k}"] = f"OUTPUT_{a.name}"
+        out[f"AOV_{k}_TYPE"] = "uvec4" if integer else "vec4"
+        out[f"AOV_{k}_VALUE"] = "AOV_UINT" if integer else "AOV_FLOAT"
+    return out
 
 
 class ForwardPrograms:

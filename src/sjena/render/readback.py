@@ -25,7 +25,7 @@ import numpy as np
 from ..enums import enum_label
 from ..errors import GPUError, InputError
 from ..scene.model import Camera, Scene
-from ..scene.settings import AOV
+from ..scene.settings import AOV, INTEGER_AOVS
 
 #: Components per pixel of the AOVs with more than one (the rest have one).
 _COMPONENTS = {AOV.COLOR: 3, AOV.NORMAL: 3, AOV.TANGENT: 3, AOV.POSITION: 3, AOV.UV: 2,
@@ -35,6 +35,15 @@ _COMPONENTS = {AOV.COLOR: 3, AOV.NORMAL: 3, AOV.TANGENT: 3, AOV.POSITION: 3, AOV
 def components(aov: AOV) -> int:
     """Components an AOV's array has per pixel."""
     return _COMPONENTS.get(aov, 1)
+
+
+def texture_dtype(aov: AOV) -> str:
+    """moderngl's dtype of an AOV's target (and of its read): normalised uint8 for colour, uint32
+    (an integer texture: R32UI's family) for the integer AOVs, float32 for the rest."""
+    return "f1" if aov is AOV.COLOR else "u4" if aov in INTEGER_AOVS else "f4"
+
+
+_NUMPY = {"f1": np.uint8, "u4": np.uint32, "f4": np.float32}
 
 
 class RenderTargets:
@@ -60,14 +69,14 @@ class RenderTargets:
         return fbo
 
     def get_many(self, w: int, h: int, aovs: tuple[AOV, ...]) -> moderngl.Framebuffer:
-        """A target with one colour attachment per AOV, in order (uint8 for colour, float32
-        for the rest), and a depth buffer: the several render targets of one frame."""
+        """A target with one colour attachment per AOV, in order (uint8 for colour, uint32 for
+        the integer AOVs, float32 for the rest), and a depth buffer: the several render
+        targets of one frame, or the one of an integer AOV."""
         key = (w, h, aovs)
         fbo = self._targets.get(key)
         if fbo is None:
             color = self.get(w, h, True)  # checks the size against the GPU's limit
-            attachments = [self.ctx.texture((w, h), 4, dtype="f1" if a is AOV.COLOR else "f4")
-                           for a in aovs]
+            attachments = [self.ctx.texture((w, h), 4, dtype=texture_dtype(a)) for a in aovs]
             fbo = self._targets[key] = self.ctx.framebuffer(
                 attachments, self.ctx.depth_renderbuffer(color.size))
             self._own.add(fbo)
@@ -94,9 +103,9 @@ def read_pixels(fbo: moderngl.Framebuffer, aov: AOV, attachment: int = 0) -> np.
         raw = fbo.read(components=3, dtype="f1", alignment=1, attachment=attachment)
         img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
     else:
-        comps = components(aov)
-        raw = fbo.read(components=comps, dtype="f4", attachment=attachment)
-        img = np.frombuffer(raw, dtype=np.float32).reshape(h, w, comps)
+        comps, dtype = components(aov), texture_dtype(aov)
+        raw = fbo.read(components=comps, dtype=dtype, attachment=attachment)
+        img = np.frombuffer(raw, dtype=_NUMPY[dtype]).reshape(h, w, comps)
         if comps == 1:
             img = img[:, :, 0]
     return np.ascontiguousarray(img[::-1])  # GL's first row is the bottom
@@ -118,7 +127,8 @@ def pipelined(ctx: moderngl.Context, current: Callable[[], contextlib.AbstractCo
     reads = []
     for k, aov in enumerate(aovs):
         comps = components(aov)
-        dtype, np_dtype = ("f1", np.uint8) if aov is AOV.COLOR else ("f4", np.float32)
+        dtype = texture_dtype(aov)
+        np_dtype = _NUMPY[dtype]
         reads.append((k, comps, np_dtype, dtype, w * h * comps * np.dtype(np_dtype).itemsize))
     names = [enum_label(a) for a in aovs]
     with current():

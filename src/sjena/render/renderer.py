@@ -181,8 +181,8 @@ class Renderer:
                     for k, a in enumerate(settings.outputs)}
 
     def _target(self, w: int, h: int, settings: RenderSettings) -> moderngl.Framebuffer:
-        if settings.aovs:
-            return self._targets.get_many(w, h, settings.aovs)
+        if settings.aovs or settings.integer:
+            return self._targets.get_many(w, h, settings.outputs)
         return self._targets.get(w, h, settings.aov is AOV.COLOR)
 
     def shadow_maps(self, scene: Scene, light: int = 0,
@@ -315,7 +315,8 @@ class Renderer:
         draws into afterwards) may need; and only for frames its 32-bit triangle ids can
         number."""
         groups = state.forward.values()
-        compute = self._compute_capable and self._targets.owns(fbo) and not settings.aovs and (
+        compute = self._compute_capable and self._targets.owns(fbo) and not (
+            settings.aovs or settings.integer) and (
             sum(g.count for g in groups) >= AUTO_COMPUTE_INSTANCES) and (
             sum(g.mesh.triangle_count * g.count for g in groups)
             < visibility_buffer.MAX_FRAME_TRIANGLES)

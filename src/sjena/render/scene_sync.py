@@ -52,7 +52,9 @@ from .shadow_mapping import ShadowView
 #: objects differing only in colour share one draw). Formats and names, in buffer order.
 INSTANCE_FORMAT = (("16f", "a_world_from_object"),)
 MATERIAL_FORMAT = (("4f", "a_ambient_shininess"), ("3f", "a_diffuse"), ("3f", "a_specular"),
-                   ("2f", "a_uv_scale"))
+                   ("2f", "a_uv_scale"), ("1u", "a_instance_id"))
+#: Floats of a forward row after the mat4: the material's 12 and the instance id's bits.
+_MATERIAL_FLOATS = 13
 
 #: Incremental caster moves a state remembers for its shadow maps; a light whose maps are older
 #: than the oldest re-renders them all.
@@ -86,7 +88,7 @@ class DrawGroup:
         self.material = material
         self.mirrored = mirrored
         self.matrices = np.zeros((0, 4, 4))
-        self.materials = np.zeros((0, 12), dtype=np.float32)
+        self.materials = np.zeros((0, _MATERIAL_FLOATS), dtype=np.float32)
         # World boxes of each instance and their union: frustum culling is per group (one draw).
         self.lo_ws = self.hi_ws = np.zeros((0, 3))
         self.bounds_lo_ws = self.bounds_hi_ws = np.zeros(3)
@@ -118,7 +120,7 @@ class DrawGroup:
 
     @property
     def row_bytes(self) -> int:
-        return 4 * (16 + (12 if self.material is not None else 0))
+        return 4 * (16 + (_MATERIAL_FLOATS if self.material is not None else 0))
 
     def set_instances(self, matrices: np.ndarray, materials: np.ndarray | None = None) -> None:
         materials = self.materials if materials is None else materials
@@ -398,6 +400,9 @@ class SceneState:
         items: dict[int, ItemSlots] = {}
         corners = [np.zeros((0, 3))]
         n_corners = 0
+        # Instance ids (the ``instance`` AOV): 1, 2, ... over every drawn instance, nodes in
+        # pre-order and a node's instances in order (Scene.draw_items' order); 0 = background.
+        next_id = 1
         for q, node in enumerate(nodes):
             if node.mesh is None:
                 continue
@@ -411,11 +416,16 @@ class SceneState:
             kind = kinds.setdefault(kind, kind)  # one object per kind: groups compare by `is`
             first_material.setdefault(kind, node.material)
             row = material_row(node.material)
+            # The id travels as a uint32 attribute: its bits stored in the float rows.
+            ids = np.arange(next_id, next_id + len(m), dtype=np.uint32).view(np.float32)
+            next_id += len(m)
             for flag in (False, True):
                 sel = np.flatnonzero(mirrored == flag)
                 if len(sel):
+                    rows = np.hstack([np.broadcast_to(row, (len(sel), len(row))),
+                                      ids[sel, None]])
                     fwd.setdefault((node.mesh, kind, flag), []).append(
-                        _Part(m[sel], np.broadcast_to(row, (len(sel), len(row))), slots, sel))
+                        _Part(m[sel], rows, slots, sel))
             if node.casts_shadows:
                 cast.setdefault((node.mesh, None, False), []).append(_Part(m, None, slots, None))
                 c = item_corners(node.mesh, m)

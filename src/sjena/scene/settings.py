@@ -36,6 +36,7 @@ class AOV(enum.IntEnum):
     ALBEDO = 10  #: unlit linear base colour (diffuse Md x colour map), float32 (H, W, 3); bg 0
     DEPTH_ZBUFFER = 11  #: window-space depth in [0, 1] as the GL depth buffer holds it; bg 1
     NORMAL_VIEW = 12  #: the ``normal`` AOV in camera space (view_from_world's rotation); bg 0
+    INSTANCE = 13  #: uint32 id of the node instance seen (Scene.draw_items order from 1); bg 0
 
     @classmethod
     def parse(cls, value: str | AOV) -> AOV:
@@ -107,12 +108,23 @@ class RenderSettings:
         if aovs and self.pipeline is Pipeline.COMPUTE:
             raise InputError("aovs: pipeline 'compute' renders one AOV a frame; render several "
                              "with pipeline 'raster' or 'auto' (which picks raster for them)")
+        if self.pipeline is Pipeline.COMPUTE and self.aov in INTEGER_AOVS:
+            raise InputError(f"aov: pipeline 'compute' writes float images; render "
+                             f"{self.aov.name.lower()!r} with pipeline 'raster' or 'auto'")
+
+    @property
+    def integer(self) -> bool:
+        """Whether the frame has an integer AOV (their targets and programs differ)."""
+        return any(a in INTEGER_AOVS for a in self.outputs)
 
     @property
     def outputs(self) -> tuple[AOV, ...]:
         """The frame's AOVs, in order (one, or ``aovs``)."""
         return self.aovs or (self.aov,)
 
+
+#: AOVs of uint32 values, written into integer (R32UI) targets by the raster pipeline only.
+INTEGER_AOVS = frozenset({AOV.INSTANCE})
 
 #: Most AOVs one frame renders (OpenGL 3.3 guarantees 8 colour attachments and draw buffers).
 MAX_AOVS = 8

@@ -1,7 +1,8 @@
 #version 330 core
 // Scene pass fragment stage: the interpolants and their hardware screen derivatives, shaded by
-// shade.glsl (which lists the defines). AOV_COUNT > 1: several AOVs at once, AOV_k (an OUTPUT_*
-// id) into render target k (programs.aov_defines).
+// shade.glsl (which lists the defines). AOV_0 defined: AOV_COUNT render targets, AOV_k (an
+// OUTPUT_* id) into target k, of type AOV_k_TYPE, written by AOV_k_VALUE (programs.aov_defines):
+// several AOVs at once, or an integer one.
 #ifndef AOV_COUNT
 #define AOV_COUNT 1
 #endif
@@ -18,34 +19,39 @@ flat in mat3 v_normal_from_object;  // world from object, for normals (times |de
 flat in vec4 v_ambient_shininess;  // Ma, shininess
 flat in vec3 v_diffuse;            // Md
 flat in vec3 v_specular;           // Ms
+flat in uint v_instance_id;        // the instance AOV's id (0: none drawn, the background)
 
-#if AOV_COUNT == 1
+#ifndef AOV_0
 out vec4 f_out;
 #else
-// One output per render target, up to MAX_AOVS (8, settings.py). Fixed names, not an array:
-// a later integer AOV needs its own type.
-layout(location = 0) out vec4 f_aov0;
-layout(location = 1) out vec4 f_aov1;
+// One output per render target, up to MAX_AOVS (8, settings.py); fixed names, not an array,
+// since integer targets take another type.
+layout(location = 0) out AOV_0_TYPE f_aov0;
+#if AOV_COUNT > 1
+layout(location = 1) out AOV_1_TYPE f_aov1;
+#endif
 #if AOV_COUNT > 2
-layout(location = 2) out vec4 f_aov2;
+layout(location = 2) out AOV_2_TYPE f_aov2;
 #endif
 #if AOV_COUNT > 3
-layout(location = 3) out vec4 f_aov3;
+layout(location = 3) out AOV_3_TYPE f_aov3;
 #endif
 #if AOV_COUNT > 4
-layout(location = 4) out vec4 f_aov4;
+layout(location = 4) out AOV_4_TYPE f_aov4;
 #endif
 #if AOV_COUNT > 5
-layout(location = 5) out vec4 f_aov5;
+layout(location = 5) out AOV_5_TYPE f_aov5;
 #endif
 #if AOV_COUNT > 6
-layout(location = 6) out vec4 f_aov6;
+layout(location = 6) out AOV_6_TYPE f_aov6;
 #endif
 #if AOV_COUNT > 7
-layout(location = 7) out vec4 f_aov7;
+layout(location = 7) out AOV_7_TYPE f_aov7;
 #endif
-// Target k's value: the lit colour (computed once), or the AOV's (a constant id: one branch).
-#define AOV_OUT(which) ((which) == OUTPUT_COLOR ? color : aov_value(f, which))
+// Target k's value: the lit colour (computed once), the AOV's (a constant id: one branch),
+// or an integer AOV's id (flat: ids must not be interpolated).
+#define AOV_FLOAT(which) ((which) == OUTPUT_COLOR ? color : aov_value(f, which))
+#define AOV_UINT(which) uvec4(v_instance_id, 0u, 0u, 1u)
 #endif
 
 void main() {
@@ -67,50 +73,56 @@ void main() {
     f.ambient_shininess = v_ambient_shininess;
     f.diffuse = v_diffuse;
     f.specular = v_specular;
-#if AOV_COUNT == 1
+#ifndef AOV_0
     f_out = shade(f);
 #else
-    // OUTPUT is colour here: shade() gives the lit colour, used where a target asks for it.
+    // OUTPUT is colour here: shade() gives the lit colour, for a target that asks for it.
     vec4 color = vec4(0.0);
-    if (AOV_0 == OUTPUT_COLOR || AOV_1 == OUTPUT_COLOR
+    bool wants_color = false;
+    wants_color = wants_color || AOV_0 == OUTPUT_COLOR;
+#if AOV_COUNT > 1
+    wants_color = wants_color || AOV_1 == OUTPUT_COLOR;
+#endif
 #if AOV_COUNT > 2
-        || AOV_2 == OUTPUT_COLOR
+    wants_color = wants_color || AOV_2 == OUTPUT_COLOR;
 #endif
 #if AOV_COUNT > 3
-        || AOV_3 == OUTPUT_COLOR
+    wants_color = wants_color || AOV_3 == OUTPUT_COLOR;
 #endif
 #if AOV_COUNT > 4
-        || AOV_4 == OUTPUT_COLOR
+    wants_color = wants_color || AOV_4 == OUTPUT_COLOR;
 #endif
 #if AOV_COUNT > 5
-        || AOV_5 == OUTPUT_COLOR
+    wants_color = wants_color || AOV_5 == OUTPUT_COLOR;
 #endif
 #if AOV_COUNT > 6
-        || AOV_6 == OUTPUT_COLOR
+    wants_color = wants_color || AOV_6 == OUTPUT_COLOR;
 #endif
 #if AOV_COUNT > 7
-        || AOV_7 == OUTPUT_COLOR
+    wants_color = wants_color || AOV_7 == OUTPUT_COLOR;
 #endif
-        ) color = shade(f);
-    f_aov0 = AOV_OUT(AOV_0);
-    f_aov1 = AOV_OUT(AOV_1);
+    if (wants_color) color = shade(f);
+    f_aov0 = AOV_0_VALUE(AOV_0);
+#if AOV_COUNT > 1
+    f_aov1 = AOV_1_VALUE(AOV_1);
+#endif
 #if AOV_COUNT > 2
-    f_aov2 = AOV_OUT(AOV_2);
+    f_aov2 = AOV_2_VALUE(AOV_2);
 #endif
 #if AOV_COUNT > 3
-    f_aov3 = AOV_OUT(AOV_3);
+    f_aov3 = AOV_3_VALUE(AOV_3);
 #endif
 #if AOV_COUNT > 4
-    f_aov4 = AOV_OUT(AOV_4);
+    f_aov4 = AOV_4_VALUE(AOV_4);
 #endif
 #if AOV_COUNT > 5
-    f_aov5 = AOV_OUT(AOV_5);
+    f_aov5 = AOV_5_VALUE(AOV_5);
 #endif
 #if AOV_COUNT > 6
-    f_aov6 = AOV_OUT(AOV_6);
+    f_aov6 = AOV_6_VALUE(AOV_6);
 #endif
 #if AOV_COUNT > 7
-    f_aov7 = AOV_OUT(AOV_7);
+    f_aov7 = AOV_7_VALUE(AOV_7);
 #endif
 #endif
 }

@@ -14,6 +14,7 @@ in vec4 a_ambient_shininess;    // per instance: the material's Ma (rgb) and shi
 in vec3 a_diffuse;              // per instance: Md
 in vec3 a_specular;             // per instance: Ms
 in vec2 a_uv_scale;             // per instance: the material's uv scale
+in uint a_instance_id;          // per instance: the instance AOV's id (scene_sync.py)
 
 out vec3 v_position_ws;
 out vec3 v_normal_ws;
@@ -25,6 +26,7 @@ flat out mat3 v_normal_from_object;
 flat out vec4 v_ambient_shininess;
 flat out vec3 v_diffuse;
 flat out vec3 v_specular;
+flat out uint v_instance_id;
 
 void main() {
     vec4 position_ws = a_world_from_object * vec4(a_position_os, 1.0);
@@ -49,5 +51,6 @@ void main() {
     v_ambient_shininess = a_ambient_shininess;
     v_diffuse = a_diffuse;
     v_specular = a_specular;
+    v_instance_id = a_instance_id;
     gl_Position = u_clip_from_world * position_ws;
 }
