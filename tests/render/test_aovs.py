@@ -39,8 +39,9 @@ def _instanced_scene() -> Scene:
     """Two nodes, the second instanced three times (ids 1, then 2..4), a ground plane last."""
     mat = Material(diffuse=(0.6, 0.3, 0.2))
     inst = np.stack([translation((x, 0.5, -1.0)) for x in (-1.5, 0.0, 1.5)])
-    nodes = [Node(cube(1.0), mat, transform=translation((0, 0.5, 1.0))),
-             Node(cube(0.8), Material(diffuse=(0.2, 0.5, 0.7)), instances=inst),
+    nodes = [Node(cube(1.0), mat, transform=translation((0, 0.5, 1.0)), label=7),
+             Node(cube(0.8), Material(diffuse=(0.2, 0.5, 0.7)), instances=inst,
+                  label=70000),
              Node(plane((8, 8), uv_repeat=(2, 2)), Material(diffuse=(0.5, 0.5, 0.5),
                                                             uv_scale=(1.5, 0.5)))]
     cam = Camera(eye=(2.5, 3.0, 5.0), target=(0, 0.3, 0), fov_y_deg=50.0)
@@ -85,6 +86,25 @@ def test_instance_ids_equal_the_reference_object_ids(renderer, scene):
     assert (ids[miss] == 0).all()
     n_instances = sum(len(i.world_from_object) for i in scene.draw_items())
     assert set(np.unique(ids)) == set(range(n_instances + 1)) or scene.name != "instanced"
+
+
+def test_semantic_labels_equal_the_reference_items_node_labels(renderer):
+    scene = _instanced_scene()
+    out = renderer.render(scene, SIZE, aovs=("semantic", "instance"))
+    hits, inner = _hits(scene)
+    labels = np.array([item.node.label for item in scene.draw_items()] + [0], np.uint32)
+    ref = labels[hits.item_id.reshape(SIZE[::-1])]  # item -1 (miss) -> the appended 0
+    assert out["semantic"].dtype == np.uint32
+    np.testing.assert_array_equal(out["semantic"][inner], ref[inner])
+    assert {0, 7, 70000} <= set(np.unique(out["semantic"]))
+    scene.nodes[0].label = 9  # a label change is seen on the next frame
+    assert 9 in set(np.unique(renderer.render(scene, SIZE, aov="semantic")))
+
+
+def test_node_label_rejects_what_is_not_a_uint32():
+    for bad in (-1, 2 ** 32, 1.5, True, "a"):
+        with pytest.raises(InputError, match=r"node.label: expected an integer label"):
+            Node(label=bad)
 
 
 def test_instance_ids_stay_after_a_node_moves(renderer):

@@ -52,9 +52,10 @@ from .shadow_mapping import ShadowView
 #: objects differing only in colour share one draw). Formats and names, in buffer order.
 INSTANCE_FORMAT = (("16f", "a_world_from_object"),)
 MATERIAL_FORMAT = (("4f", "a_ambient_shininess"), ("3f", "a_diffuse"), ("3f", "a_specular"),
-                   ("2f", "a_uv_scale"), ("1u", "a_instance_id"))
-#: Floats of a forward row after the mat4: the material's 12 and the instance id's bits.
-_MATERIAL_FLOATS = 13
+                   ("2f", "a_uv_scale"), ("1u", "a_instance_id"), ("1u", "a_label"))
+#: Floats of a forward row after the mat4: the material's 12, the instance id's and the node
+#: label's bits.
+_MATERIAL_FLOATS = 14
 
 #: Incremental caster moves a state remembers for its shadow maps; a light whose maps are older
 #: than the oldest re-renders them all.
@@ -419,11 +420,12 @@ class SceneState:
             # The id travels as a uint32 attribute: its bits stored in the float rows.
             ids = np.arange(next_id, next_id + len(m), dtype=np.uint32).view(np.float32)
             next_id += len(m)
+            label = np.array([node.label], dtype=np.uint32).view(np.float32)
             for flag in (False, True):
                 sel = np.flatnonzero(mirrored == flag)
                 if len(sel):
                     rows = np.hstack([np.broadcast_to(row, (len(sel), len(row))),
-                                      ids[sel, None]])
+                                      ids[sel, None], np.broadcast_to(label, (len(sel), 1))])
                     fwd.setdefault((node.mesh, kind, flag), []).append(
                         _Part(m[sel], rows, slots, sel))
             if node.casts_shadows:

@@ -718,7 +718,8 @@ class Node(_Tracked):
     ``transform`` is the node's ``parent_from_local`` 4x4 matrix. ``instances``, if given, is a
     (K, 4, 4) array of ``local_from_instance`` matrices: the mesh is drawn K times, cheaply (no
     Python object per copy). Many nodes sharing one mesh and material are also drawn with one
-    instanced draw call.
+    instanced draw call. ``label``: the node's semantic class for the ``semantic`` AOV, an
+    integer in [0, 2**32 - 1], 0 = unlabelled (its own; children do not inherit it).
     """
 
     mesh: Mesh | None = None
@@ -728,13 +729,15 @@ class Node(_Tracked):
     casts_shadows: bool = True
     instances: np.ndarray | None = None
     name: str = "node"
+    label: int = 0
 
     _tracked = frozenset({"mesh", "material", "transform", "children", "casts_shadows",
-                          "instances"})
+                          "instances", "label"})
     _moves = frozenset({"transform", "instances"})
 
     def __post_init__(self) -> None:
-        for name in ("mesh", "material", "casts_shadows", "children", "transform", "instances"):
+        for name in ("mesh", "material", "casts_shadows", "children", "transform", "instances",
+                     "label"):
             self._store(name, self._checked(name, getattr(self, name)))
         if self.mesh is not None and self.material is None:
             self._store("material", Material())
@@ -765,6 +768,12 @@ class Node(_Tracked):
             return _transforms(where, value, stack=False)
         elif name == "instances" and value is not None:
             return _transforms(where, value, stack=True)
+        elif name == "label":
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
+                    or not 0 <= value < 2 ** 32:
+                raise InputError(f"{where}: expected an integer label in [0, 2**32 - 1] "
+                                 f"(0 = unlabelled), got {value!r}")
+            return int(value)
         return value
 
     def add(self, child: Node) -> Node:

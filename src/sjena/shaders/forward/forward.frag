@@ -20,6 +20,7 @@ flat in vec4 v_ambient_shininess;  // Ma, shininess
 flat in vec3 v_diffuse;            // Md
 flat in vec3 v_specular;           // Ms
 flat in uint v_instance_id;        // the instance AOV's id (0: none drawn, the background)
+flat in uint v_label;              // the node's label (the semantic AOV)
 
 #ifndef AOV_0
 out vec4 f_out;
@@ -51,7 +52,7 @@ layout(location = 7) out AOV_7_TYPE f_aov7;
 // Target k's value: the lit colour (computed once), the AOV's (a constant id: one branch),
 // or an integer AOV's id (flat: ids must not be interpolated).
 #define AOV_FLOAT(which) ((which) == OUTPUT_COLOR ? color : aov_value(f, which))
-#define AOV_UINT(which) uvec4(v_instance_id, 0u, 0u, 1u)
+#define AOV_UINT(which) uvec4((which) == OUTPUT_INSTANCE ? v_instance_id : v_label, 0u, 0u, 1u)
 #endif
 
 void main() {

@@ -15,6 +15,7 @@ in vec3 a_diffuse;              // per instance: Md
 in vec3 a_specular;             // per instance: Ms
 in vec2 a_uv_scale;             // per instance: the material's uv scale
 in uint a_instance_id;          // per instance: the instance AOV's id (scene_sync.py)
+in uint a_label;                // per instance: the node's label (the semantic AOV)
 
 out vec3 v_position_ws;
 out vec3 v_normal_ws;
@@ -27,6 +28,7 @@ flat out vec4 v_ambient_shininess;
 flat out vec3 v_diffuse;
 flat out vec3 v_specular;
 flat out uint v_instance_id;
+flat out uint v_label;
 
 void main() {
     vec4 position_ws = a_world_from_object * vec4(a_position_os, 1.0);
@@ -52,5 +54,6 @@ void main() {
     v_diffuse = a_diffuse;
     v_specular = a_specular;
     v_instance_id = a_instance_id;
+    v_label = a_label;
     gl_Position = u_clip_from_world * position_ws;
 }
