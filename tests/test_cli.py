@@ -116,7 +116,7 @@ def test_compare_and_demo(tmp_path):
     (["render", "shadows", "-o", "{d}/x.png", "--size", "0x10"], ["--size"]),
     (["render", "shadows", "-o", "{d}/x.png", "--frobnicate"], ["--frobnicate"]),
     (["render", "shadows", "-o", "{d}/x.png", "--shadow-filter", "blur"], ["blur"]),
-    (["render", "shadows", "-o", "{d}/x.png", "--aov", "albedo"], ["albedo"]),
+    (["render", "shadows", "-o", "{d}/x.png", "--aov", "emission"], ["emission"]),
     (["render", "shadows", "-o", "{d}/x.gif"], ["unsupported output format"]),
     (["render", "shadows", "-o", "{d}/missing/x.png"], ["does not exist"]),
     (["render", "shadows", "-o", "{d}"], ["directory"]),

@@ -85,8 +85,8 @@ def test_bad_job_files_name_the_key(tmp_path, text, needle):
 @pytest.mark.parametrize("base, needle", [
     ('size = [64, 48]\n[output]\nfolder = "o"\n', "scene: required key is missing"),
     ('scene = "shadows"\nsize = [0, 48]\n[output]\nfolder = "o"\n', "size: expected [width"),
-    ('scene = "shadows"\nsize = [64, 48]\naovs = ["albedo"]\n[output]\nfolder = "o"\n',
-     "aovs: unknown AOV 'albedo'"),
+    ('scene = "shadows"\nsize = [64, 48]\naovs = ["emission"]\n[output]\nfolder = "o"\n',
+     "aovs: unknown AOV 'emission'"),
     ('scene = "shadows"\nsize = [64, 48]\naovs = ["color", "color"]\n[output]\nfolder = "o"\n',
      "aovs: lists an AOV twice"),
     ('scene = "shadows"\nsize = [64, 48]\n[output]\nfolder = "o"\nformat = "jpg"\n',

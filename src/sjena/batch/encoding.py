@@ -2,7 +2,8 @@
 
 PNG at each AOV's own depth and NPY are :func:`sjena.render.output.encode`, the formats of
 ``sjena render``. ``bit_depth = 8`` quantises the float AOVs to 8 bits with the same mappings
-(visibility v, normals (n + 1) / 2, depth d / far); ``bit_depth = 16`` widens 8-bit sRGB colour
+(visibility v, normals (n + 1) / 2, depth d / far, albedo and z-buffer depth v; instance
+ids and labels stay 16-bit values); ``bit_depth = 16`` widens 8-bit sRGB colour
 exactly (v * 257: the renderer's colour target has 8 bits). EXR holds float32 channels: colour
 decoded from sRGB to linear, normals as R, G, B = x, y, z, visibility and depth as Y.
 """
@@ -20,7 +21,7 @@ from .job import OutputSettings
 
 def _quantised(array: np.ndarray, aov: str, far: float, levels: int) -> np.ndarray:
     a = np.asarray(array, dtype=np.float64)
-    if aov == "normal":
+    if aov in ("normal", "normal_view"):
         a = (np.clip(a, -1, 1) + 1) * 0.5
     elif aov == "depth":
         a = np.clip(a / far, 0, 1)
@@ -58,7 +59,8 @@ def encode_aov(array: np.ndarray, aov: str, output: OutputSettings, far: float) 
     """The file bytes of ``array`` (as :meth:`sjena.Renderer.render` returns ``aov``)."""
     if output.format == "exr":
         return _exr(array, aov)
-    if output.format == "npy" or output.bit_depth is None:
+    if output.format == "npy" or output.bit_depth is None or aov in ("instance", "semantic"):
+        # Ids and labels: their values at 16 bits whatever bit_depth says (8 would truncate).
         return encode(array, aov, output.suffix, far)
     if aov == "color":
         if output.bit_depth == 8:

@@ -22,7 +22,12 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-AOVS = ("color", "visibility", "normal", "depth")
+AOVS = ("color", "visibility", "normal", "depth", "position", "uv", "albedo", "depth_zbuffer",
+        "normal_view", "instance", "semantic")
+#: The formats each AOV can be written in, where not every format (png, npy, exr): world
+#: positions have no PNG mapping, uvs (two channels) neither, ids no EXR (float) form.
+AOV_FORMATS = {"position": ("npy", "exr"), "uv": ("npy",), "instance": ("npy", "png"),
+               "semantic": ("npy", "png")}
 FORMATS = ("png", "npy", "exr")
 #: Files per job are numbered; more views than this is almost certainly a typo in ``count``.
 MAX_VIEWS = 10_000_000
@@ -338,6 +343,11 @@ def parse_job(data: dict, path: Path, where: str | None = None) -> Job:
     aov_light = top.integer("aov_light", 0, lo=0)
     out_t = top.table("output")
     output = _output(out_t, base)
+    for a in aovs:
+        allowed = AOV_FORMATS.get(a)
+        if allowed is not None and output.format not in allowed:
+            raise top.error("aovs", f"AOV {a!r} is written as {' or '.join(allowed)}, and "
+                            f"output.format is {output.format!r}; choose another format")
     views_raw = top.raw("views")
     if not isinstance(views_raw, list) or not views_raw:
         raise top.error("views", "expected one or more [[views]] tables, got "

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
+import json
 import os
 import signal
 import tempfile
@@ -23,6 +24,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..errors import InputError, OutputError
+from ..render.output import write_atomic
+from ..scene.ids import instance_table, label_table
 from .job import Job
 from .local import LocalOptions, LocalPool
 from .manifest import ManifestWriter, read_manifest
@@ -201,6 +204,23 @@ def _stop_on_signals(stop: Stop, log):
             signal.signal(s, h)
 
 
+#: The id table beside the manifest: what the instance and semantic AOVs' values mean.
+ID_TABLE_NAME = "ids.json"
+
+
+def write_id_table(job: Job, scene) -> None:
+    """For a job with the ``instance`` or ``semantic`` AOV, ``ids.json`` in the output folder
+    (atomically): ``instances``, one entry per id ({"id", "path", "instance", "label"},
+    sjena.scene.ids.instance_table) and ``labels``, each label's node paths. The views move
+    only the camera and lights, so one table holds for every view."""
+    if not {"instance", "semantic"} & set(job.aovs):
+        return
+    table = {"instances": instance_table(scene),
+             "labels": {str(k): v for k, v in label_table(scene).items()}}
+    write_atomic(job.output.folder / ID_TABLE_NAME,
+                 (json.dumps(table, indent=1) + "\n").encode())
+
+
 def run_job(job: Job, backend=None, progress: str | None = None) -> BatchReport:
     """Render every view of ``job`` that is not done yet.
 
@@ -214,6 +234,7 @@ def run_job(job: Job, backend=None, progress: str | None = None) -> BatchReport:
     base_camera, base_lights = scene.camera, list(scene.lights)
     views = generate_views(job, scene)
     prepare_output(job)
+    write_id_table(job, scene)
     writer = ManifestWriter(job.output.folder)
     try:
         return _run(job, backend, progress, writer, views, scene, base_camera, base_lights)

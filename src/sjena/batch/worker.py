@@ -62,13 +62,12 @@ class ViewRenderer:
         """File bytes per AOV of ``view``."""
         job = self.job
         apply_view(view, self.scene, self.base_camera, self.base_lights)
-        out = {}
-        for aov in job.aovs:
-            img = self.renderer.render(self.scene, job.size, aov=aov,
-                                       normal_mapping=job.normal_mapping, shadows=job.shadows,
-                                       aov_light=job.aov_light)
-            out[aov] = encode_aov(img, aov, job.output, self.scene.camera.far)
-        return out
+        # Every AOV of the view from one frame (one render target each, Renderer.render).
+        images = self.renderer.render(self.scene, job.size, aovs=job.aovs,
+                                      normal_mapping=job.normal_mapping, shadows=job.shadows,
+                                      aov_light=job.aov_light)
+        return {aov: encode_aov(images[aov], aov, job.output, self.scene.camera.far)
+                for aov in job.aovs}
 
     def render(self, view: View, worker: str, write: bool = True) -> ViewResult:
         """Render ``view``; write its files (atomically) or, with ``write=False``, return them."""

@@ -2,8 +2,12 @@
 
 PNG: colour as 8-bit sRGB RGB; visibility and shadow depths as 16-bit grey (65535 = 1); normals
 and tangents as 16-bit RGB of (n + 1) / 2; depth as 16-bit grey of depth / far (65535 = the
-camera's far plane); cascade indices as 8-bit colours (:data:`CASCADE_COLORS`). NPY: the
-float32 array itself, unquantised. Every file is written to a temporary name in the target folder
+camera's far plane); cascade indices as 8-bit colours (:data:`CASCADE_COLORS`); the z-buffer
+depth as 16-bit grey (65535 = 1), camera-space normals as normals, albedo as 16-bit RGB of the
+linear value (65535 = 1); instance ids and semantic labels as 16-bit grey of the value itself
+while every value is below 65536 (else an OutputError: write .npy); position and uv have no PNG
+form (InputError: write .npy). NPY: the float32 array itself, unquantised (uint32 for the
+instance ids and labels). Every file is written to a temporary name in the target folder
 and renamed, so no reader ever sees half a file and a failure leaves nothing behind.
 """
 
@@ -46,8 +50,19 @@ _AOV_ARRAYS = {
     AOV.TANGENT: ((3,), "f", (-1, 1)),
     AOV.SHADOW_DEPTH: ((), "f", (0, 1)),
     AOV.SHADOW_MAP: ((), "f", (0, 1)),
+    AOV.POSITION: ((3,), "f", (-np.inf, None)),
+    AOV.UV: ((2,), "f", (-np.inf, None)),
+    AOV.ALBEDO: ((3,), "f", (0, None)),
+    AOV.DEPTH_ZBUFFER: ((), "f", (0, 1)),
+    AOV.NORMAL_VIEW: ((3,), "f", (-1, 1)),
+    AOV.INSTANCE: ((), "U", None),
+    AOV.SEMANTIC: ((), "U", None),
 }
-_KIND_NAMES = {"u": "uint8", "f": "float", "fi": "float or integer"}
+_KIND_NAMES = {"u": "uint8", "f": "float", "fi": "float or integer", "U": "uint32"}
+#: AOVs without a PNG mapping (unbounded coordinates): NPY only.
+NPY_ONLY = frozenset({AOV.POSITION, AOV.UV})
+#: Integer AOVs: NPY as uint32; PNG as 16-bit grey while every value is below 2**16.
+_INTEGER = frozenset({AOV.INSTANCE, AOV.SEMANTIC})
 
 
 def _path_arg(path) -> Path:
@@ -117,7 +132,8 @@ def _aov_array(array, aov: AOV) -> np.ndarray:
     except (TypeError, ValueError):  # ragged nested lists
         a = None
     if a is None or a.ndim != 2 + len(tail) or a.shape[2:] != tail or (
-            a.dtype.kind not in kinds or (kinds == "u" and a.dtype != np.uint8)):
+            (a.dtype.kind not in kinds and kinds != "U") or (kinds == "u" and a.dtype != np.uint8)
+            or (kinds == "U" and a.dtype != np.uint32)):
         got = f"{a.shape} {a.dtype}" if a is not None else type(array).__name__
         raise InputError(f"array: expected {want} {_KIND_NAMES[kinds]} for aov {label!r}, "
                          f"got {got}")
@@ -154,7 +170,18 @@ def encode(array: np.ndarray, aov: str | AOV, suffix: str, far: float = 100.0) -
     a = _aov_array(array, aov)
     buf = io.BytesIO()
     if fmt == ".npy":
-        np.save(buf, a if aov is AOV.COLOR else a.astype(np.float32))
+        np.save(buf, a if aov is AOV.COLOR or aov in _INTEGER else a.astype(np.float32))
+        return buf.getvalue()
+    label = aov.name.lower()
+    if aov in NPY_ONLY:
+        raise InputError(f"aov {label!r}: has no PNG mapping (unbounded coordinates); write "
+                         ".npy")
+    if aov in _INTEGER:
+        if a.max() > 65535:
+            raise OutputError(f"aov {label!r}: ids up to {int(a.max())} do not fit a 16-bit "
+                              "PNG; write .npy")
+        png.Writer(a.shape[1], a.shape[0], greyscale=True, bitdepth=16).write(
+            buf, a.astype(np.uint16))
         return buf.getvalue()
     if aov is AOV.COLOR:
         Image.fromarray(np.ascontiguousarray(a)).save(buf, format="PNG")
@@ -163,13 +190,16 @@ def encode(array: np.ndarray, aov: str | AOV, suffix: str, far: float = 100.0) -
         rgb = CASCADE_COLORS[a.astype(int) + 1]
         Image.fromarray(rgb).save(buf, format="PNG")
         return buf.getvalue()
-    if aov in (AOV.NORMAL, AOV.TANGENT):
+    if aov in (AOV.NORMAL, AOV.TANGENT, AOV.NORMAL_VIEW):
         q = np.round((np.clip(a, -1, 1) + 1) * 0.5 * 65535).astype(np.uint16)
         planes = 3
     elif aov is AOV.DEPTH:
         q = np.round(np.clip(a / far, 0, 1) * 65535).astype(np.uint16)
         planes = 1
-    else:  # visibility and the shadow depths, [0, 1] scalars
+    elif aov is AOV.ALBEDO:  # linear [0, 1] (not sRGB-encoded)
+        q = np.round(np.clip(a, 0, 1) * 65535).astype(np.uint16)
+        planes = 3
+    else:  # visibility, the shadow depths and the z-buffer depth, [0, 1] scalars
         q = np.round(np.clip(a, 0, 1) * 65535).astype(np.uint16)
         planes = 1
     h, w = q.shape[:2]
