@@ -198,3 +198,21 @@ def test_normal_view_is_the_view_rotation_of_the_normal(renderer):
 def test_aov_argument_errors(renderer, kwargs, message):
     with pytest.raises(InputError, match=message.replace("(", r"\(")):
         renderer.render(sjena.load_scene("cubes"), (8, 8), **kwargs)
+
+
+def test_the_id_table_names_each_rendered_id(renderer):
+    from sjena.scene.ids import instance_table, label_table
+
+    scene = _instanced_scene()
+    table = instance_table(scene)
+    assert [(e["id"], e["path"], e["instance"], e["label"]) for e in table] == [
+        (1, "node[0]", 0, 7), (2, "node[1]", 0, 70000), (3, "node[1]", 1, 70000),
+        (4, "node[1]", 2, 70000), (5, "node[2]", 0, 0)]
+    assert label_table(scene) == {0: ["node[2]"], 7: ["node[0]"], 70000: ["node[1]"]}
+    # The table's entries agree with the reference's items and instance rows.
+    hits, inner = _hits(scene)
+    ids = renderer.render(scene, SIZE, aov="instance")[inner]
+    item, row = hits.item_id.reshape(SIZE[::-1])[inner], hits.instance_id.reshape(
+        SIZE[::-1])[inner]
+    paths = {e["id"]: (e["path"], e["instance"]) for e in table}
+    assert all(paths[i] == (f"node[{it}]", r) for i, it, r in zip(ids, item, row, strict=True))
