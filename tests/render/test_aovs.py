@@ -216,3 +216,13 @@ def test_the_id_table_names_each_rendered_id(renderer):
         SIZE[::-1])[inner]
     paths = {e["id"]: (e["path"], e["instance"]) for e in table}
     assert all(paths[i] == (f"node[{it}]", r) for i, it, r in zip(ids, item, row, strict=True))
+
+
+def test_render_to_refuses_integer_aovs_in_a_float_target(renderer):
+    from sjena import RenderSettings
+
+    fbo = renderer.ctx.framebuffer([renderer.ctx.texture((8, 8), 4, dtype="f4")],
+                                   renderer.ctx.depth_renderbuffer((8, 8)))
+    with pytest.raises(InputError, match="fbo: the instance and semantic AOVs need uint32"):
+        renderer.render_to(fbo, sjena.load_scene("cubes"), RenderSettings(aov="instance"))
+    fbo.release()

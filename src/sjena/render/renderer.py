@@ -35,7 +35,7 @@ from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy
 from ..gpu.shaders import ProgramCache
 from ..limits import MAX_LIGHTS
 from ..scene.model import Camera, Light, Scene
-from ..scene.settings import AOV, Pipeline, RenderSettings
+from ..scene.settings import AOV, INTEGER_AOVS, Pipeline, RenderSettings
 from ..scene.shadow_settings import ShadowOverrides
 from . import visibility_buffer
 from .forward import CameraBlock, ComputeForward, RasterForward, compute_suits
@@ -223,6 +223,15 @@ class Renderer:
                 settings.pipeline is not Pipeline.COMPUTE and settings.aov is not AOV.SHADOW_MAP:
             raise InputError("fbo: has no depth attachment; the forward pass depth-tests (add "
                              "ctx.depth_renderbuffer(size))")
+        if settings.integer and fbo.color_attachments is not None and any(
+                isinstance(a, moderngl.Texture) and a.dtype != "u4"
+                for a, aov in zip(fbo.color_attachments, settings.outputs, strict=False)
+                if aov in INTEGER_AOVS):
+            raise InputError("fbo: the instance and semantic AOVs need uint32 (integer texture) "
+                             "colour attachments; render them with Renderer.render")
+        if settings.integer and fbo.color_attachments is None:
+            raise InputError("fbo: a window's framebuffer cannot hold the instance or semantic "
+                             "AOV (uint32); render them with Renderer.render")
         if settings.aovs and fbo.color_attachments is not None and \
                 len(fbo.color_attachments) != len(settings.aovs):
             raise InputError(f"fbo: has {len(fbo.color_attachments)} colour attachment(s), the "

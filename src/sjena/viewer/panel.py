@@ -21,6 +21,7 @@ from imgui_bundle import imgui
 
 from ..errors import SjenaError
 from ..limits import MIN_SHADOW_MAP_SIZE
+from ..scene.settings import INTEGER_AOVS
 from ..scene.shadow_settings import ShadowFilter
 from .camera import CameraController
 from .controls import help_lines
@@ -254,9 +255,11 @@ class Panel:
         if k is Kind.BOOL:
             return imgui.checkbox(label, value)
         if k is Kind.ENUM:
-            names = [m.name.lower() for m in spec.choices]
-            changed, i = imgui.combo(label, spec.choices.index(value), names)
-            return changed, spec.choices[i]
+            # The window's targets hold colour or floats: the integer AOVs are not offered.
+            choices = [m for m in spec.choices if m not in INTEGER_AOVS]
+            names = [m.name.lower() for m in choices]
+            changed, i = imgui.combo(label, choices.index(value), names)
+            return changed, choices[i]
         if k is Kind.NESTED:
             if not imgui.tree_node(label):
                 return False, value
