@@ -74,6 +74,23 @@ def test_render_aovs_to_npy_and_png(tmp_path, aov, shape):
         assert a.max() > 5  # metres
 
 
+def test_render_dataset_aovs(tmp_path):
+    _ok(sjena("render", "shadows", "-o", tmp_path / "i.npy", "--size", "40x30", "--aov",
+              "instance"))
+    _ok(sjena("render", "shadows", "-o", tmp_path / "i.png", "--size", "40x30", "--aov",
+              "instance"))
+    ids = np.load(tmp_path / "i.npy")
+    assert ids.dtype == np.uint32 and ids.max() > 1
+    w, h, rows, meta = png.Reader(filename=str(tmp_path / "i.png")).read()
+    assert meta["bitdepth"] == 16
+    np.testing.assert_array_equal(np.vstack(list(rows)).reshape(h, w), ids)
+    _ok(sjena("render", "shadows", "-o", tmp_path / "n.npy", "--size", "40x30", "--aov",
+              "normal-view"))
+    assert np.load(tmp_path / "n.npy").shape == (30, 40, 3)
+    _fails_cleanly(sjena("render", "shadows", "-o", tmp_path / "p.png", "--size", "40x30",
+                         "--aov", "position"), "aov 'position': has no PNG mapping")
+
+
 def test_render_options(tmp_path):
     base = tmp_path / "base.npy"
     _ok(sjena("render", "shadows", "-o", base, "--size", "64x48", "--aov", "visibility"))

@@ -123,7 +123,8 @@ def render(scene, output, size, no_normal_map, no_shadows, shadow_map_size, shad
     img = r.render(sc, (w, h), aov=aov.replace("-", "_"), normal_mapping=not no_normal_map,
                    shadows=not no_shadows, aov_light=light_index, pipeline=pipeline,
                    shadow_overrides=overrides)
-    save(out, img, "visibility" if aov == "shadow-depth" else aov, far=sc.camera.far)
+    save(out, img, "visibility" if aov == "shadow-depth" else aov.replace("-", "_"),
+         far=sc.camera.far)
     click.echo(f"wrote {out} ({w}x{h} {aov})")
 
 
