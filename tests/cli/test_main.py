@@ -52,6 +52,23 @@ def test_render_aovs_to_npy_and_png(tmp_path, aov, shape):
         assert a.max() > 5  # metres
 
 
+def test_render_dataset_aovs(tmp_path):
+    ok(sjena("render", "shadows", "-o", tmp_path / "i.npy", "--size", "40x30", "--aov",
+              "instance"))
+    ok(sjena("render", "shadows", "-o", tmp_path / "i.png", "--size", "40x30", "--aov",
+              "instance"))
+    ids = np.load(tmp_path / "i.npy")
+    assert ids.dtype == np.uint32 and ids.max() > 1
+    w, h, rows, meta = png.Reader(filename=str(tmp_path / "i.png")).read()
+    assert meta["bitdepth"] == 16
+    np.testing.assert_array_equal(np.vstack(list(rows)).reshape(h, w), ids)
+    ok(sjena("render", "shadows", "-o", tmp_path / "n.npy", "--size", "40x30", "--aov",
+              "normal-view"))
+    assert np.load(tmp_path / "n.npy").shape == (30, 40, 3)
+    fails_cleanly(sjena("render", "shadows", "-o", tmp_path / "p.png", "--size", "40x30",
+                         "--aov", "position"), "aov 'position': has no PNG mapping")
+
+
 def test_render_options(tmp_path):
     base = tmp_path / "base.npy"
     ok(sjena("render", "shadows", "-o", base, "--size", "64x48", "--aov", "visibility"))
@@ -94,7 +111,7 @@ def test_compare_and_demo(tmp_path):
     (["render", "shadows", "-o", "{d}/x.png", "--size", "0x10"], ["--size"]),
     (["render", "shadows", "-o", "{d}/x.png", "--frobnicate"], ["--frobnicate"]),
     (["render", "shadows", "-o", "{d}/x.png", "--shadow-filter", "blur"], ["blur"]),
-    (["render", "shadows", "-o", "{d}/x.png", "--aov", "albedo"], ["albedo"]),
+    (["render", "shadows", "-o", "{d}/x.png", "--aov", "emission"], ["emission"]),
     (["render", "shadows", "-o", "{d}/x.gif"], ["unsupported output format"]),
     (["render", "shadows", "-o", "{d}/missing/x.png"], ["does not exist"]),
     (["render", "shadows", "-o", "{d}"], ["directory"]),

@@ -27,7 +27,7 @@ import moderngl
 from ..gpu.resources import ResourceCache
 from ..gpu.shaders import enum_defines
 from ..limits import MAX_LIGHTS, MAX_SHADOW_VIEWS
-from ..scene.settings import AOV, RenderSettings, Tonemap
+from ..scene.settings import AOV, INTEGER_AOVS, RenderSettings, Tonemap
 from ..scene.shadow_settings import ShadowFilter
 from . import normal_mapping, pbr
 from .lights import FALLOFF_DEFINES, LightType, static_defines
@@ -77,7 +77,7 @@ class CachedProgram:
 def frame_variant(settings: RenderSettings, light_info: tuple) -> tuple:
     """What of a frame selects its programs (with each group's kind of material)."""
     return (settings.aov, settings.aov_light, light_info, settings.normal_mapping,
-            settings.pipeline, *tone_variant(settings))
+            settings.pipeline, settings.aovs, *tone_variant(settings))
 
 
 def tone_variant(settings: RenderSettings) -> tuple:
@@ -113,7 +113,25 @@ def forward_defines(settings: RenderSettings, light_info: tuple, material: tuple
         "TONE_EXPOSURE": int(settings.exposure != 1.0),
         **static_defines(light_info),
         **dict(material),
+        **aov_defines(settings),
     }
+
+
+def aov_defines(settings: RenderSettings) -> dict:
+    """The render targets of forward.frag when a frame has several AOVs or an integer one:
+    AOV_COUNT, and per target k its AOV (``AOV_k``, an OUTPUT_* id), its output type
+    (``AOV_k_TYPE``: vec4, or uvec4 for an integer target) and value (``AOV_k_VALUE``: a
+    macro of forward.frag); OUTPUT becomes colour so that shade() computes the lit colour
+    (used only where colour is one of them). None for a single float AOV (one ``f_out``)."""
+    if not settings.aovs and not settings.integer:
+        return {}
+    out: dict = {"AOV_COUNT": len(settings.outputs), "OUTPUT": "OUTPUT_COLOR"}
+    for k, a in enumerate(settings.outputs):
+        integer = a in INTEGER_AOVS
+        out[f"AOV_{k}"] = f"OUTPUT_{a.name}"
+        out[f"AOV_{k}_TYPE"] = "uvec4" if integer else "vec4"
+        out[f"AOV_{k}_VALUE"] = "AOV_UINT" if integer else "AOV_FLOAT"
+    return out
 
 
 class ForwardPrograms:
@@ -168,7 +186,7 @@ class ForwardPrograms:
         """The program of a variant and its key, compiled once (groups keep both, so the
         per-frame cost does not include building define dicts)."""
         key = (settings.aov, settings.aov_light, light_info, material, settings.pipeline,
-               *tone_variant(settings))
+               settings.aovs, *tone_variant(settings))
         prog = self._programs.get(key)
         if prog is not None:
             self._programs.move_to_end(key)

@@ -28,13 +28,14 @@ import moderngl
 import numpy as np
 
 from .. import checks
+from ..enums import enum_label
 from ..errors import GPUError, InputError
 from ..gpu.context import create_context, gpu_info
 from ..gpu.resources import ReleaseQueue, ResourceCache, check_max_anisotropy
 from ..gpu.shaders import ProgramCache
 from ..limits import MAX_LIGHTS
 from ..scene.model import Camera, Light, Scene
-from ..scene.settings import AOV, Pipeline, RenderSettings, Tonemap
+from ..scene.settings import AOV, INTEGER_AOVS, Pipeline, RenderSettings, Tonemap
 from ..scene.shadow_settings import ShadowOverrides
 from . import visibility_buffer
 from .forward import CameraBlock, ComputeForward, RasterForward, compute_suits
@@ -156,7 +157,8 @@ class Renderer:
                normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
                pipeline: str | Pipeline = Pipeline.AUTO,
                shadow_overrides: ShadowOverrides | dict | None = None,
-               tonemap: str | Tonemap = Tonemap.NONE, exposure: float = 1.0) -> np.ndarray:
+               tonemap: str | Tonemap = Tonemap.NONE, exposure: float = 1.0,
+               aovs: tuple | list | None = None) -> np.ndarray | dict[str, np.ndarray]:
         """Render ``scene`` and read it back.
 
         Returns (H, W, 3) uint8 sRGB for ``color``; float32 (H, W) for ``visibility``,
@@ -164,14 +166,26 @@ class Renderer:
         pixel (r, c) samples the camera ray through its centre (no multisampling).
         ``pipeline``, ``shadow_overrides``, ``tonemap`` and ``exposure``: see
         :class:`RenderSettings`.
+
+        ``aovs`` (several AOV names, instead of ``aov``): the frame is rendered once into one
+        render target per AOV and a dict {name: array} comes back, each array as the single
+        AOV would give it (the raster pipeline; ``auto`` picks it; ``compute`` is refused).
         """
-        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline,
-                                  shadow_overrides, tonemap, exposure)
+        settings = _settings(normal_mapping, shadows, aov, aov_light, pipeline,
+                             shadow_overrides, aovs, tonemap, exposure)
         w, h = checks.image_size(size)
         with self._current():
-            fbo = self._targets.get(w, h, settings.aov is AOV.COLOR)
+            fbo = self._target(w, h, settings)
             self.render_to(fbo, scene, settings)
-            return read_pixels(fbo, settings.aov)
+            if aovs is None:
+                return read_pixels(fbo, settings.aov)
+            return {enum_label(a): read_pixels(fbo, a, k)
+                    for k, a in enumerate(settings.outputs)}
+
+    def _target(self, w: int, h: int, settings: RenderSettings) -> moderngl.Framebuffer:
+        if settings.aovs or settings.integer:
+            return self._targets.get_many(w, h, settings.outputs)
+        return self._targets.get(w, h, settings.aov is AOV.COLOR)
 
     def shadow_maps(self, scene: Scene, light: int = 0,
                     shadow_overrides: ShadowOverrides | dict | None = None) -> list[np.ndarray]:
@@ -214,6 +228,19 @@ class Renderer:
                 settings.pipeline is not Pipeline.COMPUTE and settings.aov is not AOV.SHADOW_MAP:
             raise InputError("fbo: has no depth attachment; the forward pass depth-tests (add "
                              "ctx.depth_renderbuffer(size))")
+        if settings.integer and fbo.color_attachments is not None and any(
+                isinstance(a, moderngl.Texture) and a.dtype != "u4"
+                for a, aov in zip(fbo.color_attachments, settings.outputs, strict=False)
+                if aov in INTEGER_AOVS):
+            raise InputError("fbo: the instance and semantic AOVs need uint32 (integer texture) "
+                             "colour attachments; render them with Renderer.render")
+        if settings.integer and fbo.color_attachments is None:
+            raise InputError("fbo: a window's framebuffer cannot hold the instance or semantic "
+                             "AOV (uint32); render them with Renderer.render")
+        if settings.aovs and fbo.color_attachments is not None and \
+                len(fbo.color_attachments) != len(settings.aovs):
+            raise InputError(f"fbo: has {len(fbo.color_attachments)} colour attachment(s), the "
+                             f"frame's aovs need {len(settings.aovs)} (one per AOV, in order)")
         w, h = fbo.size
         if w < 1 or h < 1:  # a headless context's framebuffer 0, say: no pixels to draw
             raise InputError(f"fbo: expected a framebuffer of at least 1x1 pixels, got {w}x{h}")
@@ -249,17 +276,18 @@ class Renderer:
                     normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
                     pipeline: str | Pipeline = Pipeline.AUTO,
                     shadow_overrides: ShadowOverrides | dict | None = None,
-                    tonemap: str | Tonemap = Tonemap.NONE, exposure: float = 1.0):
-        """Render ``scene`` from each camera in turn, yielding arrays as :meth:`render` returns
-        them, in order. Frames are pipelined: frame n is read back (asynchronously, into one of
-        two pixel buffers) while frame n + 1 renders, so the GPU never waits for Python. Shadow
-        maps of lights that did not change are rendered once.
+                    tonemap: str | Tonemap = Tonemap.NONE, exposure: float = 1.0,
+                    aovs: tuple | list | None = None):
+        """Render ``scene`` from each camera in turn, yielding arrays (dicts, with ``aovs``)
+        as :meth:`render` returns them, in order. Frames are pipelined: frame n is read back
+        (asynchronously, into one of two pixel buffers) while frame n + 1 renders, so the GPU
+        never waits for Python. Shadow maps of lights that did not change are rendered once.
 
         The arguments are checked here, when called; each camera when its turn comes (they
         may come from a generator). The scene's own camera is put back after the last frame,
         or when the frames are abandoned early."""
-        settings = RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline,
-                                  shadow_overrides, tonemap, exposure)
+        settings = _settings(normal_mapping, shadows, aov, aov_light, pipeline,
+                             shadow_overrides, aovs, tonemap, exposure)
         w, h = checks.image_size(size)
         _check_scene(scene, settings)
         try:
@@ -268,9 +296,9 @@ class Renderer:
             raise InputError(f"cameras: expected an iterable of sjena Cameras, got "
                              f"{type(cameras).__name__}") from None
         with self._current():
-            fbo = self._targets.get(w, h, settings.aov is AOV.COLOR)
+            fbo = self._target(w, h, settings)
         return pipelined(self.ctx, self._current, lambda: self._render_to(fbo, scene, settings),
-                         scene, cameras, fbo, settings.aov)
+                         scene, cameras, fbo, settings.outputs, as_dict=aovs is not None)
 
     def release(self) -> None:
         """Free every GPU object, and the context if this renderer created it."""
@@ -303,7 +331,8 @@ class Renderer:
         draws into afterwards) may need; and only for frames its 32-bit triangle ids can
         number."""
         groups = state.forward.values()
-        compute = self._compute_capable and self._targets.owns(fbo) and (
+        compute = self._compute_capable and self._targets.owns(fbo) and not (
+            settings.aovs or settings.integer) and (
             sum(g.count for g in groups) >= AUTO_COMPUTE_INSTANCES) and (
             sum(g.mesh.triangle_count * g.count for g in groups)
             < visibility_buffer.MAX_FRAME_TRIANGLES)
@@ -313,6 +342,20 @@ class Renderer:
             resolved = self._auto_settings[key] = dataclasses.replace(
                 settings, pipeline=Pipeline.COMPUTE if compute else Pipeline.RASTER)
         return resolved
+
+
+def _settings(normal_mapping, shadows, aov, aov_light, pipeline, shadow_overrides,
+              aovs, tonemap=Tonemap.NONE, exposure=1.0) -> RenderSettings:
+    """render's and render_many's settings; ``aovs`` (not None) replaces ``aov``."""
+    if aovs is not None:
+        if aov not in ("color", AOV.COLOR):
+            raise InputError("aov, aovs: give one AOV as aov or several as aovs, not both")
+        if not isinstance(aovs, (list, tuple)) or not aovs:
+            raise InputError(f"aovs: expected a non-empty list or tuple of AOV names, got "
+                             f"{aovs!r}")
+    return RenderSettings(normal_mapping, shadows, aov, aov_light, pipeline, shadow_overrides,
+                          tonemap=tonemap, exposure=exposure,
+                          aovs=tuple(aovs) if aovs is not None else ())
 
 
 def _forward_with(pipeline: Pipeline):
