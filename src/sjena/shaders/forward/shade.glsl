@@ -47,6 +47,27 @@
 #ifndef OUTPUT_SHADOW_DEPTH
 #define OUTPUT_SHADOW_DEPTH 6
 #endif
+#ifndef OUTPUT_POSITION
+#define OUTPUT_POSITION 8
+#endif
+#ifndef OUTPUT_UV
+#define OUTPUT_UV 9
+#endif
+#ifndef OUTPUT_ALBEDO
+#define OUTPUT_ALBEDO 10
+#endif
+#ifndef OUTPUT_DEPTH_ZBUFFER
+#define OUTPUT_DEPTH_ZBUFFER 11
+#endif
+#ifndef OUTPUT_NORMAL_VIEW
+#define OUTPUT_NORMAL_VIEW 12
+#endif
+#ifndef OUTPUT_INSTANCE
+#define OUTPUT_INSTANCE 13
+#endif
+#ifndef OUTPUT_SEMANTIC
+#define OUTPUT_SEMANTIC 14
+#endif
 #ifndef OUTPUT
 #define OUTPUT OUTPUT_COLOR
 #endif
