@@ -119,14 +119,16 @@ def render(scene, size=(640, 480), aov: str | AOV = "color",
            normal_mapping: bool = True, shadows: bool = True, aov_light: int = 0,
            pipeline: str | Pipeline = "auto",
            shadow_overrides: ShadowOverrides | dict | None = None,
-           tonemap: str | Tonemap = "none", exposure: float = 1.0):
+           tonemap: str | Tonemap = "none", exposure: float = 1.0,
+           aovs: tuple | list | None = None):
     """Render a scene (a Scene, a built-in scene's name, a file's path, or a trimesh Trimesh or
-    Scene: :func:`load_scene`) to a numpy array; see :meth:`Renderer.render`."""
+    Scene: :func:`load_scene`) to a numpy array, or with ``aovs`` to a dict {AOV name: array}
+    from one frame; see :meth:`Renderer.render`."""
     return default_renderer().render(load_scene(scene), size=size, aov=aov,
                                      normal_mapping=normal_mapping, shadows=shadows,
                                      aov_light=aov_light, pipeline=pipeline,
                                      shadow_overrides=shadow_overrides, tonemap=tonemap,
-                                     exposure=exposure)
+                                     exposure=exposure, aovs=aovs)
 
 
 __all__ = [

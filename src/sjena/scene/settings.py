@@ -31,6 +31,13 @@ class AOV(enum.IntEnum):
     #: each point's texel, linear and normalised over the view's range (1 = no caster); bg 0
     SHADOW_MAP = 7  #: the light's shadow maps themselves, side by side across the frame, linear
     #: depth normalised (1 = no caster); 0 where the light has none
+    POSITION = 8  #: world-space position of the surface, metres, float32 (H, W, 3); bg 0
+    UV = 9  #: TEXCOORD_0 times the material's uv scale, float32 (H, W, 2); bg 0
+    ALBEDO = 10  #: unlit linear base colour (diffuse Md x colour map), float32 (H, W, 3); bg 0
+    DEPTH_ZBUFFER = 11  #: window-space depth in [0, 1] as the GL depth buffer holds it; bg 1
+    NORMAL_VIEW = 12  #: the ``normal`` AOV in camera space (view_from_world's rotation); bg 0
+    INSTANCE = 13  #: uint32 id of the node instance seen (Scene.draw_items order from 1); bg 0
+    SEMANTIC = 14  #: uint32 label of the node seen (Node.label, 0 = unlabelled); bg 0
 
     @classmethod
     def parse(cls, value: str | AOV) -> AOV:
@@ -92,6 +99,9 @@ class RenderSettings:
             the colour AOV; default none.
         exposure: linear factor on the radiance before tone mapping, > 0, default 1 (a photographic
             exposure of EV stops is ``2 ** -EV`` here, with no 1/1.2 calibration factor).
+        aovs: several AOVs of one frame, rendered once into as many render targets (the
+            raster pipeline; in this order, at most :data:`MAX_AOVS`, no ``shadow_map``, no
+            AOV twice); empty, the default: the one ``aov``. A single AOV is stored as ``aov``.
     """
 
     normal_mapping: bool = True
@@ -102,6 +112,7 @@ class RenderSettings:
     shadow_overrides: ShadowOverrides | None = None
     tonemap: Tonemap = Tonemap.NONE
     exposure: float = 1.0
+    aovs: tuple[AOV, ...] = ()
 
     def __post_init__(self) -> None:
         # A string such as "off" is truthy: taken as a switch it would turn the feature on.
@@ -118,3 +129,47 @@ class RenderSettings:
         object.__setattr__(self, "tonemap", Tonemap.parse(self.tonemap))
         object.__setattr__(self, "exposure", checks.number("exposure", self.exposure, 0.0,
                                                            MAX_EXPOSURE, lo_open=True))
+        aovs = parse_aovs(self.aovs)
+        if len(aovs) == 1:  # one AOV is the single-AOV frame, same programs and targets
+            object.__setattr__(self, "aov", aovs[0])
+            aovs = ()
+        object.__setattr__(self, "aovs", aovs)
+        if aovs and self.pipeline is Pipeline.COMPUTE:
+            raise InputError("aovs: pipeline 'compute' renders one AOV a frame; render several "
+                             "with pipeline 'raster' or 'auto' (which picks raster for them)")
+        if self.pipeline is Pipeline.COMPUTE and self.aov in INTEGER_AOVS:
+            raise InputError(f"aov: pipeline 'compute' writes float images; render "
+                             f"{self.aov.name.lower()!r} with pipeline 'raster' or 'auto'")
+
+    @property
+    def integer(self) -> bool:
+        """Whether the frame has an integer AOV (their targets and programs differ)."""
+        return any(a in INTEGER_AOVS for a in self.outputs)
+
+    @property
+    def outputs(self) -> tuple[AOV, ...]:
+        """The frame's AOVs, in order (one, or ``aovs``)."""
+        return self.aovs or (self.aov,)
+
+
+#: AOVs of uint32 values, written into integer (R32UI) targets by the raster pipeline only.
+INTEGER_AOVS = frozenset({AOV.INSTANCE, AOV.SEMANTIC})
+
+#: Most AOVs one frame renders (OpenGL 3.3 guarantees 8 colour attachments and draw buffers).
+MAX_AOVS = 8
+
+
+def parse_aovs(value) -> tuple[AOV, ...]:
+    """Several AOVs (names or members) as a tuple of members; one clear InputError for an
+    unknown name, a repeat, ``shadow_map`` among others, more than MAX_AOVS, or not a list."""
+    if isinstance(value, (str, AOV)) or not isinstance(value, (list, tuple)):
+        raise InputError(f"aovs: expected a list or tuple of AOV names, got {value!r}")
+    aovs = tuple(parse_enum(AOV, a, "aovs") for a in value)
+    if len(set(aovs)) != len(aovs):
+        raise InputError(f"aovs: lists an AOV twice: {[a.name.lower() for a in aovs]}")
+    if len(aovs) > 1 and AOV.SHADOW_MAP in aovs:
+        raise InputError("aovs: shadow_map shows the light's maps, not the camera's view; "
+                         "render it alone (aov='shadow_map')")
+    if len(aovs) > MAX_AOVS:
+        raise InputError(f"aovs: at most {MAX_AOVS} AOVs a frame, got {len(aovs)}")
+    return aovs
