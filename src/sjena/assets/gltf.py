@@ -169,6 +169,15 @@ class _Accessor:
     data: np.ndarray  # (count, width), the component type's dtype (or float64 if normalised)
 
 
+def _json_number(literal: str) -> int | float:
+    """A JSON number with a fraction or exponent: an int where it is a whole number that a
+    float holds exactly. JSON has one number type, and glTF integer properties may be written
+    as 2.0 (the validator's integer_written_as_float.gltf is valid); the importer's index and
+    count checks take ints."""
+    value = float(literal)
+    return int(value) if value.is_integer() and abs(value) < 2.0**53 else value
+
+
 def _glb_json_chunk(raw: bytes) -> str | None:
     """The text of a GLB's first chunk where it is a well-framed JSON chunk, else None (then the
     validator names the framing defect): read only to bound its nesting before anything
@@ -218,7 +227,7 @@ class _File:
         if raw[:4] == GLB_MAGIC:
             text, self.blob = self._glb_chunks(raw)
         try:
-            doc = json.loads(text)
+            doc = json.loads(text, parse_float=_json_number)
         except json.JSONDecodeError as e:
             raise self.error("", f"invalid JSON at line {e.lineno} column {e.colno}: "
                              f"{e.msg}") from None
