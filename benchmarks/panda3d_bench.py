@@ -17,15 +17,13 @@ the same cameras. Standalone (one JSON line; ``--png`` writes the first camera's
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import sys
 
 import numpy as np
 
 import peer_worker
-from common import light_frustum, load_export
+from common import light_frustum
 
 # Panda3D 1.10's shader generator (setShaderAuto) emits Cg: on a compatibility context Mesa
 # rejects its profile ("The profile is not supported"), and a core context (gl-version 3 3, as
@@ -257,23 +255,7 @@ def info() -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("scene", help="scene.json written by common.export_scene")
-    p.add_argument("--size", default="640x480")
-    p.add_argument("--budget-s", type=float, default=3.0)
-    p.add_argument("--png", default=None, help="write the first camera's frame here")
-    p.add_argument("--serve", action="store_true", help="answer peers.py's requests")
-    a = p.parse_args(argv)
-    meta, arrays = load_export(a.scene)
-    if a.serve:
-        return peer_worker.serve(lambda size: PandaPeer(meta, arrays, size), info)
-    size = tuple(int(v) for v in a.size.lower().split("x"))
-    peer = PandaPeer(meta, arrays, size)
-    peer_worker.warm_up(peer, "default")
-    if a.png:
-        peer_worker.save_png(peer_worker.first_frame(peer, "default"), a.png)
-    print(json.dumps({**info(), **peer_worker.measure(peer, "default", a.budget_s, 3)}))
-    return 0
+    return peer_worker.main(__doc__.split("\n")[0], PandaPeer, info, argv)
 
 
 if __name__ == "__main__":

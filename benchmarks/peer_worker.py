@@ -133,3 +133,31 @@ def serve(make: Callable[[tuple[int, int]], Peer], info: Callable[[], dict]) -> 
         if req.get("op") == "quit":
             break
     return 0
+
+
+def main(description: str, make: Callable[[dict, dict, tuple[int, int]], Peer],
+         info: Callable[[], dict], argv=None) -> int:
+    """A peer's command line: ``--serve`` answers peers.py; otherwise one measurement at
+    ``--size`` printed as a JSON line (``--png``: its first frame too). ``make(meta, arrays,
+    size)`` builds the renderer from common.export_scene's files."""
+    import argparse
+
+    from common import load_export
+
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("scene", help="scene.json written by common.export_scene")
+    p.add_argument("--size", default="640x480")
+    p.add_argument("--budget-s", type=float, default=3.0)
+    p.add_argument("--png", default=None, help="write the first camera's frame here")
+    p.add_argument("--serve", action="store_true", help="answer peers.py's requests")
+    a = p.parse_args(argv)
+    meta, arrays = load_export(a.scene)
+    if a.serve:
+        return serve(lambda size: make(meta, arrays, size), info)
+    size = tuple(int(v) for v in a.size.lower().split("x"))
+    peer = make(meta, arrays, size)
+    warm_up(peer, "default")
+    if a.png:
+        save_png(first_frame(peer, "default"), a.png)
+    print(json.dumps({**info(), **measure(peer, "default", a.budget_s, 3)}))
+    return 0

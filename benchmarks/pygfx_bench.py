@@ -18,15 +18,12 @@ do not pay). Standalone (one JSON line; ``--png`` writes the first camera's fram
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import sys
 
 import numpy as np
 
 import peer_worker
-from common import load_export
 
 
 def use_map_size(size: int) -> None:
@@ -140,23 +137,7 @@ def info() -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("scene", help="scene.json written by common.export_scene")
-    p.add_argument("--size", default="640x480")
-    p.add_argument("--budget-s", type=float, default=3.0)
-    p.add_argument("--png", default=None, help="write the first camera's frame here")
-    p.add_argument("--serve", action="store_true", help="answer peers.py's requests")
-    a = p.parse_args(argv)
-    meta, arrays = load_export(a.scene)
-    if a.serve:
-        return peer_worker.serve(lambda size: PygfxPeer(meta, arrays, size), info)
-    size = tuple(int(v) for v in a.size.lower().split("x"))
-    peer = PygfxPeer(meta, arrays, size)
-    peer_worker.warm_up(peer, "default")
-    if a.png:
-        peer_worker.save_png(peer_worker.first_frame(peer, "default"), a.png)
-    print(json.dumps({**info(), **peer_worker.measure(peer, "default", a.budget_s, 3)}))
-    return 0
+    return peer_worker.main(__doc__.split("\n")[0], PygfxPeer, info, argv)
 
 
 if __name__ == "__main__":
